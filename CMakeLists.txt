@@ -1,0 +1,68 @@
+cmake_minimum_required(VERSION 3.25)
+project(vicx VERSION 0.1.0 LANGUAGES C CXX)
+
+# VICX: generated robot videos -> executable robot trajectories.
+# Folders are libraries; dependencies point one way:
+#   proto <- server, client;  core <- server, client, train;  sim <- client.
+
+set(CMAKE_CXX_STANDARD 20)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
+if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
+  set(CMAKE_BUILD_TYPE RelWithDebInfo CACHE STRING "Build type" FORCE)
+endif()
+
+find_program(CCACHE_PROGRAM ccache)
+if(CCACHE_PROGRAM)
+  set(CMAKE_CXX_COMPILER_LAUNCHER "${CCACHE_PROGRAM}")
+  set(CMAKE_C_COMPILER_LAUNCHER "${CCACHE_PROGRAM}")
+endif()
+
+option(VICX_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanitizer" OFF)
+option(VICX_BUILD_TESTS "Build the tests" ON)
+option(VICX_BUILD_BENCHMARKS "Build the benchmark programs" ON)
+
+add_compile_options(-Wall -Wextra)
+if(VICX_SANITIZE)
+  add_compile_options(-fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=undefined)
+  add_link_options(-fsanitize=address,undefined)
+endif()
+
+# The LibTorch trainer is optional so that everything else builds without LibTorch.
+find_package(Torch QUIET)
+if(Torch_FOUND)
+  option(VICX_WITH_TRAINER "Build the LibTorch trainer (vicx-train)" ON)
+else()
+  option(VICX_WITH_TRAINER "Build the LibTorch trainer (vicx-train)" OFF)
+endif()
+
+find_package(absl REQUIRED)
+find_package(spdlog REQUIRED)
+find_package(fmt REQUIRED)
+find_package(nlohmann_json REQUIRED)
+find_package(Eigen3 REQUIRED NO_MODULE)
+find_package(OpenCV REQUIRED COMPONENTS core imgproc imgcodecs videoio)
+find_package(ZLIB REQUIRED)
+find_package(Threads REQUIRED)
+
+# Debian's mujoco config needs qhull's headers installed (see deploy/install-deps.sh).
+find_package(mujoco REQUIRED)
+find_package(OpenGL REQUIRED COMPONENTS OpenGL EGL)
+find_library(OSMESA_LIBRARY OSMesa REQUIRED)
+
+if(VICX_BUILD_TESTS)
+  find_package(GTest REQUIRED)
+  enable_testing()
+endif()
+if(VICX_BUILD_BENCHMARKS)
+  find_package(benchmark REQUIRED)
+endif()
+
+# Generated and runtime data the tests need (scratch datasets) live under the build tree.
+set(VICX_TEST_TMP "${CMAKE_BINARY_DIR}/test-tmp")
+
+add_subdirectory(core)
+add_subdirectory(sim)
+add_subdirectory(client)
+add_subdirectory(tests)

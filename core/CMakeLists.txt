@@ -1,0 +1,19 @@
+# core: pure C++ building blocks shared by the server, the client and the trainer.
+# No gRPC, no MuJoCo here.
+add_library(vicx_core
+  dataset.cc
+  file_util.cc
+  flags.cc
+  image.cc
+  npy.cc
+  rng.cc
+  sha256.cc
+)
+target_include_directories(vicx_core PUBLIC ${PROJECT_SOURCE_DIR})
+target_link_libraries(vicx_core
+  PUBLIC absl::status absl::statusor absl::strings absl::str_format spdlog::spdlog
+  PRIVATE nlohmann_json::nlohmann_json opencv_core opencv_imgproc opencv_imgcodecs)
+
+if(VICX_BUILD_TESTS)
+  add_subdirectory(test)
+endif()

@@ -1,0 +1,41 @@
+// Plain RGB8 / mask images and their PNG encoding.
+//
+// Images cross every module boundary (renderer -> dataset -> encoder -> server), so they are a
+// plain struct: row-major, top row first, tightly packed RGB. PNG is the lossless file format of
+// datasets; decoding validates sizes so malformed input gives an error, never a crash.
+#pragma once
+
+#include <cstdint>
+#include <string>
+#include "absl/strings/string_view.h"
+#include <vector>
+
+#include "absl/status/statusor.h"
+
+namespace vicx {
+
+struct Image {
+  int width = 0;
+  int height = 0;
+  int channels = 3;             // 3: RGB8, 1: 8-bit gray / mask (0 or 255)
+  std::vector<uint8_t> pixels;  // width * height * channels bytes, top row first
+
+  Image() = default;
+  Image(int w, int h, int c) : width(w), height(h), channels(c), pixels(size_t(w) * h * c, 0) {}
+  bool empty() const { return pixels.empty(); }
+  uint8_t* row(int y) { return pixels.data() + size_t(y) * width * channels; }
+  const uint8_t* row(int y) const { return pixels.data() + size_t(y) * width * channels; }
+};
+
+// Largest side we accept when decoding outside input (bounds memory per frame).
+inline constexpr int kMaxImageSide = 8192;
+
+absl::StatusOr<std::string> EncodePng(const Image& img, int compression = 3);
+absl::StatusOr<Image> DecodePng(absl::string_view bytes);  // also accepts JPEG
+absl::StatusOr<Image> ReadPng(const std::string& path);
+absl::Status WritePngAtomic(const std::string& path, const Image& img, int compression = 3);
+
+// Places images side by side (same height) into one RGB image.
+absl::StatusOr<Image> HConcat(const std::vector<const Image*>& images);
+
+}  // namespace vicx

@@ -1,0 +1,36 @@
+// Robot embodiments and scene appearance.
+//
+// The paper's cross-embodiment experiment changes how the robot and the scene *look* while the
+// kinematics and dynamics stay identical: `canonical` is a red Sawyer-style arm on a wooden
+// table; `industrial` is a boxier orange arm with other table and floor textures and lighting.
+// Only visual geoms differ between the two; every body carries explicit inertia and the
+// colliding geoms are shared, so the same seed and actions give the same states on both.
+#pragma once
+
+#include <string>
+#include <vector>
+
+#include "absl/status/statusor.h"
+
+namespace vicx::sim {
+
+enum class Embodiment { kCanonical, kIndustrial };
+
+struct SceneStyle {
+  Embodiment embodiment = Embodiment::kCanonical;
+  // RGBA strings, MJCF-ready ("r g b a").
+  std::string arm_rgba, joint_rgba, gripper_rgba, pedestal_rgba;
+  bool boxy_links = false;   // industrial: box links, wider housings
+  double link_scale = 1.0;   // visual radius multiplier
+  std::string table_texture;  // MJCF <texture .../> for the table top
+  std::string floor_texture;  // MJCF <texture .../> for the floor
+  std::string lights;         // MJCF <light .../> elements
+  std::string headlight;      // MJCF <headlight .../> attributes
+};
+
+const char* EmbodimentName(Embodiment e);
+absl::StatusOr<Embodiment> ParseEmbodiment(const std::string& name);
+std::vector<std::string> EmbodimentNames();
+SceneStyle StyleFor(Embodiment e);
+
+}  // namespace vicx::sim

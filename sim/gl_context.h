@@ -1,0 +1,27 @@
+// Headless OpenGL contexts for offscreen rendering: OSMesa (default) or EGL.
+//
+// MuJoCo renders into its own offscreen framebuffer once a context is current; this module only
+// creates and owns that context. OSMesa works everywhere Mesa is installed; EGL can use a GPU
+// driver where one exists (on these machines it is Mesa's software rasteriser too).
+#pragma once
+
+#include <memory>
+#include <string>
+
+#include "absl/status/statusor.h"
+
+namespace vicx::sim {
+
+enum class GlBackend { kOsmesa, kEgl };
+
+absl::StatusOr<GlBackend> ParseGlBackend(const std::string& name);
+const char* GlBackendName(GlBackend b);
+
+class GlContext {
+ public:
+  virtual ~GlContext() = default;
+  virtual absl::Status MakeCurrent() = 0;
+  static absl::StatusOr<std::unique_ptr<GlContext>> Create(GlBackend backend, int width, int height);
+};
+
+}  // namespace vicx::sim

@@ -1,0 +1,106 @@
+#include "sim/renderer.h"
+
+#include <cstring>
+
+#include "absl/strings/str_cat.h"
+#include "core/status_macros.h"
+
+namespace vicx::sim {
+
+absl::StatusOr<std::unique_ptr<Renderer>> Renderer::Create(const mjModel* m,
+                                                           const RenderOptions& o) {
+  if (o.width <= 0 || o.height <= 0 || o.width > 4096 || o.height > 4096) {
+    return absl::InvalidArgumentError(
+        absl::StrCat("render size ", o.width, "x", o.height, " is outside 1..4096"));
+  }
+  if (o.width > m->vis.global.offwidth || o.height > m->vis.global.offheight) {
+    return absl::InvalidArgumentError(absl::StrCat(
+        "render size ", o.width, "x", o.height, " exceeds the model's offscreen buffer ",
+        m->vis.global.offwidth, "x", m->vis.global.offheight));
+  }
+  std::unique_ptr<Renderer> r(new Renderer());
+  r->options_ = o;
+  const int cam = mj_name2id(m, mjOBJ_CAMERA, o.camera.c_str());
+  if (cam < 0) return absl::InvalidArgumentError(absl::StrCat("model has no camera named '", o.camera, "'"));
+  const int arm_base = mj_name2id(m, mjOBJ_BODY, "right_arm_base_link");
+  if (arm_base < 0) return absl::InvalidArgumentError("model has no body 'right_arm_base_link'");
+  const int robot_root = m->body_rootid[arm_base];
+  r->is_robot_geom_.resize(m->ngeom);
+  for (int g = 0; g < m->ngeom; ++g) {
+    r->is_robot_geom_[g] = m->body_rootid[m->geom_bodyid[g]] == robot_root;
+  }
+  VICX_ASSIGN_OR_RETURN(r->gl_, GlContext::Create(o.backend, o.width, o.height));
+  mjv_defaultCamera(&r->cam_);
+  r->cam_.type = mjCAMERA_FIXED;
+  r->cam_.fixedcamid = cam;
+  mjv_defaultOption(&r->opt_);
+  for (int i = 0; i < mjNGROUP; ++i) r->opt_.sitegroup[i] = 0;  // goal markers stay invisible
+  mjv_defaultScene(&r->scn_);
+  mjv_makeScene(m, &r->scn_, 2000);
+  r->scene_made_ = true;
+  mjr_defaultContext(&r->con_);
+  mjr_makeContext(m, &r->con_, mjFONTSCALE_100);
+  r->context_made_ = true;
+  mjr_setBuffer(mjFB_OFFSCREEN, &r->con_);
+  if (r->con_.currentBuffer != mjFB_OFFSCREEN) {
+    return absl::UnavailableError("offscreen framebuffer is not available");
+  }
+  r->raw_.resize(size_t(o.width) * o.height * 3);
+  r->seg_.resize(size_t(o.width) * o.height * 3);
+  return r;
+}
+
+Renderer::~Renderer() {
+  if (gl_) (void)gl_->MakeCurrent();
+  if (context_made_) mjr_freeContext(&con_);
+  if (scene_made_) mjv_freeScene(&scn_);
+}
+
+int Renderer::robot_geom_count() const {
+  int n = 0;
+  for (uint8_t b : is_robot_geom_) n += b;
+  return n;
+}
+
+absl::Status Renderer::Pass(bool segment, uint8_t* dst) {
+  scn_.flags[mjRND_SEGMENT] = segment;
+  scn_.flags[mjRND_IDCOLOR] = segment;
+  const mjrRect vp = {0, 0, options_.width, options_.height};
+  mjr_render(vp, &scn_, &con_);
+  mjr_readPixels(dst, nullptr, vp, &con_);
+  return absl::OkStatus();
+}
+
+absl::Status Renderer::RenderRgb(const mjModel* m, mjData* d, Image* out) {
+  VICX_RETURN_IF_ERROR(gl_->MakeCurrent());
+  mjv_updateScene(m, d, &opt_, nullptr, &cam_, mjCAT_ALL, &scn_);
+  *out = Image(options_.width, options_.height, 3);
+  return Pass(false, out->pixels.data());
+}
+
+absl::Status Renderer::Render(const mjModel* m, mjData* d, Frame* out) {
+  VICX_RETURN_IF_ERROR(gl_->MakeCurrent());
+  mjv_updateScene(m, d, &opt_, nullptr, &cam_, mjCAT_ALL, &scn_);
+  const int w = options_.width, h = options_.height;
+  out->rgb = Image(w, h, 3);
+  VICX_RETURN_IF_ERROR(Pass(false, out->rgb.pixels.data()));
+  VICX_RETURN_IF_ERROR(Pass(true, seg_.data()));
+  scn_.flags[mjRND_SEGMENT] = scn_.flags[mjRND_IDCOLOR] = 0;
+  out->arm_only = Image(w, h, 3);
+  out->mask = Image(w, h, 1);
+  const size_t n = size_t(w) * h;
+  for (size_t i = 0; i < n; ++i) {
+    const uint8_t* s = &seg_[3 * i];
+    const int id = s[0] | (s[1] << 8) | (s[2] << 16);  // segid + 1; 0 is background
+    if (id == 0 || id > scn_.ngeom) continue;
+    const mjvGeom& g = scn_.geoms[id - 1];
+    if (g.objtype != mjOBJ_GEOM || g.objid < 0 || g.objid >= m->ngeom || !is_robot_geom_[g.objid]) {
+      continue;
+    }
+    out->mask.pixels[i] = 255;
+    std::memcpy(&out->arm_only.pixels[3 * i], &out->rgb.pixels[3 * i], 3);
+  }
+  return absl::OkStatus();
+}
+
+}  // namespace vicx::sim

@@ -1,0 +1,73 @@
+// Offscreen rendering of the scene: RGB frame, arm-only frame and robot mask.
+//
+// The arm-only frame is what V2T-ICON sees (the paper's SAM3 step): robot pixels copied from
+// the RGB render, everything else black. The mask comes from MuJoCo's segmentation render
+// (geom ids encoded as colours), so it is exact, including occlusion by objects in front of the
+// arm. Robot geoms are all geoms under the root body that holds `right_arm_base_link`.
+//
+// Image convention: MuJoCo's buffer rows are bottom-up; we write them top-down unchanged. With
+// the Meta-World cameras (whose up axis points down) this gives Meta-World's familiar frames:
+// upright, mirrored left-right.
+#pragma once
+
+#include <memory>
+#include <string>
+#include <vector>
+
+#include <mujoco/mujoco.h>
+
+#include "absl/status/statusor.h"
+#include "core/image.h"
+#include "sim/gl_context.h"
+
+namespace vicx::sim {
+
+// 224 x 224 by default: the input size of ViT-style encoders (DINOv2's 16 x 16 patch grid),
+// about 5 mm per pixel across the workspace from corner4, and small enough that two renders
+// plus PNG encoding stay near 30 ms a frame on one core.
+inline constexpr int kDefaultRenderSize = 224;
+
+struct RenderOptions {
+  int width = kDefaultRenderSize;
+  int height = kDefaultRenderSize;
+  std::string camera = "corner4";
+  GlBackend backend = GlBackend::kOsmesa;
+};
+
+struct Frame {
+  Image rgb;       // full scene (empty when not requested and not needed)
+  Image arm_only;  // robot pixels, black elsewhere
+  Image mask;      // 1 channel: 255 robot, 0 elsewhere
+};
+
+class Renderer {
+ public:
+  // `m` must outlive the renderer; its offscreen buffer must be at least width x height.
+  static absl::StatusOr<std::unique_ptr<Renderer>> Create(const mjModel* m, const RenderOptions& o);
+  ~Renderer();
+  Renderer(const Renderer&) = delete;
+  Renderer& operator=(const Renderer&) = delete;
+
+  absl::Status Render(const mjModel* m, mjData* d, Frame* out);
+  // Only the RGB pass (cheaper, for videos of the full scene).
+  absl::Status RenderRgb(const mjModel* m, mjData* d, Image* out);
+
+  const RenderOptions& options() const { return options_; }
+  int robot_geom_count() const;
+
+ private:
+  Renderer() = default;
+  absl::Status Pass(bool segment, uint8_t* dst);
+
+  RenderOptions options_;
+  std::unique_ptr<GlContext> gl_;
+  mjvScene scn_;
+  mjvCamera cam_;
+  mjvOption opt_;
+  mjrContext con_;
+  bool scene_made_ = false, context_made_ = false;
+  std::vector<uint8_t> is_robot_geom_;  // per model geom
+  std::vector<uint8_t> raw_, seg_;
+};
+
+}  // namespace vicx::sim

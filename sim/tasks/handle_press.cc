@@ -1,0 +1,26 @@
+// PLACEHOLDER: handle-press is being implemented; replace this whole file.
+#include "sim/tasks/task_util.h"
+
+namespace vicx::sim {
+namespace {
+
+class HandlePress : public Task {
+ public:
+  const TaskInfo& info() const override { return info_; }
+  SceneParts Parts(const SceneStyle&) const override { return {}; }
+  absl::Status Bind(const mjModel*) override { return absl::UnimplementedError("handle-press: not implemented"); }
+  void Reset(mjModel*, mjData*, Rng&) override {}
+  bool Success(const SimView&) const override { return false; }
+  Action Expert(const SimView&) const override { return {0, 0, 0, 0}; }
+  std::vector<double> params() const override { return {}; }
+  absl::Status set_params(const std::vector<double>&) override { return absl::OkStatus(); }
+
+ private:
+  TaskInfo info_{"handle-press", "", {0, 0.6, 0.2}};
+};
+
+}  // namespace
+
+std::unique_ptr<Task> MakeHandlePress() { return std::make_unique<HandlePress>(); }
+
+}  // namespace vicx::sim
