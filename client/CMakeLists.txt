@@ -1,3 +1,19 @@
-# client: the `vicx` command-line tool (collect, demo, ...) over sim + core.
-add_executable(vicx_dev dev_main.cc)
-target_link_libraries(vicx_dev PRIVATE vicx_sim vicx_core)
+# client: command-line tools over sim + core (later also the gRPC client, planners, evaluation).
+add_library(vicx_client
+  collect.cc
+  demo.cc
+  expert_rollout.cc
+  progress.cc
+)
+target_link_libraries(vicx_client
+  PUBLIC vicx_sim vicx_core
+  PRIVATE nlohmann_json::nlohmann_json)
+
+add_executable(vicx vicx_main.cc)
+target_link_libraries(vicx PRIVATE vicx_client spdlog::spdlog)
+# User-facing programs go to build/bin.
+set_target_properties(vicx PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/bin)
+
+if(VICX_BUILD_TESTS)
+  add_subdirectory(test)
+endif()

@@ -8,11 +8,12 @@ add_library(vicx_core
   npy.cc
   rng.cc
   sha256.cc
+  video.cc
 )
 target_include_directories(vicx_core PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(vicx_core
   PUBLIC absl::status absl::statusor absl::strings absl::str_format spdlog::spdlog
-  PRIVATE nlohmann_json::nlohmann_json opencv_core opencv_imgproc opencv_imgcodecs)
+  PRIVATE nlohmann_json::nlohmann_json opencv_core opencv_imgproc opencv_imgcodecs opencv_videoio)
 
 if(VICX_BUILD_TESTS)
   add_subdirectory(test)

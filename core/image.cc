@@ -92,25 +92,4 @@ absl::Status WritePngAtomic(const std::string& path, const Image& img, int compr
   return WriteFileAtomic(path, bytes);
 }
 
-absl::StatusOr<Image> HConcat(const std::vector<const Image*>& images) {
-  if (images.empty()) return absl::InvalidArgumentError("HConcat: no images");
-  const int h = images[0]->height;
-  int w = 0;
-  for (const Image* im : images) {
-    if (im->height != h || im->channels != 3) {
-      return absl::InvalidArgumentError("HConcat: images must be RGB with equal heights");
-    }
-    w += im->width;
-  }
-  Image out(w, h, 3);
-  for (int y = 0; y < h; ++y) {
-    uint8_t* dst = out.row(y);
-    for (const Image* im : images) {
-      std::memcpy(dst, im->row(y), size_t(im->width) * 3);
-      dst += size_t(im->width) * 3;
-    }
-  }
-  return out;
-}
-
 }  // namespace vicx

@@ -35,7 +35,4 @@ absl::StatusOr<Image> DecodePng(absl::string_view bytes);  // also accepts JPEG
 absl::StatusOr<Image> ReadPng(const std::string& path);
 absl::Status WritePngAtomic(const std::string& path, const Image& img, int compression = 3);
 
-// Places images side by side (same height) into one RGB image.
-absl::StatusOr<Image> HConcat(const std::vector<const Image*>& images);
-
 }  // namespace vicx

@@ -6,6 +6,7 @@
 
 #include "core/flags.h"
 #include "core/image.h"
+#include "core/video.h"
 #include "sim/env.h"
 #include "sim/renderer.h"
 
@@ -65,20 +66,9 @@ int main(int argc, char** argv) {
     ok += r.success;
     if (r.success) steps += r.step;
     if (!frames.empty()) {
-      // Pairs (rgb, arm) side by side, rows of up to 6 pairs stacked vertically.
-      std::vector<Image> rows;
-      for (size_t i = 0; i < frames.size(); i += 12) {
-        std::vector<const Image*> row;
-        for (size_t j = i; j < std::min(frames.size(), i + 12); ++j) row.push_back(&frames[j]);
-        while (row.size() < 12) row.push_back(&frames[0]);
-        rows.push_back(*HConcat(row));
-      }
-      Image all(rows[0].width, rows[0].height * int(rows.size()), 3);
-      for (size_t i = 0; i < rows.size(); ++i) {
-        std::copy(rows[i].pixels.begin(), rows[i].pixels.end(),
-                  all.pixels.begin() + i * rows[0].pixels.size());
-      }
-      (void)WritePngAtomic(strip, all);
+      std::vector<const Image*> ptrs;
+      for (const Image& f : frames) ptrs.push_back(&f);
+      (void)WritePngAtomic(strip, TileImages(ptrs, 12));
     }
   }
   std::printf("%s %s: %d/%lld success, mean steps to success %.1f\n", task.c_str(), emb.c_str(),

@@ -1,0 +1,318 @@
+#include "client/collect.h"
+
+#include <poll.h>
+#include <signal.h>
+#include <sys/prctl.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <chrono>
+#include <cstdio>
+#include <map>
+#include <memory>
+#include <set>
+
+#include <nlohmann/json.hpp>
+
+#include "absl/strings/numbers.h"
+#include "absl/strings/str_cat.h"
+#include "absl/strings/str_join.h"
+#include "absl/strings/str_split.h"
+#include "client/expert_rollout.h"
+#include "client/progress.h"
+#include "core/dataset.h"
+#include "core/file_util.h"
+#include "core/status_macros.h"
+#include "sim/env.h"
+#include "sim/renderer.h"
+#include "sim/task_registry.h"
+
+namespace vicx {
+namespace {
+
+using nlohmann::json;
+
+struct Job {
+  std::string task;
+  uint64_t seed;
+  std::string id;
+};
+
+json PlanJson(const CollectOptions& o) {
+  json tasks = json::array();
+  for (const auto& [t, n] : o.tasks) tasks.push_back({t, n});
+  return {{"tasks", tasks},       {"embodiment", o.embodiment}, {"seed_start", o.seed_start},
+          {"width", o.width},     {"height", o.height},         {"camera", o.camera},
+          {"rgb", o.rgb},         {"scene_dir", o.scene_dir}};
+}
+
+absl::Status ValidateOptions(const CollectOptions& o) {
+  if (o.out_dir.empty()) return absl::InvalidArgumentError("--out: an output directory is required");
+  if (o.tasks.empty()) return absl::InvalidArgumentError("--tasks: at least one task is required");
+  const auto known = sim::AllTaskNames();
+  std::set<std::string> seen;
+  for (const auto& [t, n] : o.tasks) {
+    if (std::find(known.begin(), known.end(), t) == known.end()) {
+      return absl::InvalidArgumentError(absl::StrCat("--tasks: unknown task '", t, "' (known: ",
+                                                     absl::StrJoin(known, ", "), ")"));
+    }
+    if (!seen.insert(t).second) return absl::InvalidArgumentError(absl::StrCat("--tasks: '", t, "' given twice"));
+    if (n < 0 || n > 1000000) {
+      return absl::InvalidArgumentError(absl::StrCat("--tasks: count for '", t, "' must be within 0..1000000"));
+    }
+  }
+  if (auto e = sim::ParseEmbodiment(o.embodiment); !e.ok()) {
+    return absl::InvalidArgumentError(absl::StrCat("--embodiment: ", e.status().message()));
+  }
+  if (o.width < 16 || o.height < 16 || o.width > 2048 || o.height > 2048) {
+    return absl::InvalidArgumentError("--width/--height: must be within 16..2048");
+  }
+  if (o.workers < 1 || o.workers > 64) return absl::InvalidArgumentError("--workers: must be within 1..64");
+  if (auto g = sim::ParseGlBackend(o.gl); !g.ok()) {
+    return absl::InvalidArgumentError(absl::StrCat("--gl: ", g.status().message()));
+  }
+  return absl::OkStatus();
+}
+
+// Creates or checks OUT/collect.json so that a resumed run continues the same plan.
+absl::Status CheckPlan(const std::string& out_dir, const json& plan) {
+  const std::string path = JoinPath(out_dir, "collect.json");
+  if (!PathExists(path)) return WriteFileAtomic(path, plan.dump(1));
+  VICX_ASSIGN_OR_RETURN(std::string text, ReadFile(path));
+  json old = json::parse(text, nullptr, false);
+  if (old.is_discarded() || !old.is_object()) {
+    return absl::DataLossError(absl::StrCat("'", path, "' is not valid JSON; remove it to start over"));
+  }
+  std::vector<std::string> diff;
+  for (const auto& [k, v] : plan.items()) {
+    if (!old.contains(k) || old[k] != v) diff.push_back(k);
+  }
+  if (!diff.empty()) {
+    return absl::FailedPreconditionError(absl::StrCat(
+        "'", out_dir, "' holds a collection with a different plan (", absl::StrJoin(diff, ", "),
+        " differ); use the same flags to resume, or another --out"));
+  }
+  return absl::OkStatus();
+}
+
+// Per-process simulation state: one env and renderer per task, created on first use.
+class Worker {
+ public:
+  explicit Worker(const CollectOptions& o) : o_(o) {}
+
+  absl::StatusOr<RolloutResult> Run(const Job& job) {
+    auto it = sims_.find(job.task);
+    if (it == sims_.end()) {
+      sim::EnvOptions eo;
+      eo.task = job.task;
+      eo.embodiment = *sim::ParseEmbodiment(o_.embodiment);
+      eo.scene_dir = o_.scene_dir;
+      eo.offwidth = std::max(o_.width, 640);
+      eo.offheight = std::max(o_.height, 480);
+      VICX_ASSIGN_OR_RETURN(auto env, sim::Env::Create(eo));
+      sim::RenderOptions ro;
+      ro.width = o_.width;
+      ro.height = o_.height;
+      ro.camera = o_.camera;
+      ro.backend = *sim::ParseGlBackend(o_.gl);
+      VICX_ASSIGN_OR_RETURN(auto renderer, sim::Renderer::Create(env->model(), ro));
+      it = sims_.emplace(job.task, Sim{std::move(env), std::move(renderer)}).first;
+    }
+    EpisodeMeta meta;
+    meta.id = job.id;
+    meta.task = job.task;
+    meta.embodiment = o_.embodiment;
+    meta.seed = job.seed;
+    meta.camera = o_.camera;
+    meta.width = o_.width;
+    meta.height = o_.height;
+    meta.has_rgb = o_.rgb;
+    VICX_ASSIGN_OR_RETURN(EpisodeWriter writer, EpisodeWriter::Begin(o_.out_dir, meta));
+    VICX_ASSIGN_OR_RETURN(
+        RolloutResult r,
+        RunExpertRollout(*it->second.env, *it->second.renderer, job.seed,
+                         [&](const sim::Frame& f, const RobotState& s) {
+                           return writer.AddFrame(f.arm_only, o_.rgb ? &f.rgb : nullptr, s);
+                         }));
+    VICX_RETURN_IF_ERROR(writer.Commit(r.success, r.success_step));
+    return r;
+  }
+
+ private:
+  struct Sim {
+    std::unique_ptr<sim::Env> env;
+    std::unique_ptr<sim::Renderer> renderer;
+  };
+  const CollectOptions& o_;
+  std::map<std::string, Sim> sims_;
+};
+
+void WriteLine(int fd, const std::string& line) {
+  size_t off = 0;
+  while (off < line.size()) {
+    const ssize_t n = ::write(fd, line.data() + off, line.size() - off);
+    if (n <= 0) {
+      if (n < 0 && errno == EINTR) continue;
+      return;
+    }
+    off += size_t(n);
+  }
+}
+
+// Runs jobs in forked worker processes, reporting each committed episode over a pipe.
+absl::Status RunForked(const CollectOptions& o, const std::vector<Job>& jobs, Progress* progress,
+                       CollectSummary* sum) {
+  struct Child {
+    pid_t pid;
+    int fd;
+    std::string buf;
+  };
+  std::vector<Child> children;
+  const int n = std::min<int>(o.workers, int(jobs.size()));
+  const pid_t parent = ::getpid();
+  for (int w = 0; w < n; ++w) {
+    int fds[2];
+    if (::pipe(fds) != 0) return absl::InternalError("pipe() failed");
+    std::fflush(nullptr);
+    const pid_t pid = ::fork();
+    if (pid < 0) return absl::InternalError("fork() failed");
+    if (pid == 0) {
+      ::close(fds[0]);
+      ::prctl(PR_SET_PDEATHSIG, SIGTERM);  // never outlive the parent
+      if (::getppid() != parent) ::_exit(1);
+      Worker worker(o);
+      for (size_t j = w; j < jobs.size(); j += n) {
+        auto r = worker.Run(jobs[j]);
+        if (!r.ok()) {
+          WriteLine(fds[1], absl::StrCat("E ", jobs[j].id, ": ", r.status().ToString(), "\n"));
+          ::_exit(1);
+        }
+        WriteLine(fds[1], absl::StrCat("D ", r->frames, " ", r->success ? 1 : 0, "\n"));
+      }
+      ::_exit(0);
+    }
+    ::close(fds[1]);
+    children.push_back({pid, fds[0], ""});
+  }
+  absl::Status error;
+  size_t open = children.size();
+  while (open > 0) {
+    std::vector<pollfd> pfds;
+    std::vector<Child*> who;
+    for (Child& c : children) {
+      if (c.fd >= 0) {
+        pfds.push_back({c.fd, POLLIN, 0});
+        who.push_back(&c);
+      }
+    }
+    if (::poll(pfds.data(), pfds.size(), -1) < 0) {
+      if (errno == EINTR) continue;
+      break;
+    }
+    for (size_t i = 0; i < pfds.size(); ++i) {
+      if (!(pfds[i].revents & (POLLIN | POLLHUP | POLLERR))) continue;
+      Child& c = *who[i];
+      char buf[4096];
+      const ssize_t got = ::read(c.fd, buf, sizeof(buf));
+      if (got <= 0) {
+        ::close(c.fd);
+        c.fd = -1;
+        --open;
+        continue;
+      }
+      c.buf.append(buf, size_t(got));
+      size_t nl;
+      while ((nl = c.buf.find('\n')) != std::string::npos) {
+        const std::string line = c.buf.substr(0, nl);
+        c.buf.erase(0, nl + 1);
+        if (line.rfind("D ", 0) == 0) {
+          std::vector<std::string> parts = absl::StrSplit(line, ' ');
+          int64_t frames = 0, ok = 0;
+          if (parts.size() == 3 && absl::SimpleAtoi(parts[1], &frames) && absl::SimpleAtoi(parts[2], &ok)) {
+            ++sum->collected;
+            sum->frames_collected += frames;
+            if (progress) progress->Advance(1, frames);
+          }
+        } else if (line.rfind("E ", 0) == 0 && error.ok()) {
+          error = absl::InternalError(absl::StrCat("collect worker failed on ", line.substr(2)));
+          for (Child& other : children) ::kill(other.pid, SIGTERM);
+        }
+      }
+    }
+  }
+  for (Child& c : children) {
+    int status = 0;
+    ::waitpid(c.pid, &status, 0);
+    if (error.ok() && !(WIFEXITED(status) && WEXITSTATUS(status) == 0)) {
+      error = absl::InternalError(absl::StrCat("collect worker ", c.pid, " exited abnormally"));
+    }
+  }
+  return error;
+}
+
+}  // namespace
+
+absl::StatusOr<std::vector<std::pair<std::string, int64_t>>> ParseTaskCounts(
+    const std::string& spec, int64_t default_count) {
+  std::vector<std::pair<std::string, int64_t>> out;
+  for (absl::string_view item : absl::StrSplit(spec, ',', absl::SkipWhitespace())) {
+    std::vector<std::string> kv = absl::StrSplit(item, ':');
+    int64_t n = default_count;
+    if (kv.size() > 2 || kv[0].empty() || (kv.size() == 2 && !absl::SimpleAtoi(kv[1], &n))) {
+      return absl::InvalidArgumentError(
+          absl::StrCat("--tasks: '", item, "' is not TASK or TASK:COUNT"));
+    }
+    out.emplace_back(kv[0], n);
+  }
+  if (out.empty()) return absl::InvalidArgumentError("--tasks: no tasks given");
+  return out;
+}
+
+absl::StatusOr<CollectSummary> RunCollect(const CollectOptions& o) {
+  VICX_RETURN_IF_ERROR(ValidateOptions(o));
+  const auto t0 = std::chrono::steady_clock::now();
+  VICX_RETURN_IF_ERROR(MakeDirs(JoinPath(o.out_dir, "episodes")));
+  const json plan = PlanJson(o);
+  VICX_RETURN_IF_ERROR(CheckPlan(o.out_dir, plan));
+
+  VICX_ASSIGN_OR_RETURN(std::vector<std::string> present, ListDir(JoinPath(o.out_dir, "episodes")));
+  const std::set<std::string> done(present.begin(), present.end());
+  CollectSummary sum;
+  std::vector<Job> pending;
+  for (const auto& [task, count] : o.tasks) {
+    for (int64_t i = 0; i < count; ++i) {
+      Job j{task, o.seed_start + uint64_t(i), EpisodeId(task, o.embodiment, o.seed_start + i)};
+      ++sum.planned;
+      if (done.count(j.id)) {
+        ++sum.already_done;
+      } else if (o.max_new_episodes < 0 || int64_t(pending.size()) < o.max_new_episodes) {
+        pending.push_back(std::move(j));
+      }
+    }
+  }
+  std::unique_ptr<Progress> progress;
+  if (o.progress) progress = std::make_unique<Progress>("collect", sum.planned, sum.already_done);
+  if (o.workers == 1) {
+    Worker worker(o);
+    for (const Job& j : pending) {
+      auto r = worker.Run(j);
+      if (!r.ok()) return absl::Status(r.status().code(), absl::StrCat("episode ", j.id, ": ", r.status().message()));
+      ++sum.collected;
+      sum.frames_collected += r->frames;
+      if (progress) progress->Advance(1, r->frames);
+    }
+  } else if (!pending.empty()) {
+    VICX_RETURN_IF_ERROR(RunForked(o, pending, progress.get(), &sum));
+  }
+  if (progress) progress->Finish();
+  sum.complete = sum.already_done + sum.collected == sum.planned;
+  if (sum.complete) {
+    VICX_ASSIGN_OR_RETURN(DatasetManifest man, WriteManifest(o.out_dir, plan.dump()));
+    sum.total_frames = man.total_frames;
+    for (const auto& e : man.episodes) sum.failures += !e.success;
+  }
+  sum.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  return sum;
+}
+
+}  // namespace vicx

@@ -1,0 +1,62 @@
+#include "client/demo.h"
+
+#include "absl/strings/str_cat.h"
+#include "client/expert_rollout.h"
+#include "core/file_util.h"
+#include "core/status_macros.h"
+#include "core/video.h"
+#include "sim/env.h"
+#include "sim/renderer.h"
+#include "sim/task_registry.h"
+
+namespace vicx {
+
+absl::StatusOr<std::vector<DemoRow>> RunDemo(const DemoOptions& o) {
+  VICX_ASSIGN_OR_RETURN(sim::GlBackend gl, sim::ParseGlBackend(o.gl));
+  VICX_RETURN_IF_ERROR(MakeDirs(o.out_dir));
+  const std::vector<std::string> tasks = o.tasks.empty() ? sim::AllTaskNames() : o.tasks;
+  std::vector<DemoRow> rows;
+  for (const std::string& emb_name : o.embodiments) {
+    VICX_ASSIGN_OR_RETURN(sim::Embodiment emb, sim::ParseEmbodiment(emb_name));
+    for (const std::string& task : tasks) {
+      sim::EnvOptions eo;
+      eo.task = task;
+      eo.embodiment = emb;
+      eo.scene_dir = o.scene_dir;
+      eo.offwidth = std::max(o.width, 640);
+      eo.offheight = std::max(o.height, 480);
+      VICX_ASSIGN_OR_RETURN(auto env, sim::Env::Create(eo));
+      sim::RenderOptions ro;
+      ro.width = o.width;
+      ro.height = o.height;
+      ro.camera = o.camera;
+      ro.backend = gl;
+      VICX_ASSIGN_OR_RETURN(auto renderer, sim::Renderer::Create(env->model(), ro));
+      std::vector<Image> video, strip;
+      VICX_ASSIGN_OR_RETURN(
+          RolloutResult r,
+          RunExpertRollout(*env, *renderer, o.seed, [&](const sim::Frame& f, const RobotState&) {
+            video.push_back(TileImages({&f.rgb, &f.arm_only}, 2));
+            if ((video.size() - 1) % 10 == 0) strip.push_back(video.back());
+            return absl::OkStatus();
+          }));
+      DemoRow row;
+      row.task = task;
+      row.embodiment = emb_name;
+      row.success = r.success;
+      row.steps = r.frames - 1;
+      const std::string base = JoinPath(o.out_dir, absl::StrCat(task, "-", emb_name));
+      row.video = base + ".mp4";
+      // Play at 20 fps: a quarter of the 80 Hz control rate, slow enough to follow contacts.
+      VICX_RETURN_IF_ERROR(WriteMp4Atomic(row.video, video, 20.0));
+      std::vector<const Image*> ptrs;
+      for (const Image& im : strip) ptrs.push_back(&im);
+      row.strip = base + ".png";
+      VICX_RETURN_IF_ERROR(WritePngAtomic(row.strip, TileImages(ptrs, 5)));
+      rows.push_back(row);
+    }
+  }
+  return rows;
+}
+
+}  // namespace vicx

@@ -1,0 +1,28 @@
+// Rolls out a task's scripted expert and records rendered frames and robot states.
+//
+// One rollout is frame 0 = the state after reset, then one frame after every env step, until
+// the task succeeds or the 500-step cap; so an episode of S steps has S + 1 frames.
+#pragma once
+
+#include <functional>
+
+#include "absl/status/status.h"
+#include "core/dataset.h"
+#include "sim/env.h"
+#include "sim/renderer.h"
+
+namespace vicx {
+
+struct RolloutResult {
+  int frames = 0;
+  bool success = false;
+  int success_step = -1;
+};
+
+// Calls `on_frame(frame, state)` for every recorded frame; stops at the first error.
+using FrameSink = std::function<absl::Status(const sim::Frame&, const RobotState&)>;
+
+absl::StatusOr<RolloutResult> RunExpertRollout(sim::Env& env, sim::Renderer& renderer,
+                                               uint64_t seed, const FrameSink& on_frame);
+
+}  // namespace vicx

@@ -1,0 +1,26 @@
+// A one-line progress bar with rate and ETA for long jobs (collection, evaluation).
+#pragma once
+
+#include <chrono>
+#include <cstdint>
+#include <string>
+
+namespace vicx {
+
+class Progress {
+ public:
+  // `total` units of work (e.g. episodes); `done` already finished before this run (resume).
+  Progress(std::string label, int64_t total, int64_t done);
+  // Records finished units and `items` secondary items (e.g. frames) and redraws at most 5x/s.
+  void Advance(int64_t units, int64_t items);
+  void Finish();
+
+ private:
+  void Draw(bool force);
+  std::string label_;
+  int64_t total_, done_, done_at_start_, items_ = 0;
+  std::chrono::steady_clock::time_point start_, last_draw_;
+  bool tty_;
+};
+
+}  // namespace vicx

@@ -1,0 +1,173 @@
+// `vicx <verb> --flag value ...`: the VICX command-line tool.
+//
+// Verbs: collect (expert dataset), demo (one expert video per task), dataset verify.
+// Each verb owns its flags; `vicx VERB --help` lists them.
+#include <cstdio>
+#include <string>
+
+#include <spdlog/spdlog.h>
+
+#include "absl/strings/str_split.h"
+#include "client/collect.h"
+#include "client/demo.h"
+#include "core/dataset.h"
+#include "core/file_util.h"
+#include "core/flags.h"
+#include "sim/task_registry.h"
+
+namespace vicx {
+namespace {
+
+constexpr char kUsage[] = R"(usage: vicx <verb> [--flag value ...]
+
+verbs:
+  collect          roll out the scripted experts and write the expert dataset
+  demo             one expert episode per task, as MP4 videos of RGB beside arm-only frames
+  dataset verify   check a dataset's manifest and every file's size (and sha256 with --checksums)
+
+`vicx <verb> --help` lists the verb's flags.
+)";
+
+int Fail(const absl::Status& st) {
+  std::fprintf(stderr, "vicx: %s\n", std::string(st.message()).c_str());
+  return st.code() == absl::StatusCode::kInvalidArgument ? 2 : 1;
+}
+
+// Parses flags; returns -1 to continue, or the exit code.
+int ParseOrExit(FlagSet& flags, int argc, char** argv) {
+  if (absl::Status st = flags.Parse(argc, argv); !st.ok()) return Fail(st);
+  if (flags.help_requested()) {
+    std::fputs(flags.Usage().c_str(), stdout);
+    return 0;
+  }
+  return -1;
+}
+
+std::vector<std::string> SplitList(const std::string& s) {
+  return absl::StrSplit(s, ',', absl::SkipWhitespace());
+}
+
+int Collect(int argc, char** argv) {
+  CollectOptions o;
+  std::string tasks = "reach:950,drawer-open:200,basketball:200";
+  int64_t episodes = 20, seed = 0, width = o.width, height = o.height, workers = 1, max_new = -1;
+  bool quiet = false;
+  FlagSet f("vicx collect",
+            "Rolls out the scripted experts and writes a dataset (see docs/dataset-format.md).\n"
+            "Re-running the same command resumes an interrupted collection.");
+  f.String("out", &o.out_dir, "output dataset directory (required)");
+  f.String("tasks", &tasks, "comma-separated TASK or TASK:EPISODES (default: the paper's training split)");
+  f.Int("episodes", &episodes, "episodes for tasks given without :EPISODES");
+  f.String("embodiment", &o.embodiment, "canonical or industrial");
+  f.Int("seed-start", &seed, "seed of each task's first episode; episode i uses seed-start + i");
+  f.Int("width", &width, "frame width in pixels");
+  f.Int("height", &height, "frame height in pixels");
+  f.String("camera", &o.camera, "camera name");
+  f.Bool("rgb", &o.rgb, "also store the full RGB frames");
+  f.Int("workers", &workers, "parallel worker processes");
+  f.String("gl", &o.gl, "offscreen GL backend: osmesa or egl");
+  f.String("scene-dir", &o.scene_dir, "load Meta-World's own MJCF files from this directory");
+  f.Int("max-new-episodes", &max_new, "stop after this many new episodes (-1: no limit)");
+  f.Bool("quiet", &quiet, "no progress bar");
+  if (int rc = ParseOrExit(f, argc, argv); rc >= 0) return rc;
+  auto parsed = ParseTaskCounts(tasks, episodes);
+  if (!parsed.ok()) return Fail(parsed.status());
+  if (seed < 0) return Fail(absl::InvalidArgumentError("--seed-start: must be >= 0"));
+  o.tasks = *parsed;
+  o.seed_start = uint64_t(seed);
+  o.width = int(width);
+  o.height = int(height);
+  o.workers = int(workers);
+  o.max_new_episodes = max_new;
+  o.progress = !quiet;
+  auto sum = RunCollect(o);
+  if (!sum.ok()) return Fail(sum.status());
+  spdlog::info("collect: {} planned, {} already present, {} collected now ({} frames, {:.1f} frames/s)",
+               sum->planned, sum->already_done, sum->collected, sum->frames_collected,
+               sum->seconds > 0 ? sum->frames_collected / sum->seconds : 0.0);
+  if (sum->complete) {
+    spdlog::info("collect: dataset complete: {} frames, {} episodes without expert success; manifest {}",
+                 sum->total_frames, sum->failures, JoinPath(o.out_dir, "manifest.json"));
+  } else {
+    spdlog::info("collect: stopped early; run the same command again to continue");
+  }
+  return 0;
+}
+
+int Demo(int argc, char** argv) {
+  DemoOptions o;
+  std::string tasks = "all", embodiments = "canonical";
+  int64_t seed = 0, width = o.width, height = o.height;
+  FlagSet f("vicx demo", "Runs one scripted-expert episode per task and writes MP4 videos of the\n"
+                         "RGB frames beside the arm-only frames, plus PNG contact strips.");
+  f.String("out", &o.out_dir, "output directory");
+  f.String("tasks", &tasks, "comma-separated task names, or 'all'");
+  f.String("embodiment", &embodiments, "canonical, industrial, or both (comma-separated)");
+  f.Int("seed", &seed, "episode seed");
+  f.Int("width", &width, "frame width in pixels");
+  f.Int("height", &height, "frame height in pixels");
+  f.String("camera", &o.camera, "camera name");
+  f.String("gl", &o.gl, "offscreen GL backend: osmesa or egl");
+  f.String("scene-dir", &o.scene_dir, "load Meta-World's own MJCF files from this directory");
+  if (int rc = ParseOrExit(f, argc, argv); rc >= 0) return rc;
+  if (tasks != "all") o.tasks = SplitList(tasks);
+  o.embodiments = SplitList(embodiments);
+  if (seed < 0) return Fail(absl::InvalidArgumentError("--seed: must be >= 0"));
+  if (width < 16 || height < 16 || width > 2048 || height > 2048) {
+    return Fail(absl::InvalidArgumentError("--width/--height: must be within 16..2048"));
+  }
+  o.seed = uint64_t(seed);
+  o.width = int(width);
+  o.height = int(height);
+  auto rows = RunDemo(o);
+  if (!rows.ok()) return Fail(rows.status());
+  std::printf("%-24s %-11s %-8s %6s  %s\n", "task", "embodiment", "expert", "steps", "video");
+  for (const DemoRow& r : *rows) {
+    std::printf("%-24s %-11s %-8s %6d  %s\n", r.task.c_str(), r.embodiment.c_str(),
+                r.success ? "success" : "FAILED", r.steps, r.video.c_str());
+  }
+  return 0;
+}
+
+int DatasetVerify(int argc, char** argv) {
+  std::string dir;
+  bool checksums = false;
+  FlagSet f("vicx dataset verify", "Checks a dataset: manifest, episode metadata, file sizes,\n"
+                                   "and with --checksums the sha256 of every file.");
+  f.String("dataset", &dir, "dataset directory (required)");
+  f.Bool("checksums", &checksums, "verify every file's sha256 (reads all data)");
+  if (int rc = ParseOrExit(f, argc, argv); rc >= 0) return rc;
+  if (dir.empty()) return Fail(absl::InvalidArgumentError("--dataset: a dataset directory is required"));
+  auto man = ReadManifest(dir);
+  if (!man.ok()) return Fail(man.status());
+  for (const EpisodeMeta& e : man->episodes) {
+    auto ep = ReadEpisode(JoinPath(JoinPath(dir, "episodes"), e.id),
+                          checksums ? Verify::kChecksums : Verify::kSizes);
+    if (!ep.ok()) return Fail(ep.status());
+  }
+  std::printf("dataset %s: OK, %zu episodes, %lld frames, %dx%d from %s\n", dir.c_str(),
+              man->episodes.size(), (long long)man->total_frames, man->width, man->height,
+              man->camera.c_str());
+  for (const auto& [task, frames] : man->frames_per_task) {
+    std::printf("  %-24s %8lld frames\n", task.c_str(), (long long)frames);
+  }
+  return 0;
+}
+
+}  // namespace
+}  // namespace vicx
+
+int main(int argc, char** argv) {
+  if (argc < 2 || std::string(argv[1]) == "--help" || std::string(argv[1]) == "help") {
+    std::fputs(vicx::kUsage, argc < 2 ? stderr : stdout);
+    return argc < 2 ? 2 : 0;
+  }
+  const std::string verb = argv[1];
+  if (verb == "collect") return vicx::Collect(argc - 2, argv + 2);
+  if (verb == "demo") return vicx::Demo(argc - 2, argv + 2);
+  if (verb == "dataset" && argc >= 3 && std::string(argv[2]) == "verify") {
+    return vicx::DatasetVerify(argc - 3, argv + 3);
+  }
+  std::fprintf(stderr, "vicx: unknown verb '%s'\n\n%s", verb.c_str(), vicx::kUsage);
+  return 2;
+}
