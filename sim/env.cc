@@ -94,6 +94,9 @@ absl::StatusOr<std::unique_ptr<Env>> Env::Create(const EnvOptions& options) {
     env->m_->vis.global.offwidth = options.offwidth;
     env->m_->vis.global.offheight = options.offheight;
   }
+  // No multisampling: anti-aliased RGB edges would blend table colours into the arm pixels
+  // that the (never anti-aliased) segmentation pass marks as robot.
+  env->m_->vis.quality.offsamples = 0;
   env->d_ = mj_makeData(env->m_);
   if (!env->d_) return absl::ResourceExhaustedError("mj_makeData failed");
   VICX_RETURN_IF_ERROR(env->Bind());
@@ -253,6 +256,8 @@ absl::Status Env::Restore(const Snapshot& s) {
   VICX_RETURN_IF_ERROR(CopyBack(s.mocap_pos, d_->mocap_pos, 3 * m_->nmocap, "mocap_pos"));
   VICX_RETURN_IF_ERROR(CopyBack(s.mocap_quat, d_->mocap_quat, 4 * m_->nmocap, "mocap_quat"));
   mj_forward(m_, d_);
+  // mj_forward refines the warm start; the rollout continues from the saved one.
+  std::copy(s.qacc_warmstart.begin(), s.qacc_warmstart.end(), d_->qacc_warmstart);
   step_ = s.step;
   seed_ = s.seed;
   succeeded_ = s.succeeded;

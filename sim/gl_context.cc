@@ -138,7 +138,8 @@ class EglContext : public GlContext {
     c->display_ = dpy;
     const EGLint attr[] = {EGL_RED_SIZE,   8,  EGL_GREEN_SIZE,   8, EGL_BLUE_SIZE,       8,
                            EGL_ALPHA_SIZE, 8,  EGL_DEPTH_SIZE,   24, EGL_STENCIL_SIZE,   8,
-                           EGL_RENDERABLE_TYPE, EGL_OPENGL_BIT, EGL_NONE};
+                           EGL_SURFACE_TYPE, EGL_PBUFFER_BIT, EGL_RENDERABLE_TYPE, EGL_OPENGL_BIT,
+                           EGL_NONE};
     EGLConfig cfg;
     EGLint n = 0;
     if (!a.choose_config(dpy, attr, &cfg, 1, &n) || n < 1) {

@@ -1,1 +1,11 @@
-# core unit tests
+# Unit tests of core.
+add_executable(vicx_core_test
+  dataset_test.cc
+  file_util_test.cc
+  flags_test.cc
+  image_test.cc
+  npy_test.cc
+  sha256_test.cc
+)
+target_link_libraries(vicx_core_test PRIVATE vicx_core GTest::gtest_main nlohmann_json::nlohmann_json)
+gtest_discover_tests(vicx_core_test PROPERTIES ENVIRONMENT "VICX_TEST_TMP=${VICX_TEST_TMP}")

@@ -1,1 +1,8 @@
-# sim unit tests
+# Unit tests of the simulator.
+add_executable(vicx_sim_test
+  env_test.cc
+  render_test.cc
+  tasks_test.cc
+)
+target_link_libraries(vicx_sim_test PRIVATE vicx_sim vicx_core GTest::gtest_main)
+gtest_discover_tests(vicx_sim_test DISCOVERY_TIMEOUT 30)

@@ -1,0 +1,112 @@
+#include "sim/renderer.h"
+
+#include <gtest/gtest.h>
+
+#include "sim/env.h"
+
+namespace vicx::sim {
+namespace {
+
+class RenderTest : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    EnvOptions o;
+    o.task = "reach";
+    auto env = Env::Create(o);
+    ASSERT_TRUE(env.ok()) << env.status();
+    env_ = std::move(env).value();
+    RenderOptions ro;
+    ro.width = 96;
+    ro.height = 96;
+    auto r = Renderer::Create(env_->model(), ro);
+    ASSERT_TRUE(r.ok()) << r.status();
+    renderer_ = std::move(r).value();
+    env_->Reset(0);
+  }
+  Frame Render() {
+    Frame f;
+    EXPECT_TRUE(renderer_->Render(env_->model(), env_->data(), &f).ok());
+    return f;
+  }
+  // Pixels whose RGB differs between two frames.
+  static std::vector<size_t> Changed(const Frame& a, const Frame& b) {
+    std::vector<size_t> out;
+    for (size_t i = 0; i < a.mask.pixels.size(); ++i) {
+      if (std::memcmp(&a.rgb.pixels[3 * i], &b.rgb.pixels[3 * i], 3) != 0) out.push_back(i);
+    }
+    return out;
+  }
+  std::unique_ptr<Env> env_;
+  std::unique_ptr<Renderer> renderer_;
+};
+
+TEST_F(RenderTest, ArmOnlyFrameIsRgbInsideTheMaskAndBlackOutside) {
+  const Frame f = Render();
+  ASSERT_EQ(f.rgb.width, 96);
+  int robot = 0;
+  for (size_t i = 0; i < f.mask.pixels.size(); ++i) {
+    const uint8_t* arm = &f.arm_only.pixels[3 * i];
+    if (f.mask.pixels[i]) {
+      ++robot;
+      EXPECT_EQ(std::memcmp(arm, &f.rgb.pixels[3 * i], 3), 0);
+    } else {
+      EXPECT_EQ(arm[0] | arm[1] | arm[2], 0);
+    }
+  }
+  // The arm is in view but does not fill it.
+  EXPECT_GT(robot, 96 * 96 / 50);
+  EXPECT_LT(robot, 96 * 96 / 2);
+  EXPECT_GT(renderer_->robot_geom_count(), 10);
+}
+
+TEST_F(RenderTest, ObjectPixelsAreNeverRobotPixels) {
+  // Move the puck (a task object): every pixel that changes is object or table, never robot.
+  const Frame before = Render();
+  const int joint = mj_name2id(env_->model(), mjOBJ_JOINT, "objjoint");
+  double* q = env_->data()->qpos + env_->model()->jnt_qposadr[joint];
+  q[0] += 0.08;
+  q[1] -= 0.05;
+  mj_forward(env_->model(), env_->data());
+  const Frame after = Render();
+  const auto changed = Changed(before, after);
+  ASSERT_FALSE(changed.empty());
+  for (size_t i : changed) {
+    EXPECT_EQ(before.mask.pixels[i], 0) << "pixel " << i;
+    EXPECT_EQ(after.mask.pixels[i], 0) << "pixel " << i;
+  }
+}
+
+TEST_F(RenderTest, TablePixelsAreNeverRobotPixels) {
+  const Frame before = Render();
+  mjModel* m = const_cast<mjModel*>(env_->model());
+  const int mat = mj_name2id(m, mjOBJ_MATERIAL, "table_mat");
+  ASSERT_GE(mat, 0);
+  m->mat_rgba[4 * mat + 1] = 0.2f;  // tint the table
+  const Frame after = Render();
+  const auto changed = Changed(before, after);
+  ASSERT_GT(changed.size(), 200u);
+  for (size_t i : changed) EXPECT_EQ(after.mask.pixels[i], 0) << "pixel " << i;
+}
+
+TEST_F(RenderTest, RenderingIsDeterministicAndFollowsTheArm) {
+  const Frame a = Render(), b = Render();
+  EXPECT_EQ(a.rgb.pixels, b.rgb.pixels);
+  EXPECT_EQ(a.mask.pixels, b.mask.pixels);
+  for (int i = 0; i < 40; ++i) env_->Step({-1, 1, 0.5, 0});
+  const Frame moved = Render();
+  EXPECT_NE(moved.mask.pixels, a.mask.pixels);
+}
+
+TEST_F(RenderTest, BadOptionsAreRefused) {
+  RenderOptions ro;
+  ro.camera = "no_such_camera";
+  EXPECT_EQ(Renderer::Create(env_->model(), ro).status().code(), absl::StatusCode::kInvalidArgument);
+  ro = RenderOptions();
+  ro.width = 100000;
+  EXPECT_FALSE(Renderer::Create(env_->model(), ro).ok());
+  ro.width = env_->model()->vis.global.offwidth + 1;
+  EXPECT_FALSE(Renderer::Create(env_->model(), ro).ok());
+}
+
+}  // namespace
+}  // namespace vicx::sim
