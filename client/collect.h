@@ -28,6 +28,8 @@ struct CollectOptions {
   bool rgb = false;
   std::string scene_dir;
   // Not part of the plan: they change how, not what, is collected.
+  // workers > 1 forks worker processes; the calling process must not have created a GL context
+  // (Mesa's rasteriser threads do not survive fork), which the `vicx` tool never does.
   int workers = 1;
   std::string gl = "osmesa";
   int64_t max_new_episodes = -1;  // stop after this many new episodes (-1: all)

@@ -1,3 +1,11 @@
 # Integration tests, developer tools and benchmark programs.
 add_executable(expert_check bench/expert_check.cc)
 target_link_libraries(expert_check PRIVATE vicx_sim vicx_core)
+
+# A Python user reads the dataset with numpy alone (Debian's python3-numpy).
+find_program(SYSTEM_PYTHON3 NAMES python3 PATHS /usr/bin NO_DEFAULT_PATH)
+if(SYSTEM_PYTHON3)
+  add_test(NAME DatasetNumpyReader
+           COMMAND ${SYSTEM_PYTHON3} ${CMAKE_CURRENT_SOURCE_DIR}/python/dataset_numpy_test.py
+                   $<TARGET_FILE:vicx> ${VICX_TEST_TMP})
+endif()

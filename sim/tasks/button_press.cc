@@ -1,22 +1,103 @@
-// PLACEHOLDER: button-press is being implemented; replace this whole file.
+// button-press: push a round red button, which sticks out of the front of a box on the table,
+// straight in along +y.
+//
+// Geometry, derived from the facts sheet's numbers (box centre b, everything in metres):
+// - The housing spans b_y - 0.1 .. b_y + 0.1 and sits on the table (z 0 .. 0.23, so its centre is
+//   at the sampled z 0.115). Its front face holds the site `hole` at b + (0, -0.1, 0), which is the
+//   press target.
+// - The `button` body sits inside the housing, 0.193 behind its own face (obs = button +
+//   (0, -0.193, 0) is therefore the face centre). At rest the face sticks out 0.06 in front of the
+//   housing; the full 0.06 travel of `btnbox_joint` brings it flush with the housing, onto `hole`.
+// - The expert drives the hand to the face height minus 0.07, which the hand z clip turns into
+//   z 0.05: the palm (hand z + 0.045 .. + 0.12, front at hand y + 0.065) then overlaps the face
+//   (z 0.09 .. 0.14) and pushes it; the finger pads (front at hand y + 0.053) trail the palm and
+//   never reach the housing.
+// The colliding part of the button is a hidden square plate inscribed in the round cap: box-box
+// contacts give a flat, steady push where a cylinder cap would rest on one rocking contact point.
+// The expert keeps driving the mocap after the press, and the weld then pulls the hand into
+// whatever stops it; hard, priority contacts (solimp 0.99) and a hard joint limit keep the palm
+// within millimetres of the housing instead of centimetres, so success holds after the press.
+#include "core/status_macros.h"
 #include "sim/tasks/task_util.h"
 
 namespace vicx::sim {
 namespace {
 
+// Face of the button relative to its body (the facts' observation offset).
+constexpr double kFaceOffsetY = -0.193;
+
 class ButtonPress : public Task {
  public:
   const TaskInfo& info() const override { return info_; }
-  SceneParts Parts(const SceneStyle&) const override { return {}; }
-  absl::Status Bind(const mjModel*) override { return absl::UnimplementedError("button-press: not implemented"); }
-  void Reset(mjModel*, mjData*, Rng&) override {}
-  bool Success(const SimView&) const override { return false; }
-  Action Expert(const SimView&) const override { return {0, 0, 0, 0}; }
-  std::vector<double> params() const override { return {}; }
-  absl::Status set_params(const std::vector<double>&) override { return absl::OkStatus(); }
+
+  SceneParts Parts(const SceneStyle&) const override {
+    return {"", R"(
+<body name="box" pos="0 0.875 0.115">
+  <inertial pos="0 0 0" mass="2" diaginertia="0.02 0.02 0.02"/>
+  <geom name="boxGeom" class="obj" priority="1" solimp="0.99 0.999 0.001" type="box"
+      size="0.09 0.1 0.115" rgba="0.85 0.78 0.25 1"/>
+  <geom class="objvis" type="box" pos="0 0 0.117" size="0.092 0.102 0.004" rgba="0.25 0.25 0.28 1"/>
+  <geom class="objvis" type="cylinder" fromto="0 -0.1 0 0 -0.104 0" size="0.042"
+      rgba="0.25 0.25 0.28 1"/>
+  <site name="hole" pos="0 -0.1 0" size="0.005" rgba="0 1 0 1" group="5"/>
+  <body name="button" pos="0 0.033 0">
+    <inertial pos="0 0 0" mass="0.05" diaginertia="0.0001 0.0001 0.0001"/>
+    <joint name="btnbox_joint" type="slide" axis="0 -1 0" range="-0.06 0" stiffness="0.5"
+        damping="0.5" limited="true" solimplimit="0.99 0.999 0.001"/>
+    <geom name="btnGeom" class="obj" group="3" priority="1" solimp="0.99 0.999 0.001" type="box"
+        pos="0 -0.183 0" size="0.024 0.01 0.024"/>
+    <geom class="objvis" type="cylinder" fromto="0 -0.193 0 0 -0.173 0" size="0.033"
+        rgba="0.85 0.1 0.1 1"/>
+    <geom class="objvis" type="cylinder" fromto="0 -0.173 0 0 -0.13 0" size="0.022"
+        rgba="0.6 0.6 0.62 1"/>
+    <site name="buttonStart" pos="0 -0.193 0" size="0.005" rgba="1 0 0 1" group="5"/>
+  </body>
+</body>
+)",
+            R"(<contact><exclude body1="box" body2="button"/></contact>)"};
+  }
+
+  absl::Status Bind(const mjModel* m) override {
+    VICX_ASSIGN_OR_RETURN(box_body_, FindId(m, mjOBJ_BODY, "box"));
+    VICX_ASSIGN_OR_RETURN(button_body_, FindId(m, mjOBJ_BODY, "button"));
+    VICX_ASSIGN_OR_RETURN(button_joint_, FindId(m, mjOBJ_JOINT, "btnbox_joint"));
+    VICX_ASSIGN_OR_RETURN(hole_site_, FindId(m, mjOBJ_SITE, "hole"));
+    return absl::OkStatus();
+  }
+
+  void Reset(mjModel* m, mjData* d, Rng& rng) override {
+    SetBodyPos(m, box_body_, UniformVec(rng, {-0.1, 0.85, 0.115}, {0.1, 0.9, 0.115}));
+    SetJointQpos(m, d, button_joint_, 0);
+    // The target is wherever the model puts `hole`, so Meta-World's own XML works too.
+    mj_forward(m, d);
+    const double* hole = d->site_xpos + 3 * hole_site_;
+    target_ = {hole[0], hole[1], hole[2]};
+  }
+
+  bool Success(const SimView& v) const override { return std::abs(Obs(v)[1] - target_[1]) <= 0.02; }
+
+  Action Expert(const SimView& v) const override {
+    const Vec3 hand = v.hand();
+    const Vec3 p = Add(Obs(v), {0, 0, -0.07});
+    // Line up in x and z first, backing off in y, then push through the face.
+    if (std::abs(hand[0] - p[0]) > 0.02 || std::abs(hand[2] - p[2]) > 0.02) {
+      return Move(hand, {p[0], hand[1] - 0.1, p[2]}, 25.0, 0.0);
+    }
+    return Move(hand, {p[0], p[1] + 0.02, p[2]}, 25.0, 0.0);
+  }
+
+  std::vector<double> params() const override { return {target_.begin(), target_.end()}; }
+  absl::Status set_params(const std::vector<double>& p) override {
+    return ParamsToVec(p, &target_);
+  }
 
  private:
-  TaskInfo info_{"button-press", "", {0, 0.6, 0.2}};
+  Vec3 Obs(const SimView& v) const { return Add(v.body_pos(button_body_), {0, kFaceOffsetY, 0}); }
+
+  TaskInfo info_{"button-press", "sawyer_xyz/sawyer_button_press.xml", {0, 0.4, 0.2},
+                 {-0.5, 0.40, 0.05}, {0.5, 1.0, 0.5}, false};
+  int box_body_ = -1, button_body_ = -1, button_joint_ = -1, hole_site_ = -1;
+  Vec3 target_{0, 0.775, 0.115};
 };
 
 }  // namespace

@@ -23,7 +23,6 @@ void SetJointQpos(const mjModel* m, mjData* d, int joint, double q);
 double JointQpos(const mjModel* m, const mjData* d, int joint);
 void SetBodyPos(mjModel* m, int body, const Vec3& pos);
 void SetSitePos(mjModel* m, int site, const Vec3& pos);
-// World position of a site whose parent body is at a known model position (valid after forward).
 absl::Status ParamsToVec(const std::vector<double>& p, Vec3* out);
 
 // One factory per task file.
