@@ -103,20 +103,16 @@ class Worker {
   absl::StatusOr<RolloutResult> Run(const Job& job) {
     auto it = sims_.find(job.task);
     if (it == sims_.end()) {
-      sim::EnvOptions eo;
-      eo.task = job.task;
-      eo.embodiment = *sim::ParseEmbodiment(o_.embodiment);
-      eo.scene_dir = o_.scene_dir;
-      eo.offwidth = std::max(o_.width, 640);
-      eo.offheight = std::max(o_.height, 480);
-      VICX_ASSIGN_OR_RETURN(auto env, sim::Env::Create(eo));
-      sim::RenderOptions ro;
-      ro.width = o_.width;
-      ro.height = o_.height;
-      ro.camera = o_.camera;
-      ro.backend = *sim::ParseGlBackend(o_.gl);
-      VICX_ASSIGN_OR_RETURN(auto renderer, sim::Renderer::Create(env->model(), ro));
-      it = sims_.emplace(job.task, Sim{std::move(env), std::move(renderer)}).first;
+      RenderedSimOptions so;
+      so.task = job.task;
+      so.embodiment = *sim::ParseEmbodiment(o_.embodiment);
+      so.scene_dir = o_.scene_dir;
+      so.render.width = o_.width;
+      so.render.height = o_.height;
+      so.render.camera = o_.camera;
+      so.render.backend = *sim::ParseGlBackend(o_.gl);
+      VICX_ASSIGN_OR_RETURN(RenderedSim rs, MakeRenderedSim(so));
+      it = sims_.emplace(job.task, std::move(rs)).first;
     }
     EpisodeMeta meta;
     meta.id = job.id;
@@ -139,12 +135,8 @@ class Worker {
   }
 
  private:
-  struct Sim {
-    std::unique_ptr<sim::Env> env;
-    std::unique_ptr<sim::Renderer> renderer;
-  };
   const CollectOptions& o_;
-  std::map<std::string, Sim> sims_;
+  std::map<std::string, RenderedSim> sims_;
 };
 
 void WriteLine(int fd, const std::string& line) {

@@ -19,23 +19,19 @@ absl::StatusOr<std::vector<DemoRow>> RunDemo(const DemoOptions& o) {
   for (const std::string& emb_name : o.embodiments) {
     VICX_ASSIGN_OR_RETURN(sim::Embodiment emb, sim::ParseEmbodiment(emb_name));
     for (const std::string& task : tasks) {
-      sim::EnvOptions eo;
-      eo.task = task;
-      eo.embodiment = emb;
-      eo.scene_dir = o.scene_dir;
-      eo.offwidth = std::max(o.width, 640);
-      eo.offheight = std::max(o.height, 480);
-      VICX_ASSIGN_OR_RETURN(auto env, sim::Env::Create(eo));
-      sim::RenderOptions ro;
-      ro.width = o.width;
-      ro.height = o.height;
-      ro.camera = o.camera;
-      ro.backend = gl;
-      VICX_ASSIGN_OR_RETURN(auto renderer, sim::Renderer::Create(env->model(), ro));
+      RenderedSimOptions so;
+      so.task = task;
+      so.embodiment = emb;
+      so.scene_dir = o.scene_dir;
+      so.render.width = o.width;
+      so.render.height = o.height;
+      so.render.camera = o.camera;
+      so.render.backend = gl;
+      VICX_ASSIGN_OR_RETURN(RenderedSim rs, MakeRenderedSim(so));
       std::vector<Image> video, strip;
       VICX_ASSIGN_OR_RETURN(
           RolloutResult r,
-          RunExpertRollout(*env, *renderer, o.seed, [&](const sim::Frame& f, const RobotState&) {
+          RunExpertRollout(*rs.env, *rs.renderer, o.seed, [&](const sim::Frame& f, const RobotState&) {
             video.push_back(TileImages({&f.rgb, &f.arm_only}, 2));
             if ((video.size() - 1) % 10 == 0) strip.push_back(video.back());
             return absl::OkStatus();

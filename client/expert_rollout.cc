@@ -4,6 +4,20 @@
 
 namespace vicx {
 
+absl::StatusOr<RenderedSim> MakeRenderedSim(const RenderedSimOptions& o) {
+  sim::EnvOptions eo;
+  eo.task = o.task;
+  eo.embodiment = o.embodiment;
+  eo.scene_dir = o.scene_dir;
+  // The offscreen buffer must cover the render size; never smaller than MuJoCo's default.
+  eo.offwidth = std::max(o.render.width, 640);
+  eo.offheight = std::max(o.render.height, 480);
+  RenderedSim out;
+  VICX_ASSIGN_OR_RETURN(out.env, sim::Env::Create(eo));
+  VICX_ASSIGN_OR_RETURN(out.renderer, sim::Renderer::Create(out.env->model(), o.render));
+  return out;
+}
+
 absl::StatusOr<RolloutResult> RunExpertRollout(sim::Env& env, sim::Renderer& renderer,
                                                uint64_t seed, const FrameSink& on_frame) {
   env.Reset(seed);

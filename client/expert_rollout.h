@@ -5,6 +5,8 @@
 #pragma once
 
 #include <functional>
+#include <memory>
+#include <string>
 
 #include "absl/status/status.h"
 #include "core/dataset.h"
@@ -18,6 +20,19 @@ struct RolloutResult {
   bool success = false;
   int success_step = -1;
 };
+
+// A task's environment with a renderer for it, as the tools create them.
+struct RenderedSimOptions {
+  std::string task;
+  sim::Embodiment embodiment = sim::Embodiment::kCanonical;
+  std::string scene_dir;
+  sim::RenderOptions render;
+};
+struct RenderedSim {
+  std::unique_ptr<sim::Env> env;
+  std::unique_ptr<sim::Renderer> renderer;
+};
+absl::StatusOr<RenderedSim> MakeRenderedSim(const RenderedSimOptions& options);
 
 // Calls `on_frame(frame, state)` for every recorded frame; stops at the first error.
 using FrameSink = std::function<absl::Status(const sim::Frame&, const RobotState&)>;

@@ -1,6 +1,12 @@
 # Integration tests, developer tools and benchmark programs.
+
+# Developer tool: one task's expert over seeds, with an optional PNG strip of the rollout.
 add_executable(expert_check bench/expert_check.cc)
 target_link_libraries(expert_check PRIVATE vicx_sim vicx_core)
+
+# Benchmark program (not a test): `build/tests/sim_bench`.
+add_executable(sim_bench bench/sim_bench.cc)
+target_link_libraries(sim_bench PRIVATE vicx_client vicx_sim vicx_core)
 
 # A Python user reads the dataset with numpy alone (Debian's python3-numpy).
 find_program(SYSTEM_PYTHON3 NAMES python3 PATHS /usr/bin NO_DEFAULT_PATH)

@@ -1,0 +1,206 @@
+// Simulator benchmark: expert success table, env step overhead against raw mj_step, render
+// time per frame (OSMesa and EGL), and `vicx collect` throughput. Prints Markdown tables.
+//
+//   sim_bench [--seeds 20] [--reps 5] [--collect-episodes 12] [--skip-experts]
+//
+// Timings are medians over --reps repetitions, measured in this run side by side (ratios are
+// the comparison; absolute numbers move with machine load).
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <algorithm>
+#include <chrono>
+#include <cstdio>
+#include <filesystem>
+#include <functional>
+#include <string>
+#include <vector>
+
+#include "client/collect.h"
+#include "core/flags.h"
+#include "sim/env.h"
+#include "sim/renderer.h"
+#include "sim/task_registry.h"
+
+using namespace vicx;
+using namespace vicx::sim;
+using Clock = std::chrono::steady_clock;
+
+namespace {
+
+double Median(std::vector<double> v) {
+  std::sort(v.begin(), v.end());
+  const size_t n = v.size();
+  return n % 2 ? v[n / 2] : 0.5 * (v[n / 2 - 1] + v[n / 2]);
+}
+
+double Seconds(const std::function<void()>& f) {
+  const auto t0 = Clock::now();
+  f();
+  return std::chrono::duration<double>(Clock::now() - t0).count();
+}
+
+std::unique_ptr<Env> MakeEnv(const std::string& task, Embodiment e = Embodiment::kCanonical) {
+  EnvOptions o;
+  o.task = task;
+  o.embodiment = e;
+  return std::move(Env::Create(o)).value();
+}
+
+// Median ms per frame for `frames` renders (full: RGB + segmentation + arm-only composition).
+std::pair<double, double> RenderMs(GlBackend backend, int reps, int frames) {
+  auto env = MakeEnv("drawer-open");
+  RenderOptions ro;
+  ro.backend = backend;
+  auto r = Renderer::Create(env->model(), ro);
+  if (!r.ok()) {
+    std::fprintf(stderr, "render (%s): %s\n", GlBackendName(backend), std::string(r.status().message()).c_str());
+    return {-1, -1};
+  }
+  env->Reset(0);
+  std::vector<double> full, rgb;
+  Frame f;
+  Image img;
+  for (int rep = 0; rep < reps; ++rep) {
+    full.push_back(1e3 * Seconds([&] {
+                     for (int i = 0; i < frames; ++i) {
+                       env->Step(env->ExpertAction());
+                       (void)(*r)->Render(env->model(), env->data(), &f);
+                     }
+                   }) / frames);
+    rgb.push_back(1e3 * Seconds([&] {
+                    for (int i = 0; i < frames; ++i) {
+                      env->Step(env->ExpertAction());
+                      (void)(*r)->RenderRgb(env->model(), env->data(), &img);
+                    }
+                  }) / frames);
+  }
+  return {Median(full), Median(rgb)};
+}
+
+// EGL and OSMesa cannot share a process (MuJoCo's GL loader binds to the first API it finds),
+// so EGL is measured in a forked child before this process touches GL.
+std::pair<double, double> RenderMsInChild(GlBackend backend, int reps, int frames) {
+  int fds[2];
+  if (::pipe(fds) != 0) return {-1, -1};
+  std::fflush(nullptr);
+  const pid_t pid = ::fork();
+  if (pid == 0) {
+    ::close(fds[0]);
+    const auto ms = RenderMs(backend, reps, frames);
+    (void)!::write(fds[1], &ms, sizeof(ms));
+    ::_exit(0);
+  }
+  ::close(fds[1]);
+  std::pair<double, double> ms{-1, -1};
+  if (::read(fds[0], &ms, sizeof(ms)) != sizeof(ms)) ms = {-1, -1};
+  ::close(fds[0]);
+  ::waitpid(pid, nullptr, 0);
+  return ms;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  int64_t seeds = 20, reps = 5, collect_episodes = 12;
+  bool skip_experts = false;
+  FlagSet flags("sim_bench", "Simulator benchmark (see the header of tests/bench/sim_bench.cc).");
+  flags.Int("seeds", &seeds, "seeds per task and embodiment in the expert table");
+  flags.Int("reps", &reps, "repetitions per timing (medians are reported)");
+  flags.Int("collect-episodes", &collect_episodes, "reach episodes per collect timing");
+  flags.Bool("skip-experts", &skip_experts, "skip the expert success table");
+  if (auto st = flags.Parse(argc - 1, argv + 1); !st.ok() || flags.help_requested()) {
+    std::fputs(st.ok() ? flags.Usage().c_str() : std::string(st.message()).c_str(), stderr);
+    return st.ok() ? 0 : 2;
+  }
+
+  // 1. Render time, EGL first (child process), then collect (forks), then OSMesa in-process.
+  const auto egl = RenderMsInChild(GlBackend::kEgl, int(reps), 50);
+  const std::string tmp = std::filesystem::temp_directory_path() / ("vicx-sim-bench-" + std::to_string(::getpid()));
+  std::vector<std::pair<int, double>> collect_fps;
+  for (int workers : {2, 1}) {
+    CollectOptions o;
+    o.out_dir = tmp + "/w" + std::to_string(workers);
+    o.tasks = {{"reach", collect_episodes}};
+    o.workers = workers;
+    o.progress = false;
+    std::filesystem::remove_all(o.out_dir);
+    auto sum = RunCollect(o);
+    if (!sum.ok()) {
+      std::fprintf(stderr, "collect: %s\n", std::string(sum.status().message()).c_str());
+      return 1;
+    }
+    collect_fps.push_back({workers, sum->frames_collected / sum->seconds});
+  }
+  std::filesystem::remove_all(tmp);
+  const auto osmesa = RenderMs(GlBackend::kOsmesa, int(reps), 50);
+
+  std::printf("## Rendering, %dx%d, corner4, drawer-open scene (median of %lld reps x 50 frames)\n\n",
+              kDefaultRenderSize, kDefaultRenderSize, (long long)reps);
+  std::printf("| backend | RGB + segmentation + arm-only (ms/frame) | RGB only (ms/frame) |\n|---|---|---|\n");
+  std::printf("| OSMesa | %.2f | %.2f |\n", osmesa.first, osmesa.second);
+  if (egl.first > 0) {
+    std::printf("| EGL (surfaceless) | %.2f | %.2f |\n\n", egl.first, egl.second);
+  } else {
+    std::printf("| EGL | unavailable | unavailable |\n\n");
+  }
+  std::printf("## vicx collect throughput (reach, %lld episodes, 224x224, arm-only PNG)\n\n",
+              (long long)collect_episodes);
+  std::printf("| workers | frames/s |\n|---|---|\n");
+  for (const auto& [w, fps] : collect_fps) std::printf("| %d | %.1f |\n", w, fps);
+
+  // 2. Env step overhead: Env::Step (clip, mocap, ctrl, 5 x mj_step, forward, success check)
+  // against 5 x mj_step on the same model, same state.
+  {
+    auto env = MakeEnv("drawer-open");
+    const int steps = 2000;
+    std::vector<double> env_s, raw_s;
+    for (int rep = 0; rep < reps; ++rep) {
+      env->Reset(1);
+      env_s.push_back(Seconds([&] {
+        for (int i = 0; i < steps; ++i) env->Step({0.3, -0.2, 0.1, 0.5});
+      }));
+      env->Reset(1);
+      const mjModel* m = env->model();
+      mjData* d = env->data();
+      raw_s.push_back(Seconds([&] {
+        for (int i = 0; i < steps * kFrameSkip; ++i) mj_step(m, d);
+      }));
+    }
+    const double e = Median(env_s), r = Median(raw_s);
+    std::printf("\n## Env step rate (drawer-open, %d steps, median of %lld reps)\n\n", steps, (long long)reps);
+    std::printf("| | env steps/s | ratio |\n|---|---|---|\n");
+    std::printf("| raw 5 x mj_step | %.0f | 1.00 |\n", steps / r);
+    std::printf("| Env::Step | %.0f | %.2f (overhead %.0f%%) |\n", steps / e, e / r, 100 * (e / r - 1));
+  }
+
+  // 3. Expert success table.
+  if (!skip_experts) {
+    std::printf("\n## Scripted experts: success over %lld seeds (0..%lld) and mean steps to success\n\n",
+                (long long)seeds, (long long)seeds - 1);
+    std::printf("| task | canonical | industrial | mean steps |\n|---|---|---|---|\n");
+    int total_ok = 0, total = 0;
+    for (const std::string& task : AllTaskNames()) {
+      int ok[2] = {0, 0};
+      double steps = 0;
+      for (int e = 0; e < 2; ++e) {
+        auto env = MakeEnv(task, e == 0 ? Embodiment::kCanonical : Embodiment::kIndustrial);
+        for (int64_t s = 0; s < seeds; ++s) {
+          env->Reset(uint64_t(s));
+          StepResult r;
+          do {
+            r = env->Step(env->ExpertAction());
+          } while (!r.success && !r.truncated);
+          ok[e] += r.success;
+          if (r.success && e == 0) steps += r.step;
+        }
+      }
+      total_ok += ok[0] + ok[1];
+      total += 2 * int(seeds);
+      std::printf("| %s | %d/%lld | %d/%lld | %.1f |\n", task.c_str(), ok[0], (long long)seeds, ok[1],
+                  (long long)seeds, ok[0] ? steps / ok[0] : 0.0);
+    }
+    std::printf("| **all** | | | %d/%d = %.1f%% |\n", total_ok, total, 100.0 * total_ok / total);
+  }
+  return 0;
+}
