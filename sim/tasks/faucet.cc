@@ -1,13 +1,15 @@
-// faucet-open: swing a faucet's lever handle a quarter turn anticlockwise (seen from above).
+// faucet-open and faucet-close: swing a faucet's lever handle a quarter turn anticlockwise
+// (open) or clockwise (close), seen from above. One class serves both because they share the
+// faucet, the binding and the expert, and differ only in the side of the bar that is pushed.
 //
 // The faucet is a base plate and column with a spout pointing away from the robot; the lever
 // (body faucet_link2, hinge knob_Joint_1 at z 0.124) is a horizontal bar 0.185 long that starts
 // pointing at the robot (-y) and turns +-90 degrees. The sites handleStartOpen/Close sit on the
-// bar's two side faces at radius 0.175, on its centre line (obs = site - 1 cm is still on the
-// bar, which is 2.2 cm tall). The expert lowers the hand to obs + (-0.04, 0, 0.03): the closed
-// fingers then stand 2.5 cm clear of the bar's -x face with the pads spanning the bar's height
-// (the palm is above it), and pushing towards +x swings the lever until its tip points +x, at
-// the goal base + (0.175, 0, 0.125).
+// bar's -x and +x side faces at radius 0.175, on its centre line (obs = site - 1 cm is still on
+// the bar, which is 2.2 cm tall). The expert lowers the hand to obs + (-+0.04, 0, 0.03): the
+// closed fingers then stand 2.5 cm clear of the pushed face with the pads spanning the bar's
+// height (the palm is above it), and pushing towards +-x swings the lever until its tip points
+// that way, at the goal base + (+-0.175, 0, 0.125).
 
 #include <cmath>
 
@@ -17,7 +19,6 @@
 namespace vicx::sim {
 namespace {
 
-// The faucet, shared verbatim with faucet_close.cc so both tasks see the same object.
 constexpr char kFaucetXml[] = R"(
 <body name="faucetBase" pos="0 0.8 0">
   <inertial pos="0 0 0.05" mass="2" diaginertia="0.01 0.01 0.01"/>
@@ -46,40 +47,69 @@ constexpr char kFaucetXml[] = R"(
 </body>
 )";
 
-class FaucetOpen : public Task {
+// Everything that differs between the two tasks, kept in one place so the differences stay
+// visible.
+struct Direction {
+  const char* name;
+  const char* handle_site;  // on the face of the bar that the fingers push
+  double side;              // +1: the lever swings towards +x (open), -1: towards -x (close)
+  double base_half_x;       // the base's x is sampled in +-base_half_x
+  // faucet-open judges where the fingers push, faucet-close the handle site itself: the two
+  // criteria differ this way in metaworld-facts.md (as in Meta-World).
+  bool success_at_push_point;
+};
+
+constexpr Direction kOpen{.name = "faucet-open",
+                          .handle_site = "handleStartOpen",
+                          .side = 1.0,
+                          .base_half_x = 0.05,
+                          .success_at_push_point = true};
+constexpr Direction kClose{.name = "faucet-close",
+                           .handle_site = "handleStartClose",
+                           .side = -1.0,
+                           .base_half_x = 0.1,
+                           .success_at_push_point = false};
+
+class Faucet : public Task {
  public:
+  explicit Faucet(const Direction& dir)
+      : dir_(dir),
+        info_{dir.name, "sawyer_xyz/sawyer_faucet.xml", {0, 0.4, 0.2}, {-0.5, 0.40, -0.15},
+              {0.5, 1.0, 0.5}, false},
+        target_{dir.side * 0.175, 0.825, 0.125} {}
+
   const TaskInfo& info() const override { return info_; }
 
   SceneParts Parts(const SceneStyle&) const override { return {"", kFaucetXml, ""}; }
 
   absl::Status Bind(const mjModel* m) override {
     VICX_ASSIGN_OR_RETURN(base_body_, FindId(m, mjOBJ_BODY, "faucetBase"));
-    VICX_ASSIGN_OR_RETURN(handle_site_, FindId(m, mjOBJ_SITE, "handleStartOpen"));
+    VICX_ASSIGN_OR_RETURN(handle_site_, FindId(m, mjOBJ_SITE, dir_.handle_site));
     VICX_ASSIGN_OR_RETURN(knob_joint_, FindId(m, mjOBJ_JOINT, "knob_Joint_1"));
     return absl::OkStatus();
   }
 
   void Reset(mjModel* m, mjData* d, Rng& rng) override {
-    const Vec3 base = UniformVec(rng, {-0.05, 0.8, 0}, {0.05, 0.85, 0});
-    target_ = Add(base, {0.175, 0, 0.125});
+    const Vec3 base = UniformVec(rng, {-dir_.base_half_x, 0.8, 0}, {dir_.base_half_x, 0.85, 0});
+    target_ = Add(base, {dir_.side * 0.175, 0, 0.125});
     SetBodyPos(m, base_body_, base);
     SetJointQpos(m, d, knob_joint_, 0);
   }
 
   bool Success(const SimView& v) const override {
-    return Dist(Add(Obs(v), {-0.04, 0, 0.03}), target_) <= 0.07;
+    return Dist(dir_.success_at_push_point ? PushPoint(v) : Obs(v), target_) <= 0.07;
   }
 
   Action Expert(const SimView& v) const override {
     const Vec3 hand = v.hand();
-    const Vec3 p = Add(Obs(v), {-0.04, 0, 0.03});
+    const Vec3 p = PushPoint(v);
     Vec3 to;
     if (DistXY(hand, p) > 0.04) {
       to = Add(p, {0, 0, 0.1});
     } else if (std::abs(hand[2] - p[2]) > 0.04) {
       to = p;
     } else {
-      to = Add(p, {0.1, 0.05, 0});
+      to = Add(p, {dir_.side * 0.1, 0.05, 0});
     }
     return Move(hand, to, 25.0, 1.0);
   }
@@ -91,15 +121,18 @@ class FaucetOpen : public Task {
 
  private:
   Vec3 Obs(const SimView& v) const { return Add(v.site_pos(handle_site_), {0, 0, -0.01}); }
+  // Just off the pushed face, so the closed fingers stand clear of the bar on the way down.
+  Vec3 PushPoint(const SimView& v) const { return Add(Obs(v), {-dir_.side * 0.04, 0, 0.03}); }
 
-  TaskInfo info_{"faucet-open", "sawyer_xyz/sawyer_faucet.xml", {0, 0.4, 0.2},
-                 {-0.5, 0.40, -0.15}, {0.5, 1.0, 0.5}, false};
+  Direction dir_;
+  TaskInfo info_;
   int base_body_ = -1, handle_site_ = -1, knob_joint_ = -1;
-  Vec3 target_{0.175, 0.825, 0.125};
+  Vec3 target_;
 };
 
 }  // namespace
 
-std::unique_ptr<Task> MakeFaucetOpen() { return std::make_unique<FaucetOpen>(); }
+std::unique_ptr<Task> MakeFaucetOpen() { return std::make_unique<Faucet>(kOpen); }
+std::unique_ptr<Task> MakeFaucetClose() { return std::make_unique<Faucet>(kClose); }
 
 }  // namespace vicx::sim
