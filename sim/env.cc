@@ -190,7 +190,11 @@ StepResult Env::Step(const Action& action) {
   d_->ctrl[ract_] = a[3];
   d_->ctrl[lact_] = -a[3];
   for (int k = 0; k < kFrameSkip; ++k) mj_step(m_, d_);
-  mj_forward(m_, d_);  // positions consistent with the post-step state for observers
+  // mj_step leaves positions one substep stale; observers (state, experts, success, renderer)
+  // read the post-step state, and only positions, so kinematics suffice (a full mj_forward
+  // would cost 16% of the step).
+  mj_kinematics(m_, d_);
+  mj_camlight(m_, d_);
   ++step_;
   StepResult r;
   r.step = step_;
