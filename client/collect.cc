@@ -41,24 +41,27 @@ struct Job {
 json PlanJson(const CollectOptions& o) {
   json tasks = json::array();
   for (const auto& [t, n] : o.tasks) tasks.push_back({t, n});
-  return {{"tasks", tasks},       {"embodiment", o.embodiment}, {"seed_start", o.seed_start},
-          {"width", o.width},     {"height", o.height},         {"camera", o.camera},
-          {"rgb", o.rgb},         {"scene_dir", o.scene_dir}};
+  return {{"tasks", tasks},   {"embodiment", o.embodiment}, {"seed_start", o.seed_start},
+          {"width", o.width}, {"height", o.height},         {"camera", o.camera},
+          {"rgb", o.rgb},     {"scene_dir", o.scene_dir}};
 }
 
 absl::Status ValidateOptions(const CollectOptions& o) {
-  if (o.out_dir.empty()) return absl::InvalidArgumentError("--out: an output directory is required");
+  if (o.out_dir.empty())
+    return absl::InvalidArgumentError("--out: an output directory is required");
   if (o.tasks.empty()) return absl::InvalidArgumentError("--tasks: at least one task is required");
   const auto known = sim::AllTaskNames();
   std::set<std::string> seen;
   for (const auto& [t, n] : o.tasks) {
     if (std::find(known.begin(), known.end(), t) == known.end()) {
-      return absl::InvalidArgumentError(absl::StrCat("--tasks: unknown task '", t, "' (known: ",
-                                                     absl::StrJoin(known, ", "), ")"));
+      return absl::InvalidArgumentError(absl::StrCat(
+          "--tasks: unknown task '", t, "' (known: ", absl::StrJoin(known, ", "), ")"));
     }
-    if (!seen.insert(t).second) return absl::InvalidArgumentError(absl::StrCat("--tasks: '", t, "' given twice"));
+    if (!seen.insert(t).second)
+      return absl::InvalidArgumentError(absl::StrCat("--tasks: '", t, "' given twice"));
     if (n < 0 || n > 1000000) {
-      return absl::InvalidArgumentError(absl::StrCat("--tasks: count for '", t, "' must be within 0..1000000"));
+      return absl::InvalidArgumentError(
+          absl::StrCat("--tasks: count for '", t, "' must be within 0..1000000"));
     }
   }
   if (auto e = sim::ParseEmbodiment(o.embodiment); !e.ok()) {
@@ -67,7 +70,8 @@ absl::Status ValidateOptions(const CollectOptions& o) {
   if (o.width < 16 || o.height < 16 || o.width > 2048 || o.height > 2048) {
     return absl::InvalidArgumentError("--width/--height: must be within 16..2048");
   }
-  if (o.workers < 1 || o.workers > 64) return absl::InvalidArgumentError("--workers: must be within 1..64");
+  if (o.workers < 1 || o.workers > 64)
+    return absl::InvalidArgumentError("--workers: must be within 1..64");
   if (auto g = sim::ParseGlBackend(o.gl); !g.ok()) {
     return absl::InvalidArgumentError(absl::StrCat("--gl: ", g.status().message()));
   }
@@ -81,7 +85,8 @@ absl::Status CheckPlan(const std::string& out_dir, const json& plan) {
   VICX_ASSIGN_OR_RETURN(std::string text, ReadFile(path));
   json old = json::parse(text, nullptr, false);
   if (old.is_discarded() || !old.is_object()) {
-    return absl::DataLossError(absl::StrCat("'", path, "' is not valid JSON; remove it to start over"));
+    return absl::DataLossError(
+        absl::StrCat("'", path, "' is not valid JSON; remove it to start over"));
   }
   std::vector<std::string> diff;
   for (const auto& [k, v] : plan.items()) {
@@ -124,12 +129,12 @@ class Worker {
     meta.height = o_.height;
     meta.has_rgb = o_.rgb;
     VICX_ASSIGN_OR_RETURN(EpisodeWriter writer, EpisodeWriter::Begin(o_.out_dir, meta));
-    VICX_ASSIGN_OR_RETURN(
-        RolloutResult r,
-        RunExpertRollout(*it->second.env, *it->second.renderer, job.seed,
-                         [&](const sim::Frame& f, const RobotState& s) {
-                           return writer.AddFrame(f.arm_only, o_.rgb ? &f.rgb : nullptr, s);
-                         }));
+    VICX_ASSIGN_OR_RETURN(RolloutResult r,
+                          RunExpertRollout(*it->second.env, *it->second.renderer, job.seed,
+                                           [&](const sim::Frame& f, const RobotState& s) {
+                                             return writer.AddFrame(f.arm_only,
+                                                                    o_.rgb ? &f.rgb : nullptr, s);
+                                           }));
     VICX_RETURN_IF_ERROR(writer.Commit(r.success, r.success_step));
     return r;
   }
@@ -220,7 +225,8 @@ absl::Status RunForked(const CollectOptions& o, const std::vector<Job>& jobs, Pr
         if (line.rfind("D ", 0) == 0) {
           std::vector<std::string> parts = absl::StrSplit(line, ' ');
           int64_t frames = 0, ok = 0;
-          if (parts.size() == 3 && absl::SimpleAtoi(parts[1], &frames) && absl::SimpleAtoi(parts[2], &ok)) {
+          if (parts.size() == 3 && absl::SimpleAtoi(parts[1], &frames) &&
+              absl::SimpleAtoi(parts[2], &ok)) {
             ++sum->collected;
             sum->frames_collected += frames;
             if (progress) progress->Advance(1, frames);
@@ -288,7 +294,9 @@ absl::StatusOr<CollectSummary> RunCollect(const CollectOptions& o) {
     Worker worker(o);
     for (const Job& j : pending) {
       auto r = worker.Run(j);
-      if (!r.ok()) return absl::Status(r.status().code(), absl::StrCat("episode ", j.id, ": ", r.status().message()));
+      if (!r.ok())
+        return absl::Status(r.status().code(),
+                            absl::StrCat("episode ", j.id, ": ", r.status().message()));
       ++sum.collected;
       sum.frames_collected += r->frames;
       if (progress) progress->Advance(1, r->frames);

@@ -39,7 +39,7 @@ struct CollectOptions {
 struct CollectSummary {
   int64_t planned = 0;
   int64_t already_done = 0;
-  int64_t collected = 0;        // in this run
+  int64_t collected = 0;         // in this run
   int64_t frames_collected = 0;  // in this run
   int64_t failures = 0;          // episodes in the dataset whose expert did not succeed
   int64_t total_frames = 0;      // in the whole dataset

@@ -30,12 +30,13 @@ absl::StatusOr<std::vector<DemoRow>> RunDemo(const DemoOptions& o) {
       VICX_ASSIGN_OR_RETURN(RenderedSim rs, MakeRenderedSim(so));
       std::vector<Image> video, strip;
       VICX_ASSIGN_OR_RETURN(
-          RolloutResult r,
-          RunExpertRollout(*rs.env, *rs.renderer, o.seed, [&](const sim::Frame& f, const RobotState&) {
-            video.push_back(TileImages({&f.rgb, &f.arm_only}, 2));
-            if ((video.size() - 1) % 10 == 0) strip.push_back(video.back());
-            return absl::OkStatus();
-          }));
+          RolloutResult r, RunExpertRollout(*rs.env, *rs.renderer, o.seed,
+                                            [&](const sim::Frame& f, const RobotState&) {
+                                              video.push_back(TileImages({&f.rgb, &f.arm_only}, 2));
+                                              if ((video.size() - 1) % 10 == 0)
+                                                strip.push_back(video.back());
+                                              return absl::OkStatus();
+                                            }));
       DemoRow row;
       row.task = task;
       row.embodiment = emb_name;

@@ -10,7 +10,7 @@ namespace vicx {
 
 struct DemoOptions {
   std::string out_dir = "out/demo";
-  std::vector<std::string> tasks;        // empty: all tasks
+  std::vector<std::string> tasks;  // empty: all tasks
   std::vector<std::string> embodiments = {"canonical"};
   uint64_t seed = 0;
   int width = 224;

@@ -44,10 +44,10 @@ void Progress::Draw(bool force) {
   const int filled = total_ > 0 ? int(kWidth * done_ / total_) : kWidth;
   std::string bar(filled, '#');
   bar.append(kWidth - filled, '.');
-  const std::string line = absl::StrFormat(
-      "%s [%s] %d/%d  %d frames  %.1f frames/s  ETA %d:%02d:%02d", label_, bar, done_, total_,
-      items_, elapsed > 0 ? items_ / elapsed : 0.0, int(eta) / 3600, (int(eta) / 60) % 60,
-      int(eta) % 60);
+  const std::string line =
+      absl::StrFormat("%s [%s] %d/%d  %d frames  %.1f frames/s  ETA %d:%02d:%02d", label_, bar,
+                      done_, total_, items_, elapsed > 0 ? items_ / elapsed : 0.0, int(eta) / 3600,
+                      (int(eta) / 60) % 60, int(eta) % 60);
   std::fprintf(stderr, tty_ ? "\r%s\033[K" : "%s\n", line.c_str());
   std::fflush(stderr);
 }

@@ -56,7 +56,8 @@ int Collect(int argc, char** argv) {
             "Rolls out the scripted experts and writes a dataset (see docs/dataset-format.md).\n"
             "Re-running the same command resumes an interrupted collection.");
   f.String("out", &o.out_dir, "output dataset directory (required)");
-  f.String("tasks", &tasks, "comma-separated TASK or TASK:EPISODES (default: the paper's training split)");
+  f.String("tasks", &tasks,
+           "comma-separated TASK or TASK:EPISODES (default: the paper's training split)");
   f.Int("episodes", &episodes, "episodes for tasks given without :EPISODES");
   f.String("embodiment", &o.embodiment, "canonical or industrial");
   f.Int("seed-start", &seed, "seed of each task's first episode; episode i uses seed-start + i");
@@ -82,12 +83,14 @@ int Collect(int argc, char** argv) {
   o.progress = !quiet;
   auto sum = RunCollect(o);
   if (!sum.ok()) return Fail(sum.status());
-  spdlog::info("collect: {} planned, {} already present, {} collected now ({} frames, {:.1f} frames/s)",
-               sum->planned, sum->already_done, sum->collected, sum->frames_collected,
-               sum->seconds > 0 ? sum->frames_collected / sum->seconds : 0.0);
+  spdlog::info(
+      "collect: {} planned, {} already present, {} collected now ({} frames, {:.1f} frames/s)",
+      sum->planned, sum->already_done, sum->collected, sum->frames_collected,
+      sum->seconds > 0 ? sum->frames_collected / sum->seconds : 0.0);
   if (sum->complete) {
-    spdlog::info("collect: dataset complete: {} frames, {} episodes without expert success; manifest {}",
-                 sum->total_frames, sum->failures, JoinPath(o.out_dir, "manifest.json"));
+    spdlog::info(
+        "collect: dataset complete: {} frames, {} episodes without expert success; manifest {}",
+        sum->total_frames, sum->failures, JoinPath(o.out_dir, "manifest.json"));
   } else {
     spdlog::info("collect: stopped early; run the same command again to continue");
   }
@@ -98,8 +101,9 @@ int Demo(int argc, char** argv) {
   DemoOptions o;
   std::string tasks = "all", embodiments = "canonical";
   int64_t seed = 0, width = o.width, height = o.height;
-  FlagSet f("vicx demo", "Runs one scripted-expert episode per task and writes MP4 videos of the\n"
-                         "RGB frames beside the arm-only frames, plus PNG contact strips.");
+  FlagSet f("vicx demo",
+            "Runs one scripted-expert episode per task and writes MP4 videos of the\n"
+            "RGB frames beside the arm-only frames, plus PNG contact strips.");
   f.String("out", &o.out_dir, "output directory");
   f.String("tasks", &tasks, "comma-separated task names, or 'all'");
   f.String("embodiment", &embodiments, "canonical, industrial, or both (comma-separated)");
@@ -132,12 +136,14 @@ int Demo(int argc, char** argv) {
 int DatasetVerify(int argc, char** argv) {
   std::string dir;
   bool checksums = false;
-  FlagSet f("vicx dataset verify", "Checks a dataset: manifest, episode metadata, file sizes,\n"
-                                   "and with --checksums the sha256 of every file.");
+  FlagSet f("vicx dataset verify",
+            "Checks a dataset: manifest, episode metadata, file sizes,\n"
+            "and with --checksums the sha256 of every file.");
   f.String("dataset", &dir, "dataset directory (required)");
   f.Bool("checksums", &checksums, "verify every file's sha256 (reads all data)");
   if (int rc = ParseOrExit(f, argc, argv); rc >= 0) return rc;
-  if (dir.empty()) return Fail(absl::InvalidArgumentError("--dataset: a dataset directory is required"));
+  if (dir.empty())
+    return Fail(absl::InvalidArgumentError("--dataset: a dataset directory is required"));
   auto man = ReadManifest(dir);
   if (!man.ok()) return Fail(man.status());
   for (const EpisodeMeta& e : man->episodes) {

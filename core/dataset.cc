@@ -77,7 +77,8 @@ absl::StatusOr<EpisodeMeta> MetaFromJson(const json& j, const std::string& where
       VICX_RETURN_IF_ERROR(Field(v, "size", &size, absl::StrCat(where, " files[", name, "]")));
       VICX_RETURN_IF_ERROR(Field(v, "sha256", &sha, absl::StrCat(where, " files[", name, "]")));
       if (name.find("..") != std::string::npos || (!name.empty() && name[0] == '/')) {
-        return absl::DataLossError(absl::StrCat(where, ": file name '", name, "' leaves the episode"));
+        return absl::DataLossError(
+            absl::StrCat(where, ": file name '", name, "' leaves the episode"));
       }
       m.files[name] = {size, sha};
     }
@@ -159,9 +160,9 @@ absl::Status EpisodeWriter::AddFrame(const Image& arm_only, const Image* rgb,
                                      const RobotState& state) {
   if (committed_) return absl::FailedPreconditionError("episode already committed");
   if (arm_only.width != meta_.width || arm_only.height != meta_.height || arm_only.channels != 3) {
-    return absl::InvalidArgumentError(absl::StrCat("arm-only frame ", meta_.num_frames, " is ",
-                                                   arm_only.width, "x", arm_only.height,
-                                                   ", episode is ", meta_.width, "x", meta_.height));
+    return absl::InvalidArgumentError(
+        absl::StrCat("arm-only frame ", meta_.num_frames, " is ", arm_only.width, "x",
+                     arm_only.height, ", episode is ", meta_.width, "x", meta_.height));
   }
   if ((rgb != nullptr) != meta_.has_rgb) {
     return absl::InvalidArgumentError("rgb frames must be given for every frame or for none");
@@ -182,8 +183,8 @@ absl::Status EpisodeWriter::Commit(bool success, int success_step) {
   if (committed_) return absl::FailedPreconditionError("episode already committed");
   meta_.success = success;
   meta_.success_step = success_step;
-  VICX_RETURN_IF_ERROR(WriteTracked(
-      kStatesFile, NpyEncode(NpyFromFloats(states_, {meta_.num_frames, kStateDim}))));
+  VICX_RETURN_IF_ERROR(
+      WriteTracked(kStatesFile, NpyEncode(NpyFromFloats(states_, {meta_.num_frames, kStateDim}))));
   const std::string meta_text = MetaToJson(meta_).dump(1);
   VICX_RETURN_IF_ERROR(WriteFileAtomic(JoinPath(tmp_dir_, kEpisodeJson), meta_text));
   // One filesystem sync per episode instead of one fsync per frame file.
@@ -223,13 +224,15 @@ absl::StatusOr<Episode> ReadEpisode(const std::string& episode_dir, Verify verif
     if (verify == Verify::kChecksums) {
       VICX_ASSIGN_OR_RETURN(std::string sha, Sha256File(path));
       if (sha != size_sha.second) {
-        return absl::DataLossError(absl::StrCat("episode file '", path, "' fails its sha256 check"));
+        return absl::DataLossError(
+            absl::StrCat("episode file '", path, "' fails its sha256 check"));
       }
     }
   }
   VICX_ASSIGN_OR_RETURN(std::string npy_bytes, ReadFile(JoinPath(episode_dir, kStatesFile)));
   auto npy = NpyDecode(npy_bytes);
-  if (!npy.ok()) return absl::DataLossError(absl::StrCat(episode_dir, "/states.npy: ", npy.status().message()));
+  if (!npy.ok())
+    return absl::DataLossError(absl::StrCat(episode_dir, "/states.npy: ", npy.status().message()));
   if (npy->shape != std::vector<int64_t>{ep.meta.num_frames, kStateDim}) {
     return absl::DataLossError(absl::StrCat(episode_dir, "/states.npy has the wrong shape"));
   }
@@ -253,7 +256,8 @@ absl::StatusOr<DatasetManifest> WriteManifest(const std::string& dataset_dir,
     const std::string dir = JoinPath(episodes_dir, name);
     VICX_ASSIGN_OR_RETURN(Episode ep, ReadEpisode(dir, Verify::kSizes));
     if (ep.meta.id != name) {
-      return absl::DataLossError(absl::StrCat(dir, ": episode.json id '", ep.meta.id, "' does not match"));
+      return absl::DataLossError(
+          absl::StrCat(dir, ": episode.json id '", ep.meta.id, "' does not match"));
     }
     if (man.episodes.empty()) {
       man.camera = ep.meta.camera;
@@ -307,8 +311,8 @@ absl::StatusOr<DatasetManifest> ReadManifest(const std::string& dataset_dir) {
   std::string format;
   VICX_RETURN_IF_ERROR(Field(doc, "format", &format, path));
   if (format != kDatasetFormat) {
-    return absl::DataLossError(absl::StrCat(path, ": field 'format' is '", format, "', expected '",
-                                            kDatasetFormat, "'"));
+    return absl::DataLossError(
+        absl::StrCat(path, ": field 'format' is '", format, "', expected '", kDatasetFormat, "'"));
   }
   DatasetManifest man;
   VICX_RETURN_IF_ERROR(Field(doc, "version", &man.version, path));
@@ -345,14 +349,18 @@ absl::StatusOr<DatasetManifest> ReadManifest(const std::string& dataset_dir) {
     VICX_RETURN_IF_ERROR(Field(e, "num_frames", &m.num_frames, where));
     VICX_RETURN_IF_ERROR(Field(e, "success", &m.success, where));
     VICX_RETURN_IF_ERROR(Field(e, "episode_json_sha256", &sha, where));
-    if (m.id.empty() || m.id.find('/') != std::string::npos || m.id.find("..") != std::string::npos) {
+    if (m.id.empty() || m.id.find('/') != std::string::npos ||
+        m.id.find("..") != std::string::npos) {
       return absl::DataLossError(absl::StrCat(where, ": bad episode id '", m.id, "'"));
     }
-    const std::string ep_json = JoinPath(JoinPath(JoinPath(dataset_dir, kEpisodesDir), m.id), kEpisodeJson);
+    const std::string ep_json =
+        JoinPath(JoinPath(JoinPath(dataset_dir, kEpisodesDir), m.id), kEpisodeJson);
     auto disk_sha = Sha256File(ep_json);
-    if (!disk_sha.ok()) return absl::DataLossError(absl::StrCat(where, ": ", disk_sha.status().message()));
+    if (!disk_sha.ok())
+      return absl::DataLossError(absl::StrCat(where, ": ", disk_sha.status().message()));
     if (*disk_sha != sha) {
-      return absl::DataLossError(absl::StrCat(where, ": '", ep_json, "' does not match its sha256 in the manifest"));
+      return absl::DataLossError(
+          absl::StrCat(where, ": '", ep_json, "' does not match its sha256 in the manifest"));
     }
     m.camera = man.camera;
     m.width = man.width;

@@ -94,9 +94,12 @@ absl::StatusOr<std::string> ReadFile(const std::string& path) {
 absl::Status MakeDirs(const std::string& path) {
   std::error_code ec;
   fs::create_directories(path, ec);
-  if (ec) return absl::InternalError(absl::StrCat("cannot create directory '", path, "': ", ec.message()));
+  if (ec)
+    return absl::InternalError(
+        absl::StrCat("cannot create directory '", path, "': ", ec.message()));
   if (!fs::is_directory(path)) {
-    return absl::FailedPreconditionError(absl::StrCat("'", path, "' exists and is not a directory"));
+    return absl::FailedPreconditionError(
+        absl::StrCat("'", path, "' exists and is not a directory"));
   }
   return absl::OkStatus();
 }

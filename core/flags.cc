@@ -22,32 +22,35 @@ void FlagSet::String(const std::string& name, std::string* dst, std::string help
 
 void FlagSet::Int(const std::string& name, int64_t* dst, std::string help) {
   order_.push_back(name);
-  flags_[name] = Flag{std::move(help), absl::StrCat(*dst), false, [dst](const std::string& v) {
-                        if (!absl::SimpleAtoi(v, dst)) {
-                          return absl::InvalidArgumentError(absl::StrCat("'", v, "' is not an integer"));
-                        }
-                        return absl::OkStatus();
-                      }};
+  flags_[name] =
+      Flag{std::move(help), absl::StrCat(*dst), false, [dst](const std::string& v) {
+             if (!absl::SimpleAtoi(v, dst)) {
+               return absl::InvalidArgumentError(absl::StrCat("'", v, "' is not an integer"));
+             }
+             return absl::OkStatus();
+           }};
 }
 
 void FlagSet::Double(const std::string& name, double* dst, std::string help) {
   order_.push_back(name);
-  flags_[name] = Flag{std::move(help), absl::StrCat(*dst), false, [dst](const std::string& v) {
-                        if (!absl::SimpleAtod(v, dst)) {
-                          return absl::InvalidArgumentError(absl::StrCat("'", v, "' is not a number"));
-                        }
-                        return absl::OkStatus();
-                      }};
+  flags_[name] =
+      Flag{std::move(help), absl::StrCat(*dst), false, [dst](const std::string& v) {
+             if (!absl::SimpleAtod(v, dst)) {
+               return absl::InvalidArgumentError(absl::StrCat("'", v, "' is not a number"));
+             }
+             return absl::OkStatus();
+           }};
 }
 
 void FlagSet::Bool(const std::string& name, bool* dst, std::string help) {
   order_.push_back(name);
-  flags_[name] = Flag{std::move(help), *dst ? "true" : "false", true, [dst](const std::string& v) {
-                        if (!absl::SimpleAtob(v, dst)) {
-                          return absl::InvalidArgumentError(absl::StrCat("'", v, "' is not true/false"));
-                        }
-                        return absl::OkStatus();
-                      }};
+  flags_[name] =
+      Flag{std::move(help), *dst ? "true" : "false", true, [dst](const std::string& v) {
+             if (!absl::SimpleAtob(v, dst)) {
+               return absl::InvalidArgumentError(absl::StrCat("'", v, "' is not true/false"));
+             }
+             return absl::OkStatus();
+           }};
 }
 
 absl::Status FlagSet::Set(const std::string& name, const std::string& value,
@@ -59,7 +62,8 @@ absl::Status FlagSet::Set(const std::string& name, const std::string& value,
   }
   absl::Status st = it->second.set(value);
   if (!st.ok()) {
-    return absl::InvalidArgumentError(absl::StrCat(command_, ": ", origin, " --", name, ": ", st.message()));
+    return absl::InvalidArgumentError(
+        absl::StrCat(command_, ": ", origin, " --", name, ": ", st.message()));
   }
   return absl::OkStatus();
 }
@@ -110,7 +114,8 @@ absl::Status FlagSet::Parse(int argc, char** argv, bool allow_positional) {
       } else if (i + 1 < argc) {
         value = argv[++i];
       } else {
-        return absl::InvalidArgumentError(absl::StrCat(command_, ": flag --", name, " needs a value"));
+        return absl::InvalidArgumentError(
+            absl::StrCat(command_, ": flag --", name, " needs a value"));
       }
     }
     absl::Status st = Set(name, value, "flag");
@@ -120,14 +125,16 @@ absl::Status FlagSet::Parse(int argc, char** argv, bool allow_positional) {
 }
 
 std::string FlagSet::Usage() const {
-  std::string out = absl::StrCat("usage: ", command_, " [--flag value ...]\n\n", summary_, "\n\nflags:\n");
+  std::string out =
+      absl::StrCat("usage: ", command_, " [--flag value ...]\n\n", summary_, "\n\nflags:\n");
   for (const std::string& name : order_) {
     const Flag& f = flags_.at(name);
     absl::StrAppend(&out, "  --", name, f.is_bool ? "" : " VALUE", "\n      ", f.help,
                     " (default: ", f.default_text.empty() ? "\"\"" : f.default_text, ")\n");
   }
-  absl::StrAppend(&out, "\nEvery flag can also be set as environment variable VICX_<NAME> "
-                        "(upper case, dashes as underscores); flags win.\n");
+  absl::StrAppend(&out,
+                  "\nEvery flag can also be set as environment variable VICX_<NAME> "
+                  "(upper case, dashes as underscores); flags win.\n");
   return out;
 }
 

@@ -44,8 +44,8 @@ std::string NpyEncode(const NpyArray& a) {
   for (int64_t d : a.shape) dims.push_back(absl::StrCat(d));
   std::string shape = absl::StrJoin(dims, ", ");
   if (a.shape.size() == 1) shape += ",";
-  std::string header = absl::StrCat("{'descr': '", a.dtype, "', 'fortran_order': False, 'shape': (",
-                                    shape, "), }");
+  std::string header =
+      absl::StrCat("{'descr': '", a.dtype, "', 'fortran_order': False, 'shape': (", shape, "), }");
   // Pad so that magic(6) + version(2) + len(2) + header + '\n' is a multiple of 64.
   const size_t unpadded = 10 + header.size() + 1;
   header.append((64 - unpadded % 64) % 64, ' ');
@@ -70,12 +70,14 @@ absl::StatusOr<NpyArray> NpyDecode(absl::string_view bytes) {
   } else if (major == 2 || major == 3) {
     if (bytes.size() < 12) return absl::InvalidArgumentError("truncated .npy header");
     header_len = 0;
-    for (int i = 0; i < 4; ++i) header_len |= size_t(static_cast<unsigned char>(bytes[8 + i])) << (8 * i);
+    for (int i = 0; i < 4; ++i)
+      header_len |= size_t(static_cast<unsigned char>(bytes[8 + i])) << (8 * i);
     header_start = 12;
   } else {
     return absl::InvalidArgumentError(absl::StrCat("unsupported .npy version ", major));
   }
-  if (bytes.size() < header_start + header_len) return absl::InvalidArgumentError("truncated .npy header");
+  if (bytes.size() < header_start + header_len)
+    return absl::InvalidArgumentError("truncated .npy header");
   const absl::string_view header = bytes.substr(header_start, header_len);
   NpyArray a;
   auto descr = HeaderValue(header, "descr");
@@ -86,19 +88,23 @@ absl::StatusOr<NpyArray> NpyDecode(absl::string_view bytes) {
   if (end == absl::string_view::npos) return absl::InvalidArgumentError("bad npy descr");
   a.dtype = std::string(d.substr(1, end - 1));
   if (a.dtype == "<u1" || a.dtype == "u1") a.dtype = "|u1";
-  if (ItemSize(a.dtype) == 0) return absl::InvalidArgumentError(absl::StrCat("unsupported npy dtype '", a.dtype, "'"));
+  if (ItemSize(a.dtype) == 0)
+    return absl::InvalidArgumentError(absl::StrCat("unsupported npy dtype '", a.dtype, "'"));
   auto fo = HeaderValue(header, "fortran_order");
   if (!fo.ok()) return fo.status();
-  if (!absl::StartsWith(*fo, "False")) return absl::InvalidArgumentError("fortran-order .npy not supported");
+  if (!absl::StartsWith(*fo, "False"))
+    return absl::InvalidArgumentError("fortran-order .npy not supported");
   auto sh = HeaderValue(header, "shape");
   if (!sh.ok()) return sh.status();
   absl::string_view s = *sh;
   if (s.empty() || s[0] != '(') return absl::InvalidArgumentError("bad npy shape");
   const size_t close = s.find(')');
   if (close == absl::string_view::npos) return absl::InvalidArgumentError("bad npy shape");
-  for (absl::string_view part : absl::StrSplit(s.substr(1, close - 1), ',', absl::SkipWhitespace())) {
+  for (absl::string_view part :
+       absl::StrSplit(s.substr(1, close - 1), ',', absl::SkipWhitespace())) {
     int64_t dim;
-    if (!absl::SimpleAtoi(absl::StripAsciiWhitespace(part), &dim) || dim < 0 || dim > (int64_t{1} << 40)) {
+    if (!absl::SimpleAtoi(absl::StripAsciiWhitespace(part), &dim) || dim < 0 ||
+        dim > (int64_t{1} << 40)) {
       return absl::InvalidArgumentError("bad npy shape dimension");
     }
     a.shape.push_back(dim);
@@ -106,8 +112,8 @@ absl::StatusOr<NpyArray> NpyDecode(absl::string_view bytes) {
   const size_t want = size_t(a.num_elements()) * a.item_size();
   const size_t data_start = header_start + header_len;
   if (bytes.size() - data_start != want) {
-    return absl::InvalidArgumentError(absl::StrCat(".npy data is ", bytes.size() - data_start,
-                                                   " bytes, shape needs ", want));
+    return absl::InvalidArgumentError(
+        absl::StrCat(".npy data is ", bytes.size() - data_start, " bytes, shape needs ", want));
   }
   a.data = std::string(bytes.substr(data_start));
   return a;
@@ -122,7 +128,8 @@ NpyArray NpyFromFloats(const std::vector<float>& v, std::vector<int64_t> shape) 
 }
 
 absl::StatusOr<std::vector<float>> NpyToFloats(const NpyArray& a) {
-  if (a.dtype != "<f4") return absl::InvalidArgumentError(absl::StrCat("expected float32 array, got '", a.dtype, "'"));
+  if (a.dtype != "<f4")
+    return absl::InvalidArgumentError(absl::StrCat("expected float32 array, got '", a.dtype, "'"));
   std::vector<float> v(size_t(a.num_elements()));
   std::memcpy(v.data(), a.data.data(), v.size() * sizeof(float));
   return v;

@@ -12,10 +12,10 @@
 #define VICX_CONCAT(a, b) VICX_CONCAT_INNER(a, b)
 
 // Returns from the current function if `expr` (an absl::Status) is not OK.
-#define VICX_RETURN_IF_ERROR(expr)                 \
-  do {                                             \
-    ::absl::Status vicx_status_ = (expr);          \
-    if (!vicx_status_.ok()) return vicx_status_;   \
+#define VICX_RETURN_IF_ERROR(expr)               \
+  do {                                           \
+    ::absl::Status vicx_status_ = (expr);        \
+    if (!vicx_status_.ok()) return vicx_status_; \
   } while (0)
 
 // `lhs = value of expr` if `expr` (an absl::StatusOr<T>) is OK, else returns its status.

@@ -19,12 +19,14 @@ absl::Status WriteMp4Atomic(const std::string& path, const std::vector<Image>& f
       return absl::InvalidArgumentError(absl::StrCat("video frame ", i, " differs in size"));
     }
   }
-  if (!(fps > 0 && fps <= 240)) return absl::InvalidArgumentError("video fps must be within (0, 240]");
+  if (!(fps > 0 && fps <= 240))
+    return absl::InvalidArgumentError("video fps must be within (0, 240]");
   // The container is chosen from the extension, so the temporary name keeps ".mp4".
   const std::string tmp = absl::StrCat(path, ".tmp.", ::getpid(), ".mp4");
   try {
     cv::VideoWriter writer(tmp, cv::VideoWriter::fourcc('m', 'p', '4', 'v'), fps, cv::Size(w, h));
-    if (!writer.isOpened()) return absl::UnavailableError(absl::StrCat("cannot open video writer for '", path, "'"));
+    if (!writer.isOpened())
+      return absl::UnavailableError(absl::StrCat("cannot open video writer for '", path, "'"));
     cv::Mat bgr;
     for (const Image& f : frames) {
       cv::Mat rgb(h, w, CV_8UC3, const_cast<uint8_t*>(f.pixels.data()));

@@ -20,8 +20,8 @@ struct SceneStyle {
   Embodiment embodiment = Embodiment::kCanonical;
   // RGBA strings, MJCF-ready ("r g b a").
   std::string arm_rgba, joint_rgba, gripper_rgba, pedestal_rgba;
-  bool boxy_links = false;   // industrial: box links, wider housings
-  double link_scale = 1.0;   // visual radius multiplier
+  bool boxy_links = false;    // industrial: box links, wider housings
+  double link_scale = 1.0;    // visual radius multiplier
   std::string table_texture;  // MJCF <texture .../> for the table top
   std::string floor_texture;  // MJCF <texture .../> for the floor
   std::string lights;         // MJCF <light .../> elements

@@ -78,15 +78,15 @@ absl::StatusOr<std::unique_ptr<Env>> Env::Create(const EnvOptions& options) {
     return absl::InvalidArgumentError("offscreen size must be within 1..8192");
   }
   if (options.scene_dir.empty()) {
-    const std::string xml = BuildSceneXml(StyleFor(options.embodiment),
-                                          env->task_->Parts(StyleFor(options.embodiment)),
-                                          options.offwidth, options.offheight);
+    const std::string xml =
+        BuildSceneXml(StyleFor(options.embodiment), env->task_->Parts(StyleFor(options.embodiment)),
+                      options.offwidth, options.offheight);
     VICX_ASSIGN_OR_RETURN(env->m_, LoadModelFromString(xml));
   } else {
     const std::string path = JoinPath(options.scene_dir, env->task_->info().metaworld_xml);
     if (!PathExists(path)) {
-      return absl::NotFoundError(absl::StrCat("--scene-dir: no file '", path, "' for task '",
-                                              options.task, "'"));
+      return absl::NotFoundError(
+          absl::StrCat("--scene-dir: no file '", path, "' for task '", options.task, "'"));
     }
     char err[1024] = {0};
     env->m_ = mj_loadXML(path.c_str(), nullptr, err, sizeof(err));
@@ -134,7 +134,8 @@ absl::Status Env::Bind() {
   for (int i = 0; i < m_->neq; ++i) {
     if (m_->eq_type[i] == mjEQ_WELD) weld_id_ = i;
   }
-  if (weld_id_ < 0) return absl::InvalidArgumentError("model has no weld between 'mocap' and 'hand'");
+  if (weld_id_ < 0)
+    return absl::InvalidArgumentError("model has no weld between 'mocap' and 'hand'");
   arm_qpos_.clear();
   for (int j = 0; j < 7; ++j) {
     const std::string name = absl::StrCat("right_j", j);
@@ -155,7 +156,8 @@ void Env::Reset(uint64_t seed) {
   seed_ = seed;
   mj_resetData(m_, d_);
   for (int j = 0; j < 7; ++j) d_->qpos[arm_qpos_[j]] = kArmHome[j];
-  std::copy(kWeldData, kWeldData + std::min<int>(11, mjNEQDATA), m_->eq_data + mjNEQDATA * weld_id_);
+  std::copy(kWeldData, kWeldData + std::min<int>(11, mjNEQDATA),
+            m_->eq_data + mjNEQDATA * weld_id_);
   mj_forward(m_, d_);
   // Hold the mocap at hand_init with the gripper open, as Meta-World's _reset_hand does.
   const TaskInfo& info = task_->info();
@@ -238,10 +240,15 @@ Snapshot Env::Save() const {
 
 absl::Status Env::Restore(const Snapshot& s) {
   // Validate every field before touching the simulation, so a bad snapshot changes nothing.
-  const std::pair<const std::vector<double>*, int> sizes[] = {
-      {&s.qpos, m_->nq},          {&s.qvel, m_->nv},          {&s.act, m_->na},
-      {&s.ctrl, m_->nu},          {&s.qacc_warmstart, m_->nv}, {&s.mocap_pos, 3 * m_->nmocap},
-      {&s.mocap_quat, 4 * m_->nmocap}, {&s.body_pos, 3 * m_->nbody}, {&s.site_pos, 3 * m_->nsite}};
+  const std::pair<const std::vector<double>*, int> sizes[] = {{&s.qpos, m_->nq},
+                                                              {&s.qvel, m_->nv},
+                                                              {&s.act, m_->na},
+                                                              {&s.ctrl, m_->nu},
+                                                              {&s.qacc_warmstart, m_->nv},
+                                                              {&s.mocap_pos, 3 * m_->nmocap},
+                                                              {&s.mocap_quat, 4 * m_->nmocap},
+                                                              {&s.body_pos, 3 * m_->nbody},
+                                                              {&s.site_pos, 3 * m_->nsite}};
   for (const auto& [v, n] : sizes) {
     if (int(v->size()) != n) {
       return absl::InvalidArgumentError("snapshot does not match this model (array sizes differ)");

@@ -62,9 +62,10 @@ absl::StatusOr<EglApi> LoadEgl() {
   auto lib = OpenLib("libEGL.so.1");
   if (!lib.ok()) return lib.status();
   EglApi a;
-  if (!Load(*lib, "eglGetProcAddress", &a.get_proc) || !Load(*lib, "eglGetDisplay", &a.get_display) ||
-      !Load(*lib, "eglInitialize", &a.initialize) || !Load(*lib, "eglChooseConfig", &a.choose_config) ||
-      !Load(*lib, "eglBindAPI", &a.bind_api) || !Load(*lib, "eglCreateContext", &a.create_context) ||
+  if (!Load(*lib, "eglGetProcAddress", &a.get_proc) ||
+      !Load(*lib, "eglGetDisplay", &a.get_display) || !Load(*lib, "eglInitialize", &a.initialize) ||
+      !Load(*lib, "eglChooseConfig", &a.choose_config) || !Load(*lib, "eglBindAPI", &a.bind_api) ||
+      !Load(*lib, "eglCreateContext", &a.create_context) ||
       !Load(*lib, "eglMakeCurrent", &a.make_current) ||
       !Load(*lib, "eglDestroyContext", &a.destroy_context) ||
       !Load(*lib, "eglTerminate", &a.terminate) || !Load(*lib, "eglGetError", &a.get_error)) {
@@ -133,12 +134,26 @@ class EglContext : public GlContext {
     if (dpy == EGL_NO_DISPLAY) return absl::UnavailableError("EGL: no display");
     EGLint major, minor;
     if (!a.initialize(dpy, &major, &minor)) {
-      return absl::UnavailableError(absl::StrCat("eglInitialize failed (0x", absl::Hex(a.get_error()), ")"));
+      return absl::UnavailableError(
+          absl::StrCat("eglInitialize failed (0x", absl::Hex(a.get_error()), ")"));
     }
     c->display_ = dpy;
-    const EGLint attr[] = {EGL_RED_SIZE,   8,  EGL_GREEN_SIZE,   8, EGL_BLUE_SIZE,       8,
-                           EGL_ALPHA_SIZE, 8,  EGL_DEPTH_SIZE,   24, EGL_STENCIL_SIZE,   8,
-                           EGL_SURFACE_TYPE, EGL_PBUFFER_BIT, EGL_RENDERABLE_TYPE, EGL_OPENGL_BIT,
+    const EGLint attr[] = {EGL_RED_SIZE,
+                           8,
+                           EGL_GREEN_SIZE,
+                           8,
+                           EGL_BLUE_SIZE,
+                           8,
+                           EGL_ALPHA_SIZE,
+                           8,
+                           EGL_DEPTH_SIZE,
+                           24,
+                           EGL_STENCIL_SIZE,
+                           8,
+                           EGL_SURFACE_TYPE,
+                           EGL_PBUFFER_BIT,
+                           EGL_RENDERABLE_TYPE,
+                           EGL_OPENGL_BIT,
                            EGL_NONE};
     EGLConfig cfg;
     EGLint n = 0;

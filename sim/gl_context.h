@@ -21,7 +21,8 @@ class GlContext {
  public:
   virtual ~GlContext() = default;
   virtual absl::Status MakeCurrent() = 0;
-  static absl::StatusOr<std::unique_ptr<GlContext>> Create(GlBackend backend, int width, int height);
+  static absl::StatusOr<std::unique_ptr<GlContext>> Create(GlBackend backend, int width,
+                                                           int height);
 };
 
 }  // namespace vicx::sim

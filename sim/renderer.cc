@@ -21,7 +21,8 @@ absl::StatusOr<std::unique_ptr<Renderer>> Renderer::Create(const mjModel* m,
   std::unique_ptr<Renderer> r(new Renderer());
   r->options_ = o;
   const int cam = mj_name2id(m, mjOBJ_CAMERA, o.camera.c_str());
-  if (cam < 0) return absl::InvalidArgumentError(absl::StrCat("model has no camera named '", o.camera, "'"));
+  if (cam < 0)
+    return absl::InvalidArgumentError(absl::StrCat("model has no camera named '", o.camera, "'"));
   const int arm_base = mj_name2id(m, mjOBJ_BODY, "right_arm_base_link");
   if (arm_base < 0) return absl::InvalidArgumentError("model has no body 'right_arm_base_link'");
   const int robot_root = m->body_rootid[arm_base];

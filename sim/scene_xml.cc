@@ -23,18 +23,60 @@ struct Link {
 
 constexpr Link kLinks[] = {
     {"right_l0", "0 0 0.08", "", "right_j0", -3.0503, 3.0503, 5.3, {0.081, 0.05, 0.237}, 0.075},
-    {"right_l1", "0.081 0.05 0.237", "0.5 -0.5 0.5 0.5", "right_j1", -3.8, -0.5, 4.5,
-     {0, -0.14, 0.1425}, 0.068},
-    {"right_l2", "0 -0.14 0.1425", "0.7071 0.7071 0 0", "right_j2", -3.0426, 3.0426, 1.7,
-     {0, -0.042, 0.26}, 0.06},
-    {"right_l3", "0 -0.042 0.26", "0.7071 -0.7071 0 0", "right_j3", -3.0439, 3.0439, 2.5,
-     {0, -0.125, -0.1265}, 0.056},
-    {"right_l4", "0 -0.125 -0.1265", "0.7071 0.7071 0 0", "right_j4", -2.9761, 2.9761, 1.1,
-     {0, 0.031, 0.275}, 0.05},
-    {"right_l5", "0 0.031 0.275", "0.7071 -0.7071 0 0", "right_j5", -2.9761, 2.9761, 1.6,
-     {0, -0.11, 0.1053}, 0.046},
-    {"right_l6", "0 -0.11 0.1053", "0.0616 0.0616 -0.7044 0.7044", "right_j6", -4.7124, 4.7124,
-     0.35, {0, 0, 0.0245}, 0.042},
+    {"right_l1",
+     "0.081 0.05 0.237",
+     "0.5 -0.5 0.5 0.5",
+     "right_j1",
+     -3.8,
+     -0.5,
+     4.5,
+     {0, -0.14, 0.1425},
+     0.068},
+    {"right_l2",
+     "0 -0.14 0.1425",
+     "0.7071 0.7071 0 0",
+     "right_j2",
+     -3.0426,
+     3.0426,
+     1.7,
+     {0, -0.042, 0.26},
+     0.06},
+    {"right_l3",
+     "0 -0.042 0.26",
+     "0.7071 -0.7071 0 0",
+     "right_j3",
+     -3.0439,
+     3.0439,
+     2.5,
+     {0, -0.125, -0.1265},
+     0.056},
+    {"right_l4",
+     "0 -0.125 -0.1265",
+     "0.7071 0.7071 0 0",
+     "right_j4",
+     -2.9761,
+     2.9761,
+     1.1,
+     {0, 0.031, 0.275},
+     0.05},
+    {"right_l5",
+     "0 0.031 0.275",
+     "0.7071 -0.7071 0 0",
+     "right_j5",
+     -2.9761,
+     2.9761,
+     1.6,
+     {0, -0.11, 0.1053},
+     0.046},
+    {"right_l6",
+     "0 -0.11 0.1053",
+     "0.0616 0.0616 -0.7044 0.7044",
+     "right_j6",
+     -4.7124,
+     4.7124,
+     0.35,
+     {0, 0, 0.0245},
+     0.042},
 };
 
 std::string Quat(const char* q) { return *q ? absl::StrCat(" quat=\"", q, "\"") : ""; }
@@ -45,20 +87,19 @@ std::string SegmentVisual(const SceneStyle& s, const double to[3], double radius
   std::string out;
   // Joint housing at the body origin (the hinge axis is local z).
   if (s.boxy_links) {
-    absl::StrAppendFormat(&out,
-                          R"(<geom class="vis" type="box" size="%.4f %.4f %.4f" rgba="%s"/>)", r,
-                          r, r * 0.9, s.joint_rgba);
+    absl::StrAppendFormat(&out, R"(<geom class="vis" type="box" size="%.4f %.4f %.4f" rgba="%s"/>)",
+                          r, r, r * 0.9, s.joint_rgba);
   } else {
-    absl::StrAppendFormat(&out,
-                          R"(<geom class="vis" type="cylinder" size="%.4f %.4f" rgba="%s"/>)",
+    absl::StrAppendFormat(&out, R"(<geom class="vis" type="cylinder" size="%.4f %.4f" rgba="%s"/>)",
                           r * 1.02, r * 0.85, s.joint_rgba);
   }
   const double len = std::sqrt(to[0] * to[0] + to[1] * to[1] + to[2] * to[2]);
   if (len > 1e-6) {
-    absl::StrAppendFormat(&out,
-                          R"(<geom class="vis" type="%s" fromto="0 0 0 %.4f %.4f %.4f" size="%.4f%s" rgba="%s"/>)",
-                          s.boxy_links ? "box" : "capsule", to[0], to[1], to[2], r * 0.82,
-                          s.boxy_links ? absl::StrFormat(" %.4f", r * 0.82) : "", s.arm_rgba);
+    absl::StrAppendFormat(
+        &out,
+        R"(<geom class="vis" type="%s" fromto="0 0 0 %.4f %.4f %.4f" size="%.4f%s" rgba="%s"/>)",
+        s.boxy_links ? "box" : "capsule", to[0], to[1], to[2], r * 0.82,
+        s.boxy_links ? absl::StrFormat(" %.4f", r * 0.82) : "", s.arm_rgba);
   }
   return out;
 }
@@ -90,15 +131,16 @@ std::string Robot(const SceneStyle& s) {
 <joint name="%s" type="hinge" axis="0 0 1" range="%.4f %.4f" damping="10" limited="true" stiffness="%.3f" springref="%.5f"/>
 )",
                           l.body, l.pos, Quat(l.quat), l.to[0] / 2, l.to[1] / 2, l.to[2] / 2,
-                          l.mass, l.mass * 0.01, l.mass * 0.01, l.mass * 0.005, l.joint, l.lo,
-                          l.hi, kArmSpringStiffness, kArmHome[depth]);
+                          l.mass, l.mass * 0.01, l.mass * 0.01, l.mass * 0.005, l.joint, l.lo, l.hi,
+                          kArmSpringStiffness, kArmHome[depth]);
     out += SegmentVisual(s, l.to, l.radius);
     out += "\n";
     ++depth;
   }
   // right_hand (wrist flange) and the mocap-welded hand with its two-finger gripper. The hand
   // frame's local x points down when the mocap quaternion is (1, 0, 1, 0); fingers open along y.
-  absl::StrAppendFormat(&out, R"(
+  absl::StrAppendFormat(
+      &out, R"(
 <body name="right_hand" pos="0 0 0.0245" quat="0.7071 0 0 0.7071">
   <inertial pos="0 0 0.06" mass="0.3" diaginertia="0.001 0.001 0.001"/>
   <geom class="vis" type="%s" pos="0 0 0.03" size="0.036 0.036 0.03" rgba="%s"/>
@@ -131,11 +173,10 @@ std::string Robot(const SceneStyle& s) {
   </body>
 </body>
 )",
-                        s.boxy_links ? "box" : "cylinder", s.joint_rgba, s.gripper_rgba,
-                        s.boxy_links ? "box" : "cylinder",
-                        s.boxy_links ? R"(size="0.03 0.045 0.045")" : R"(size="0.04 0.005" euler="0 1.5708 0")",
-                        s.joint_rgba, s.gripper_rgba, s.gripper_rgba, s.gripper_rgba,
-                        s.gripper_rgba);
+      s.boxy_links ? "box" : "cylinder", s.joint_rgba, s.gripper_rgba,
+      s.boxy_links ? "box" : "cylinder",
+      s.boxy_links ? R"(size="0.03 0.045 0.045")" : R"(size="0.04 0.005" euler="0 1.5708 0")",
+      s.joint_rgba, s.gripper_rgba, s.gripper_rgba, s.gripper_rgba, s.gripper_rgba);
   for (int i = 0; i < depth; ++i) out += "</body>\n";
   out += "</body>\n</body>\n";  // right_arm_base_link, base
   return out;
@@ -150,9 +191,11 @@ std::string BuildSceneXml(const SceneStyle& s, const SceneParts& task, int offwi
 <option timestep="0.0025" solver="Newton" iterations="50" tolerance="1e-10" jacobian="dense" cone="elliptic"/>
 <size njmax="1000" nconmax="300"/>
 <visual>
-  <global offwidth=")", offwidth, R"(" offheight=")", offheight, R"("/>
+  <global offwidth=")",
+                      offwidth, R"(" offheight=")", offheight, R"("/>
   <quality shadowsize="0"/>
-  <headlight )", s.headlight, R"(/>
+  <headlight )",
+                      s.headlight, R"(/>
 </visual>
 <default>
   <default class="vis"><geom contype="0" conaffinity="0" group="1" mass="0"/></default>
@@ -162,13 +205,16 @@ std::string BuildSceneXml(const SceneStyle& s, const SceneParts& task, int offwi
   <default class="objvis"><geom contype="0" conaffinity="0" group="1" mass="0"/></default>
 </default>
 <asset>
-  )", s.table_texture, "\n  ", s.floor_texture, R"(
+  )",
+                      s.table_texture, "\n  ", s.floor_texture, R"(
   <material name="table_mat" texture="table_tex" texrepeat="2 2" reflectance="0"/>
   <material name="floor_mat" texture="floor_tex" texrepeat="4 4" reflectance="0"/>
-  )", task.assets, R"(
+  )",
+                      task.assets, R"(
 </asset>
 <worldbody>
-  )", s.lights, R"(
+  )",
+                      s.lights, R"(
   <geom name="floor" type="plane" pos="0 0 -0.913" size="4 4 0.1" material="floor_mat" contype="1" conaffinity="1"/>
   <body name="tablelink" pos="0 0.6 0">
     <geom name="tabletop" class="obj" type="box" pos="0 0 -0.03" size="0.7 0.4 0.03" material="table_mat"/>

@@ -35,7 +35,9 @@ struct SimView {
   mjData* d;
   Vec3 hand() const;  // hand body position
   Vec3 tcp() const;   // mean of the two end-effector sites
-  Vec3 body_pos(int id) const { return {d->xpos[3 * id], d->xpos[3 * id + 1], d->xpos[3 * id + 2]}; }
+  Vec3 body_pos(int id) const {
+    return {d->xpos[3 * id], d->xpos[3 * id + 1], d->xpos[3 * id + 2]};
+  }
   Vec3 site_pos(int id) const {
     return {d->site_xpos[3 * id], d->site_xpos[3 * id + 1], d->site_xpos[3 * id + 2]};
   }

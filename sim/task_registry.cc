@@ -56,8 +56,8 @@ absl::StatusOr<std::unique_ptr<Task>> MakeTask(const std::string& name) {
   for (const Entry& e : kTasks) {
     if (name == e.name) return e.make();
   }
-  return absl::InvalidArgumentError(absl::StrCat("unknown task '", name, "' (known: ",
-                                                 absl::StrJoin(AllTaskNames(), ", "), ")"));
+  return absl::InvalidArgumentError(
+      absl::StrCat("unknown task '", name, "' (known: ", absl::StrJoin(AllTaskNames(), ", "), ")"));
 }
 
 }  // namespace vicx::sim

@@ -78,7 +78,8 @@ TEST(Collect, ResumesWithoutRedoingOrDuplicating) {
   struct stat before;
   ASSERT_EQ(::stat(JoinPath(ep0, "episode.json").c_str(), &before), 0);
   // A stale half-written episode from a crash is discarded and redone.
-  ASSERT_TRUE(MakeDirs(JoinPath(JoinPath(out, "episodes"), ".tmp-reach-canonical-s000002/arm")).ok());
+  ASSERT_TRUE(
+      MakeDirs(JoinPath(JoinPath(out, "episodes"), ".tmp-reach-canonical-s000002/arm")).ok());
   o.max_new_episodes = -1;
   auto second = RunCollect(o);
   ASSERT_TRUE(second.ok()) << second.status();
@@ -126,7 +127,8 @@ TEST(Collect, RefusesADifferentPlanInTheSameDirectory) {
 TEST(Collect, ValidatesOptions) {
   CollectOptions o = Tiny(testing::ScratchDir());
   o.tasks = {{"reachh", 2}};
-  EXPECT_NE(RunCollect(o).status().message().find("unknown task 'reachh'"), absl::string_view::npos);
+  EXPECT_NE(RunCollect(o).status().message().find("unknown task 'reachh'"),
+            absl::string_view::npos);
   o = Tiny(o.out_dir);
   o.embodiment = "chrome";
   EXPECT_NE(RunCollect(o).status().message().find("--embodiment"), absl::string_view::npos);
@@ -150,8 +152,9 @@ TEST(Collect, UnwritableOutputIsAClearErrorWithNoPartialFiles) {
 // Kills a real `vicx collect` process mid-run, then resumes it with the same command.
 TEST(Collect, SurvivesSigkillAndResumes) {
   const std::string out = testing::ScratchDir();
-  const std::vector<std::string> args = {VICX_BIN, "collect", "--out", out, "--tasks", "reach:6",
-                                         "--width", "48", "--height", "48", "--quiet"};
+  const std::vector<std::string> args = {VICX_BIN,   "collect", "--out",   out,
+                                         "--tasks",  "reach:6", "--width", "48",
+                                         "--height", "48",      "--quiet"};
   auto spawn = [&]() {
     const pid_t pid = ::fork();
     if (pid == 0) {

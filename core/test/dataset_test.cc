@@ -32,9 +32,7 @@ void WriteEpisode(const std::string& dir, const std::string& task, uint64_t seed
   auto w = EpisodeWriter::Begin(dir, Meta(task, seed));
   ASSERT_TRUE(w.ok()) << w.status();
   for (int i = 0; i < frames; ++i) {
-    ASSERT_TRUE(w->AddFrame(Frame(16, 12, uint8_t(i)), nullptr,
-                            {0.1f * i, 0.6f, 0.2f, 1.0f})
-                    .ok());
+    ASSERT_TRUE(w->AddFrame(Frame(16, 12, uint8_t(i)), nullptr, {0.1f * i, 0.6f, 0.2f, 1.0f}).ok());
   }
   ASSERT_TRUE(w->Commit(true, frames - 1).ok());
 }
@@ -137,8 +135,8 @@ TEST_F(CorruptManifest, CountsDoNotAddUp) {
 }
 
 TEST_F(CorruptManifest, EpisodeJsonEditedAfterTheFact) {
-  const std::string ep_json = JoinPath(JoinPath(JoinPath(dir_, "episodes"),
-                                                EpisodeId("reach", "canonical", 0)), "episode.json");
+  const std::string ep_json = JoinPath(
+      JoinPath(JoinPath(dir_, "episodes"), EpisodeId("reach", "canonical", 0)), "episode.json");
   std::string text = *ReadFile(ep_json);
   text.insert(text.size() - 1, " ");
   ASSERT_TRUE(WriteFileAtomic(ep_json, text).ok());
@@ -152,7 +150,8 @@ TEST_F(CorruptManifest, EpisodeIdThatLeavesTheDataset) {
 }
 
 TEST_F(CorruptManifest, CorruptFrameFailsChecksumVerification) {
-  Episode ep = *ReadEpisode(JoinPath(JoinPath(dir_, "episodes"), EpisodeId("reach", "canonical", 0)));
+  Episode ep =
+      *ReadEpisode(JoinPath(JoinPath(dir_, "episodes"), EpisodeId("reach", "canonical", 0)));
   std::string png = *ReadFile(ep.ArmFramePath(1));
   png[png.size() / 2] ^= 0x5A;  // same size, different bytes
   ASSERT_TRUE(WriteFileAtomic(ep.ArmFramePath(1), png).ok());

@@ -39,7 +39,8 @@ TEST(FileUtil, RenameDirRefusesToOverwrite) {
   const std::string dir = testing::ScratchDir();
   ASSERT_TRUE(MakeDirs(JoinPath(dir, "a")).ok());
   ASSERT_TRUE(MakeDirs(JoinPath(dir, "b")).ok());
-  EXPECT_EQ(RenameDir(JoinPath(dir, "a"), JoinPath(dir, "b")).code(), absl::StatusCode::kAlreadyExists);
+  EXPECT_EQ(RenameDir(JoinPath(dir, "a"), JoinPath(dir, "b")).code(),
+            absl::StatusCode::kAlreadyExists);
   EXPECT_TRUE(RenameDir(JoinPath(dir, "a"), JoinPath(dir, "c")).ok());
   EXPECT_TRUE(IsDirectory(JoinPath(dir, "c")));
 }

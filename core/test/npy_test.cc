@@ -29,7 +29,7 @@ TEST(Npy, RejectsMalformed) {
   EXPECT_FALSE(NpyDecode("").ok());
   EXPECT_FALSE(NpyDecode("not numpy at all").ok());
   EXPECT_FALSE(NpyDecode(good.substr(0, good.size() - 1)).ok());  // truncated data
-  EXPECT_FALSE(NpyDecode(good.substr(0, 20)).ok());                // truncated header
+  EXPECT_FALSE(NpyDecode(good.substr(0, 20)).ok());               // truncated header
   std::string bad_dtype = good;
   bad_dtype.replace(bad_dtype.find("<f4"), 3, "<c8");
   EXPECT_FALSE(NpyDecode(bad_dtype).ok());

@@ -20,7 +20,8 @@ TEST(Sha256, KnownVectors) {
 TEST(Sha256, IncrementalEqualsOneShot) {
   const std::string data(1000, 'x');
   Sha256 s;
-  for (size_t i = 0; i < data.size(); i += 7) s.Update(data.data() + i, std::min<size_t>(7, data.size() - i));
+  for (size_t i = 0; i < data.size(); i += 7)
+    s.Update(data.data() + i, std::min<size_t>(7, data.size() - i));
   EXPECT_EQ(s.HexDigest(), Sha256Hex(data));
 }
 

@@ -59,7 +59,8 @@ class Basketball : public Task {
     // take priority and are stiff: with the default softness the 230 N finger actuators push
     // the pads nearly 2 cm into so light a ball (the grasp closes as far as an empty one); now
     // they sink about 1.5 mm and the opening reads 0.63.
-    return {"", absl::StrCat(R"(
+    return {"",
+            absl::StrCat(R"(
 <body name="bsktball" pos="0 0.6 0.03">
   <freejoint name="bsktball_joint"/>
   <geom name="bsktball_geom" class="obj" type="sphere" size="0.03" mass="0.02" condim="4"
@@ -86,10 +87,12 @@ class Basketball : public Task {
         rgba="0.85 0.1 0.1 1"/>
   <geom class="objvis" type="box" pos="0 -0.02 0.25" size="0.012 0.012 0.004"
         rgba="0.9 0.3 0.05 1"/>
-  )", HoopXml(), R"(
+  )",
+                         HoopXml(), R"(
   <site name="goal" pos="0 -0.083 0.25" size="0.01" rgba="0.9 0.2 0.2 0" group="5"/>
 </body>
-)"), ""};
+)"),
+            ""};
   }
 
   absl::Status Bind(const mjModel* m) override {
@@ -147,8 +150,9 @@ class Basketball : public Task {
   }
 
  private:
-  TaskInfo info_{"basketball", "sawyer_xyz/sawyer_basketball.xml", {0, 0.6, 0.2},
-                 {-0.5, 0.40, 0.05}, {0.5, 1.0, 0.5}, true};
+  TaskInfo info_{"basketball",    "sawyer_xyz/sawyer_basketball.xml",
+                 {0, 0.6, 0.2},   {-0.5, 0.40, 0.05},
+                 {0.5, 1.0, 0.5}, true};
   int ball_body_ = -1, ball_joint_ = -1, basket_body_ = -1, goal_site_ = -1;
   Vec3 target_{0, 0.817, 0.25};
 };

@@ -156,8 +156,12 @@ class ButtonBox : public Task {
 class ButtonPress : public ButtonBox {
  public:
   ButtonPress()
-      : ButtonBox({"button-press", "sawyer_xyz/sawyer_button_press.xml", {0, 0.4, 0.2},
-                   {-0.5, 0.40, 0.05}, {0.5, 1.0, 0.5}, false},
+      : ButtonBox({"button-press",
+                   "sawyer_xyz/sawyer_button_press.xml",
+                   {0, 0.4, 0.2},
+                   {-0.5, 0.40, 0.05},
+                   {0.5, 1.0, 0.5},
+                   false},
                   kFrontXml, {-0.1, 0.85, 0.115}, {0.1, 0.9, 0.115}, {0, -0.193, 0},
                   {0, 0.775, 0.115}) {}
 
@@ -179,8 +183,12 @@ class ButtonPress : public ButtonBox {
 class ButtonPressTopdown : public ButtonBox {
  public:
   ButtonPressTopdown()
-      : ButtonBox({"button-press-topdown", "sawyer_xyz/sawyer_button_press_topdown.xml",
-                   {0, 0.4, 0.2}, {-0.5, 0.40, 0.05}, {0.5, 1.0, 0.5}, false},
+      : ButtonBox({"button-press-topdown",
+                   "sawyer_xyz/sawyer_button_press_topdown.xml",
+                   {0, 0.4, 0.2},
+                   {-0.5, 0.40, 0.05},
+                   {0.5, 1.0, 0.5},
+                   false},
                   kTopdownXml, {-0.1, 0.8, 0.115}, {0.1, 0.9, 0.115}, {0, 0, 0.193},
                   {0, 0.85, 0.215}) {}
 

@@ -118,8 +118,9 @@ class CoffeeButton : public Task {
   }
 
  private:
-  TaskInfo info_{"coffee-button", "sawyer_xyz/sawyer_coffee.xml", {0, 0.4, 0.2},
-                 {-0.5, 0.40, 0.05}, {0.5, 1.0, 0.5}, false};
+  TaskInfo info_{"coffee-button", "sawyer_xyz/sawyer_coffee.xml",
+                 {0, 0.4, 0.2},   {-0.5, 0.40, 0.05},
+                 {0.5, 1.0, 0.5}, false};
   int machine_body_ = -1, mug_body_ = -1, mug_joint_ = -1, button_joint_ = -1, button_site_ = -1;
   Vec3 target_{0, 0.66, 0.3};
 };

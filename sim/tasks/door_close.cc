@@ -49,7 +49,8 @@ class DoorClose : public Task {
   </body>
 </body>
 <site name="goal" pos="0.2 0.7 0.15" size="0.02" rgba="0.9 0.2 0.2 1" group="5"/>
-)", ""};
+)",
+            ""};
   }
 
   absl::Status Bind(const mjModel* m) override {
@@ -94,8 +95,9 @@ class DoorClose : public Task {
   }
 
  private:
-  TaskInfo info_{"door-close", "sawyer_xyz/sawyer_door_pull.xml", {-0.5, 0.6, 0.2},
-                 {-0.5, 0.40, 0.05}, {0.5, 1.0, 0.5}, false};
+  TaskInfo info_{"door-close",     "sawyer_xyz/sawyer_door_pull.xml",
+                 {-0.5, 0.6, 0.2}, {-0.5, 0.40, 0.05},
+                 {0.5, 1.0, 0.5},  false};
   int door_body_ = -1, door_joint_ = -1, handle_geom_ = -1, goal_site_ = -1;
   Vec3 target_{0.25, 0.7, 0.15};
 };

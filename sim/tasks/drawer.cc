@@ -79,7 +79,8 @@ class Drawer : public Task {
  public:
   explicit Drawer(const DrawerSpec& spec)
       : spec_(spec),
-        info_{spec.name, "sawyer_xyz/sawyer_drawer.xml", {0, 0.6, 0.2}, {-0.5, 0.40, 0.05},
+        info_{spec.name,       "sawyer_xyz/sawyer_drawer.xml",
+              {0, 0.6, 0.2},   {-0.5, 0.40, 0.05},
               {0.5, 1.0, 0.5}, spec.training},
         target_(spec.default_target) {}
 

@@ -74,7 +74,8 @@ class Faucet : public Task {
  public:
   explicit Faucet(const Direction& dir)
       : dir_(dir),
-        info_{dir.name, "sawyer_xyz/sawyer_faucet.xml", {0, 0.4, 0.2}, {-0.5, 0.40, -0.15},
+        info_{dir.name,        "sawyer_xyz/sawyer_faucet.xml",
+              {0, 0.4, 0.2},   {-0.5, 0.40, -0.15},
               {0.5, 1.0, 0.5}, false},
         target_{dir.side * 0.175, 0.825, 0.125} {}
 

@@ -84,8 +84,9 @@ class HandlePress : public Task {
   }
 
  private:
-  TaskInfo info_{"handle-press", "sawyer_xyz/sawyer_handle_press.xml", {0, 0.6, 0.2},
-                 {-0.5, 0.40, 0.05}, {0.5, 1.0, 0.5}, false};
+  TaskInfo info_{"handle-press",  "sawyer_xyz/sawyer_handle_press.xml",
+                 {0, 0.6, 0.2},   {-0.5, 0.40, 0.05},
+                 {0.5, 1.0, 0.5}, false};
   int box_body_ = -1, handle_joint_ = -1, start_site_ = -1, press_site_ = -1;
   Vec3 target_{0, 0.684, 0.075};
 };

@@ -17,7 +17,8 @@ class Reach : public Task {
   <geom name="objGeom" class="obj" type="cylinder" size="0.02 0.02" rgba="0.2 0.3 0.8 1" mass="0.1"/>
 </body>
 <site name="goal" pos="0 0.85 0.15" size="0.02" rgba="0.9 0.2 0.2 1" group="2"/>
-)", ""};
+)",
+            ""};
   }
 
   absl::Status Bind(const mjModel* m) override {
@@ -45,7 +46,8 @@ class Reach : public Task {
   absl::Status set_params(const std::vector<double>& p) override { return ParamsToVec(p, &goal_); }
 
  private:
-  TaskInfo info_{"reach", "sawyer_xyz/sawyer_reach_v3.xml", {0, 0.6, 0.2}, {-0.5, 0.40, 0.05},
+  TaskInfo info_{"reach",         "sawyer_xyz/sawyer_reach_v3.xml",
+                 {0, 0.6, 0.2},   {-0.5, 0.40, 0.05},
                  {0.5, 1.0, 0.5}, true};
   int obj_joint_ = -1, goal_site_ = -1;
   Vec3 goal_{0, 0.85, 0.15};

@@ -146,8 +146,8 @@ class SweepSoccerIntoHole : public Task {
   absl::Status set_params(const std::vector<double>& p) override { return ParamsToVec(p, &hole_); }
 
  private:
-  TaskInfo info_{"sweep-soccer-into-hole", "", {0, 0.6, 0.2}, {-0.5, 0.40, 0.05},
-                 {0.5, 1.0, 0.5}, false};
+  TaskInfo info_{"sweep-soccer-into-hole", "",   {0, 0.6, 0.2}, {-0.5, 0.40, 0.05},
+                 {0.5, 1.0, 0.5},          false};
   int pitch_body_ = -1, ball_body_ = -1, ball_joint_ = -1;
   Vec3 hole_{0, 0.83, 0};
 };

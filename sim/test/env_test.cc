@@ -116,8 +116,9 @@ TEST(Env, StateIsHandPositionAndGripperOpening) {
   const int l = mj_name2id(env->model(), mjOBJ_BODY, "leftclaw");
   const double* pr = env->data()->xpos + 3 * r;
   const double* pl = env->data()->xpos + 3 * l;
-  const double dist = std::sqrt((pr[0] - pl[0]) * (pr[0] - pl[0]) + (pr[1] - pl[1]) * (pr[1] - pl[1]) +
-                                (pr[2] - pl[2]) * (pr[2] - pl[2]));
+  const double dist =
+      std::sqrt((pr[0] - pl[0]) * (pr[0] - pl[0]) + (pr[1] - pl[1]) * (pr[1] - pl[1]) +
+                (pr[2] - pl[2]) * (pr[2] - pl[2]));
   EXPECT_FLOAT_EQ(env->State()[3], float(std::clamp(dist / 0.1, 0.0, 1.0)));
 }
 

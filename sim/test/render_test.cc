@@ -100,7 +100,8 @@ TEST_F(RenderTest, RenderingIsDeterministicAndFollowsTheArm) {
 TEST_F(RenderTest, BadOptionsAreRefused) {
   RenderOptions ro;
   ro.camera = "no_such_camera";
-  EXPECT_EQ(Renderer::Create(env_->model(), ro).status().code(), absl::StatusCode::kInvalidArgument);
+  EXPECT_EQ(Renderer::Create(env_->model(), ro).status().code(),
+            absl::StatusCode::kInvalidArgument);
   ro = RenderOptions();
   ro.width = 100000;
   EXPECT_FALSE(Renderer::Create(env_->model(), ro).ok());

@@ -18,8 +18,8 @@ std::unique_ptr<Env> MakeEnv(const std::string& task, Embodiment e = Embodiment:
 
 struct Placement {
   const char* task;
-  const char* body;   // Meta-World's name of the randomised body
-  bool model_pos;     // placed through the model's body_pos (else: a free joint, read xpos)
+  const char* body;  // Meta-World's name of the randomised body
+  bool model_pos;    // placed through the model's body_pos (else: a free joint, read xpos)
   Vec3 lo, hi;
 };
 
@@ -47,10 +47,13 @@ TEST(Tasks, ResetPlacesObjectsWithinTheirRanges) {
     Vec3 seen_lo{1e9, 1e9, 1e9}, seen_hi{-1e9, -1e9, -1e9};
     for (uint64_t seed = 0; seed < 30; ++seed) {
       env->Reset(seed);
-      const double* pos = p.model_pos ? env->model()->body_pos + 3 * body : env->data()->xpos + 3 * body;
+      const double* pos =
+          p.model_pos ? env->model()->body_pos + 3 * body : env->data()->xpos + 3 * body;
       for (int k = 0; k < 3; ++k) {
-        EXPECT_GE(pos[k], p.lo[k] - 1e-6) << p.task << " " << p.body << " axis " << k << " seed " << seed;
-        EXPECT_LE(pos[k], p.hi[k] + 1e-6) << p.task << " " << p.body << " axis " << k << " seed " << seed;
+        EXPECT_GE(pos[k], p.lo[k] - 1e-6)
+            << p.task << " " << p.body << " axis " << k << " seed " << seed;
+        EXPECT_LE(pos[k], p.hi[k] + 1e-6)
+            << p.task << " " << p.body << " axis " << k << " seed " << seed;
         seen_lo[k] = std::min(seen_lo[k], pos[k]);
         seen_hi[k] = std::max(seen_hi[k], pos[k]);
       }
@@ -105,7 +108,8 @@ TEST(Tasks, ExpertsSucceedOnBothEmbodiments) {
         } while (!r.success && !r.truncated);
         ok += r.success;
       }
-      EXPECT_GE(ok, kSeeds - 1) << task << " on " << EmbodimentName(e) << ": " << ok << "/" << kSeeds;
+      EXPECT_GE(ok, kSeeds - 1) << task << " on " << EmbodimentName(e) << ": " << ok << "/"
+                                << kSeeds;
     }
   }
 }

@@ -55,7 +55,8 @@ int main(int argc, char** argv) {
       }
       if (verbose && t % 10 == 0) {
         const auto h = env.Hand();
-        std::printf("    t=%3d hand %.3f %.3f %.3f grip %.2f\n", t, h[0], h[1], h[2], env.State()[3]);
+        std::printf("    t=%3d hand %.3f %.3f %.3f grip %.2f\n", t, h[0], h[1], h[2],
+                    env.State()[3]);
       }
       r = env.Step(env.ExpertAction());
       ++t;
@@ -71,7 +72,7 @@ int main(int argc, char** argv) {
       (void)WritePngAtomic(strip, TileImages(ptrs, 12));
     }
   }
-  std::printf("%s %s: %d/%lld success, mean steps to success %.1f\n", task.c_str(), emb.c_str(),
-              ok, (long long)seeds, ok ? steps / ok : 0.0);
+  std::printf("%s %s: %d/%lld success, mean steps to success %.1f\n", task.c_str(), emb.c_str(), ok,
+              (long long)seeds, ok ? steps / ok : 0.0);
   return 0;
 }

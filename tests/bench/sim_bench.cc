@@ -54,7 +54,8 @@ std::pair<double, double> RenderMs(GlBackend backend, int reps, int frames) {
   ro.backend = backend;
   auto r = Renderer::Create(env->model(), ro);
   if (!r.ok()) {
-    std::fprintf(stderr, "render (%s): %s\n", GlBackendName(backend), std::string(r.status().message()).c_str());
+    std::fprintf(stderr, "render (%s): %s\n", GlBackendName(backend),
+                 std::string(r.status().message()).c_str());
     return {-1, -1};
   }
   env->Reset(0);
@@ -67,13 +68,15 @@ std::pair<double, double> RenderMs(GlBackend backend, int reps, int frames) {
                        env->Step(env->ExpertAction());
                        (void)(*r)->Render(env->model(), env->data(), &f);
                      }
-                   }) / frames);
+                   }) /
+                   frames);
     rgb.push_back(1e3 * Seconds([&] {
                     for (int i = 0; i < frames; ++i) {
                       env->Step(env->ExpertAction());
                       (void)(*r)->RenderRgb(env->model(), env->data(), &img);
                     }
-                  }) / frames);
+                  }) /
+                  frames);
   }
   return {Median(full), Median(rgb)};
 }
@@ -116,7 +119,8 @@ int main(int argc, char** argv) {
 
   // 1. Render time, EGL first (child process), then collect (forks), then OSMesa in-process.
   const auto egl = RenderMsInChild(GlBackend::kEgl, int(reps), 50);
-  const std::string tmp = std::filesystem::temp_directory_path() / ("vicx-sim-bench-" + std::to_string(::getpid()));
+  const std::string tmp =
+      std::filesystem::temp_directory_path() / ("vicx-sim-bench-" + std::to_string(::getpid()));
   std::vector<std::pair<int, double>> collect_fps;
   for (int workers : {2, 1}) {
     CollectOptions o;
@@ -135,9 +139,12 @@ int main(int argc, char** argv) {
   std::filesystem::remove_all(tmp);
   const auto osmesa = RenderMs(GlBackend::kOsmesa, int(reps), 50);
 
-  std::printf("## Rendering, %dx%d, corner4, drawer-open scene (median of %lld reps x 50 frames)\n\n",
-              kDefaultRenderSize, kDefaultRenderSize, (long long)reps);
-  std::printf("| backend | RGB + segmentation + arm-only (ms/frame) | RGB only (ms/frame) |\n|---|---|---|\n");
+  std::printf(
+      "## Rendering, %dx%d, corner4, drawer-open scene (median of %lld reps x 50 frames)\n\n",
+      kDefaultRenderSize, kDefaultRenderSize, (long long)reps);
+  std::printf(
+      "| backend | RGB + segmentation + arm-only (ms/frame) | RGB only (ms/frame) "
+      "|\n|---|---|---|\n");
   std::printf("| OSMesa | %.2f | %.2f |\n", osmesa.first, osmesa.second);
   if (egl.first > 0) {
     std::printf("| EGL (surfaceless) | %.2f | %.2f |\n\n", egl.first, egl.second);
@@ -168,16 +175,19 @@ int main(int argc, char** argv) {
       }));
     }
     const double e = Median(env_s), r = Median(raw_s);
-    std::printf("\n## Env step rate (drawer-open, %d steps, median of %lld reps)\n\n", steps, (long long)reps);
+    std::printf("\n## Env step rate (drawer-open, %d steps, median of %lld reps)\n\n", steps,
+                (long long)reps);
     std::printf("| | env steps/s | ratio |\n|---|---|---|\n");
     std::printf("| raw 5 x mj_step | %.0f | 1.00 |\n", steps / r);
-    std::printf("| Env::Step | %.0f | %.2f (overhead %.0f%%) |\n", steps / e, e / r, 100 * (e / r - 1));
+    std::printf("| Env::Step | %.0f | %.2f (overhead %.0f%%) |\n", steps / e, e / r,
+                100 * (e / r - 1));
   }
 
   // 3. Expert success table.
   if (!skip_experts) {
-    std::printf("\n## Scripted experts: success over %lld seeds (0..%lld) and mean steps to success\n\n",
-                (long long)seeds, (long long)seeds - 1);
+    std::printf(
+        "\n## Scripted experts: success over %lld seeds (0..%lld) and mean steps to success\n\n",
+        (long long)seeds, (long long)seeds - 1);
     std::printf("| task | canonical | industrial | mean steps |\n|---|---|---|---|\n");
     int total_ok = 0, total = 0;
     for (const std::string& task : AllTaskNames()) {
@@ -197,8 +207,8 @@ int main(int argc, char** argv) {
       }
       total_ok += ok[0] + ok[1];
       total += 2 * int(seeds);
-      std::printf("| %s | %d/%lld | %d/%lld | %.1f |\n", task.c_str(), ok[0], (long long)seeds, ok[1],
-                  (long long)seeds, ok[0] ? steps / ok[0] : 0.0);
+      std::printf("| %s | %d/%lld | %d/%lld | %.1f |\n", task.c_str(), ok[0], (long long)seeds,
+                  ok[1], (long long)seeds, ok[0] ? steps / ok[0] : 0.0);
     }
     std::printf("| **all** | | | %d/%d = %.1f%% |\n", total_ok, total, 100.0 * total_ok / total);
   }
