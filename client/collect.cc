@@ -1,5 +1,6 @@
 #include "client/collect.h"
 
+#include <fcntl.h>
 #include <poll.h>
 #include <signal.h>
 #include <sys/prctl.h>
@@ -17,6 +18,7 @@
 #include "absl/strings/numbers.h"
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_join.h"
+#include "absl/strings/str_replace.h"
 #include "absl/strings/str_split.h"
 #include "client/expert_rollout.h"
 #include "client/progress.h"
@@ -67,13 +69,32 @@ absl::Status ValidateOptions(const CollectOptions& o) {
   if (auto e = sim::ParseEmbodiment(o.embodiment); !e.ok()) {
     return absl::InvalidArgumentError(absl::StrCat("--embodiment: ", e.status().message()));
   }
-  if (o.width < 16 || o.height < 16 || o.width > 2048 || o.height > 2048) {
-    return absl::InvalidArgumentError("--width/--height: must be within 16..2048");
+  if (o.width < 16 || o.height < 16 || o.width > kMaxFrameSide || o.height > kMaxFrameSide) {
+    return absl::InvalidArgumentError(
+        absl::StrCat("--width/--height: must be within 16..", kMaxFrameSide));
   }
   if (o.workers < 1 || o.workers > 64)
     return absl::InvalidArgumentError("--workers: must be within 1..64");
   if (auto g = sim::ParseGlBackend(o.gl); !g.ok()) {
     return absl::InvalidArgumentError(absl::StrCat("--gl: ", g.status().message()));
+  }
+  // Compile every task's scene (no GL needed) so that a bad --scene-dir or --camera fails
+  // now, before the plan is recorded, and not in a worker halfway through.
+  for (const auto& [t, n] : o.tasks) {
+    sim::EnvOptions eo;
+    eo.task = t;
+    eo.embodiment = *sim::ParseEmbodiment(o.embodiment);
+    eo.scene_dir = o.scene_dir;
+    auto env = sim::Env::Create(eo);
+    if (!env.ok()) {
+      return absl::InvalidArgumentError(
+          absl::StrCat(o.scene_dir.empty() ? "--tasks" : "--scene-dir", ": task '", t,
+                       "': ", env.status().message()));
+    }
+    if (mj_name2id((*env)->model(), mjOBJ_CAMERA, o.camera.c_str()) < 0) {
+      return absl::InvalidArgumentError(
+          absl::StrCat("--camera: the scene of task '", t, "' has no camera '", o.camera, "'"));
+    }
   }
   return absl::OkStatus();
 }
@@ -81,7 +102,8 @@ absl::Status ValidateOptions(const CollectOptions& o) {
 // Creates or checks OUT/collect.json so that a resumed run continues the same plan.
 absl::Status CheckPlan(const std::string& out_dir, const json& plan) {
   const std::string path = JoinPath(out_dir, "collect.json");
-  if (!PathExists(path)) return WriteFileAtomic(path, plan.dump(1));
+  const std::string text_new = plan.dump(1, ' ', false, json::error_handler_t::replace);
+  if (!PathExists(path)) return WriteFileAtomic(path, text_new);
   VICX_ASSIGN_OR_RETURN(std::string text, ReadFile(path));
   json old = json::parse(text, nullptr, false);
   if (old.is_discarded() || !old.is_object()) {
@@ -144,17 +166,7 @@ class Worker {
   std::map<std::string, RenderedSim> sims_;
 };
 
-void WriteLine(int fd, const std::string& line) {
-  size_t off = 0;
-  while (off < line.size()) {
-    const ssize_t n = ::write(fd, line.data() + off, line.size() - off);
-    if (n <= 0) {
-      if (n < 0 && errno == EINTR) continue;
-      return;
-    }
-    off += size_t(n);
-  }
-}
+void WriteLine(int fd, const std::string& line) { (void)WriteAll(fd, line, "collect pipe"); }
 
 // Runs jobs in forked worker processes, reporting each committed episode over a pipe.
 absl::Status RunForked(const CollectOptions& o, const std::vector<Job>& jobs, Progress* progress,
@@ -165,14 +177,23 @@ absl::Status RunForked(const CollectOptions& o, const std::vector<Job>& jobs, Pr
     std::string buf;
   };
   std::vector<Child> children;
+  absl::Status error;
   const int n = std::min<int>(o.workers, int(jobs.size()));
   const pid_t parent = ::getpid();
   for (int w = 0; w < n; ++w) {
     int fds[2];
-    if (::pipe(fds) != 0) return absl::InternalError("pipe() failed");
+    if (::pipe2(fds, O_CLOEXEC) != 0) {
+      error = absl::ResourceExhaustedError("collect: pipe() failed");
+      break;
+    }
     std::fflush(nullptr);
     const pid_t pid = ::fork();
-    if (pid < 0) return absl::InternalError("fork() failed");
+    if (pid < 0) {
+      ::close(fds[0]);
+      ::close(fds[1]);
+      error = absl::ResourceExhaustedError("collect: fork() failed");
+      break;
+    }
     if (pid == 0) {
       ::close(fds[0]);
       ::prctl(PR_SET_PDEATHSIG, SIGTERM);  // never outlive the parent
@@ -181,7 +202,9 @@ absl::Status RunForked(const CollectOptions& o, const std::vector<Job>& jobs, Pr
       for (size_t j = w; j < jobs.size(); j += n) {
         auto r = worker.Run(jobs[j]);
         if (!r.ok()) {
-          WriteLine(fds[1], absl::StrCat("E ", jobs[j].id, ": ", r.status().ToString(), "\n"));
+          WriteLine(fds[1],
+                    absl::StrCat("E ", jobs[j].id, ": ",
+                                 absl::StrReplaceAll(r.status().ToString(), {{"\n", " "}}), "\n"));
           ::_exit(1);
         }
         WriteLine(fds[1], absl::StrCat("D ", r->frames, " ", r->success ? 1 : 0, "\n"));
@@ -191,7 +214,10 @@ absl::Status RunForked(const CollectOptions& o, const std::vector<Job>& jobs, Pr
     ::close(fds[1]);
     children.push_back({pid, fds[0], ""});
   }
-  absl::Status error;
+  // On any error every started worker is stopped, and every worker is always reaped.
+  if (!error.ok()) {
+    for (Child& c : children) ::kill(c.pid, SIGTERM);
+  }
   size_t open = children.size();
   while (open > 0) {
     std::vector<pollfd> pfds;
@@ -204,6 +230,12 @@ absl::Status RunForked(const CollectOptions& o, const std::vector<Job>& jobs, Pr
     }
     if (::poll(pfds.data(), pfds.size(), -1) < 0) {
       if (errno == EINTR) continue;
+      if (error.ok()) error = absl::InternalError("collect: poll() failed");
+      for (Child& c : children) ::kill(c.pid, SIGTERM);
+      for (Child& c : children) {
+        if (c.fd >= 0) ::close(c.fd);
+        c.fd = -1;
+      }
       break;
     }
     for (size_t i = 0; i < pfds.size(); ++i) {
@@ -270,6 +302,7 @@ absl::StatusOr<CollectSummary> RunCollect(const CollectOptions& o) {
   VICX_RETURN_IF_ERROR(ValidateOptions(o));
   const auto t0 = std::chrono::steady_clock::now();
   VICX_RETURN_IF_ERROR(MakeDirs(JoinPath(o.out_dir, "episodes")));
+  VICX_ASSIGN_OR_RETURN(FileLock lock, FileLock::Acquire(JoinPath(o.out_dir, ".lock")));
   const json plan = PlanJson(o);
   VICX_RETURN_IF_ERROR(CheckPlan(o.out_dir, plan));
 
@@ -277,10 +310,12 @@ absl::StatusOr<CollectSummary> RunCollect(const CollectOptions& o) {
   const std::set<std::string> done(present.begin(), present.end());
   CollectSummary sum;
   std::vector<Job> pending;
+  std::vector<std::string> planned_ids;
   for (const auto& [task, count] : o.tasks) {
     for (int64_t i = 0; i < count; ++i) {
       Job j{task, o.seed_start + uint64_t(i), EpisodeId(task, o.embodiment, o.seed_start + i)};
       ++sum.planned;
+      planned_ids.push_back(j.id);
       if (done.count(j.id)) {
         ++sum.already_done;
       } else if (o.max_new_episodes < 0 || int64_t(pending.size()) < o.max_new_episodes) {
@@ -307,9 +342,24 @@ absl::StatusOr<CollectSummary> RunCollect(const CollectOptions& o) {
   if (progress) progress->Finish();
   sum.complete = sum.already_done + sum.collected == sum.planned;
   if (sum.complete) {
-    VICX_ASSIGN_OR_RETURN(DatasetManifest man, WriteManifest(o.out_dir, plan.dump()));
+    VICX_ASSIGN_OR_RETURN(
+        DatasetManifest man,
+        WriteManifest(o.out_dir, plan.dump(-1, ' ', false, json::error_handler_t::replace),
+                      planned_ids));
+    // Episodes committed by an earlier run must match the plan they are resumed under.
+    if (man.width != o.width || man.height != o.height || man.camera != o.camera) {
+      return absl::FailedPreconditionError(
+          absl::StrCat("episodes in '", o.out_dir, "' were rendered at ", man.width, "x",
+                       man.height, " from '", man.camera, "', not as planned"));
+    }
     sum.total_frames = man.total_frames;
-    for (const auto& e : man.episodes) sum.failures += !e.success;
+    for (const auto& e : man.episodes) {
+      if (e.embodiment != o.embodiment || e.has_rgb != o.rgb) {
+        return absl::FailedPreconditionError(
+            absl::StrCat("episode '", e.id, "' does not match the plan (embodiment or --rgb)"));
+      }
+      sum.failures += !e.success;
+    }
   }
   sum.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   return sum;

@@ -15,6 +15,9 @@
 
 namespace vicx {
 
+// Largest frame side the tools render (the paper's 704 x 1280 fits).
+inline constexpr int kMaxFrameSide = 2048;
+
 struct CollectOptions {
   std::string out_dir;
   // task -> number of episodes; the default is the paper's training split.

@@ -1,5 +1,6 @@
 #include "client/expert_rollout.h"
 
+#include "absl/strings/str_cat.h"
 #include "core/status_macros.h"
 
 namespace vicx {
@@ -28,7 +29,12 @@ absl::StatusOr<RolloutResult> RunExpertRollout(sim::Env& env, sim::Renderer& ren
     VICX_RETURN_IF_ERROR(on_frame(frame, env.State()));
     ++out.frames;
     if (env.succeeded() || env.step() >= sim::kMaxEpisodeSteps) break;
-    env.Step(env.ExpertAction());
+    const sim::StepResult r = env.Step(env.ExpertAction());
+    if (r.physics_warning) {
+      return absl::InternalError(absl::StrCat("task '", env.task().info().name, "' seed ", seed,
+                                              ": MuJoCo warned at step ", r.step,
+                                              " (unstable simulation); episode discarded"));
+    }
   }
   out.success = env.succeeded();
   out.success_step = env.success_step();

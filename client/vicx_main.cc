@@ -7,6 +7,7 @@
 
 #include <spdlog/spdlog.h>
 
+#include "absl/strings/str_cat.h"
 #include "absl/strings/str_split.h"
 #include "client/collect.h"
 #include "client/demo.h"
@@ -43,6 +44,14 @@ int ParseOrExit(FlagSet& flags, int argc, char** argv) {
   return -1;
 }
 
+absl::Status CheckSize(int64_t width, int64_t height) {
+  if (width < 16 || height < 16 || width > kMaxFrameSide || height > kMaxFrameSide) {
+    return absl::InvalidArgumentError(
+        absl::StrCat("--width/--height: must be within 16..", kMaxFrameSide));
+  }
+  return absl::OkStatus();
+}
+
 std::vector<std::string> SplitList(const std::string& s) {
   return absl::StrSplit(s, ',', absl::SkipWhitespace());
 }
@@ -73,7 +82,11 @@ int Collect(int argc, char** argv) {
   if (int rc = ParseOrExit(f, argc, argv); rc >= 0) return rc;
   auto parsed = ParseTaskCounts(tasks, episodes);
   if (!parsed.ok()) return Fail(parsed.status());
+  // Range-check before narrowing to int, so 2^32 + 224 is refused rather than read as 224.
   if (seed < 0) return Fail(absl::InvalidArgumentError("--seed-start: must be >= 0"));
+  if (absl::Status st = CheckSize(width, height); !st.ok()) return Fail(st);
+  if (workers < 1 || workers > 64)
+    return Fail(absl::InvalidArgumentError("--workers: must be within 1..64"));
   o.tasks = *parsed;
   o.seed_start = uint64_t(seed);
   o.width = int(width);
@@ -114,12 +127,13 @@ int Demo(int argc, char** argv) {
   f.String("gl", &o.gl, "offscreen GL backend: osmesa or egl");
   f.String("scene-dir", &o.scene_dir, "load Meta-World's own MJCF files from this directory");
   if (int rc = ParseOrExit(f, argc, argv); rc >= 0) return rc;
-  if (tasks != "all") o.tasks = SplitList(tasks);
+  if (tasks != "all") {
+    o.tasks = SplitList(tasks);
+    if (o.tasks.empty()) return Fail(absl::InvalidArgumentError("--tasks: no task given"));
+  }
   o.embodiments = SplitList(embodiments);
   if (seed < 0) return Fail(absl::InvalidArgumentError("--seed: must be >= 0"));
-  if (width < 16 || height < 16 || width > 2048 || height > 2048) {
-    return Fail(absl::InvalidArgumentError("--width/--height: must be within 16..2048"));
-  }
+  if (absl::Status st = CheckSize(width, height); !st.ok()) return Fail(st);
   o.seed = uint64_t(seed);
   o.width = int(width);
   o.height = int(height);
@@ -144,13 +158,8 @@ int DatasetVerify(int argc, char** argv) {
   if (int rc = ParseOrExit(f, argc, argv); rc >= 0) return rc;
   if (dir.empty())
     return Fail(absl::InvalidArgumentError("--dataset: a dataset directory is required"));
-  auto man = ReadManifest(dir);
+  auto man = VerifyDataset(dir, checksums ? Verify::kChecksums : Verify::kSizes);
   if (!man.ok()) return Fail(man.status());
-  for (const EpisodeMeta& e : man->episodes) {
-    auto ep = ReadEpisode(JoinPath(JoinPath(dir, "episodes"), e.id),
-                          checksums ? Verify::kChecksums : Verify::kSizes);
-    if (!ep.ok()) return Fail(ep.status());
-  }
   std::printf("dataset %s: OK, %zu episodes, %lld frames, %dx%d from %s\n", dir.c_str(),
               man->episodes.size(), (long long)man->total_frames, man->width, man->height,
               man->camera.c_str());

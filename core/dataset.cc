@@ -3,6 +3,13 @@
 #include <fcntl.h>
 #include <unistd.h>
 
+#include <cerrno>
+#include <cstring>
+
+#include <limits>
+#include <set>
+#include <type_traits>
+
 #include <nlohmann/json.hpp>
 
 #include "absl/strings/str_cat.h"
@@ -39,18 +46,41 @@ json MetaToJson(const EpisodeMeta& m) {
           {"files", files}};
 }
 
-// Reads `key` of type T from `j`, or an error naming the file and the field.
+// Reads `key` of type T from `j`, or an error naming the file and the field. Integers must be
+// JSON integers within T's range (no floats, no wrap-around).
 template <typename T>
 absl::Status Field(const json& j, const char* key, T* out, const std::string& where) {
   auto it = j.find(key);
   if (it == j.end()) return absl::DataLossError(absl::StrCat(where, ": missing field '", key, "'"));
-  try {
-    *out = it->get<T>();
-  } catch (const json::exception& e) {
-    return absl::DataLossError(absl::StrCat(where, ": field '", key, "' has the wrong type"));
+  const auto wrong = [&](const char* why) {
+    return absl::DataLossError(absl::StrCat(where, ": field '", key, "' ", why));
+  };
+  if constexpr (std::is_same_v<T, bool>) {
+    if (!it->is_boolean()) return wrong("has the wrong type");
+    *out = it->get<bool>();
+  } else if constexpr (std::is_integral_v<T>) {
+    if (!it->is_number_integer()) return wrong("has the wrong type");
+    if (it->is_number_unsigned()) {
+      const uint64_t v = it->get<uint64_t>();
+      if (v > uint64_t(std::numeric_limits<T>::max())) return wrong("is out of range");
+      *out = T(v);
+    } else {
+      const int64_t v = it->get<int64_t>();
+      if (v < int64_t(std::numeric_limits<T>::min()) ||
+          (v > 0 && uint64_t(v) > uint64_t(std::numeric_limits<T>::max()))) {
+        return wrong("is out of range");
+      }
+      *out = T(v);
+    }
+  } else {
+    if (!it->is_string()) return wrong("has the wrong type");
+    *out = it->get<std::string>();
   }
   return absl::OkStatus();
 }
+
+// JSON text for files we write; invalid UTF-8 (e.g. a Latin-1 path) is replaced, not thrown.
+std::string Dump(const json& j) { return j.dump(1, ' ', false, json::error_handler_t::replace); }
 
 absl::StatusOr<EpisodeMeta> MetaFromJson(const json& j, const std::string& where) {
   if (!j.is_object()) return absl::DataLossError(absl::StrCat(where, ": not a JSON object"));
@@ -66,8 +96,8 @@ absl::StatusOr<EpisodeMeta> MetaFromJson(const json& j, const std::string& where
   VICX_RETURN_IF_ERROR(Field(j, "success", &m.success, where));
   VICX_RETURN_IF_ERROR(Field(j, "success_step", &m.success_step, where));
   VICX_RETURN_IF_ERROR(Field(j, "has_rgb", &m.has_rgb, where));
-  if (m.num_frames < 0 || m.width <= 0 || m.height <= 0 || m.width > kMaxImageSide ||
-      m.height > kMaxImageSide) {
+  if (m.num_frames < 0 || m.num_frames > kMaxEpisodeFrames || m.width <= 0 || m.height <= 0 ||
+      m.width > kMaxImageSide || m.height > kMaxImageSide) {
     return absl::DataLossError(absl::StrCat(where, ": num_frames/width/height out of range"));
   }
   if (auto it = j.find("files"); it != j.end() && it->is_object()) {
@@ -135,23 +165,8 @@ EpisodeWriter::~EpisodeWriter() {
 }
 
 absl::Status EpisodeWriter::WriteTracked(const std::string& rel, const std::string& bytes) {
-  const std::string path = JoinPath(tmp_dir_, rel);
   // The whole directory becomes visible atomically on Commit, so plain writes suffice here.
-  const int fd = ::open(path.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0644);
-  if (fd < 0) return absl::InternalError(absl::StrCat("cannot create '", path, "'"));
-  size_t off = 0;
-  while (off < bytes.size()) {
-    const ssize_t n = ::write(fd, bytes.data() + off, bytes.size() - off);
-    if (n < 0) {
-      if (errno == EINTR) continue;
-      const int err = errno;
-      ::close(fd);
-      std::string msg = absl::StrCat("cannot write '", path, "': ", std::strerror(err));
-      return err == ENOSPC ? absl::ResourceExhaustedError(msg) : absl::InternalError(msg);
-    }
-    off += size_t(n);
-  }
-  if (::close(fd) != 0) return absl::InternalError(absl::StrCat("cannot close '", path, "'"));
+  VICX_RETURN_IF_ERROR(WriteFilePlain(JoinPath(tmp_dir_, rel), bytes));
   meta_.files[rel] = {bytes.size(), Sha256Hex(bytes)};
   return absl::OkStatus();
 }
@@ -166,6 +181,13 @@ absl::Status EpisodeWriter::AddFrame(const Image& arm_only, const Image* rgb,
   }
   if ((rgb != nullptr) != meta_.has_rgb) {
     return absl::InvalidArgumentError("rgb frames must be given for every frame or for none");
+  }
+  if (rgb && (rgb->width != meta_.width || rgb->height != meta_.height || rgb->channels != 3)) {
+    return absl::InvalidArgumentError(
+        absl::StrCat("rgb frame ", meta_.num_frames, " does not match the episode's size"));
+  }
+  if (meta_.num_frames >= kMaxEpisodeFrames) {
+    return absl::OutOfRangeError(absl::StrCat("episode exceeds ", kMaxEpisodeFrames, " frames"));
   }
   const int i = meta_.num_frames;
   VICX_ASSIGN_OR_RETURN(std::string arm_png, EncodePng(arm_only, 1));
@@ -185,13 +207,16 @@ absl::Status EpisodeWriter::Commit(bool success, int success_step) {
   meta_.success_step = success_step;
   VICX_RETURN_IF_ERROR(
       WriteTracked(kStatesFile, NpyEncode(NpyFromFloats(states_, {meta_.num_frames, kStateDim}))));
-  const std::string meta_text = MetaToJson(meta_).dump(1);
-  VICX_RETURN_IF_ERROR(WriteFileAtomic(JoinPath(tmp_dir_, kEpisodeJson), meta_text));
-  // One filesystem sync per episode instead of one fsync per frame file.
-  const int dfd = ::open(tmp_dir_.c_str(), O_RDONLY | O_DIRECTORY);
-  if (dfd >= 0) {
-    ::syncfs(dfd);
-    ::close(dfd);
+  VICX_RETURN_IF_ERROR(WriteFileAtomic(JoinPath(tmp_dir_, kEpisodeJson), Dump(MetaToJson(meta_))));
+  // One filesystem sync per episode instead of one fsync per frame file; a write-back error
+  // (full disk, I/O error) surfaces here and the episode is not committed.
+  const int dfd = ::open(tmp_dir_.c_str(), O_RDONLY | O_DIRECTORY | O_CLOEXEC);
+  if (dfd < 0) return absl::InternalError(absl::StrCat("cannot open '", tmp_dir_, "' to sync it"));
+  const int rc = ::syncfs(dfd);
+  ::close(dfd);
+  if (rc != 0) {
+    return absl::DataLossError(
+        absl::StrCat("sync of '", tmp_dir_, "' failed: ", std::strerror(errno)));
   }
   VICX_RETURN_IF_ERROR(RenameDir(tmp_dir_, final_dir_));
   committed_ = true;
@@ -207,10 +232,20 @@ absl::StatusOr<Episode> ReadEpisode(const std::string& episode_dir, Verify verif
   Episode ep;
   ep.dir = episode_dir;
   VICX_ASSIGN_OR_RETURN(ep.meta, MetaFromJson(j, meta_path));
-  const int expected_files = ep.meta.num_frames * (ep.meta.has_rgb ? 2 : 1) + 1;
-  if (int(ep.meta.files.size()) != expected_files || !ep.meta.files.count(kStatesFile)) {
+  // Exactly states.npy, arm/%06d.png for every frame and, with rgb, rgb/%06d.png.
+  const int64_t expected_files = int64_t(ep.meta.num_frames) * (ep.meta.has_rgb ? 2 : 1) + 1;
+  if (int64_t(ep.meta.files.size()) != expected_files || !ep.meta.files.count(kStatesFile)) {
     return absl::DataLossError(absl::StrCat(meta_path, ": lists ", ep.meta.files.size(),
                                             " files, expected ", expected_files));
+  }
+  for (int i = 0; i < ep.meta.num_frames; ++i) {
+    for (const char* kind : {"arm", "rgb"}) {
+      if (kind[0] == 'r' && !ep.meta.has_rgb) continue;
+      const std::string rel = absl::StrFormat("%s/%06d.png", kind, i);
+      if (!ep.meta.files.count(rel)) {
+        return absl::DataLossError(absl::StrCat(meta_path, ": does not list '", rel, "'"));
+      }
+    }
   }
   for (const auto& [rel, size_sha] : ep.meta.files) {
     const std::string path = JoinPath(episode_dir, rel);
@@ -245,14 +280,13 @@ absl::StatusOr<Episode> ReadEpisode(const std::string& episode_dir, Verify verif
 }
 
 absl::StatusOr<DatasetManifest> WriteManifest(const std::string& dataset_dir,
-                                              const std::string& plan_json) {
+                                              const std::string& plan_json,
+                                              const std::vector<std::string>& names) {
   const std::string episodes_dir = JoinPath(dataset_dir, kEpisodesDir);
-  VICX_ASSIGN_OR_RETURN(std::vector<std::string> names, ListDir(episodes_dir));
   DatasetManifest man;
   man.plan_json = plan_json;
   json eps = json::array();
   for (const std::string& name : names) {
-    if (name.rfind(".tmp-", 0) == 0) continue;
     const std::string dir = JoinPath(episodes_dir, name);
     VICX_ASSIGN_OR_RETURN(Episode ep, ReadEpisode(dir, Verify::kSizes));
     if (ep.meta.id != name) {
@@ -300,7 +334,7 @@ absl::StatusOr<DatasetManifest> WriteManifest(const std::string& dataset_dir,
               {"counts", counts},
               {"plan", plan.is_discarded() ? json::object() : plan},
               {"episodes", eps}};
-  VICX_RETURN_IF_ERROR(WriteFileAtomic(JoinPath(dataset_dir, "manifest.json"), doc.dump(1)));
+  VICX_RETURN_IF_ERROR(WriteFileAtomic(JoinPath(dataset_dir, "manifest.json"), Dump(doc)));
   return man;
 }
 
@@ -353,6 +387,9 @@ absl::StatusOr<DatasetManifest> ReadManifest(const std::string& dataset_dir) {
         m.id.find("..") != std::string::npos) {
       return absl::DataLossError(absl::StrCat(where, ": bad episode id '", m.id, "'"));
     }
+    if (man.episode_json_sha256.count(m.id)) {
+      return absl::DataLossError(absl::StrCat(where, ": episode id '", m.id, "' is listed twice"));
+    }
     const std::string ep_json =
         JoinPath(JoinPath(JoinPath(dataset_dir, kEpisodesDir), m.id), kEpisodeJson);
     auto disk_sha = Sha256File(ep_json);
@@ -374,7 +411,52 @@ absl::StatusOr<DatasetManifest> ReadManifest(const std::string& dataset_dir) {
     return absl::DataLossError(absl::StrCat(path, ": 'num_frames' is ", man.total_frames,
                                             " but the episodes add up to ", frames));
   }
-  if (auto plan = doc.find("plan"); plan != doc.end()) man.plan_json = plan->dump();
+  // Per-task counts must agree with the episode list.
+  std::map<std::string, int64_t> episodes_per_task;
+  for (const auto& m : man.episodes) ++episodes_per_task[m.task];
+  auto counts = doc.find("counts");
+  if (counts == doc.end() || !counts->is_object()) {
+    return absl::DataLossError(absl::StrCat(path, ": field 'counts' is missing or not an object"));
+  }
+  if (counts->size() != man.frames_per_task.size()) {
+    return absl::DataLossError(absl::StrCat(path, ": 'counts' lists ", counts->size(),
+                                            " tasks, the episodes have ",
+                                            man.frames_per_task.size()));
+  }
+  for (const auto& [task, frames] : man.frames_per_task) {
+    const std::string where = absl::StrCat(path, " counts[", task, "]");
+    auto c = counts->find(task);
+    if (c == counts->end() || !c->is_object())
+      return absl::DataLossError(absl::StrCat(where, ": missing"));
+    int64_t n_eps = 0, n_frames = 0;
+    VICX_RETURN_IF_ERROR(Field(*c, "episodes", &n_eps, where));
+    VICX_RETURN_IF_ERROR(Field(*c, "frames", &n_frames, where));
+    if (n_eps != episodes_per_task[task] || n_frames != frames) {
+      return absl::DataLossError(absl::StrCat(where, ": does not add up (", n_eps, " episodes, ",
+                                              n_frames, " frames; the list has ",
+                                              episodes_per_task[task], " and ", frames, ")"));
+    }
+  }
+  if (auto plan = doc.find("plan"); plan != doc.end()) man.plan_json = Dump(*plan);
+  return man;
+}
+
+absl::StatusOr<DatasetManifest> VerifyDataset(const std::string& dataset_dir, Verify verify) {
+  VICX_ASSIGN_OR_RETURN(DatasetManifest man, ReadManifest(dataset_dir));
+  for (const EpisodeMeta& e : man.episodes) {
+    VICX_ASSIGN_OR_RETURN(Episode ep,
+                          ReadEpisode(JoinPath(JoinPath(dataset_dir, kEpisodesDir), e.id), verify));
+    const EpisodeMeta& m = ep.meta;
+    if (m.id != e.id || m.task != e.task || m.embodiment != e.embodiment || m.seed != e.seed ||
+        m.num_frames != e.num_frames || m.success != e.success) {
+      return absl::DataLossError(
+          absl::StrCat("episode '", e.id, "': episode.json disagrees with manifest.json"));
+    }
+    if (m.camera != man.camera || m.width != man.width || m.height != man.height) {
+      return absl::DataLossError(
+          absl::StrCat("episode '", e.id, "': camera or size differs from manifest.json"));
+    }
+  }
   return man;
 }
 

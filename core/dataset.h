@@ -26,6 +26,9 @@ namespace vicx {
 inline constexpr int kStateDim = 4;
 using RobotState = std::array<float, kStateDim>;  // hand xyz (m), gripper opening in [0, 1]
 
+// Bound on one episode's length when reading outside files (the simulator caps at 501 frames).
+inline constexpr int kMaxEpisodeFrames = 100000;
+
 inline constexpr char kDatasetFormat[] = "vicx-dataset";
 inline constexpr int kDatasetVersion = 1;
 
@@ -94,12 +97,20 @@ struct DatasetManifest {
   std::string plan_json;  // the collection plan that produced it (opaque JSON text)
 };
 
-// Scans DIR/episodes, verifies every committed episode and writes DIR/manifest.json atomically.
+// Verifies the committed episodes `episode_ids` under DIR/episodes (each must exist and match
+// the others' camera and size) and writes DIR/manifest.json listing exactly them, atomically.
 absl::StatusOr<DatasetManifest> WriteManifest(const std::string& dataset_dir,
-                                              const std::string& plan_json);
+                                              const std::string& plan_json,
+                                              const std::vector<std::string>& episode_ids);
 
-// Loads and validates DIR/manifest.json: format, version, field types, counts, and that each
-// episode.json on disk matches its recorded sha256. Errors name the file and the field.
+// Loads and validates DIR/manifest.json: format, version, field types, unique ids, that the
+// totals and per-task counts add up, and that each episode.json on disk matches its recorded
+// sha256. Errors name the file and the field.
 absl::StatusOr<DatasetManifest> ReadManifest(const std::string& dataset_dir);
+
+// ReadManifest, then ReadEpisode for every episode, checking that each episode.json agrees with
+// its manifest entry (id, task, embodiment, seed, frames, success) and with the dataset's camera
+// and size. kChecksums also hashes every file.
+absl::StatusOr<DatasetManifest> VerifyDataset(const std::string& dataset_dir, Verify verify);
 
 }  // namespace vicx

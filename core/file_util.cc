@@ -1,6 +1,9 @@
 #include "core/file_util.h"
 
 #include <fcntl.h>
+#include <stdio.h>
+#include <sys/file.h>
+#include <sys/stat.h>
 #include <unistd.h>
 
 #include <algorithm>
@@ -42,36 +45,38 @@ std::string JoinPath(absl::string_view a, absl::string_view b) {
   return absl::StrCat(a, "/", b);
 }
 
-absl::Status WriteFileAtomic(const std::string& path, absl::string_view data) {
-  const std::string dir = fs::path(path).parent_path().string();
-  const std::string tmp = absl::StrCat(path, ".tmp.", ::getpid());
-  const int fd = ::open(tmp.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0644);
-  if (fd < 0) return ErrnoError("cannot create", tmp);
+absl::Status WriteAll(int fd, absl::string_view data, const std::string& path) {
   size_t off = 0;
   while (off < data.size()) {
     const ssize_t n = ::write(fd, data.data() + off, data.size() - off);
     if (n < 0) {
       if (errno == EINTR) continue;
-      absl::Status st = ErrnoError("cannot write", tmp);
-      ::close(fd);
-      ::unlink(tmp.c_str());
-      return st;
+      return ErrnoError("cannot write", path);
     }
     off += static_cast<size_t>(n);
   }
-  if (::fsync(fd) != 0) {
-    absl::Status st = ErrnoError("cannot fsync", tmp);
-    ::close(fd);
-    ::unlink(tmp.c_str());
-    return st;
-  }
-  if (::close(fd) != 0) {
-    absl::Status st = ErrnoError("cannot close", tmp);
-    ::unlink(tmp.c_str());
-    return st;
-  }
-  if (::rename(tmp.c_str(), path.c_str()) != 0) {
-    absl::Status st = ErrnoError("cannot rename into", path);
+  return absl::OkStatus();
+}
+
+absl::Status WriteFilePlain(const std::string& path, absl::string_view data) {
+  const int fd = ::open(path.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0644);
+  if (fd < 0) return ErrnoError("cannot create", path);
+  absl::Status st = WriteAll(fd, data, path);
+  if (::close(fd) != 0 && st.ok()) st = ErrnoError("cannot close", path);
+  return st;
+}
+
+absl::Status WriteFileAtomic(const std::string& path, absl::string_view data) {
+  const std::string dir = fs::path(path).parent_path().string();
+  const std::string tmp = absl::StrCat(path, ".tmp.", ::getpid());
+  const int fd = ::open(tmp.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0644);
+  if (fd < 0) return ErrnoError("cannot create", tmp);
+  absl::Status st = WriteAll(fd, data, tmp);
+  if (st.ok() && ::fsync(fd) != 0) st = ErrnoError("cannot fsync", tmp);
+  if (::close(fd) != 0 && st.ok()) st = ErrnoError("cannot close", tmp);
+  if (st.ok() && ::rename(tmp.c_str(), path.c_str()) != 0)
+    st = ErrnoError("cannot rename into", path);
+  if (!st.ok()) {
     ::unlink(tmp.c_str());
     return st;
   }
@@ -80,15 +85,31 @@ absl::Status WriteFileAtomic(const std::string& path, absl::string_view data) {
 }
 
 absl::StatusOr<std::string> ReadFile(const std::string& path) {
-  std::ifstream in(path, std::ios::binary);
-  if (!in) {
-    if (!PathExists(path)) return absl::NotFoundError(absl::StrCat("no such file '", path, "'"));
-    return absl::PermissionDeniedError(absl::StrCat("cannot open '", path, "'"));
+  const int fd = ::open(path.c_str(), O_RDONLY | O_CLOEXEC);
+  if (fd < 0) return ErrnoError("cannot open", path);
+  struct stat st;
+  if (::fstat(fd, &st) != 0 || !S_ISREG(st.st_mode)) {
+    ::close(fd);
+    return absl::InvalidArgumentError(absl::StrCat("'", path, "' is not a regular file"));
   }
-  std::ostringstream ss;
-  ss << in.rdbuf();
-  if (in.bad()) return absl::DataLossError(absl::StrCat("read error on '", path, "'"));
-  return std::move(ss).str();
+  std::string out;
+  out.resize(size_t(st.st_size));
+  size_t off = 0;
+  while (true) {
+    if (off == out.size()) out.resize(out.size() + 65536);  // the file may have grown
+    const ssize_t n = ::read(fd, out.data() + off, out.size() - off);
+    if (n < 0) {
+      if (errno == EINTR) continue;
+      absl::Status err = ErrnoError("cannot read", path);
+      ::close(fd);
+      return absl::DataLossError(err.message());
+    }
+    if (n == 0) break;
+    off += size_t(n);
+  }
+  ::close(fd);
+  out.resize(off);
+  return out;
 }
 
 absl::Status MakeDirs(const std::string& path) {
@@ -105,8 +126,11 @@ absl::Status MakeDirs(const std::string& path) {
 }
 
 absl::Status RenameDir(const std::string& from, const std::string& to) {
-  if (PathExists(to)) return absl::AlreadyExistsError(absl::StrCat("'", to, "' already exists"));
-  if (::rename(from.c_str(), to.c_str()) != 0) return ErrnoError("cannot rename directory to", to);
+  // RENAME_NOREPLACE: plain rename(2) would silently replace an empty directory at `to`.
+  if (::renameat2(AT_FDCWD, from.c_str(), AT_FDCWD, to.c_str(), RENAME_NOREPLACE) != 0) {
+    if (errno == EEXIST) return absl::AlreadyExistsError(absl::StrCat("'", to, "' already exists"));
+    return ErrnoError("cannot rename directory to", to);
+  }
   FsyncDir(fs::path(to).parent_path().string());
   return absl::OkStatus();
 }
@@ -137,6 +161,21 @@ absl::StatusOr<std::vector<std::string>> ListDir(const std::string& dir) {
   if (ec) return absl::NotFoundError(absl::StrCat("cannot list '", dir, "': ", ec.message()));
   std::sort(names.begin(), names.end());
   return names;
+}
+
+absl::StatusOr<FileLock> FileLock::Acquire(const std::string& path) {
+  const int fd = ::open(path.c_str(), O_RDWR | O_CREAT | O_CLOEXEC, 0644);
+  if (fd < 0) return ErrnoError("cannot create lock file", path);
+  if (::flock(fd, LOCK_EX | LOCK_NB) != 0) {
+    ::close(fd);
+    return absl::FailedPreconditionError(
+        absl::StrCat("'", path, "' is locked: another process is writing this directory"));
+  }
+  return FileLock(fd);
+}
+
+FileLock::~FileLock() {
+  if (fd_ >= 0) ::close(fd_);  // closing releases the flock
 }
 
 }  // namespace vicx

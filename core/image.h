@@ -2,7 +2,7 @@
 //
 // Images cross every module boundary (renderer -> dataset -> encoder -> server), so they are a
 // plain struct: row-major, top row first, tightly packed RGB. PNG is the lossless file format of
-// datasets; decoding validates sizes so malformed input gives an error, never a crash.
+// datasets; decoding reports malformed or oversized input as an error status.
 #pragma once
 
 #include <cstdint>

@@ -33,7 +33,9 @@ absl::StatusOr<absl::string_view> HeaderValue(absl::string_view header, absl::st
 
 int64_t NpyArray::num_elements() const {
   int64_t n = 1;
-  for (int64_t d : shape) n *= d;
+  for (int64_t d : shape) {
+    if (__builtin_mul_overflow(n, d, &n)) return -1;
+  }
   return n;
 }
 
@@ -109,7 +111,12 @@ absl::StatusOr<NpyArray> NpyDecode(absl::string_view bytes) {
     }
     a.shape.push_back(dim);
   }
-  const size_t want = size_t(a.num_elements()) * a.item_size();
+  const int64_t elements = a.num_elements();
+  // Bounded so that the byte count cannot wrap around to match a short file.
+  if (elements < 0 || elements > (int64_t{1} << 40) / int64_t(a.item_size())) {
+    return absl::InvalidArgumentError("npy shape is too large");
+  }
+  const size_t want = size_t(elements) * a.item_size();
   const size_t data_start = header_start + header_len;
   if (bytes.size() - data_start != want) {
     return absl::InvalidArgumentError(
@@ -130,7 +137,11 @@ NpyArray NpyFromFloats(const std::vector<float>& v, std::vector<int64_t> shape) 
 absl::StatusOr<std::vector<float>> NpyToFloats(const NpyArray& a) {
   if (a.dtype != "<f4")
     return absl::InvalidArgumentError(absl::StrCat("expected float32 array, got '", a.dtype, "'"));
-  std::vector<float> v(size_t(a.num_elements()));
+  const int64_t n = a.num_elements();
+  if (n < 0 || a.data.size() != size_t(n) * sizeof(float)) {
+    return absl::InvalidArgumentError("npy data size does not match its shape");
+  }
+  std::vector<float> v(static_cast<size_t>(n));
   std::memcpy(v.data(), a.data.data(), v.size() * sizeof(float));
   return v;
 }

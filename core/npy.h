@@ -15,10 +15,10 @@
 namespace vicx {
 
 struct NpyArray {
-  std::string dtype;           // numpy descr, e.g. "<f4"
-  std::vector<int64_t> shape;  // C order
-  std::string data;            // raw little-endian bytes
-  int64_t num_elements() const;
+  std::string dtype;             // numpy descr, e.g. "<f4"
+  std::vector<int64_t> shape;    // C order
+  std::string data;              // raw little-endian bytes
+  int64_t num_elements() const;  // -1 if the product of the shape overflows
   size_t item_size() const;
 };
 

@@ -31,10 +31,6 @@ class Rng {
   // Uniform in [0, 1) with 53 random bits.
   double Uniform() { return static_cast<double>(NextU64() >> 11) * 0x1.0p-53; }
   double Uniform(double lo, double hi) { return lo + (hi - lo) * Uniform(); }
-  // Uniform integer in [0, n); n > 0. Slight modulo bias is irrelevant for n << 2^64.
-  uint64_t Below(uint64_t n) { return NextU64() % n; }
-  // Standard normal (Box-Muller; deterministic, one value per call).
-  double Normal();
 
  private:
   static uint64_t SplitMix(uint64_t& x) {

@@ -11,36 +11,78 @@
 
 namespace vicx {
 
-absl::Status WriteMp4Atomic(const std::string& path, const std::vector<Image>& frames, double fps) {
-  if (frames.empty()) return absl::InvalidArgumentError("video has no frames");
-  const int w = frames[0].width, h = frames[0].height;
-  for (size_t i = 0; i < frames.size(); ++i) {
-    if (frames[i].width != w || frames[i].height != h || frames[i].channels != 3) {
-      return absl::InvalidArgumentError(absl::StrCat("video frame ", i, " differs in size"));
-    }
+struct Mp4Writer::Impl {
+  std::string path, tmp;
+  int width = 0, height = 0;
+  cv::VideoWriter writer;
+  cv::Mat bgr;
+  bool closed = false;
+};
+
+absl::StatusOr<std::unique_ptr<Mp4Writer>> Mp4Writer::Open(const std::string& path, int width,
+                                                           int height, double fps) {
+  if (width <= 0 || height <= 0 || width > kMaxImageSide || height > kMaxImageSide) {
+    return absl::InvalidArgumentError(
+        absl::StrCat("video size ", width, "x", height, " is out of range"));
   }
   if (!(fps > 0 && fps <= 240))
     return absl::InvalidArgumentError("video fps must be within (0, 240]");
+  std::unique_ptr<Mp4Writer> w(new Mp4Writer());
+  w->impl_ = std::make_unique<Impl>();
+  Impl& im = *w->impl_;
+  im.path = path;
   // The container is chosen from the extension, so the temporary name keeps ".mp4".
-  const std::string tmp = absl::StrCat(path, ".tmp.", ::getpid(), ".mp4");
+  im.tmp = absl::StrCat(path, ".tmp.", ::getpid(), ".mp4");
+  im.width = width;
+  im.height = height;
   try {
-    cv::VideoWriter writer(tmp, cv::VideoWriter::fourcc('m', 'p', '4', 'v'), fps, cv::Size(w, h));
-    if (!writer.isOpened())
-      return absl::UnavailableError(absl::StrCat("cannot open video writer for '", path, "'"));
-    cv::Mat bgr;
-    for (const Image& f : frames) {
-      cv::Mat rgb(h, w, CV_8UC3, const_cast<uint8_t*>(f.pixels.data()));
-      cv::cvtColor(rgb, bgr, cv::COLOR_RGB2BGR);
-      writer.write(bgr);
-    }
-    writer.release();
+    im.writer.open(im.tmp, cv::VideoWriter::fourcc('m', 'p', '4', 'v'), fps,
+                   cv::Size(width, height));
   } catch (const cv::Exception& e) {
-    std::remove(tmp.c_str());
+    std::remove(im.tmp.c_str());
+    return absl::UnavailableError(
+        absl::StrCat("cannot open video writer for '", path, "': ", e.what()));
+  }
+  if (!im.writer.isOpened()) {
+    std::remove(im.tmp.c_str());
+    return absl::UnavailableError(absl::StrCat("cannot open video writer for '", path, "'"));
+  }
+  return w;
+}
+
+Mp4Writer::~Mp4Writer() {
+  if (impl_ && !impl_->closed) {
+    impl_->writer.release();
+    std::remove(impl_->tmp.c_str());
+  }
+}
+
+absl::Status Mp4Writer::Write(const Image& f) {
+  Impl& im = *impl_;
+  if (im.closed) return absl::FailedPreconditionError("video already closed");
+  if (f.width != im.width || f.height != im.height || f.channels != 3 ||
+      f.pixels.size() != size_t(f.width) * f.height * 3) {
+    return absl::InvalidArgumentError(
+        absl::StrCat("video frame is not ", im.width, "x", im.height, " RGB"));
+  }
+  try {
+    cv::Mat rgb(im.height, im.width, CV_8UC3, const_cast<uint8_t*>(f.pixels.data()));
+    cv::cvtColor(rgb, im.bgr, cv::COLOR_RGB2BGR);
+    im.writer.write(im.bgr);
+  } catch (const cv::Exception& e) {
     return absl::InternalError(absl::StrCat("video encoding failed: ", e.what()));
   }
-  if (std::rename(tmp.c_str(), path.c_str()) != 0) {
-    std::remove(tmp.c_str());
-    return absl::InternalError(absl::StrCat("cannot rename video into '", path, "'"));
+  return absl::OkStatus();
+}
+
+absl::Status Mp4Writer::Close() {
+  Impl& im = *impl_;
+  if (im.closed) return absl::OkStatus();
+  im.writer.release();
+  im.closed = true;
+  if (std::rename(im.tmp.c_str(), im.path.c_str()) != 0) {
+    std::remove(im.tmp.c_str());
+    return absl::InternalError(absl::StrCat("cannot rename video into '", im.path, "'"));
   }
   return absl::OkStatus();
 }

@@ -1,19 +1,33 @@
 // MP4 video files from RGB frames (OpenCV's FFmpeg backend, MPEG-4 Part 2 'mp4v').
 //
 // Used for human-facing outputs (demos, evaluation videos), never for data: datasets keep
-// lossless PNG frames.
+// lossless PNG frames. Frames are streamed to the encoder, so a long video never sits in
+// memory, and the file appears under its final name only when Close() succeeds.
 #pragma once
 
+#include <memory>
 #include <string>
 #include <vector>
 
 #include "absl/status/status.h"
+#include "absl/status/statusor.h"
 #include "core/image.h"
 
 namespace vicx {
 
-// Writes `frames` (all the same size, RGB) to `path` atomically.
-absl::Status WriteMp4Atomic(const std::string& path, const std::vector<Image>& frames, double fps);
+class Mp4Writer {
+ public:
+  static absl::StatusOr<std::unique_ptr<Mp4Writer>> Open(const std::string& path, int width,
+                                                         int height, double fps);
+  ~Mp4Writer();  // an unclosed writer removes its temporary file
+  absl::Status Write(const Image& frame);
+  absl::Status Close();
+
+ private:
+  Mp4Writer() = default;
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
+};
 
 // Tiles `images` (same size, RGB) into rows of `per_row`, padding the last row with black.
 Image TileImages(const std::vector<const Image*>& images, int per_row);

@@ -15,8 +15,6 @@ absl::StatusOr<Embodiment> ParseEmbodiment(const std::string& name) {
       absl::StrCat("unknown embodiment '", name, "' (known: canonical, industrial)"));
 }
 
-std::vector<std::string> EmbodimentNames() { return {"canonical", "industrial"}; }
-
 SceneStyle StyleFor(Embodiment e) {
   SceneStyle s;
   s.embodiment = e;

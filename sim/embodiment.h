@@ -30,7 +30,6 @@ struct SceneStyle {
 
 const char* EmbodimentName(Embodiment e);
 absl::StatusOr<Embodiment> ParseEmbodiment(const std::string& name);
-std::vector<std::string> EmbodimentNames();
 SceneStyle StyleFor(Embodiment e);
 
 }  // namespace vicx::sim

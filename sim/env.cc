@@ -77,6 +77,10 @@ absl::StatusOr<std::unique_ptr<Env>> Env::Create(const EnvOptions& options) {
       options.offheight > 8192) {
     return absl::InvalidArgumentError("offscreen size must be within 1..8192");
   }
+  if (!options.scene_dir.empty() && env->task_->info().metaworld_xml.empty()) {
+    return absl::InvalidArgumentError(absl::StrCat(
+        "--scene-dir: task '", options.task, "' is our own scene and has no Meta-World file"));
+  }
   if (options.scene_dir.empty()) {
     const std::string xml =
         BuildSceneXml(StyleFor(options.embodiment), env->task_->Parts(StyleFor(options.embodiment)),
@@ -101,6 +105,8 @@ absl::StatusOr<std::unique_ptr<Env>> Env::Create(const EnvOptions& options) {
   if (!env->d_) return absl::ResourceExhaustedError("mj_makeData failed");
   VICX_RETURN_IF_ERROR(env->Bind());
   VICX_RETURN_IF_ERROR(env->task_->Bind(env->m_));
+  env->body_pos0_ = Copy(env->m_->body_pos, 3 * env->m_->nbody);
+  env->site_pos0_ = Copy(env->m_->site_pos, 3 * env->m_->nsite);
   env->Reset(0);
   return env;
 }
@@ -132,7 +138,11 @@ absl::Status Env::Bind() {
   }
   weld_id_ = -1;
   for (int i = 0; i < m_->neq; ++i) {
-    if (m_->eq_type[i] == mjEQ_WELD) weld_id_ = i;
+    const int a = m_->eq_obj1id[i], b = m_->eq_obj2id[i];
+    if (m_->eq_type[i] == mjEQ_WELD &&
+        ((a == mocap_body && b == hand_id_) || (a == hand_id_ && b == mocap_body))) {
+      weld_id_ = i;
+    }
   }
   if (weld_id_ < 0)
     return absl::InvalidArgumentError("model has no weld between 'mocap' and 'hand'");
@@ -154,6 +164,8 @@ void Env::SetMocap(const Vec3& pos) {
 
 void Env::Reset(uint64_t seed) {
   seed_ = seed;
+  std::copy(body_pos0_.begin(), body_pos0_.end(), m_->body_pos);
+  std::copy(site_pos0_.begin(), site_pos0_.end(), m_->site_pos);
   mj_resetData(m_, d_);
   for (int j = 0; j < 7; ++j) d_->qpos[arm_qpos_[j]] = kArmHome[j];
   std::copy(kWeldData, kWeldData + std::min<int>(11, mjNEQDATA),
@@ -178,8 +190,9 @@ void Env::Reset(uint64_t seed) {
 StepResult Env::Step(const Action& action) {
   Action a;
   for (int i = 0; i < 4; ++i) {
-    // NaN actions count as 0 so a bad policy output cannot poison the state.
-    const double v = std::isfinite(action[i]) ? action[i] : 0.0;
+    // NaN counts as 0 so a bad policy output cannot poison the state; +-inf clips like any
+    // other out-of-range value.
+    const double v = std::isnan(action[i]) ? 0.0 : action[i];
     a[i] = std::clamp(v, -1.0, 1.0);
   }
   const TaskInfo& info = task_->info();
@@ -191,6 +204,8 @@ StepResult Env::Step(const Action& action) {
   SetMocap(pos);
   d_->ctrl[ract_] = a[3];
   d_->ctrl[lact_] = -a[3];
+  int warnings_before = 0;
+  for (int w = 0; w < mjNWARNING; ++w) warnings_before += d_->warning[w].number;
   for (int k = 0; k < kFrameSkip; ++k) mj_step(m_, d_);
   // mj_step leaves positions one substep stale; observers (state, experts, success, renderer)
   // read the post-step state, and only positions, so kinematics suffice (a full mj_forward
@@ -206,6 +221,9 @@ StepResult Env::Step(const Action& action) {
     success_step_ = step_;
   }
   r.truncated = step_ >= kMaxEpisodeSteps;
+  int warnings_after = 0;
+  for (int w = 0; w < mjNWARNING; ++w) warnings_after += d_->warning[w].number;
+  r.physics_warning = warnings_after != warnings_before;
   return r;
 }
 

@@ -91,6 +91,9 @@ class Env {
   int rclaw_id_ = -1, lclaw_id_ = -1, ree_site_ = -1, lee_site_ = -1;
   int ract_ = -1, lact_ = -1;
   std::vector<int> arm_qpos_;  // qpos addresses of right_j0..6
+  // The compiled body and site positions: every reset starts from them, so a reset never
+  // depends on where the previous episode placed the objects.
+  std::vector<double> body_pos0_, site_pos0_;
   uint64_t seed_ = 0;
   int step_ = 0;
   bool succeeded_ = false;

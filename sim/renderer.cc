@@ -46,7 +46,6 @@ absl::StatusOr<std::unique_ptr<Renderer>> Renderer::Create(const mjModel* m,
   if (r->con_.currentBuffer != mjFB_OFFSCREEN) {
     return absl::UnavailableError("offscreen framebuffer is not available");
   }
-  r->raw_.resize(size_t(o.width) * o.height * 3);
   r->seg_.resize(size_t(o.width) * o.height * 3);
   return r;
 }

@@ -24,7 +24,7 @@ namespace vicx::sim {
 
 // 224 x 224 by default: the input size of ViT-style encoders (DINOv2's 16 x 16 patch grid),
 // about 5 mm per pixel across the workspace from corner4, and small enough that two renders
-// plus PNG encoding stay near 30 ms a frame on one core.
+// plus PNG encoding cost about 10 ms a frame on one core (tests/bench/sim_bench).
 inline constexpr int kDefaultRenderSize = 224;
 
 struct RenderOptions {
@@ -67,7 +67,7 @@ class Renderer {
   mjrContext con_;
   bool scene_made_ = false, context_made_ = false;
   std::vector<uint8_t> is_robot_geom_;  // per model geom
-  std::vector<uint8_t> raw_, seg_;
+  std::vector<uint8_t> seg_;
 };
 
 }  // namespace vicx::sim

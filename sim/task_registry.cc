@@ -10,22 +10,22 @@ namespace {
 struct Entry {
   const char* name;
   std::unique_ptr<Task> (*make)();
-  bool training, evaluation;
+  bool evaluation;  // in the paper's Table 1 (training tasks are flagged by TaskInfo::training)
 };
 
 constexpr Entry kTasks[] = {
-    {"reach", &MakeReach, true, false},
-    {"drawer-open", &MakeDrawerOpen, true, true},
-    {"basketball", &MakeBasketball, true, false},
-    {"button-press", &MakeButtonPress, false, true},
-    {"button-press-topdown", &MakeButtonPressTopdown, false, true},
-    {"coffee-button", &MakeCoffeeButton, false, true},
-    {"door-close", &MakeDoorClose, false, true},
-    {"drawer-close", &MakeDrawerClose, false, true},
-    {"faucet-close", &MakeFaucetClose, false, true},
-    {"faucet-open", &MakeFaucetOpen, false, true},
-    {"handle-press", &MakeHandlePress, false, true},
-    {"sweep-soccer-into-hole", &MakeSweepSoccerIntoHole, false, false},
+    {"reach", &MakeReach, false},
+    {"drawer-open", &MakeDrawerOpen, true},
+    {"basketball", &MakeBasketball, false},
+    {"button-press", &MakeButtonPress, true},
+    {"button-press-topdown", &MakeButtonPressTopdown, true},
+    {"coffee-button", &MakeCoffeeButton, true},
+    {"door-close", &MakeDoorClose, true},
+    {"drawer-close", &MakeDrawerClose, true},
+    {"faucet-close", &MakeFaucetClose, true},
+    {"faucet-open", &MakeFaucetOpen, true},
+    {"handle-press", &MakeHandlePress, true},
+    {"sweep-soccer-into-hole", &MakeSweepSoccerIntoHole, false},
 };
 
 }  // namespace
@@ -39,7 +39,7 @@ std::vector<std::string> AllTaskNames() {
 std::vector<std::string> TrainingTaskNames() {
   std::vector<std::string> out;
   for (const Entry& e : kTasks) {
-    if (e.training) out.push_back(e.name);
+    if (e.make()->info().training) out.push_back(e.name);
   }
   return out;
 }

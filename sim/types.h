@@ -25,6 +25,9 @@ struct StepResult {
   bool success = false;    // the task's criterion holds after this step
   bool truncated = false;  // the 500-step cap is reached
   int step = 0;            // env steps taken since reset
+  // MuJoCo raised a warning during this step (e.g. unstable simulation, which makes MuJoCo
+  // reset the state silently); the rollout from here is not trustworthy.
+  bool physics_warning = false;
 };
 
 }  // namespace vicx::sim

@@ -113,6 +113,34 @@ TEST(Collect, ParallelWorkersProduceTheSameDataset) {
   EXPECT_EQ(EpisodeDigests(a), EpisodeDigests(b));
 }
 
+TEST(Collect, StrayEntriesDoNotBlockCompletion) {
+  const std::string out = testing::ScratchDir();
+  ASSERT_TRUE(MakeDirs(JoinPath(out, "episodes")).ok());
+  ASSERT_TRUE(WriteFileAtomic(JoinPath(JoinPath(out, "episodes"), "notes.txt"), "mine").ok());
+  auto sum = RunCollect(Tiny(out));
+  ASSERT_TRUE(sum.ok()) << sum.status();
+  EXPECT_TRUE(sum->complete);
+  EXPECT_EQ(ReadManifest(out)->episodes.size(), 4u);  // only the planned episodes
+}
+
+TEST(Collect, SecondWriterOnTheSameDirectoryIsRefused) {
+  const std::string out = testing::ScratchDir();
+  ASSERT_TRUE(MakeDirs(out).ok());
+  auto lock = FileLock::Acquire(JoinPath(out, ".lock"));
+  ASSERT_TRUE(lock.ok());
+  const pid_t pid = ::fork();  // flock is per open file description: try from another process
+  if (pid == 0) {
+    auto st = RunCollect(Tiny(out)).status();
+    ::_exit(st.code() == absl::StatusCode::kFailedPrecondition &&
+                    st.message().find("locked") != absl::string_view::npos
+                ? 0
+                : 1);
+  }
+  int status = 0;
+  ::waitpid(pid, &status, 0);
+  EXPECT_TRUE(WIFEXITED(status) && WEXITSTATUS(status) == 0);
+}
+
 TEST(Collect, RefusesADifferentPlanInTheSameDirectory) {
   const std::string out = testing::ScratchDir();
   CollectOptions o = Tiny(out);
@@ -135,6 +163,10 @@ TEST(Collect, ValidatesOptions) {
   o = Tiny(o.out_dir);
   o.workers = 0;
   EXPECT_NE(RunCollect(o).status().message().find("--workers"), absl::string_view::npos);
+  o = Tiny(o.out_dir);
+  o.camera = "corner5";
+  EXPECT_NE(RunCollect(o).status().message().find("--camera"), absl::string_view::npos);
+  EXPECT_FALSE(PathExists(JoinPath(o.out_dir, "collect.json")));  // a typo does not stick
   o = Tiny("");
   EXPECT_NE(RunCollect(o).status().message().find("--out"), absl::string_view::npos);
   EXPECT_FALSE(ParseTaskCounts("reach:x", 5).ok());
@@ -147,6 +179,8 @@ TEST(Collect, UnwritableOutputIsAClearErrorWithNoPartialFiles) {
   auto st = RunCollect(Tiny(JoinPath(dir, "blocker/ds"))).status();
   EXPECT_FALSE(st.ok());
   EXPECT_NE(st.message().find("blocker"), absl::string_view::npos);
+  EXPECT_EQ(*ListDir(dir), std::vector<std::string>{"blocker"});  // nothing else was created
+  EXPECT_EQ(*ReadFile(JoinPath(dir, "blocker")), "a file where a directory should be");
 }
 
 // Kills a real `vicx collect` process mid-run, then resumes it with the same command.

@@ -5,6 +5,7 @@
 #include <nlohmann/json.hpp>
 
 #include "core/file_util.h"
+#include "core/npy.h"
 #include "core/test/test_tmp.h"
 
 namespace vicx {
@@ -42,7 +43,10 @@ TEST(Dataset, RoundTrip) {
   WriteEpisode(dir, "reach", 0, 3);
   WriteEpisode(dir, "reach", 1, 5);
   WriteEpisode(dir, "basketball", 7, 2);
-  auto written = WriteManifest(dir, R"({"note":"test"})");
+  auto written =
+      WriteManifest(dir, R"({"note":"test"})",
+                    {EpisodeId("reach", "canonical", 0), EpisodeId("reach", "canonical", 1),
+                     EpisodeId("basketball", "canonical", 7)});
   ASSERT_TRUE(written.ok()) << written.status();
   auto man = ReadManifest(dir);
   ASSERT_TRUE(man.ok()) << man.status();
@@ -92,7 +96,7 @@ class CorruptManifest : public ::testing::Test {
   void SetUp() override {
     dir_ = testing::ScratchDir();
     WriteEpisode(dir_, "reach", 0, 3);
-    ASSERT_TRUE(WriteManifest(dir_, "{}").ok());
+    ASSERT_TRUE(WriteManifest(dir_, "{}", {EpisodeId("reach", "canonical", 0)}).ok());
     manifest_ = JoinPath(dir_, "manifest.json");
     doc_ = nlohmann::json::parse(*ReadFile(manifest_));
   }
@@ -147,6 +151,87 @@ TEST_F(CorruptManifest, EpisodeIdThatLeavesTheDataset) {
   doc_["episodes"][0]["id"] = "../../etc";
   Write(doc_);
   EXPECT_NE(Error().find("bad episode id"), std::string::npos);
+}
+
+TEST_F(CorruptManifest, VerifyCrossChecksEpisodesAgainstTheManifest) {
+  EXPECT_TRUE(VerifyDataset(dir_, Verify::kChecksums).ok());
+  doc_["episodes"][0]["success"] = false;
+  Write(doc_);
+  auto v = VerifyDataset(dir_, Verify::kSizes);
+  ASSERT_FALSE(v.ok());
+  EXPECT_NE(v.status().message().find("disagrees with manifest.json"), absl::string_view::npos);
+}
+
+TEST_F(CorruptManifest, CountsPerTaskDoNotAddUp) {
+  doc_["counts"]["reach"]["frames"] = 2;
+  Write(doc_);
+  EXPECT_NE(Error().find("counts[reach]"), std::string::npos);
+}
+
+TEST_F(CorruptManifest, DuplicateEpisode) {
+  doc_["episodes"].push_back(doc_["episodes"][0]);
+  doc_["num_episodes"] = 2;
+  doc_["num_frames"] = 6;
+  Write(doc_);
+  EXPECT_NE(Error().find("listed twice"), std::string::npos);
+}
+
+TEST_F(CorruptManifest, FloatAndOutOfRangeIntegers) {
+  doc_["width"] = 16.5;
+  Write(doc_);
+  EXPECT_NE(Error().find("field 'width' has the wrong type"), std::string::npos);
+  doc_["width"] = 1e300;
+  Write(doc_);
+  EXPECT_NE(Error().find("field 'width'"), std::string::npos);
+  doc_["width"] = 16;
+  doc_["num_frames"] = uint64_t{1} << 63;
+  Write(doc_);
+  EXPECT_NE(Error().find("field 'num_frames' is out of range"), std::string::npos);
+}
+
+class CorruptEpisode : public CorruptManifest {
+ protected:
+  std::string EpisodeDir() {
+    return JoinPath(JoinPath(dir_, "episodes"), EpisodeId("reach", "canonical", 0));
+  }
+  nlohmann::json Meta() {
+    return nlohmann::json::parse(*ReadFile(JoinPath(EpisodeDir(), "episode.json")));
+  }
+  std::string ErrorWith(const nlohmann::json& meta) {
+    EXPECT_TRUE(WriteFileAtomic(JoinPath(EpisodeDir(), "episode.json"), meta.dump()).ok());
+    auto ep = ReadEpisode(EpisodeDir());
+    EXPECT_FALSE(ep.ok());
+    return std::string(ep.status().message());
+  }
+};
+
+TEST_F(CorruptEpisode, HugeOrNegativeFrameCount) {
+  auto m = Meta();
+  m["num_frames"] = 2147483647;
+  EXPECT_NE(ErrorWith(m).find("out of range"), std::string::npos);
+  m["num_frames"] = -3;
+  EXPECT_NE(ErrorWith(m).find("out of range"), std::string::npos);
+}
+
+TEST_F(CorruptEpisode, MissingFrameName) {
+  auto m = Meta();
+  m["files"]["arm/000099.png"] = m["files"]["arm/000001.png"];
+  m["files"].erase("arm/000001.png");
+  EXPECT_NE(ErrorWith(m).find("does not list 'arm/000001.png'"), std::string::npos);
+}
+
+TEST_F(CorruptEpisode, FileNameLeavingTheEpisode) {
+  auto m = Meta();
+  m["files"]["../../../etc/passwd"] = m["files"]["arm/000001.png"];
+  EXPECT_NE(ErrorWith(m).find("leaves the episode"), std::string::npos);
+}
+
+TEST_F(CorruptEpisode, StatesArrayOfTheWrongShape) {
+  const std::string bad = NpyEncode(NpyFromFloats(std::vector<float>(8, 0.f), {2, 4}));
+  auto m = Meta();
+  m["files"]["states.npy"]["size"] = bad.size();
+  ASSERT_TRUE(WriteFileAtomic(JoinPath(EpisodeDir(), "states.npy"), bad).ok());
+  EXPECT_NE(ErrorWith(m).find("wrong shape"), std::string::npos);
 }
 
 TEST_F(CorruptManifest, CorruptFrameFailsChecksumVerification) {

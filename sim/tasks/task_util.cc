@@ -18,10 +18,6 @@ void SetJointQpos(const mjModel* m, mjData* d, int joint, double q) {
   d->qvel[m->jnt_dofadr[joint]] = 0;
 }
 
-double JointQpos(const mjModel* m, const mjData* d, int joint) {
-  return d->qpos[m->jnt_qposadr[joint]];
-}
-
 void SetBodyPos(mjModel* m, int body, const Vec3& pos) {
   std::copy(pos.begin(), pos.end(), m->body_pos + 3 * body);
 }

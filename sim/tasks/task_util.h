@@ -20,7 +20,6 @@ inline Vec3 UniformVec(Rng& rng, const Vec3& lo, const Vec3& hi) {
 void SetFreeJointPos(const mjModel* m, mjData* d, int joint, const Vec3& pos);
 // Sets a hinge/slide joint's position and zeroes its velocity.
 void SetJointQpos(const mjModel* m, mjData* d, int joint, double q);
-double JointQpos(const mjModel* m, const mjData* d, int joint);
 void SetBodyPos(mjModel* m, int body, const Vec3& pos);
 void SetSitePos(mjModel* m, int site, const Vec3& pos);
 absl::Status ParamsToVec(const std::vector<double>& p, Vec3* out);

@@ -46,6 +46,18 @@ TEST(Env, SameSeedIsBitIdentical) {
   }
 }
 
+TEST(Env, ResetDoesNotDependOnThePreviousEpisode) {
+  // Collection workers and resumed runs reset an env after arbitrary other episodes.
+  for (const std::string& task : AllTaskNames()) {
+    auto used = MakeEnv(task), fresh = MakeEnv(task);
+    used->Reset(3);
+    Rollout(*used, 40);
+    used->Reset(8);
+    fresh->Reset(8);
+    EXPECT_TRUE(BitIdentical(Rollout(*used, 40), Rollout(*fresh, 40))) << task;
+  }
+}
+
 TEST(Env, DifferentSeedsDiffer) {
   auto a = MakeEnv("reach"), b = MakeEnv("reach");
   a->Reset(1);
@@ -81,11 +93,13 @@ TEST(Env, ActionIsClippedAndScaled) {
   EXPECT_EQ(env->data()->ctrl[1], -1.0);
   env->Step({std::nan(""), 0, 0, 0});  // NaN counts as no motion
   EXPECT_DOUBLE_EQ(mp[0], before[0] + 0.01);
+  env->Step({-INFINITY, 0, 0, 0});  // -inf clips to -1
+  EXPECT_DOUBLE_EQ(mp[0], before[0]);
   // Mocap is clipped to the hand bounds (x high 0.5) and integrates from itself.
   for (int i = 0; i < 80; ++i) env->Step({1, 0, 0, 0});
   EXPECT_DOUBLE_EQ(mp[0], 0.5);
   EXPECT_NEAR(env->Hand()[0], 0.5, 0.02);
-  EXPECT_EQ(env->step(), 82);
+  EXPECT_EQ(env->step(), 83);
 }
 
 TEST(Env, EpisodeIsCappedAt500Steps) {
@@ -147,6 +161,12 @@ TEST(Env, MismatchedSnapshotIsRefusedAndChangesNothing) {
   const RobotState before = drawer->State();
   EXPECT_EQ(drawer->Restore(reach->Save()).code(), absl::StatusCode::kInvalidArgument);
   EXPECT_EQ(drawer->State(), before);
+  // Right sizes, bad task parameters: refused before anything is written.
+  Snapshot bad = drawer->Save();
+  for (double& q : bad.qpos) q += 0.1;
+  bad.task_params.push_back(1.0);
+  EXPECT_FALSE(drawer->Restore(bad).ok());
+  EXPECT_EQ(drawer->State(), before);
 }
 
 TEST(Env, BadOptionsAreClearErrors) {
@@ -161,6 +181,10 @@ TEST(Env, BadOptionsAreClearErrors) {
   EXPECT_EQ(e.status().code(), absl::StatusCode::kNotFound);
   EXPECT_NE(e.status().message().find("sawyer_reach_v3.xml"), absl::string_view::npos);
   EXPECT_FALSE(ParseEmbodiment("purple").ok());
+  o.task = "sweep-soccer-into-hole";  // our own scene: no Meta-World file to load
+  o.scene_dir = "/tmp";
+  e = Env::Create(o);
+  EXPECT_NE(e.status().message().find("has no Meta-World file"), absl::string_view::npos);
 }
 
 TEST(Env, LoadsMjcfFromStringWithClearErrors) {

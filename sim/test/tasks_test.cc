@@ -39,6 +39,16 @@ const Placement kPlacements[] = {
     {"handle-press", "box", true, {-0.1, 0.8, 0}, {0.1, 0.9, 0}},
 };
 
+TEST(Tasks, RegistryMatchesThePaper) {
+  EXPECT_EQ(TrainingTaskNames(), (std::vector<std::string>{"reach", "drawer-open", "basketball"}));
+  EXPECT_EQ(EvaluationTaskNames(),
+            (std::vector<std::string>{"drawer-open", "button-press", "button-press-topdown",
+                                      "coffee-button", "door-close", "drawer-close", "faucet-close",
+                                      "faucet-open", "handle-press"}));
+  EXPECT_EQ(AllTaskNames().size(), 12u);
+  for (const std::string& name : AllTaskNames()) EXPECT_EQ((*MakeTask(name))->info().name, name);
+}
+
 TEST(Tasks, ResetPlacesObjectsWithinTheirRanges) {
   for (const Placement& p : kPlacements) {
     auto env = MakeEnv(p.task);

@@ -30,7 +30,12 @@ int main(int argc, char** argv) {
   }
   EnvOptions o;
   o.task = task;
-  o.embodiment = *ParseEmbodiment(emb);
+  auto parsed = ParseEmbodiment(emb);
+  if (!parsed.ok()) {
+    std::fprintf(stderr, "%s\n", std::string(parsed.status().message()).c_str());
+    return 2;
+  }
+  o.embodiment = *parsed;
   auto env_or = Env::Create(o);
   if (!env_or.ok()) {
     std::fprintf(stderr, "%s\n", std::string(env_or.status().message()).c_str());
@@ -38,7 +43,14 @@ int main(int argc, char** argv) {
   }
   Env& env = **env_or;
   std::unique_ptr<Renderer> renderer;
-  if (!strip.empty()) renderer = *Renderer::Create(env.model(), RenderOptions{});
+  if (!strip.empty()) {
+    auto r = Renderer::Create(env.model(), RenderOptions{});
+    if (!r.ok()) {
+      std::fprintf(stderr, "%s\n", std::string(r.status().message()).c_str());
+      return 1;
+    }
+    renderer = std::move(r).value();
+  }
   int ok = 0;
   double steps = 0;
   for (int64_t s = first; s < first + seeds; ++s) {

@@ -156,7 +156,7 @@ int main(int argc, char** argv) {
   std::printf("| workers | frames/s |\n|---|---|\n");
   for (const auto& [w, fps] : collect_fps) std::printf("| %d | %.1f |\n", w, fps);
 
-  // 2. Env step overhead: Env::Step (clip, mocap, ctrl, 5 x mj_step, forward, success check)
+  // 2. Env step overhead: Env::Step (clip, mocap, ctrl, 5 x mj_step, kinematics, success)
   // against 5 x mj_step on the same model, same state.
   {
     auto env = MakeEnv("drawer-open");
