@@ -1,4 +1,5 @@
 #include "sim/env.h"
+#include "sim/test/test_env.h"
 
 #include <gtest/gtest.h>
 
@@ -8,15 +9,6 @@
 
 namespace vicx::sim {
 namespace {
-
-std::unique_ptr<Env> MakeEnv(const std::string& task, Embodiment e = Embodiment::kCanonical) {
-  EnvOptions o;
-  o.task = task;
-  o.embodiment = e;
-  auto env = Env::Create(o);
-  EXPECT_TRUE(env.ok()) << env.status();
-  return std::move(env).value();
-}
 
 // Runs the expert for `steps` and returns the concatenated qpos after each step.
 std::vector<double> Rollout(Env& env, int steps) {

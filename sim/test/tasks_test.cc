@@ -2,19 +2,11 @@
 #include <gtest/gtest.h>
 
 #include "sim/env.h"
+#include "sim/test/test_env.h"
 #include "sim/task_registry.h"
 
 namespace vicx::sim {
 namespace {
-
-std::unique_ptr<Env> MakeEnv(const std::string& task, Embodiment e = Embodiment::kCanonical) {
-  EnvOptions o;
-  o.task = task;
-  o.embodiment = e;
-  auto env = Env::Create(o);
-  EXPECT_TRUE(env.ok()) << task << ": " << env.status();
-  return std::move(env).value();
-}
 
 struct Placement {
   const char* task;
