@@ -45,6 +45,9 @@ find_package(Eigen3 REQUIRED NO_MODULE)
 find_package(OpenCV REQUIRED COMPONENTS core imgproc imgcodecs videoio)
 find_package(ZLIB REQUIRED)
 find_package(Threads REQUIRED)
+# Debian's FAISS config needs OpenMP found first (see the spec's packaging pitfalls).
+find_package(OpenMP REQUIRED)
+find_package(faiss REQUIRED)
 
 # Debian's mujoco config needs qhull's headers installed (see deploy/install-deps.sh).
 find_package(mujoco REQUIRED)

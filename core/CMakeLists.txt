@@ -2,18 +2,25 @@
 # No gRPC, no MuJoCo here.
 add_library(vicx_core
   dataset.cc
+  encoder.cc
+  encoders/hog.cc
+  encoders/mask.cc
+  encoders/silhouette.cc
   file_util.cc
   flags.cc
   image.cc
   npy.cc
   rng.cc
   sha256.cc
+  store.cc
   video.cc
 )
 target_include_directories(vicx_core PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(vicx_core
-  PUBLIC absl::status absl::statusor absl::strings absl::str_format spdlog::spdlog
+  PUBLIC absl::status absl::statusor absl::strings absl::str_format spdlog::spdlog Eigen3::Eigen Threads::Threads
   PRIVATE nlohmann_json::nlohmann_json opencv_core opencv_imgproc opencv_imgcodecs opencv_videoio)
+
+add_subdirectory(ann)
 
 if(VICX_BUILD_TESTS)
   add_subdirectory(test)

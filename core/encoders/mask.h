@@ -1,0 +1,26 @@
+// Shared pixel helpers of the encoders: the robot mask of an arm-only frame, box resampling.
+#pragma once
+
+#include <vector>
+
+#include "core/image.h"
+
+namespace vicx::encoders {
+
+// Robot pixels of an arm-only frame are the non-black ones (the background is exactly 0; a
+// threshold tolerates codec noise in frames that went through JPEG or video).
+inline constexpr int kMaskThreshold = 24;
+
+// Fraction of robot pixels in each cell of an out_w x out_h grid over the frame.
+std::vector<float> MaskCoverage(const Image& arm_only, int out_w, int out_h);
+
+// Luminance in [0, 1] of each cell of an out_w x out_h grid (box average).
+std::vector<float> Luminance(const Image& arm_only, int out_w, int out_h);
+
+// Separable Gaussian blur of a w x h grid, clamped borders.
+std::vector<float> Blur(const std::vector<float>& g, int w, int h, float sigma);
+
+// Subtracts the mean and scales to unit L2 norm (all-zero input stays zero).
+void CenterAndNormalize(std::vector<float>* v, size_t begin, size_t end);
+
+}  // namespace vicx::encoders

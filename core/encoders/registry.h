@@ -1,0 +1,17 @@
+// The encoder implementations (one file each) and the input check they share.
+#pragma once
+
+#include <memory>
+
+#include "absl/status/status.h"
+#include "core/encoder.h"
+#include "core/status_macros.h"
+
+namespace vicx::encoders {
+
+absl::Status CheckInput(const Image& img);
+
+std::unique_ptr<ImageEncoder> MakeSilhouette();
+std::unique_ptr<ImageEncoder> MakeHog();
+
+}  // namespace vicx::encoders

@@ -1,0 +1,470 @@
+#include "core/store.h"
+
+#include <fcntl.h>
+#include <sys/mman.h>
+#include <sys/stat.h>
+#include <unistd.h>
+
+#include <Eigen/Core>
+#include <algorithm>
+#include <cmath>
+#include <cstring>
+#include <map>
+#include <queue>
+#include <set>
+#include <thread>
+
+#include <nlohmann/json.hpp>
+
+#include "absl/strings/str_cat.h"
+#include "absl/strings/str_format.h"
+#include "core/file_util.h"
+#include "core/sha256.h"
+#include "core/status_macros.h"
+
+namespace vicx {
+namespace {
+
+using nlohmann::json;
+
+constexpr char kMagic[8] = {'V', 'I', 'C', 'X', 'S', 'H', 'D', '1'};
+constexpr uint32_t kShardVersion = 1;
+constexpr int kMaxDim = 65536;
+
+struct ShardHeader {
+  char magic[8];
+  uint32_t version;
+  uint32_t dtype;  // 0 f32, 1 f16
+  uint64_t n;
+  uint32_t dim;
+  uint32_t reserved;
+};
+static_assert(sizeof(ShardHeader) == 32);
+
+size_t ElemSize(FeatureDtype d) { return d == FeatureDtype::kF32 ? 4 : 2; }
+
+uint64_t ShardBytes(uint64_t n, uint32_t dim, FeatureDtype d) {
+  return sizeof(ShardHeader) + n * dim * ElemSize(d) + n * kStateDim * 4 + n * 4 + n * 4;
+}
+
+std::string ShardName(int i) { return absl::StrFormat("shard-%05d.bin", i); }
+
+std::string EncodeShard(const ShardData& s, FeatureDtype dtype) {
+  ShardHeader h{};
+  std::memcpy(h.magic, kMagic, 8);
+  h.version = kShardVersion;
+  h.dtype = dtype == FeatureDtype::kF32 ? 0 : 1;
+  h.n = s.size();
+  h.dim = uint32_t(s.dim);
+  std::string out(reinterpret_cast<const char*>(&h), sizeof(h));
+  if (dtype == FeatureDtype::kF32) {
+    out.append(reinterpret_cast<const char*>(s.features.data()), s.features.size() * 4);
+  } else {
+    std::vector<Eigen::half> half(s.features.size());
+    for (size_t i = 0; i < half.size(); ++i) half[i] = Eigen::half(s.features[i]);
+    out.append(reinterpret_cast<const char*>(half.data()), half.size() * 2);
+  }
+  out.append(reinterpret_cast<const char*>(s.states.data()), s.states.size() * 4);
+  out.append(reinterpret_cast<const char*>(s.episode.data()), s.episode.size() * 4);
+  out.append(reinterpret_cast<const char*>(s.frame.data()), s.frame.size() * 4);
+  return out;
+}
+
+absl::Status CheckShardData(const ShardData& s, size_t num_episodes) {
+  const size_t n = s.size();
+  if (s.dim <= 0 || s.dim > kMaxDim || s.features.size() != n * size_t(s.dim) ||
+      s.states.size() != n * kStateDim || s.frame.size() != n) {
+    return absl::InvalidArgumentError("shard arrays have inconsistent sizes");
+  }
+  for (uint32_t e : s.episode) {
+    if (e >= num_episodes) return absl::InvalidArgumentError("shard refers to an unknown episode");
+  }
+  return absl::OkStatus();
+}
+
+json EpisodesJson(const std::vector<StoreEpisode>& eps) {
+  json a = json::array();
+  for (const auto& e : eps) a.push_back({e.id, e.task, e.embodiment});
+  return a;
+}
+
+std::string Dump(const json& j) { return j.dump(1, ' ', false, json::error_handler_t::replace); }
+
+absl::StatusOr<json> ReadJson(const std::string& path) {
+  VICX_ASSIGN_OR_RETURN(std::string text, ReadFile(path));
+  json j = json::parse(text, nullptr, false);
+  if (j.is_discarded() || !j.is_object()) {
+    return absl::DataLossError(absl::StrCat("'", path, "' is not a valid JSON object"));
+  }
+  return j;
+}
+
+}  // namespace
+
+const char* DtypeName(FeatureDtype d) { return d == FeatureDtype::kF32 ? "f32" : "f16"; }
+
+absl::StatusOr<FeatureDtype> ParseDtype(const std::string& s) {
+  if (s == "f32") return FeatureDtype::kF32;
+  if (s == "f16") return FeatureDtype::kF16;
+  return absl::InvalidArgumentError(absl::StrCat("unknown feature dtype '", s, "' (known: f32, f16)"));
+}
+
+StateBounds PercentileBounds(const std::vector<float>& states) {
+  StateBounds b;
+  const size_t n = states.size() / kStateDim;
+  for (int k = 0; k < kStateDim; ++k) {
+    std::vector<float> v(n);
+    for (size_t i = 0; i < n; ++i) v[i] = states[i * kStateDim + k];
+    if (n == 0) {
+      b.lo[k] = -1;
+      b.hi[k] = 1;
+      continue;
+    }
+    std::sort(v.begin(), v.end());
+    b.lo[k] = v[size_t(0.01 * double(n - 1))];
+    b.hi[k] = v[size_t(0.99 * double(n - 1))];
+    if (b.hi[k] - b.lo[k] < 1e-6f) b.hi[k] = b.lo[k] + 1e-6f;  // constant dimension
+  }
+  return b;
+}
+
+// ---------------------------------------------------------------------------------------------
+// Writing
+
+namespace {
+
+json ManifestJson(const std::string& encoder_id, int dim, FeatureDtype dtype,
+                  const StateBounds& b, const std::vector<StoreEpisode>& eps, const json& shards) {
+  return {{"format", kStoreFormat},
+          {"version", kStoreVersion},
+          {"encoder", encoder_id},
+          {"feature_dim", dim},
+          {"feature_dtype", DtypeName(dtype)},
+          {"state_dim", kStateDim},
+          {"state_layout", {"hand_x_m", "hand_y_m", "hand_z_m", "gripper_open"}},
+          {"state_bounds", {{"lo", b.lo}, {"hi", b.hi}, {"percentiles", {1, 99}}}},
+          {"episodes", EpisodesJson(eps)},
+          {"shards", shards}};
+}
+
+absl::StatusOr<json> WriteShardFile(const std::string& dir, int index, const ShardData& s,
+                                    FeatureDtype dtype) {
+  const std::string bytes = EncodeShard(s, dtype);
+  const std::string name = ShardName(index);
+  VICX_RETURN_IF_ERROR(WriteFileAtomic(JoinPath(dir, name), bytes));
+  return json{{"file", name}, {"entries", s.size()}, {"size", bytes.size()}, {"sha256", Sha256Hex(bytes)}};
+}
+
+}  // namespace
+
+absl::Status WriteStore(const std::string& dir, const std::string& encoder_id,
+                        const std::vector<StoreEpisode>& episodes,
+                        const std::vector<ShardData>& shards, const StoreWriteOptions& o) {
+  if (shards.empty()) return absl::InvalidArgumentError("a store needs at least one shard");
+  if (PathExists(dir)) return absl::AlreadyExistsError(absl::StrCat("store '", dir, "' already exists"));
+  const int dim = shards[0].dim;
+  std::vector<float> all_states;
+  for (const ShardData& s : shards) {
+    VICX_RETURN_IF_ERROR(CheckShardData(s, episodes.size()));
+    if (s.dim != dim) return absl::InvalidArgumentError("shards differ in feature dimension");
+    all_states.insert(all_states.end(), s.states.begin(), s.states.end());
+  }
+  const std::string tmp = absl::StrCat(dir, ".tmp-", ::getpid());
+  VICX_RETURN_IF_ERROR(RemoveAll(tmp));
+  VICX_RETURN_IF_ERROR(MakeDirs(tmp));
+  json list = json::array();
+  for (size_t i = 0; i < shards.size(); ++i) {
+    auto entry = WriteShardFile(tmp, int(i), shards[i], o.dtype);
+    if (!entry.ok()) {
+      (void)RemoveAll(tmp);
+      return entry.status();
+    }
+    list.push_back(*entry);
+  }
+  const json man = ManifestJson(encoder_id, dim, o.dtype, PercentileBounds(all_states), episodes, list);
+  absl::Status st = WriteFileAtomic(JoinPath(tmp, "manifest.json"), Dump(man));
+  if (st.ok()) st = RenameDir(tmp, dir);
+  if (!st.ok()) (void)RemoveAll(tmp);
+  return st;
+}
+
+absl::Status AppendShard(const std::string& dir, const std::vector<StoreEpisode>& new_episodes,
+                         const ShardData& shard) {
+  VICX_ASSIGN_OR_RETURN(auto store, ReferenceStore::Open(dir, /*verify_checksums=*/false));
+  if (shard.dim != store->dim()) {
+    return absl::InvalidArgumentError(absl::StrCat("new shard has feature dim ", shard.dim,
+                                                   ", the store has ", store->dim()));
+  }
+  std::set<std::string> known;
+  for (const auto& e : store->episodes()) known.insert(e.id);
+  for (const auto& e : new_episodes) {
+    if (!known.insert(e.id).second) {
+      return absl::AlreadyExistsError(absl::StrCat("episode '", e.id, "' is already in the store"));
+    }
+  }
+  std::vector<StoreEpisode> all = store->episodes();
+  all.insert(all.end(), new_episodes.begin(), new_episodes.end());
+  VICX_RETURN_IF_ERROR(CheckShardData(shard, all.size()));
+  VICX_ASSIGN_OR_RETURN(json man, ReadJson(JoinPath(dir, "manifest.json")));
+  const int index = store->num_shards();
+  store.reset();
+  // The new shard file is invisible until the manifest that lists it is renamed into place.
+  VICX_ASSIGN_OR_RETURN(json entry, WriteShardFile(dir, index, shard, *ParseDtype(man["feature_dtype"])));
+  man["shards"].push_back(entry);
+  man["episodes"] = EpisodesJson(all);
+  return WriteFileAtomic(JoinPath(dir, "manifest.json"), Dump(man));
+}
+
+// ---------------------------------------------------------------------------------------------
+// Reading
+
+struct ReferenceStore::Shard {
+  void* map = MAP_FAILED;
+  size_t map_size = 0;
+  uint64_t n = 0;
+  const void* features = nullptr;
+  const float* states = nullptr;
+  const uint32_t* episode = nullptr;
+  const uint32_t* frame = nullptr;
+  ~Shard() {
+    if (map != MAP_FAILED) ::munmap(map, map_size);
+  }
+};
+
+ReferenceStore::~ReferenceStore() = default;
+
+int64_t ReferenceStore::shard_size(int s) const { return int64_t(shards_.at(size_t(s))->n); }
+
+absl::StatusOr<std::unique_ptr<ReferenceStore>> ReferenceStore::Open(const std::string& dir,
+                                                                     bool verify_checksums) {
+  const std::string path = JoinPath(dir, "manifest.json");
+  VICX_ASSIGN_OR_RETURN(json man, ReadJson(path));
+  auto field = [&](const char* key) -> absl::StatusOr<const json*> {
+    auto it = man.find(key);
+    if (it == man.end()) return absl::DataLossError(absl::StrCat(path, ": missing field '", key, "'"));
+    return &*it;
+  };
+  auto bad = [&](const std::string& what) { return absl::DataLossError(absl::StrCat(path, ": ", what)); };
+  std::unique_ptr<ReferenceStore> st(new ReferenceStore());
+  st->dir_ = dir;
+  VICX_ASSIGN_OR_RETURN(const json* format, field("format"));
+  if (!format->is_string() || *format != kStoreFormat) return bad("field 'format' is not 'vicx-store'");
+  VICX_ASSIGN_OR_RETURN(const json* version, field("version"));
+  if (!version->is_number_integer() || *version != kStoreVersion) {
+    return absl::FailedPreconditionError(absl::StrCat(path, ": unsupported store version"));
+  }
+  VICX_ASSIGN_OR_RETURN(const json* enc, field("encoder"));
+  if (!enc->is_string()) return bad("field 'encoder' is not a string");
+  st->encoder_id_ = enc->get<std::string>();
+  VICX_ASSIGN_OR_RETURN(const json* dim, field("feature_dim"));
+  if (!dim->is_number_integer() || *dim < 1 || *dim > kMaxDim) return bad("field 'feature_dim' is out of range");
+  st->dim_ = dim->get<int>();
+  VICX_ASSIGN_OR_RETURN(const json* dtype, field("feature_dtype"));
+  if (!dtype->is_string()) return bad("field 'feature_dtype' is not a string");
+  auto dt = ParseDtype(dtype->get<std::string>());
+  if (!dt.ok()) return bad(std::string(dt.status().message()));
+  st->dtype_ = *dt;
+  VICX_ASSIGN_OR_RETURN(const json* sd, field("state_dim"));
+  if (!sd->is_number_integer() || *sd != kStateDim) return bad("field 'state_dim' is not 4");
+  VICX_ASSIGN_OR_RETURN(const json* bounds, field("state_bounds"));
+  try {
+    const auto lo = bounds->at("lo").get<std::vector<float>>();
+    const auto hi = bounds->at("hi").get<std::vector<float>>();
+    if (lo.size() != kStateDim || hi.size() != kStateDim) return bad("'state_bounds' must have 4 values each");
+    for (int k = 0; k < kStateDim; ++k) {
+      if (!(hi[k] > lo[k])) return bad("'state_bounds' hi must exceed lo");
+      st->bounds_.lo[k] = lo[k];
+      st->bounds_.hi[k] = hi[k];
+    }
+  } catch (const json::exception&) {
+    return bad("field 'state_bounds' is malformed");
+  }
+  VICX_ASSIGN_OR_RETURN(const json* eps, field("episodes"));
+  if (!eps->is_array()) return bad("field 'episodes' is not a list");
+  for (const json& e : *eps) {
+    if (!e.is_array() || e.size() != 3 || !e[0].is_string() || !e[1].is_string() || !e[2].is_string()) {
+      return bad("an 'episodes' entry is not [id, task, embodiment]");
+    }
+    st->episodes_.push_back({e[0].get<std::string>(), e[1].get<std::string>(), e[2].get<std::string>()});
+  }
+  VICX_ASSIGN_OR_RETURN(const json* shards, field("shards"));
+  if (!shards->is_array() || shards->empty()) return bad("field 'shards' is not a non-empty list");
+  for (size_t i = 0; i < shards->size(); ++i) {
+    const json& s = (*shards)[i];
+    const std::string where = absl::StrCat("shards[", i, "]");
+    if (!s.is_object() || !s.contains("file") || !s["file"].is_string() || !s.contains("entries") ||
+        !s["entries"].is_number_unsigned() || !s.contains("size") || !s["size"].is_number_unsigned() ||
+        !s.contains("sha256") || !s["sha256"].is_string()) {
+      return bad(where + " needs file, entries, size and sha256");
+    }
+    const std::string file = s["file"];
+    if (file != ShardName(int(i))) return bad(absl::StrCat(where, ": file must be '", ShardName(int(i)), "'"));
+    const uint64_t n = s["entries"], size = s["size"];
+    if (n > (uint64_t{1} << 32) || size != ShardBytes(n, uint32_t(st->dim_), st->dtype_)) {
+      return bad(absl::StrCat(where, ": size does not match entries and feature dim"));
+    }
+    const std::string fpath = JoinPath(dir, file);
+    const int fd = ::open(fpath.c_str(), O_RDONLY | O_CLOEXEC);
+    if (fd < 0) return absl::DataLossError(absl::StrCat("shard '", fpath, "' is missing"));
+    struct stat sb;
+    if (::fstat(fd, &sb) != 0 || uint64_t(sb.st_size) != size) {
+      ::close(fd);
+      return absl::DataLossError(absl::StrCat("shard '", fpath, "' is ", uint64_t(sb.st_size),
+                                              " bytes, the manifest says ", size));
+    }
+    auto shard = std::make_unique<Shard>();
+    shard->map_size = size;
+    shard->map = ::mmap(nullptr, size, PROT_READ, MAP_PRIVATE, fd, 0);
+    ::close(fd);
+    if (shard->map == MAP_FAILED) return absl::InternalError(absl::StrCat("cannot map '", fpath, "'"));
+    const char* base = static_cast<const char*>(shard->map);
+    ShardHeader h;
+    std::memcpy(&h, base, sizeof(h));
+    if (std::memcmp(h.magic, kMagic, 8) != 0 || h.version != kShardVersion || h.n != n ||
+        h.dim != uint32_t(st->dim_) || h.dtype != (st->dtype_ == FeatureDtype::kF32 ? 0u : 1u)) {
+      return absl::DataLossError(absl::StrCat("shard '", fpath, "' header does not match the manifest"));
+    }
+    if (verify_checksums && Sha256Hex(absl::string_view(base, size)) != s["sha256"].get<std::string>()) {
+      return absl::DataLossError(absl::StrCat("shard '", fpath, "' fails its sha256 check"));
+    }
+    shard->n = n;
+    size_t off = sizeof(ShardHeader);
+    shard->features = base + off;
+    off += n * st->dim_ * ElemSize(st->dtype_);
+    shard->states = reinterpret_cast<const float*>(base + off);
+    off += n * kStateDim * 4;
+    shard->episode = reinterpret_cast<const uint32_t*>(base + off);
+    off += n * 4;
+    shard->frame = reinterpret_cast<const uint32_t*>(base + off);
+    for (uint64_t r = 0; r < n; ++r) {
+      if (shard->episode[r] >= st->episodes_.size()) {
+        return absl::DataLossError(absl::StrCat("shard '", fpath, "' row ", r, " names an unknown episode"));
+      }
+    }
+    st->total_ += int64_t(n);
+    st->shards_.push_back(std::move(shard));
+  }
+  return st;
+}
+
+RobotState ReferenceStore::state(const Hit& h) const {
+  const float* s = shards_[h.shard]->states + size_t(h.row) * kStateDim;
+  return {s[0], s[1], s[2], s[3]};
+}
+
+const StoreEpisode& ReferenceStore::episode(const Hit& h) const {
+  return episodes_[shards_[h.shard]->episode[h.row]];
+}
+
+uint32_t ReferenceStore::frame(const Hit& h) const { return shards_[h.shard]->frame[h.row]; }
+
+void ReferenceStore::feature(const Hit& h, float* out) const {
+  const Shard& s = *shards_[h.shard];
+  const size_t off = size_t(h.row) * dim_;
+  if (dtype_ == FeatureDtype::kF32) {
+    std::memcpy(out, static_cast<const float*>(s.features) + off, size_t(dim_) * 4);
+  } else {
+    const auto* p = static_cast<const Eigen::half*>(s.features) + off;
+    for (int i = 0; i < dim_; ++i) out[i] = float(p[i]);
+  }
+}
+
+absl::StatusOr<std::vector<uint8_t>> ReferenceStore::Allowed(int shard, const SearchFilter& f) const {
+  // Decide per episode once, then per row by its episode index.
+  std::vector<uint8_t> ep_ok(episodes_.size(), 1);
+  const std::set<std::string> excl(f.exclude_episodes.begin(), f.exclude_episodes.end());
+  const std::set<std::string> tasks(f.tasks.begin(), f.tasks.end());
+  const std::set<std::string> embs(f.embodiments.begin(), f.embodiments.end());
+  for (size_t e = 0; e < episodes_.size(); ++e) {
+    const StoreEpisode& ep = episodes_[e];
+    ep_ok[e] = !excl.count(ep.id) && (tasks.empty() || tasks.count(ep.task)) &&
+               (embs.empty() || embs.count(ep.embodiment));
+  }
+  const Shard& s = *shards_[size_t(shard)];
+  std::vector<uint8_t> ok(s.n);
+  for (uint64_t r = 0; r < s.n; ++r) ok[r] = ep_ok[s.episode[r]];
+  return ok;
+}
+
+absl::Status ReferenceStore::Search(const float* queries, int nq, int k, const SearchFilter& filter,
+                                    std::vector<std::vector<Hit>>* out, int threads) const {
+  if (nq < 0 || k < 0) return absl::InvalidArgumentError("Search: nq and k must be >= 0");
+  if (k > 1024) return absl::InvalidArgumentError("Search: k must be <= 1024");
+  out->assign(size_t(nq), {});
+  if (nq == 0 || k == 0) return absl::OkStatus();
+  const bool filtered = !filter.exclude_episodes.empty() || !filter.tasks.empty() || !filter.embodiments.empty();
+  using RowMat = Eigen::Matrix<float, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>;
+  const Eigen::Map<const RowMat> q(queries, nq, dim_);
+  // Per shard, per query: the best k as (score, row), found by a blocked GEMM + partial top-k.
+  struct Cand {
+    float score;
+    uint32_t shard, row;
+  };
+  std::vector<std::vector<std::vector<Cand>>> per_shard(shards_.size());
+  auto search_shard = [&](size_t si) {
+    const Shard& s = *shards_[si];
+    std::vector<uint8_t> allowed;
+    if (filtered) allowed = *Allowed(int(si), filter);
+    constexpr uint64_t kBlock = 4096;
+    RowMat block_f32;
+    Eigen::MatrixXf scores;  // [nq x block]
+    // Min-heaps of the best k (smallest score on top); ties prefer the lower row.
+    auto worse = [](const Cand& a, const Cand& b) { return a.score > b.score || (a.score == b.score && a.row < b.row); };
+    std::vector<std::vector<Cand>> heaps(static_cast<size_t>(nq));
+    for (uint64_t r0 = 0; r0 < s.n; r0 += kBlock) {
+      const uint64_t nb = std::min(kBlock, s.n - r0);
+      if (dtype_ == FeatureDtype::kF32) {
+        const Eigen::Map<const RowMat> f(static_cast<const float*>(s.features) + r0 * dim_, Eigen::Index(nb), dim_);
+        scores.noalias() = q * f.transpose();
+      } else {
+        const auto* h = static_cast<const Eigen::half*>(s.features) + r0 * dim_;
+        block_f32.resize(Eigen::Index(nb), dim_);
+        for (uint64_t i = 0; i < nb * dim_; ++i) block_f32.data()[i] = float(h[i]);
+        scores.noalias() = q * block_f32.transpose();
+      }
+      for (int qi = 0; qi < nq; ++qi) {
+        auto& heap = heaps[size_t(qi)];
+        for (uint64_t j = 0; j < nb; ++j) {
+          const uint32_t row = uint32_t(r0 + j);
+          if (filtered && !allowed[row]) continue;
+          const float sc = scores(qi, Eigen::Index(j));
+          if (int(heap.size()) < k) {
+            heap.push_back({sc, uint32_t(si), row});
+            std::push_heap(heap.begin(), heap.end(), worse);
+          } else if (sc > heap.front().score) {
+            std::pop_heap(heap.begin(), heap.end(), worse);
+            heap.back() = {sc, uint32_t(si), row};
+            std::push_heap(heap.begin(), heap.end(), worse);
+          }
+        }
+      }
+    }
+    per_shard[si] = std::move(heaps);
+  };
+  const int nthreads = std::max(1, std::min<int>(threads, int(shards_.size())));
+  if (nthreads == 1) {
+    for (size_t si = 0; si < shards_.size(); ++si) search_shard(si);
+  } else {
+    std::vector<std::thread> pool;
+    for (int t = 0; t < nthreads; ++t) {
+      pool.emplace_back([&, t] {
+        for (size_t si = size_t(t); si < shards_.size(); si += size_t(nthreads)) search_shard(si);
+      });
+    }
+    for (auto& th : pool) th.join();
+  }
+  for (int qi = 0; qi < nq; ++qi) {
+    std::vector<Cand> all;
+    for (const auto& heaps : per_shard) all.insert(all.end(), heaps[size_t(qi)].begin(), heaps[size_t(qi)].end());
+    std::sort(all.begin(), all.end(), [](const Cand& a, const Cand& b) {
+      if (a.score != b.score) return a.score > b.score;
+      return a.shard != b.shard ? a.shard < b.shard : a.row < b.row;
+    });
+    if (int(all.size()) > k) all.resize(size_t(k));
+    auto& hits = (*out)[size_t(qi)];
+    for (const Cand& c : all) hits.push_back({c.shard, c.row, c.score});
+  }
+  return absl::OkStatus();
+}
+
+}  // namespace vicx

@@ -1,0 +1,124 @@
+// The sharded reference store: (arm-only image features, robot state) pairs for retrieval.
+//
+// A store is a directory:
+//   S/manifest.json      format, encoder id, feature dim and dtype, state normalisation bounds,
+//                        the episode table (id, task, embodiment) and the shard list with entry
+//                        counts, sizes and sha256
+//   S/shard-NNNNN.bin    header, then features [n x dim] (fp32 or fp16, L2-normalised),
+//                        states [n x 4] fp32, episode index [n] u32, frame index [n] u32
+// Shards are memory-mapped at load and checked against the manifest. Adding reference data
+// (`vicx index add`) writes one more shard and a new manifest, never touching existing shards.
+#pragma once
+
+#include <array>
+#include <cstdint>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "absl/status/status.h"
+#include "absl/status/statusor.h"
+#include "core/dataset.h"
+
+namespace vicx {
+
+inline constexpr char kStoreFormat[] = "vicx-store";
+inline constexpr int kStoreVersion = 1;
+
+enum class FeatureDtype { kF32, kF16 };
+
+struct StoreEpisode {
+  std::string id, task, embodiment;
+};
+
+// Per-dimension state bounds used to normalise states to [-1, 1] (percentiles of the pool).
+struct StateBounds {
+  std::array<float, kStateDim> lo{}, hi{};
+};
+
+// One shard's contents as written by the builder (in memory, before it becomes a file).
+struct ShardData {
+  int dim = 0;
+  std::vector<float> features;        // [n x dim], L2-normalised
+  std::vector<float> states;          // [n x 4]
+  std::vector<uint32_t> episode;      // index into the store's episode table
+  std::vector<uint32_t> frame;
+  size_t size() const { return episode.size(); }
+};
+
+struct SearchFilter {
+  std::vector<std::string> exclude_episodes;  // episode ids never returned
+  std::vector<std::string> tasks;             // if non-empty, only these tasks
+  std::vector<std::string> embodiments;       // if non-empty, only these embodiments
+};
+
+struct Hit {
+  uint32_t shard = 0;
+  uint32_t row = 0;
+  float score = 0;  // cosine similarity
+};
+
+class ReferenceStore {
+ public:
+  // Opens and verifies a store (sha256 of every shard when `verify_checksums`).
+  static absl::StatusOr<std::unique_ptr<ReferenceStore>> Open(const std::string& dir,
+                                                              bool verify_checksums = true);
+  ~ReferenceStore();
+
+  const std::string& encoder_id() const { return encoder_id_; }
+  int dim() const { return dim_; }
+  FeatureDtype dtype() const { return dtype_; }
+  int64_t size() const { return total_; }
+  int num_shards() const { return int(shards_.size()); }
+  int64_t shard_size(int s) const;
+  const StateBounds& bounds() const { return bounds_; }
+  const std::vector<StoreEpisode>& episodes() const { return episodes_; }
+
+  // Top-k by cosine similarity for each of `nq` queries ([nq x dim], L2-normalised), shards
+  // searched in parallel on up to `threads` threads and merged; ties broken by (shard, row) so
+  // results are deterministic. Fewer than k hits when the filter leaves fewer entries.
+  absl::Status Search(const float* queries, int nq, int k, const SearchFilter& filter,
+                      std::vector<std::vector<Hit>>* out, int threads = 2) const;
+
+  RobotState state(const Hit& h) const;
+  const StoreEpisode& episode(const Hit& h) const;
+  uint32_t frame(const Hit& h) const;
+  // The stored (L2-normalised) feature of an entry, as fp32.
+  void feature(const Hit& h, float* out) const;
+
+ private:
+  struct Shard;
+  ReferenceStore() = default;
+  absl::StatusOr<std::vector<uint8_t>> Allowed(int shard, const SearchFilter& f) const;
+
+  std::string dir_, encoder_id_;
+  int dim_ = 0;
+  FeatureDtype dtype_ = FeatureDtype::kF32;
+  int64_t total_ = 0;
+  StateBounds bounds_;
+  std::vector<StoreEpisode> episodes_;
+  std::vector<std::unique_ptr<Shard>> shards_;
+};
+
+struct StoreWriteOptions {
+  FeatureDtype dtype = FeatureDtype::kF32;
+};
+
+// Writes a new store directory atomically (built in DIR.tmp-PID, renamed into place; fails if
+// DIR exists). `bounds` are computed from the shards' states when not given.
+absl::Status WriteStore(const std::string& dir, const std::string& encoder_id,
+                        const std::vector<StoreEpisode>& episodes,
+                        const std::vector<ShardData>& shards, const StoreWriteOptions& options);
+
+// Appends one shard (whose episode indices refer to `store.episodes()` followed by
+// `new_episodes`) and rewrites the manifest atomically. Existing shards are not touched.
+absl::Status AppendShard(const std::string& dir, const std::vector<StoreEpisode>& new_episodes,
+                         const ShardData& shard);
+
+// Percentile state bounds (1st and 99th) of the given states.
+StateBounds PercentileBounds(const std::vector<float>& states);
+
+const char* DtypeName(FeatureDtype d);
+absl::StatusOr<FeatureDtype> ParseDtype(const std::string& s);
+
+}  // namespace vicx
