@@ -3,7 +3,6 @@ add_library(vicx_client
   collect.cc
   demo.cc
   expert_rollout.cc
-  progress.cc
 )
 target_link_libraries(vicx_client
   PUBLIC vicx_sim vicx_core

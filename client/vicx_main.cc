@@ -14,6 +14,8 @@
 #include "core/dataset.h"
 #include "core/file_util.h"
 #include "core/flags.h"
+#include "core/store.h"
+#include "core/store_builder.h"
 #include "sim/task_registry.h"
 
 namespace vicx {
@@ -25,6 +27,9 @@ verbs:
   collect          roll out the scripted experts and write the expert dataset
   demo             one expert episode per task, as MP4 videos of RGB beside arm-only frames
   dataset verify   check a dataset's manifest and every file's size (and sha256 with --checksums)
+  index build      encode a dataset's arm-only frames into a new sharded reference store
+  index add        append a dataset's new episodes to a store as one more shard
+  index info       a store's encoder, size and shards (verifies every shard's sha256)
 
 `vicx <verb> --help` lists the verb's flags.
 )";
@@ -169,6 +174,104 @@ int DatasetVerify(int argc, char** argv) {
   return 0;
 }
 
+void IndexFlags(FlagSet& f, StoreBuildOptions& o, std::string& tasks, int64_t& threads,
+                bool& quiet) {
+  f.String("tasks", &tasks, "comma-separated tasks to index (default: all)");
+  f.Bool("include-failures", &o.include_failures, "also index episodes whose expert failed");
+  f.Int("threads", &threads, "encoding threads");
+  f.Bool("quiet", &quiet, "no progress bar");
+}
+
+absl::Status ApplyIndexFlags(StoreBuildOptions& o, const std::string& tasks, int64_t threads,
+                             bool quiet) {
+  if (threads < 1 || threads > 64)
+    return absl::InvalidArgumentError("--threads: must be within 1..64");
+  o.threads = int(threads);
+  o.tasks = SplitList(tasks);
+  o.progress = !quiet;
+  return absl::OkStatus();
+}
+
+int IndexBuild(int argc, char** argv) {
+  StoreBuildOptions o;
+  std::string dataset, out, tasks, dtype = "f32";
+  int64_t shards = 1, threads = 2;
+  bool quiet = false;
+  FlagSet f("vicx index build",
+            "Encodes every arm-only frame of a dataset with the frozen encoder\n"
+            "and writes a new sharded reference store.");
+  f.String("dataset", &dataset, "dataset directory (required)");
+  f.String("out", &out, "store directory to create (required; must not exist)");
+  f.Int("shards", &shards, "number of shards (whole episodes per shard, balanced by frames)");
+  f.String("encoder", &o.encoder, "frozen image encoder: silhouette or hog");
+  f.String("dtype", &dtype, "stored feature type: f32 or f16");
+  IndexFlags(f, o, tasks, threads, quiet);
+  if (int rc = ParseOrExit(f, argc, argv); rc >= 0) return rc;
+  if (dataset.empty())
+    return Fail(absl::InvalidArgumentError("--dataset: a dataset directory is required"));
+  if (out.empty()) return Fail(absl::InvalidArgumentError("--out: a store directory is required"));
+  if (shards < 1 || shards > 1024)
+    return Fail(absl::InvalidArgumentError("--shards: must be within 1..1024"));
+  auto dt = ParseDtype(dtype);
+  if (!dt.ok())
+    return Fail(absl::InvalidArgumentError(absl::StrCat("--dtype: ", dt.status().message())));
+  o.dtype = *dt;
+  o.shards = int(shards);
+  if (absl::Status st = ApplyIndexFlags(o, tasks, threads, quiet); !st.ok()) return Fail(st);
+  if (absl::Status st = BuildStore(dataset, out, o); !st.ok()) return Fail(st);
+  auto store = ReferenceStore::Open(out);
+  if (!store.ok()) return Fail(store.status());
+  std::printf("store %s: %lld entries in %d shards, %d-D %s features, encoder %s\n", out.c_str(),
+              (long long)(*store)->size(), (*store)->num_shards(), (*store)->dim(),
+              DtypeName((*store)->dtype()), (*store)->encoder_id().c_str());
+  return 0;
+}
+
+int IndexAdd(int argc, char** argv) {
+  StoreBuildOptions o;
+  std::string dataset, store_dir, tasks;
+  int64_t threads = 2;
+  bool quiet = false;
+  FlagSet f("vicx index add",
+            "Appends the episodes of a dataset that the store does not hold yet\n"
+            "as one new shard (the store's own encoder is used).");
+  f.String("store", &store_dir, "store directory (required)");
+  f.String("dataset", &dataset, "dataset directory (required)");
+  IndexFlags(f, o, tasks, threads, quiet);
+  if (int rc = ParseOrExit(f, argc, argv); rc >= 0) return rc;
+  if (dataset.empty())
+    return Fail(absl::InvalidArgumentError("--dataset: a dataset directory is required"));
+  if (store_dir.empty())
+    return Fail(absl::InvalidArgumentError("--store: a store directory is required"));
+  if (absl::Status st = ApplyIndexFlags(o, tasks, threads, quiet); !st.ok()) return Fail(st);
+  auto added = AddToStore(store_dir, dataset, o);
+  if (!added.ok()) return Fail(added.status());
+  std::printf("added %d episodes to %s\n", *added, store_dir.c_str());
+  return 0;
+}
+
+int IndexInfo(int argc, char** argv) {
+  std::string store_dir;
+  FlagSet f("vicx index info", "Opens a store (checking every shard's sha256) and describes it.");
+  f.String("store", &store_dir, "store directory (required)");
+  if (int rc = ParseOrExit(f, argc, argv); rc >= 0) return rc;
+  if (store_dir.empty())
+    return Fail(absl::InvalidArgumentError("--store: a store directory is required"));
+  auto store = ReferenceStore::Open(store_dir);
+  if (!store.ok()) return Fail(store.status());
+  const ReferenceStore& s = **store;
+  std::printf("store %s: OK\n  encoder %s\n  %lld entries, %zu episodes, %d-D %s features\n",
+              store_dir.c_str(), s.encoder_id().c_str(), (long long)s.size(), s.episodes().size(),
+              s.dim(), DtypeName(s.dtype()));
+  for (int i = 0; i < s.num_shards(); ++i)
+    std::printf("  shard %d: %lld entries\n", i, (long long)s.shard_size(i));
+  std::printf("  state bounds (p1..p99):");
+  for (int k = 0; k < kStateDim; ++k)
+    std::printf(" [%.3f, %.3f]", s.bounds().lo[k], s.bounds().hi[k]);
+  std::printf("\n");
+  return 0;
+}
+
 }  // namespace
 }  // namespace vicx
 
@@ -182,6 +285,12 @@ int main(int argc, char** argv) {
   if (verb == "demo") return vicx::Demo(argc - 2, argv + 2);
   if (verb == "dataset" && argc >= 3 && std::string(argv[2]) == "verify") {
     return vicx::DatasetVerify(argc - 3, argv + 3);
+  }
+  if (verb == "index" && argc >= 3) {
+    const std::string sub = argv[2];
+    if (sub == "build") return vicx::IndexBuild(argc - 3, argv + 3);
+    if (sub == "add") return vicx::IndexAdd(argc - 3, argv + 3);
+    if (sub == "info") return vicx::IndexInfo(argc - 3, argv + 3);
   }
   std::fprintf(stderr, "vicx: unknown verb '%s'\n\n%s", verb.c_str(), vicx::kUsage);
   return 2;

@@ -6,13 +6,16 @@ add_library(vicx_core
   encoders/hog.cc
   encoders/mask.cc
   encoders/silhouette.cc
+  encoders/skeleton.cc
   file_util.cc
   flags.cc
   image.cc
   npy.cc
+  progress.cc
   rng.cc
   sha256.cc
   store.cc
+  store_builder.cc
   video.cc
 )
 target_include_directories(vicx_core PUBLIC ${PROJECT_SOURCE_DIR})

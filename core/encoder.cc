@@ -24,13 +24,14 @@ std::string EncoderId::ToString() const {
   return absl::StrCat(name, "/v", version, "[", params, "]{", fitted_sha256, "}");
 }
 
-std::vector<std::string> EncoderNames() { return {"silhouette", "hog"}; }
+std::vector<std::string> EncoderNames() { return {"silhouette", "hog", "skeleton"}; }
 
 absl::StatusOr<std::unique_ptr<ImageEncoder>> MakeEncoder(const std::string& name) {
   if (name == "silhouette") return encoders::MakeSilhouette();
   if (name == "hog") return encoders::MakeHog();
-  return absl::InvalidArgumentError(absl::StrCat("unknown encoder '", name, "' (known: ",
-                                                 absl::StrJoin(EncoderNames(), ", "), ")"));
+  if (name == "skeleton") return encoders::MakeSkeleton();
+  return absl::InvalidArgumentError(absl::StrCat(
+      "unknown encoder '", name, "' (known: ", absl::StrJoin(EncoderNames(), ", "), ")"));
 }
 
 absl::StatusOr<std::unique_ptr<ImageEncoder>> MakeEncoderFor(const std::string& recorded_id) {
@@ -41,9 +42,9 @@ absl::StatusOr<std::unique_ptr<ImageEncoder>> MakeEncoderFor(const std::string& 
         absl::StrCat("recorded encoder '", recorded_id, "' is not available in this build"));
   }
   if ((*enc)->id().ToString() != recorded_id) {
-    return absl::FailedPreconditionError(absl::StrCat(
-        "encoder mismatch: data was built with '", recorded_id, "', this build's is '",
-        (*enc)->id().ToString(), "'; rebuild the store or model with this build"));
+    return absl::FailedPreconditionError(
+        absl::StrCat("encoder mismatch: data was built with '", recorded_id, "', this build's is '",
+                     (*enc)->id().ToString(), "'; rebuild the store or model with this build"));
   }
   return enc;
 }

@@ -106,7 +106,8 @@ const char* DtypeName(FeatureDtype d) { return d == FeatureDtype::kF32 ? "f32" :
 absl::StatusOr<FeatureDtype> ParseDtype(const std::string& s) {
   if (s == "f32") return FeatureDtype::kF32;
   if (s == "f16") return FeatureDtype::kF16;
-  return absl::InvalidArgumentError(absl::StrCat("unknown feature dtype '", s, "' (known: f32, f16)"));
+  return absl::InvalidArgumentError(
+      absl::StrCat("unknown feature dtype '", s, "' (known: f32, f16)"));
 }
 
 StateBounds PercentileBounds(const std::vector<float>& states) {
@@ -133,8 +134,8 @@ StateBounds PercentileBounds(const std::vector<float>& states) {
 
 namespace {
 
-json ManifestJson(const std::string& encoder_id, int dim, FeatureDtype dtype,
-                  const StateBounds& b, const std::vector<StoreEpisode>& eps, const json& shards) {
+json ManifestJson(const std::string& encoder_id, int dim, FeatureDtype dtype, const StateBounds& b,
+                  const std::vector<StoreEpisode>& eps, const json& shards) {
   return {{"format", kStoreFormat},
           {"version", kStoreVersion},
           {"encoder", encoder_id},
@@ -152,7 +153,8 @@ absl::StatusOr<json> WriteShardFile(const std::string& dir, int index, const Sha
   const std::string bytes = EncodeShard(s, dtype);
   const std::string name = ShardName(index);
   VICX_RETURN_IF_ERROR(WriteFileAtomic(JoinPath(dir, name), bytes));
-  return json{{"file", name}, {"entries", s.size()}, {"size", bytes.size()}, {"sha256", Sha256Hex(bytes)}};
+  return json{
+      {"file", name}, {"entries", s.size()}, {"size", bytes.size()}, {"sha256", Sha256Hex(bytes)}};
 }
 
 }  // namespace
@@ -161,7 +163,8 @@ absl::Status WriteStore(const std::string& dir, const std::string& encoder_id,
                         const std::vector<StoreEpisode>& episodes,
                         const std::vector<ShardData>& shards, const StoreWriteOptions& o) {
   if (shards.empty()) return absl::InvalidArgumentError("a store needs at least one shard");
-  if (PathExists(dir)) return absl::AlreadyExistsError(absl::StrCat("store '", dir, "' already exists"));
+  if (PathExists(dir))
+    return absl::AlreadyExistsError(absl::StrCat("store '", dir, "' already exists"));
   const int dim = shards[0].dim;
   std::vector<float> all_states;
   for (const ShardData& s : shards) {
@@ -181,7 +184,8 @@ absl::Status WriteStore(const std::string& dir, const std::string& encoder_id,
     }
     list.push_back(*entry);
   }
-  const json man = ManifestJson(encoder_id, dim, o.dtype, PercentileBounds(all_states), episodes, list);
+  const json man =
+      ManifestJson(encoder_id, dim, o.dtype, PercentileBounds(all_states), episodes, list);
   absl::Status st = WriteFileAtomic(JoinPath(tmp, "manifest.json"), Dump(man));
   if (st.ok()) st = RenameDir(tmp, dir);
   if (!st.ok()) (void)RemoveAll(tmp);
@@ -192,8 +196,8 @@ absl::Status AppendShard(const std::string& dir, const std::vector<StoreEpisode>
                          const ShardData& shard) {
   VICX_ASSIGN_OR_RETURN(auto store, ReferenceStore::Open(dir, /*verify_checksums=*/false));
   if (shard.dim != store->dim()) {
-    return absl::InvalidArgumentError(absl::StrCat("new shard has feature dim ", shard.dim,
-                                                   ", the store has ", store->dim()));
+    return absl::InvalidArgumentError(
+        absl::StrCat("new shard has feature dim ", shard.dim, ", the store has ", store->dim()));
   }
   std::set<std::string> known;
   for (const auto& e : store->episodes()) known.insert(e.id);
@@ -209,7 +213,8 @@ absl::Status AppendShard(const std::string& dir, const std::vector<StoreEpisode>
   const int index = store->num_shards();
   store.reset();
   // The new shard file is invisible until the manifest that lists it is renamed into place.
-  VICX_ASSIGN_OR_RETURN(json entry, WriteShardFile(dir, index, shard, *ParseDtype(man["feature_dtype"])));
+  VICX_ASSIGN_OR_RETURN(json entry,
+                        WriteShardFile(dir, index, shard, *ParseDtype(man["feature_dtype"])));
   man["shards"].push_back(entry);
   man["episodes"] = EpisodesJson(all);
   return WriteFileAtomic(JoinPath(dir, "manifest.json"), Dump(man));
@@ -241,14 +246,18 @@ absl::StatusOr<std::unique_ptr<ReferenceStore>> ReferenceStore::Open(const std::
   VICX_ASSIGN_OR_RETURN(json man, ReadJson(path));
   auto field = [&](const char* key) -> absl::StatusOr<const json*> {
     auto it = man.find(key);
-    if (it == man.end()) return absl::DataLossError(absl::StrCat(path, ": missing field '", key, "'"));
+    if (it == man.end())
+      return absl::DataLossError(absl::StrCat(path, ": missing field '", key, "'"));
     return &*it;
   };
-  auto bad = [&](const std::string& what) { return absl::DataLossError(absl::StrCat(path, ": ", what)); };
+  auto bad = [&](const std::string& what) {
+    return absl::DataLossError(absl::StrCat(path, ": ", what));
+  };
   std::unique_ptr<ReferenceStore> st(new ReferenceStore());
   st->dir_ = dir;
   VICX_ASSIGN_OR_RETURN(const json* format, field("format"));
-  if (!format->is_string() || *format != kStoreFormat) return bad("field 'format' is not 'vicx-store'");
+  if (!format->is_string() || *format != kStoreFormat)
+    return bad("field 'format' is not 'vicx-store'");
   VICX_ASSIGN_OR_RETURN(const json* version, field("version"));
   if (!version->is_number_integer() || *version != kStoreVersion) {
     return absl::FailedPreconditionError(absl::StrCat(path, ": unsupported store version"));
@@ -257,7 +266,8 @@ absl::StatusOr<std::unique_ptr<ReferenceStore>> ReferenceStore::Open(const std::
   if (!enc->is_string()) return bad("field 'encoder' is not a string");
   st->encoder_id_ = enc->get<std::string>();
   VICX_ASSIGN_OR_RETURN(const json* dim, field("feature_dim"));
-  if (!dim->is_number_integer() || *dim < 1 || *dim > kMaxDim) return bad("field 'feature_dim' is out of range");
+  if (!dim->is_number_integer() || *dim < 1 || *dim > kMaxDim)
+    return bad("field 'feature_dim' is out of range");
   st->dim_ = dim->get<int>();
   VICX_ASSIGN_OR_RETURN(const json* dtype, field("feature_dtype"));
   if (!dtype->is_string()) return bad("field 'feature_dtype' is not a string");
@@ -270,7 +280,8 @@ absl::StatusOr<std::unique_ptr<ReferenceStore>> ReferenceStore::Open(const std::
   try {
     const auto lo = bounds->at("lo").get<std::vector<float>>();
     const auto hi = bounds->at("hi").get<std::vector<float>>();
-    if (lo.size() != kStateDim || hi.size() != kStateDim) return bad("'state_bounds' must have 4 values each");
+    if (lo.size() != kStateDim || hi.size() != kStateDim)
+      return bad("'state_bounds' must have 4 values each");
     for (int k = 0; k < kStateDim; ++k) {
       if (!(hi[k] > lo[k])) return bad("'state_bounds' hi must exceed lo");
       st->bounds_.lo[k] = lo[k];
@@ -282,10 +293,12 @@ absl::StatusOr<std::unique_ptr<ReferenceStore>> ReferenceStore::Open(const std::
   VICX_ASSIGN_OR_RETURN(const json* eps, field("episodes"));
   if (!eps->is_array()) return bad("field 'episodes' is not a list");
   for (const json& e : *eps) {
-    if (!e.is_array() || e.size() != 3 || !e[0].is_string() || !e[1].is_string() || !e[2].is_string()) {
+    if (!e.is_array() || e.size() != 3 || !e[0].is_string() || !e[1].is_string() ||
+        !e[2].is_string()) {
       return bad("an 'episodes' entry is not [id, task, embodiment]");
     }
-    st->episodes_.push_back({e[0].get<std::string>(), e[1].get<std::string>(), e[2].get<std::string>()});
+    st->episodes_.push_back(
+        {e[0].get<std::string>(), e[1].get<std::string>(), e[2].get<std::string>()});
   }
   VICX_ASSIGN_OR_RETURN(const json* shards, field("shards"));
   if (!shards->is_array() || shards->empty()) return bad("field 'shards' is not a non-empty list");
@@ -293,12 +306,13 @@ absl::StatusOr<std::unique_ptr<ReferenceStore>> ReferenceStore::Open(const std::
     const json& s = (*shards)[i];
     const std::string where = absl::StrCat("shards[", i, "]");
     if (!s.is_object() || !s.contains("file") || !s["file"].is_string() || !s.contains("entries") ||
-        !s["entries"].is_number_unsigned() || !s.contains("size") || !s["size"].is_number_unsigned() ||
-        !s.contains("sha256") || !s["sha256"].is_string()) {
+        !s["entries"].is_number_unsigned() || !s.contains("size") ||
+        !s["size"].is_number_unsigned() || !s.contains("sha256") || !s["sha256"].is_string()) {
       return bad(where + " needs file, entries, size and sha256");
     }
     const std::string file = s["file"];
-    if (file != ShardName(int(i))) return bad(absl::StrCat(where, ": file must be '", ShardName(int(i)), "'"));
+    if (file != ShardName(int(i)))
+      return bad(absl::StrCat(where, ": file must be '", ShardName(int(i)), "'"));
     const uint64_t n = s["entries"], size = s["size"];
     if (n > (uint64_t{1} << 32) || size != ShardBytes(n, uint32_t(st->dim_), st->dtype_)) {
       return bad(absl::StrCat(where, ": size does not match entries and feature dim"));
@@ -316,15 +330,18 @@ absl::StatusOr<std::unique_ptr<ReferenceStore>> ReferenceStore::Open(const std::
     shard->map_size = size;
     shard->map = ::mmap(nullptr, size, PROT_READ, MAP_PRIVATE, fd, 0);
     ::close(fd);
-    if (shard->map == MAP_FAILED) return absl::InternalError(absl::StrCat("cannot map '", fpath, "'"));
+    if (shard->map == MAP_FAILED)
+      return absl::InternalError(absl::StrCat("cannot map '", fpath, "'"));
     const char* base = static_cast<const char*>(shard->map);
     ShardHeader h;
     std::memcpy(&h, base, sizeof(h));
     if (std::memcmp(h.magic, kMagic, 8) != 0 || h.version != kShardVersion || h.n != n ||
         h.dim != uint32_t(st->dim_) || h.dtype != (st->dtype_ == FeatureDtype::kF32 ? 0u : 1u)) {
-      return absl::DataLossError(absl::StrCat("shard '", fpath, "' header does not match the manifest"));
+      return absl::DataLossError(
+          absl::StrCat("shard '", fpath, "' header does not match the manifest"));
     }
-    if (verify_checksums && Sha256Hex(absl::string_view(base, size)) != s["sha256"].get<std::string>()) {
+    if (verify_checksums &&
+        Sha256Hex(absl::string_view(base, size)) != s["sha256"].get<std::string>()) {
       return absl::DataLossError(absl::StrCat("shard '", fpath, "' fails its sha256 check"));
     }
     shard->n = n;
@@ -338,7 +355,8 @@ absl::StatusOr<std::unique_ptr<ReferenceStore>> ReferenceStore::Open(const std::
     shard->frame = reinterpret_cast<const uint32_t*>(base + off);
     for (uint64_t r = 0; r < n; ++r) {
       if (shard->episode[r] >= st->episodes_.size()) {
-        return absl::DataLossError(absl::StrCat("shard '", fpath, "' row ", r, " names an unknown episode"));
+        return absl::DataLossError(
+            absl::StrCat("shard '", fpath, "' row ", r, " names an unknown episode"));
       }
     }
     st->total_ += int64_t(n);
@@ -369,7 +387,8 @@ void ReferenceStore::feature(const Hit& h, float* out) const {
   }
 }
 
-absl::StatusOr<std::vector<uint8_t>> ReferenceStore::Allowed(int shard, const SearchFilter& f) const {
+absl::StatusOr<std::vector<uint8_t>> ReferenceStore::Allowed(int shard,
+                                                             const SearchFilter& f) const {
   // Decide per episode once, then per row by its episode index.
   std::vector<uint8_t> ep_ok(episodes_.size(), 1);
   const std::set<std::string> excl(f.exclude_episodes.begin(), f.exclude_episodes.end());
@@ -392,7 +411,8 @@ absl::Status ReferenceStore::Search(const float* queries, int nq, int k, const S
   if (k > 1024) return absl::InvalidArgumentError("Search: k must be <= 1024");
   out->assign(size_t(nq), {});
   if (nq == 0 || k == 0) return absl::OkStatus();
-  const bool filtered = !filter.exclude_episodes.empty() || !filter.tasks.empty() || !filter.embodiments.empty();
+  const bool filtered =
+      !filter.exclude_episodes.empty() || !filter.tasks.empty() || !filter.embodiments.empty();
   using RowMat = Eigen::Matrix<float, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>;
   const Eigen::Map<const RowMat> q(queries, nq, dim_);
   // Per shard, per query: the best k as (score, row), found by a blocked GEMM + partial top-k.
@@ -409,12 +429,15 @@ absl::Status ReferenceStore::Search(const float* queries, int nq, int k, const S
     RowMat block_f32;
     Eigen::MatrixXf scores;  // [nq x block]
     // Min-heaps of the best k (smallest score on top); ties prefer the lower row.
-    auto worse = [](const Cand& a, const Cand& b) { return a.score > b.score || (a.score == b.score && a.row < b.row); };
+    auto worse = [](const Cand& a, const Cand& b) {
+      return a.score > b.score || (a.score == b.score && a.row < b.row);
+    };
     std::vector<std::vector<Cand>> heaps(static_cast<size_t>(nq));
     for (uint64_t r0 = 0; r0 < s.n; r0 += kBlock) {
       const uint64_t nb = std::min(kBlock, s.n - r0);
       if (dtype_ == FeatureDtype::kF32) {
-        const Eigen::Map<const RowMat> f(static_cast<const float*>(s.features) + r0 * dim_, Eigen::Index(nb), dim_);
+        const Eigen::Map<const RowMat> f(static_cast<const float*>(s.features) + r0 * dim_,
+                                         Eigen::Index(nb), dim_);
         scores.noalias() = q * f.transpose();
       } else {
         const auto* h = static_cast<const Eigen::half*>(s.features) + r0 * dim_;
@@ -455,7 +478,8 @@ absl::Status ReferenceStore::Search(const float* queries, int nq, int k, const S
   }
   for (int qi = 0; qi < nq; ++qi) {
     std::vector<Cand> all;
-    for (const auto& heaps : per_shard) all.insert(all.end(), heaps[size_t(qi)].begin(), heaps[size_t(qi)].end());
+    for (const auto& heaps : per_shard)
+      all.insert(all.end(), heaps[size_t(qi)].begin(), heaps[size_t(qi)].end());
     std::sort(all.begin(), all.end(), [](const Cand& a, const Cand& b) {
       if (a.score != b.score) return a.score > b.score;
       return a.shard != b.shard ? a.shard < b.shard : a.row < b.row;

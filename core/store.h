@@ -39,9 +39,9 @@ struct StateBounds {
 // One shard's contents as written by the builder (in memory, before it becomes a file).
 struct ShardData {
   int dim = 0;
-  std::vector<float> features;        // [n x dim], L2-normalised
-  std::vector<float> states;          // [n x 4]
-  std::vector<uint32_t> episode;      // index into the store's episode table
+  std::vector<float> features;    // [n x dim], L2-normalised
+  std::vector<float> states;      // [n x 4]
+  std::vector<uint32_t> episode;  // index into the store's episode table
   std::vector<uint32_t> frame;
   size_t size() const { return episode.size(); }
 };

@@ -15,3 +15,12 @@ if(SYSTEM_PYTHON3)
            COMMAND ${SYSTEM_PYTHON3} ${CMAKE_CURRENT_SOURCE_DIR}/python/dataset_numpy_test.py
                    $<TARGET_FILE:vicx> ${VICX_TEST_TMP})
 endif()
+
+# Retrieval quality on held-out episodes (benchmark program, not a test).
+add_executable(retrieval_quality_bench bench/retrieval_quality_bench.cc)
+target_link_libraries(retrieval_quality_bench PRIVATE vicx_core)
+
+# Benchmark program (not a test): exact store search vs FAISS flat / HNSW,
+# `build/tests/retrieval_speed_bench --store DIR`.
+add_executable(retrieval_speed_bench bench/retrieval_speed_bench.cc)
+target_link_libraries(retrieval_speed_bench PRIVATE vicx_ann vicx_core ${CMAKE_DL_LIBS})

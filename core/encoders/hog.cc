@@ -19,7 +19,11 @@ constexpr int kSize = 112, kCells = 8, kBins = 9;
 
 class Hog : public ImageEncoder {
  public:
-  Hog() : id_{"hog", 1, absl::StrFormat("size=%d,cells=%d,bins=%d,source=mask,threshold=%d", kSize, kCells, kBins, kMaskThreshold), ""} {}
+  Hog()
+      : id_{"hog", 1,
+            absl::StrFormat("size=%d,cells=%d,bins=%d,source=mask,threshold=%d", kSize, kCells,
+                            kBins, kMaskThreshold),
+            ""} {}
   const EncoderId& id() const override { return id_; }
   int global_dim() const override { return kCells * kCells * kBins; }
   int grid_h() const override { return kCells; }
@@ -39,7 +43,7 @@ class Hog : public ImageEncoder {
         const float mag = std::sqrt(gx * gx + gy * gy);
         if (mag < 1e-4f) continue;
         float a = std::atan2(gy, gx);
-        if (a < 0) a += float(M_PI);  // unsigned orientation
+        if (a < 0) a += float(M_PI);                     // unsigned orientation
         const float b = a / float(M_PI) * kBins - 0.5f;  // soft-assign to the two nearest bins
         const int b0 = int(std::floor(b));
         const float w1 = b - b0;

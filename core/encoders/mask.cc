@@ -62,11 +62,45 @@ std::vector<float> Blur(const std::vector<float>& g, int w, int h, float sigma) 
   for (int y = 0; y < h; ++y) {
     for (int x = 0; x < w; ++x) {
       float s = 0;
-      for (int i = -r; i <= r; ++i) s += k[i + r] * tmp[size_t(std::clamp(y + i, 0, h - 1)) * w + x];
+      for (int i = -r; i <= r; ++i)
+        s += k[i + r] * tmp[size_t(std::clamp(y + i, 0, h - 1)) * w + x];
       out[size_t(y) * w + x] = s;
     }
   }
   return out;
+}
+
+std::vector<uint8_t> Thin(std::vector<uint8_t> img, int w, int h) {
+  auto at = [&](int x, int y) -> int {
+    return (x < 0 || y < 0 || x >= w || y >= h) ? 0 : img[size_t(y) * w + x];
+  };
+  std::vector<size_t> remove;
+  for (bool changed = true; changed;) {
+    changed = false;
+    for (int pass = 0; pass < 2; ++pass) {
+      remove.clear();
+      for (int y = 0; y < h; ++y) {
+        for (int x = 0; x < w; ++x) {
+          if (!at(x, y)) continue;
+          // Neighbours p2..p9 clockwise from north.
+          const int p[8] = {at(x, y - 1), at(x + 1, y - 1), at(x + 1, y), at(x + 1, y + 1),
+                            at(x, y + 1), at(x - 1, y + 1), at(x - 1, y), at(x - 1, y - 1)};
+          int b = 0, a = 0;
+          for (int i = 0; i < 8; ++i) {
+            b += p[i];
+            a += (!p[i] && p[(i + 1) % 8]);
+          }
+          if (b < 2 || b > 6 || a != 1) continue;
+          const bool c1 = pass == 0 ? !(p[0] && p[2] && p[4]) : !(p[0] && p[2] && p[6]);
+          const bool c2 = pass == 0 ? !(p[2] && p[4] && p[6]) : !(p[0] && p[4] && p[6]);
+          if (c1 && c2) remove.push_back(size_t(y) * w + x);
+        }
+      }
+      for (size_t i : remove) img[i] = 0;
+      changed |= !remove.empty();
+    }
+  }
+  return img;
 }
 
 void CenterAndNormalize(std::vector<float>* v, size_t begin, size_t end) {

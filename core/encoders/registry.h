@@ -13,5 +13,6 @@ absl::Status CheckInput(const Image& img);
 
 std::unique_ptr<ImageEncoder> MakeSilhouette();
 std::unique_ptr<ImageEncoder> MakeHog();
+std::unique_ptr<ImageEncoder> MakeSkeleton();
 
 }  // namespace vicx::encoders

@@ -19,7 +19,10 @@ constexpr float kSigma = 1.0f;
 
 class Silhouette : public ImageEncoder {
  public:
-  Silhouette() : id_{"silhouette", 1, absl::StrFormat("grid=%d,sigma=%.2f,threshold=%d", kGrid, kSigma, kMaskThreshold), ""} {}
+  Silhouette()
+      : id_{"silhouette", 1,
+            absl::StrFormat("grid=%d,sigma=%.2f,threshold=%d", kGrid, kSigma, kMaskThreshold), ""} {
+  }
   const EncoderId& id() const override { return id_; }
   int global_dim() const override { return kGrid * kGrid; }
   int grid_h() const override { return kGrid; }

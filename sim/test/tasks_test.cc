@@ -2,8 +2,8 @@
 #include <gtest/gtest.h>
 
 #include "sim/env.h"
-#include "sim/test/test_env.h"
 #include "sim/task_registry.h"
+#include "sim/test/test_env.h"
 
 namespace vicx::sim {
 namespace {

@@ -1,4 +1,4 @@
-#include "client/progress.h"
+#include "core/progress.h"
 
 #include <unistd.h>
 
