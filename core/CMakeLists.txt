@@ -19,9 +19,14 @@ add_library(vicx_core
   video.cc
 )
 target_include_directories(vicx_core PUBLIC ${PROJECT_SOURCE_DIR})
+# Eigen's large products go to OpenBLAS's sgemm (the same kernel FAISS uses), so the exact
+# search is compared with FAISS on equal GEMM footing; OpenBLAS threads are set by the caller.
+find_library(OPENBLAS_LIBRARY NAMES openblas REQUIRED)
+target_compile_definitions(vicx_core PRIVATE EIGEN_USE_BLAS)
 target_link_libraries(vicx_core
   PUBLIC absl::status absl::statusor absl::strings absl::str_format spdlog::spdlog Eigen3::Eigen Threads::Threads
-  PRIVATE nlohmann_json::nlohmann_json opencv_core opencv_imgproc opencv_imgcodecs opencv_videoio)
+  PRIVATE nlohmann_json::nlohmann_json opencv_core opencv_imgproc opencv_imgcodecs opencv_videoio
+          ${OPENBLAS_LIBRARY})
 
 add_subdirectory(ann)
 
