@@ -19,11 +19,13 @@
 #include <faiss/impl/FaissException.h>
 #include <faiss/impl/HNSW.h>
 #include <faiss/impl/IDSelector.h>
+#include <faiss/impl/io.h>
 #include <faiss/index_io.h>
 #include <nlohmann/json.hpp>
 
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_format.h"
+#include "core/sha256.h"
 #include "core/status_macros.h"
 
 namespace vicx {
@@ -34,7 +36,7 @@ using FaissId = faiss::Index::idx_t;
 
 constexpr char kFileMagic[8] = {'V', 'I', 'C', 'X', 'A', 'N', 'N', '1'};
 constexpr char kFileFormat[] = "vicx-ann";
-constexpr int kFileVersion = 1;
+constexpr int kFileVersion = 2;  // 2: payload size and sha256 in the header
 constexpr uint32_t kMaxHeaderBytes = 16u << 20;
 constexpr int kMaxK = 1024;
 // Rows converted to fp32 and added per FAISS add() call, so a build never holds a second full
@@ -332,16 +334,29 @@ absl::Status AnnIndex::Search(const float* queries, int nq, int k, const SearchF
 absl::Status AnnIndex::Save(const std::string& path) const {
   static std::atomic<uint64_t> counter{0};
   const std::string tmp = absl::StrCat(path, ".tmp-", ::getpid(), "-", counter++);
-  const std::string header = HeaderJson(*store_, kind_).dump();
+  // The FAISS payload is serialised in memory first so that its size and sha256 go into the
+  // header: Load then refuses a damaged file before FAISS parses it (FAISS's reader leaks
+  // and can misbehave on corrupt input).
+  faiss::VectorIOWriter payload;
+  VICX_RETURN_IF_ERROR(Guard("AnnIndex::Save", [&]() -> absl::Status {
+    faiss::write_index(index_.get(), &payload);
+    return absl::OkStatus();
+  }));
+  const absl::string_view bytes(reinterpret_cast<const char*>(payload.data.data()),
+                                payload.data.size());
+  json hj = HeaderJson(*store_, kind_);
+  hj["payload_size"] = bytes.size();
+  hj["payload_sha256"] = Sha256Hex(bytes);
+  const std::string header = hj.dump();
   FILE* f = std::fopen(tmp.c_str(), "wbe");
   if (f == nullptr) return ErrnoError("cannot create", tmp);
   absl::Status st = Guard("AnnIndex::Save", [&]() -> absl::Status {
     const auto len = uint32_t(header.size());
     if (std::fwrite(kFileMagic, 1, 8, f) != 8 || std::fwrite(&len, 4, 1, f) != 1 ||
-        std::fwrite(header.data(), 1, header.size(), f) != header.size()) {
+        std::fwrite(header.data(), 1, header.size(), f) != header.size() ||
+        std::fwrite(bytes.data(), 1, bytes.size(), f) != bytes.size()) {
       return ErrnoError("cannot write", tmp);
     }
-    faiss::write_index(index_.get(), f);
     if (std::fflush(f) != 0 || ::fsync(::fileno(f)) != 0) return ErrnoError("cannot write", tmp);
     return absl::OkStatus();
   });
@@ -383,7 +398,8 @@ absl::StatusOr<std::unique_ptr<AnnIndex>> AnnIndex::Load(const std::string& path
   if (std::fread(text.data(), 1, len, f) != len) return bad("truncated header");
   const json h = json::parse(text, nullptr, false);
   if (h.is_discarded() || !h.is_object()) return bad("header is not a JSON object");
-  std::string kind, encoder, fingerprint;
+  std::string kind, encoder, fingerprint, payload_sha;
+  uint64_t payload_size = 0;
   int64_t entries = 0;
   int dim = 0;
   std::vector<int64_t> shard_entries;
@@ -399,9 +415,12 @@ absl::StatusOr<std::unique_ptr<AnnIndex>> AnnIndex::Load(const std::string& path
     dim = h.at("feature_dim").get<int>();
     shard_entries = h.at("shard_entries").get<std::vector<int64_t>>();
     fingerprint = h.at("feature_fingerprint").get<std::string>();
+    payload_size = h.at("payload_size").get<uint64_t>();
+    payload_sha = h.at("payload_sha256").get<std::string>();
   } catch (const json::exception&) {
     return bad(
-        "header lacks kind, encoder, entries, feature_dim, shard_entries or feature_fingerprint");
+        "header lacks kind, encoder, entries, feature_dim, shard_entries, feature_fingerprint, "
+        "payload_size or payload_sha256");
   }
   if (!KnownKind(kind)) return bad(absl::StrCat("unknown kind '", kind, "'"));
   if (entries != store.size() || encoder != store.encoder_id() || dim != store.dim() ||
@@ -418,9 +437,23 @@ absl::StatusOr<std::unique_ptr<AnnIndex>> AnnIndex::Load(const std::string& path
         "features (fingerprint ", fingerprint, ", this store's ", FeatureFingerprint(store),
         "): rebuild the index"));
   }
+  // Bounded by the features it indexes (HNSW adds the graph): a header cannot ask for more.
+  if (payload_size > uint64_t(store.size()) * uint64_t(store.dim()) * 8 + (uint64_t{64} << 20)) {
+    return bad("payload_size is implausibly large for this store");
+  }
+  faiss::VectorIOReader reader;
+  reader.data.resize(payload_size);
+  if (payload_size > 0 && std::fread(reader.data.data(), 1, payload_size, f) != payload_size) {
+    return bad("truncated FAISS payload");
+  }
+  if (std::fgetc(f) != EOF) return bad("trailing bytes after the FAISS payload");
+  if (Sha256Hex(absl::string_view(reinterpret_cast<const char*>(reader.data.data()),
+                                  payload_size)) != payload_sha) {
+    return bad("the FAISS payload fails its sha256 check");
+  }
   std::unique_ptr<faiss::Index> index;
   VICX_RETURN_IF_ERROR(Guard("AnnIndex::Load", [&]() -> absl::Status {
-    index.reset(faiss::read_index(f));
+    index.reset(faiss::read_index(&reader));
     return absl::OkStatus();
   }));
   const bool kind_ok = kind == "flat" ? dynamic_cast<faiss::IndexFlatIP*>(index.get()) != nullptr
