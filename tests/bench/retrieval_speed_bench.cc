@@ -215,6 +215,11 @@ bool Time(const SearchFn& fn, const Queries& q, int reps, Row* row) {
   return true;
 }
 
+// Share of the exact top-k found. With tie_eps > 0 a returned hit also counts when it scores
+// within tie_eps of the exact k-th score: near-duplicate frames (the arm at rest, replicated
+// pools) make "which of the ties" arbitrary, and such a hit is as good a reference.
+double g_tie_eps = 0;
+
 double Recall(const SearchFn& fn, const Queries& q, const std::vector<std::vector<Hit>>& truth) {
   double found = 0, total = 0;
   std::vector<std::vector<Hit>> got;
@@ -224,7 +229,12 @@ double Recall(const SearchFn& fn, const Queries& q, const std::vector<std::vecto
     for (int j = 0; j < n; ++j) {
       std::set<std::pair<uint32_t, uint32_t>> t;
       for (const Hit& h : truth[size_t(i + j)]) t.insert({h.shard, h.row});
-      for (const Hit& h : got[size_t(j)]) found += double(t.count({h.shard, h.row}));
+      const auto& tr = truth[size_t(i + j)];
+      const float kth = tr.empty() ? 0.f : tr.back().score;
+      for (const Hit& h : got[size_t(j)]) {
+        found +=
+            (t.count({h.shard, h.row}) || (g_tie_eps > 0 && h.score >= kth - g_tie_eps)) ? 1 : 0;
+      }
       total += double(truth[size_t(i + j)].size());
     }
   }
@@ -400,6 +410,9 @@ int main(int argc, char** argv) {
   flags.Int("reps", &reps, "timed 25-query batches and timed single queries per backend");
   flags.Int("k", &k, "neighbours per query");
   flags.Int("recall-queries", &recall_queries, "queries for recall@k against the exact search");
+  flags.Double(
+      "tie-eps", &g_tie_eps,
+      "count a returned hit scoring within this of the exact k-th score as found (0: strict)");
   flags.Double("query-noise", &query_noise, "Gaussian noise per dimension added to queries");
   flags.Double("replica-noise", &replica_noise, "Gaussian noise per dimension of the copies");
   flags.Int("seed", &seed, "seed for queries and replica noise");
@@ -487,11 +500,12 @@ int main(int argc, char** argv) {
   std::printf(
       "Store: %s entries x %d (%s), %d shards, encoder '%s'; replicated %lldx with "
       "%.0e noise. k = %d; %lld timed 25-query batches and %lld timed single queries per "
-      "row; recall@%d over %d queries against the exact search. Hardware threads %u, "
+      "row; recall@%d over %d queries against the exact search (tie tolerance %g). Hardware "
+      "threads %u, "
       "FAISS OpenMP threads %d, OpenBLAS threads %s.\n\n",
       WithCommas((*store)->size()).c_str(), (*store)->dim(), DtypeName((*store)->dtype()),
       (*store)->num_shards(), (*store)->encoder_id().c_str(), (long long)replicate, replica_noise,
-      c.k, (long long)reps, (long long)reps, c.k, c.recall_queries,
+      c.k, (long long)reps, (long long)reps, c.k, c.recall_queries, g_tie_eps,
       std::thread::hardware_concurrency(), c.ann.threads,
       openblas ? std::to_string(openblas()).c_str() : "unknown");
   std::printf(
