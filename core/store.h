@@ -105,13 +105,15 @@ struct StoreWriteOptions {
 };
 
 // Writes a new store directory atomically (built in DIR.tmp-PID, renamed into place; fails if
-// DIR exists). `bounds` are computed from the shards' states when not given.
+// DIR exists). The state bounds are the 1st/99th percentiles of all the shards' states.
 absl::Status WriteStore(const std::string& dir, const std::string& encoder_id,
                         const std::vector<StoreEpisode>& episodes,
                         const std::vector<ShardData>& shards, const StoreWriteOptions& options);
 
 // Appends one shard (whose episode indices refer to `store.episodes()` followed by
-// `new_episodes`) and rewrites the manifest atomically. Existing shards are not touched.
+// `new_episodes`) and rewrites the manifest atomically. Existing shards are not touched, and
+// the state bounds stay those of the first build: models trained on the store normalise with
+// them.
 absl::Status AppendShard(const std::string& dir, const std::vector<StoreEpisode>& new_episodes,
                          const ShardData& shard);
 
