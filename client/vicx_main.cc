@@ -39,6 +39,12 @@ int Fail(const absl::Status& st) {
   return st.code() == absl::StatusCode::kInvalidArgument ? 2 : 1;
 }
 
+// The error for a required flag left empty: "--dataset: a dataset directory is required".
+absl::Status Required(const std::string& value, const char* flag, const char* what) {
+  if (!value.empty()) return absl::OkStatus();
+  return absl::InvalidArgumentError(absl::StrCat(flag, ": ", what, " is required"));
+}
+
 // Parses flags; returns -1 to continue, or the exit code.
 int ParseOrExit(FlagSet& flags, int argc, char** argv) {
   if (absl::Status st = flags.Parse(argc, argv); !st.ok()) return Fail(st);
@@ -161,8 +167,8 @@ int DatasetVerify(int argc, char** argv) {
   f.String("dataset", &dir, "dataset directory (required)");
   f.Bool("checksums", &checksums, "verify every file's sha256 (reads all data)");
   if (int rc = ParseOrExit(f, argc, argv); rc >= 0) return rc;
-  if (dir.empty())
-    return Fail(absl::InvalidArgumentError("--dataset: a dataset directory is required"));
+  if (absl::Status st = Required(dir, "--dataset", "a dataset directory"); !st.ok())
+    return Fail(st);
   auto man = VerifyDataset(dir, checksums ? Verify::kChecksums : Verify::kSizes);
   if (!man.ok()) return Fail(man.status());
   std::printf("dataset %s: OK, %zu episodes, %lld frames, %dx%d from %s\n", dir.c_str(),
@@ -207,9 +213,9 @@ int IndexBuild(int argc, char** argv) {
   f.String("dtype", &dtype, "stored feature type: f32 or f16");
   IndexFlags(f, o, tasks, threads, quiet);
   if (int rc = ParseOrExit(f, argc, argv); rc >= 0) return rc;
-  if (dataset.empty())
-    return Fail(absl::InvalidArgumentError("--dataset: a dataset directory is required"));
-  if (out.empty()) return Fail(absl::InvalidArgumentError("--out: a store directory is required"));
+  if (absl::Status st = Required(dataset, "--dataset", "a dataset directory"); !st.ok())
+    return Fail(st);
+  if (absl::Status st = Required(out, "--out", "a store directory"); !st.ok()) return Fail(st);
   if (shards < 1 || shards > 1024)
     return Fail(absl::InvalidArgumentError("--shards: must be within 1..1024"));
   auto dt = ParseDtype(dtype);
@@ -239,10 +245,10 @@ int IndexAdd(int argc, char** argv) {
   f.String("dataset", &dataset, "dataset directory (required)");
   IndexFlags(f, o, tasks, threads, quiet);
   if (int rc = ParseOrExit(f, argc, argv); rc >= 0) return rc;
-  if (dataset.empty())
-    return Fail(absl::InvalidArgumentError("--dataset: a dataset directory is required"));
-  if (store_dir.empty())
-    return Fail(absl::InvalidArgumentError("--store: a store directory is required"));
+  if (absl::Status st = Required(dataset, "--dataset", "a dataset directory"); !st.ok())
+    return Fail(st);
+  if (absl::Status st = Required(store_dir, "--store", "a store directory"); !st.ok())
+    return Fail(st);
   if (absl::Status st = ApplyIndexFlags(o, tasks, threads, quiet); !st.ok()) return Fail(st);
   auto added = AddToStore(store_dir, dataset, o);
   if (!added.ok()) return Fail(added.status());
@@ -255,8 +261,8 @@ int IndexInfo(int argc, char** argv) {
   FlagSet f("vicx index info", "Opens a store (checking every shard's sha256) and describes it.");
   f.String("store", &store_dir, "store directory (required)");
   if (int rc = ParseOrExit(f, argc, argv); rc >= 0) return rc;
-  if (store_dir.empty())
-    return Fail(absl::InvalidArgumentError("--store: a store directory is required"));
+  if (absl::Status st = Required(store_dir, "--store", "a store directory"); !st.ok())
+    return Fail(st);
   auto store = ReferenceStore::Open(store_dir);
   if (!store.ok()) return Fail(store.status());
   const ReferenceStore& s = **store;

@@ -387,8 +387,7 @@ void ReferenceStore::feature(const Hit& h, float* out) const {
   }
 }
 
-absl::StatusOr<std::vector<uint8_t>> ReferenceStore::Allowed(int shard,
-                                                             const SearchFilter& f) const {
+std::vector<uint8_t> ReferenceStore::Allowed(int shard, const SearchFilter& f) const {
   // Decide per episode once, then per row by its episode index.
   std::vector<uint8_t> ep_ok(episodes_.size(), 1);
   const std::set<std::string> excl(f.exclude_episodes.begin(), f.exclude_episodes.end());
@@ -424,7 +423,7 @@ absl::Status ReferenceStore::Search(const float* queries, int nq, int k, const S
   auto search_shard = [&](size_t si) {
     const Shard& s = *shards_[si];
     std::vector<uint8_t> allowed;
-    if (filtered) allowed = *Allowed(int(si), filter);
+    if (filtered) allowed = Allowed(int(si), filter);
     constexpr uint64_t kBlock = 4096;
     RowMat block_f32;
     Eigen::MatrixXf scores;  // [nq x block]

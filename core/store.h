@@ -89,7 +89,7 @@ class ReferenceStore {
  private:
   struct Shard;
   ReferenceStore() = default;
-  absl::StatusOr<std::vector<uint8_t>> Allowed(int shard, const SearchFilter& f) const;
+  std::vector<uint8_t> Allowed(int shard, const SearchFilter& f) const;  // per row: passes?
 
   std::string dir_, encoder_id_;
   int dim_ = 0;
