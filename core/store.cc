@@ -28,7 +28,7 @@ namespace {
 using nlohmann::json;
 
 constexpr char kMagic[8] = {'V', 'I', 'C', 'X', 'S', 'H', 'D', '1'};
-constexpr uint32_t kShardVersion = 1;
+constexpr uint32_t kShardVersion = 2;
 constexpr int kMaxDim = 65536;
 
 struct ShardHeader {
@@ -37,14 +37,34 @@ struct ShardHeader {
   uint32_t dtype;  // 0 f32, 1 f16
   uint64_t n;
   uint32_t dim;
-  uint32_t reserved;
+  uint32_t patch_dim;
 };
 static_assert(sizeof(ShardHeader) == 32);
 
 size_t ElemSize(FeatureDtype d) { return d == FeatureDtype::kF32 ? 4 : 2; }
 
-uint64_t ShardBytes(uint64_t n, uint32_t dim, FeatureDtype d) {
-  return sizeof(ShardHeader) + n * dim * ElemSize(d) + n * kStateDim * 4 + n * 4 + n * 4;
+uint64_t ShardBytes(uint64_t n, uint32_t dim, uint32_t patch_dim, FeatureDtype d) {
+  return sizeof(ShardHeader) + n * (uint64_t(dim) + patch_dim) * ElemSize(d) +
+         n * kStateDim * 4 + n * 4 + n * 4;
+}
+
+void AppendFeatures(const std::vector<float>& v, FeatureDtype dtype, std::string* out) {
+  if (dtype == FeatureDtype::kF32) {
+    out->append(reinterpret_cast<const char*>(v.data()), v.size() * 4);
+  } else {
+    std::vector<Eigen::half> half(v.size());
+    for (size_t i = 0; i < half.size(); ++i) half[i] = Eigen::half(v[i]);
+    out->append(reinterpret_cast<const char*>(half.data()), half.size() * 2);
+  }
+}
+
+void ReadFeatures(const void* base, size_t off, int n, FeatureDtype dtype, float* out) {
+  if (dtype == FeatureDtype::kF32) {
+    std::memcpy(out, static_cast<const float*>(base) + off, size_t(n) * 4);
+  } else {
+    const auto* p = static_cast<const Eigen::half*>(base) + off;
+    for (int i = 0; i < n; ++i) out[i] = float(p[i]);
+  }
 }
 
 std::string ShardName(int i) { return absl::StrFormat("shard-%05d.bin", i); }
@@ -56,14 +76,10 @@ std::string EncodeShard(const ShardData& s, FeatureDtype dtype) {
   h.dtype = dtype == FeatureDtype::kF32 ? 0 : 1;
   h.n = s.size();
   h.dim = uint32_t(s.dim);
+  h.patch_dim = uint32_t(s.patch_dim);
   std::string out(reinterpret_cast<const char*>(&h), sizeof(h));
-  if (dtype == FeatureDtype::kF32) {
-    out.append(reinterpret_cast<const char*>(s.features.data()), s.features.size() * 4);
-  } else {
-    std::vector<Eigen::half> half(s.features.size());
-    for (size_t i = 0; i < half.size(); ++i) half[i] = Eigen::half(s.features[i]);
-    out.append(reinterpret_cast<const char*>(half.data()), half.size() * 2);
-  }
+  AppendFeatures(s.features, dtype, &out);
+  AppendFeatures(s.patches, dtype, &out);
   out.append(reinterpret_cast<const char*>(s.states.data()), s.states.size() * 4);
   out.append(reinterpret_cast<const char*>(s.episode.data()), s.episode.size() * 4);
   out.append(reinterpret_cast<const char*>(s.frame.data()), s.frame.size() * 4);
@@ -73,6 +89,7 @@ std::string EncodeShard(const ShardData& s, FeatureDtype dtype) {
 absl::Status CheckShardData(const ShardData& s, size_t num_episodes) {
   const size_t n = s.size();
   if (s.dim <= 0 || s.dim > kMaxDim || s.features.size() != n * size_t(s.dim) ||
+      s.patch_dim < 0 || s.patch_dim > kMaxDim || s.patches.size() != n * size_t(s.patch_dim) ||
       s.states.size() != n * kStateDim || s.frame.size() != n) {
     return absl::InvalidArgumentError("shard arrays have inconsistent sizes");
   }
@@ -134,12 +151,13 @@ StateBounds PercentileBounds(const std::vector<float>& states) {
 
 namespace {
 
-json ManifestJson(const std::string& encoder_id, int dim, FeatureDtype dtype, const StateBounds& b,
-                  const std::vector<StoreEpisode>& eps, const json& shards) {
+json ManifestJson(const std::string& encoder_id, int dim, int patch_dim, FeatureDtype dtype,
+                  const StateBounds& b, const std::vector<StoreEpisode>& eps, const json& shards) {
   return {{"format", kStoreFormat},
           {"version", kStoreVersion},
           {"encoder", encoder_id},
           {"feature_dim", dim},
+          {"patch_dim", patch_dim},
           {"feature_dtype", DtypeName(dtype)},
           {"state_dim", kStateDim},
           {"state_layout", {"hand_x_m", "hand_y_m", "hand_z_m", "gripper_open"}},
@@ -165,11 +183,12 @@ absl::Status WriteStore(const std::string& dir, const std::string& encoder_id,
   if (shards.empty()) return absl::InvalidArgumentError("a store needs at least one shard");
   if (PathExists(dir))
     return absl::AlreadyExistsError(absl::StrCat("store '", dir, "' already exists"));
-  const int dim = shards[0].dim;
+  const int dim = shards[0].dim, patch_dim = shards[0].patch_dim;
   std::vector<float> all_states;
   for (const ShardData& s : shards) {
     VICX_RETURN_IF_ERROR(CheckShardData(s, episodes.size()));
-    if (s.dim != dim) return absl::InvalidArgumentError("shards differ in feature dimension");
+    if (s.dim != dim || s.patch_dim != patch_dim)
+      return absl::InvalidArgumentError("shards differ in feature or patch dimension");
     all_states.insert(all_states.end(), s.states.begin(), s.states.end());
   }
   const std::string tmp = absl::StrCat(dir, ".tmp-", ::getpid());
@@ -185,7 +204,7 @@ absl::Status WriteStore(const std::string& dir, const std::string& encoder_id,
     list.push_back(*entry);
   }
   const json man =
-      ManifestJson(encoder_id, dim, o.dtype, PercentileBounds(all_states), episodes, list);
+      ManifestJson(encoder_id, dim, patch_dim, o.dtype, PercentileBounds(all_states), episodes, list);
   absl::Status st = WriteFileAtomic(JoinPath(tmp, "manifest.json"), Dump(man));
   if (st.ok()) st = RenameDir(tmp, dir);
   if (!st.ok()) (void)RemoveAll(tmp);
@@ -195,9 +214,10 @@ absl::Status WriteStore(const std::string& dir, const std::string& encoder_id,
 absl::Status AppendShard(const std::string& dir, const std::vector<StoreEpisode>& new_episodes,
                          const ShardData& shard) {
   VICX_ASSIGN_OR_RETURN(auto store, ReferenceStore::Open(dir, /*verify_checksums=*/false));
-  if (shard.dim != store->dim()) {
-    return absl::InvalidArgumentError(
-        absl::StrCat("new shard has feature dim ", shard.dim, ", the store has ", store->dim()));
+  if (shard.dim != store->dim() || shard.patch_dim != store->patch_dim()) {
+    return absl::InvalidArgumentError(absl::StrCat(
+        "new shard has feature/patch dims ", shard.dim, "/", shard.patch_dim, ", the store has ",
+        store->dim(), "/", store->patch_dim()));
   }
   std::set<std::string> known;
   for (const auto& e : store->episodes()) known.insert(e.id);
@@ -228,6 +248,7 @@ struct ReferenceStore::Shard {
   size_t map_size = 0;
   uint64_t n = 0;
   const void* features = nullptr;
+  const void* patches = nullptr;
   const float* states = nullptr;
   const uint32_t* episode = nullptr;
   const uint32_t* frame = nullptr;
@@ -260,7 +281,9 @@ absl::StatusOr<std::unique_ptr<ReferenceStore>> ReferenceStore::Open(const std::
     return bad("field 'format' is not 'vicx-store'");
   VICX_ASSIGN_OR_RETURN(const json* version, field("version"));
   if (!version->is_number_integer() || *version != kStoreVersion) {
-    return absl::FailedPreconditionError(absl::StrCat(path, ": unsupported store version"));
+    return absl::FailedPreconditionError(
+        absl::StrCat(path, ": store version ", version->dump(), " is not the supported version ",
+                     kStoreVersion, "; rebuild it with `vicx index build`"));
   }
   VICX_ASSIGN_OR_RETURN(const json* enc, field("encoder"));
   if (!enc->is_string()) return bad("field 'encoder' is not a string");
@@ -269,6 +292,10 @@ absl::StatusOr<std::unique_ptr<ReferenceStore>> ReferenceStore::Open(const std::
   if (!dim->is_number_integer() || *dim < 1 || *dim > kMaxDim)
     return bad("field 'feature_dim' is out of range");
   st->dim_ = dim->get<int>();
+  VICX_ASSIGN_OR_RETURN(const json* pdim, field("patch_dim"));
+  if (!pdim->is_number_integer() || *pdim < 0 || *pdim > kMaxDim)
+    return bad("field 'patch_dim' is out of range");
+  st->patch_dim_ = pdim->get<int>();
   VICX_ASSIGN_OR_RETURN(const json* dtype, field("feature_dtype"));
   if (!dtype->is_string()) return bad("field 'feature_dtype' is not a string");
   auto dt = ParseDtype(dtype->get<std::string>());
@@ -314,7 +341,7 @@ absl::StatusOr<std::unique_ptr<ReferenceStore>> ReferenceStore::Open(const std::
     if (file != ShardName(int(i)))
       return bad(absl::StrCat(where, ": file must be '", ShardName(int(i)), "'"));
     const uint64_t n = s["entries"], size = s["size"];
-    if (n > (uint64_t{1} << 32) || size != ShardBytes(n, uint32_t(st->dim_), st->dtype_)) {
+    if (n > (uint64_t{1} << 32) || size != ShardBytes(n, uint32_t(st->dim_), uint32_t(st->patch_dim_), st->dtype_)) {
       return bad(absl::StrCat(where, ": size does not match entries and feature dim"));
     }
     const std::string fpath = JoinPath(dir, file);
@@ -336,7 +363,7 @@ absl::StatusOr<std::unique_ptr<ReferenceStore>> ReferenceStore::Open(const std::
     ShardHeader h;
     std::memcpy(&h, base, sizeof(h));
     if (std::memcmp(h.magic, kMagic, 8) != 0 || h.version != kShardVersion || h.n != n ||
-        h.dim != uint32_t(st->dim_) || h.dtype != (st->dtype_ == FeatureDtype::kF32 ? 0u : 1u)) {
+        h.dim != uint32_t(st->dim_) || h.patch_dim != uint32_t(st->patch_dim_) || h.dtype != (st->dtype_ == FeatureDtype::kF32 ? 0u : 1u)) {
       return absl::DataLossError(
           absl::StrCat("shard '", fpath, "' header does not match the manifest"));
     }
@@ -348,6 +375,8 @@ absl::StatusOr<std::unique_ptr<ReferenceStore>> ReferenceStore::Open(const std::
     size_t off = sizeof(ShardHeader);
     shard->features = base + off;
     off += n * st->dim_ * ElemSize(st->dtype_);
+    shard->patches = base + off;
+    off += n * st->patch_dim_ * ElemSize(st->dtype_);
     shard->states = reinterpret_cast<const float*>(base + off);
     off += n * kStateDim * 4;
     shard->episode = reinterpret_cast<const uint32_t*>(base + off);
@@ -377,14 +406,16 @@ const StoreEpisode& ReferenceStore::episode(const Hit& h) const {
 uint32_t ReferenceStore::frame(const Hit& h) const { return shards_[h.shard]->frame[h.row]; }
 
 void ReferenceStore::feature(const Hit& h, float* out) const {
-  const Shard& s = *shards_[h.shard];
-  const size_t off = size_t(h.row) * dim_;
-  if (dtype_ == FeatureDtype::kF32) {
-    std::memcpy(out, static_cast<const float*>(s.features) + off, size_t(dim_) * 4);
-  } else {
-    const auto* p = static_cast<const Eigen::half*>(s.features) + off;
-    for (int i = 0; i < dim_; ++i) out[i] = float(p[i]);
-  }
+  ReadFeatures(shards_[h.shard]->features, size_t(h.row) * dim_, dim_, dtype_, out);
+}
+
+void ReferenceStore::image_vector(const Hit& h, float* out) const {
+  ReadFeatures(shards_[h.shard]->patches, size_t(h.row) * patch_dim_, patch_dim_, dtype_, out);
+  feature(h, out + patch_dim_);
+}
+
+uint32_t ReferenceStore::episode_index(const Hit& h) const {
+  return shards_[h.shard]->episode[h.row];
 }
 
 std::vector<uint8_t> ReferenceStore::Allowed(int shard, const SearchFilter& f) const {

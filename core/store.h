@@ -5,6 +5,8 @@
 //                        the episode table (id, task, embodiment) and the shard list with entry
 //                        counts, sizes and sha256
 //   S/shard-NNNNN.bin    header, then features [n x dim] (fp32 or fp16, L2-normalised),
+//                        patch features [n x patch_dim] (same dtype; the encoder's patch grid,
+//                        flattened, which V2T-ICON reads as reference image tokens),
 //                        states [n x 4] fp32, episode index [n] u32, frame index [n] u32
 // Shards are memory-mapped at load and checked against the manifest. Adding reference data
 // (`vicx index add`) writes one more shard and a new manifest, never touching existing shards.
@@ -23,7 +25,7 @@
 namespace vicx {
 
 inline constexpr char kStoreFormat[] = "vicx-store";
-inline constexpr int kStoreVersion = 1;
+inline constexpr int kStoreVersion = 2;
 
 enum class FeatureDtype { kF32, kF16 };
 
@@ -39,7 +41,9 @@ struct StateBounds {
 // One shard's contents as written by the builder (in memory, before it becomes a file).
 struct ShardData {
   int dim = 0;
+  int patch_dim = 0;
   std::vector<float> features;    // [n x dim], L2-normalised
+  std::vector<float> patches;     // [n x patch_dim]
   std::vector<float> states;      // [n x 4]
   std::vector<uint32_t> episode;  // index into the store's episode table
   std::vector<uint32_t> frame;
@@ -67,6 +71,10 @@ class ReferenceStore {
 
   const std::string& encoder_id() const { return encoder_id_; }
   int dim() const { return dim_; }
+  // Length of an entry's flattened patch grid (grid_h * grid_w * patch_dim).
+  int patch_dim() const { return patch_dim_; }
+  // Length of the model image vector: patches then the global feature (docs/v2t-icon-model.md).
+  int image_dim() const { return patch_dim_ + dim_; }
   FeatureDtype dtype() const { return dtype_; }
   int64_t size() const { return total_; }
   int num_shards() const { return int(shards_.size()); }
@@ -85,6 +93,10 @@ class ReferenceStore {
   uint32_t frame(const Hit& h) const;
   // The stored (L2-normalised) feature of an entry, as fp32.
   void feature(const Hit& h, float* out) const;
+  // The entry's model image vector [image_dim()]: its patch features, then its global feature.
+  void image_vector(const Hit& h, float* out) const;
+  // Index of the entry's episode in episodes().
+  uint32_t episode_index(const Hit& h) const;
 
  private:
   struct Shard;
@@ -92,7 +104,7 @@ class ReferenceStore {
   std::vector<uint8_t> Allowed(int shard, const SearchFilter& f) const;  // per row: passes?
 
   std::string dir_, encoder_id_;
-  int dim_ = 0;
+  int dim_ = 0, patch_dim_ = 0;
   FeatureDtype dtype_ = FeatureDtype::kF32;
   int64_t total_ = 0;
   StateBounds bounds_;

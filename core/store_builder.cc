@@ -44,7 +44,7 @@ absl::Status EncodeInto(const std::string& dataset_dir, const std::vector<Select
                         const ImageEncoder& encoder, int threads, Progress* progress,
                         ShardData* shard) {
   struct Encoded {
-    std::vector<float> features, states;
+    std::vector<float> features, patches, states;
     std::vector<uint32_t> frames;
   };
   std::vector<Encoded> results(episodes.size());
@@ -75,6 +75,7 @@ absl::Status EncodeInto(const std::string& dataset_dir, const std::vector<Select
               absl::Status(st.code(), absl::StrCat(ep->ArmFramePath(fi), ": ", st.message())));
         }
         r.features.insert(r.features.end(), f.global.begin(), f.global.end());
+        r.patches.insert(r.patches.end(), f.patches.begin(), f.patches.end());
         r.states.insert(r.states.end(), ep->states[fi].begin(), ep->states[fi].end());
         r.frames.push_back(uint32_t(fi));
       }
@@ -89,9 +90,11 @@ absl::Status EncodeInto(const std::string& dataset_dir, const std::vector<Select
   for (auto& th : pool) th.join();
   VICX_RETURN_IF_ERROR(error);
   shard->dim = encoder.global_dim();
+  shard->patch_dim = encoder.grid_h() * encoder.grid_w() * encoder.patch_dim();
   for (size_t i = 0; i < episodes.size(); ++i) {
     Encoded& r = results[i];
     shard->features.insert(shard->features.end(), r.features.begin(), r.features.end());
+    shard->patches.insert(shard->patches.end(), r.patches.begin(), r.patches.end());
     shard->states.insert(shard->states.end(), r.states.begin(), r.states.end());
     shard->frame.insert(shard->frame.end(), r.frames.begin(), r.frames.end());
     shard->episode.insert(shard->episode.end(), r.frames.size(), episodes[i].store_index);

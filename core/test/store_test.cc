@@ -47,8 +47,10 @@ Fixture MakeStore(int n_per_shard, int num_shards, int dim, FeatureDtype dtype, 
   for (int s = 0; s < num_shards; ++s) {
     ShardData d;
     d.dim = dim;
+    d.patch_dim = 3;
     d.features = RandomUnit(rng, n_per_shard, dim);
     for (int r = 0; r < n_per_shard; ++r) {
+      d.patches.insert(d.patches.end(), {float(s), float(r), 0.25f});
       d.states.insert(d.states.end(), {float(s), float(r), 0.1f * r, 0.5f});
       d.episode.push_back(uint32_t((s * 7 + r) % 10));
       d.frame.push_back(uint32_t(r));
@@ -192,8 +194,10 @@ TEST(Store, AppendShardAddsEpisodesWithoutTouchingExistingShards) {
   const std::string shard0 = *ReadFile(JoinPath(f.dir, "shard-00000.bin"));
   ShardData extra;
   extra.dim = 8;
+  extra.patch_dim = 3;
   Rng rng(5);
   extra.features = RandomUnit(rng, 20, 8);
+  extra.patches.assign(20 * 3, 1.f);
   for (int r = 0; r < 20; ++r) {
     extra.states.insert(extra.states.end(), {9.f, float(r), 0.f, 1.f});
     extra.episode.push_back(10);  // the new episode
@@ -217,6 +221,24 @@ TEST(Store, AppendShardAddsEpisodesWithoutTouchingExistingShards) {
   // A shard of another dimension is refused.
   extra.dim = 4;
   EXPECT_FALSE(AppendShard(f.dir, {{"other", "reach", "canonical"}}, extra).ok());
+}
+
+TEST(Store, ImageVectorIsPatchesThenGlobalFeature) {
+  for (FeatureDtype dtype : {FeatureDtype::kF32, FeatureDtype::kF16}) {
+    Fixture f = MakeStore(10, 2, 8, dtype);
+    auto store = ReferenceStore::Open(f.dir);
+    ASSERT_TRUE(store.ok()) << store.status();
+    ASSERT_EQ((*store)->patch_dim(), 3);
+    ASSERT_EQ((*store)->image_dim(), 11);
+    const Hit h{1, 7, 0};
+    std::vector<float> v(11);
+    (*store)->image_vector(h, v.data());
+    EXPECT_EQ(v[0], 1.f);
+    EXPECT_EQ(v[1], 7.f);
+    EXPECT_EQ(v[2], 0.25f);
+    for (int i = 0; i < 8; ++i) EXPECT_NEAR(v[3 + i], f.shards[1].features[7 * 8 + i], 1e-3);
+    EXPECT_EQ((*store)->episode_index(h), uint32_t((1 * 7 + 7) % 10));
+  }
 }
 
 class CorruptStore : public ::testing::Test {
