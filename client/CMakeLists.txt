@@ -2,6 +2,7 @@
 add_library(vicx_client
   collect.cc
   demo.cc
+  eval_translation.cc
   expert_rollout.cc
 )
 target_link_libraries(vicx_client

@@ -11,6 +11,7 @@
 #include "absl/strings/str_split.h"
 #include "client/collect.h"
 #include "client/demo.h"
+#include "client/eval_translation.h"
 #include "core/dataset.h"
 #include "core/file_util.h"
 #include "core/flags.h"
@@ -30,6 +31,7 @@ verbs:
   index build      encode a dataset's arm-only frames into a new sharded reference store
   index add        append a dataset's new episodes to a store as one more shard
   index info       a store's encoder, size and shards (verifies every shard's sha256)
+  eval-translation translation accuracy of a model on held-out expert videos (V2T-ICON, N=0, kNN)
 
 `vicx <verb> --help` lists the verb's flags.
 )";
@@ -201,7 +203,7 @@ absl::Status ApplyIndexFlags(StoreBuildOptions& o, const std::string& tasks, int
 int IndexBuild(int argc, char** argv) {
   StoreBuildOptions o;
   std::string dataset, out, tasks, dtype = "f32";
-  int64_t shards = 1, threads = 2;
+  int64_t shards = 1, threads = 2, arm_morph = 0;
   bool quiet = false;
   FlagSet f("vicx index build",
             "Encodes every arm-only frame of a dataset with the frozen encoder\n"
@@ -211,6 +213,9 @@ int IndexBuild(int argc, char** argv) {
   f.Int("shards", &shards, "number of shards (whole episodes per shard, balanced by frames)");
   f.String("encoder", &o.encoder, "frozen image encoder: silhouette or hog");
   f.String("dtype", &dtype, "stored feature type: f32 or f16");
+  f.Int("arm-morph", &arm_morph,
+        "grow (> 0) or shrink (< 0) the arm by this many pixels before encoding\n"
+        "(training augmentation stores only)");
   IndexFlags(f, o, tasks, threads, quiet);
   if (int rc = ParseOrExit(f, argc, argv); rc >= 0) return rc;
   if (absl::Status st = Required(dataset, "--dataset", "a dataset directory"); !st.ok())
@@ -223,6 +228,9 @@ int IndexBuild(int argc, char** argv) {
     return Fail(absl::InvalidArgumentError(absl::StrCat("--dtype: ", dt.status().message())));
   o.dtype = *dt;
   o.shards = int(shards);
+  if (arm_morph < -16 || arm_morph > 16)
+    return Fail(absl::InvalidArgumentError("--arm-morph: must be within -16..16"));
+  o.arm_morph = int(arm_morph);
   if (absl::Status st = ApplyIndexFlags(o, tasks, threads, quiet); !st.ok()) return Fail(st);
   if (absl::Status st = BuildStore(dataset, out, o); !st.ok()) return Fail(st);
   auto store = ReferenceStore::Open(out);
@@ -266,15 +274,59 @@ int IndexInfo(int argc, char** argv) {
   auto store = ReferenceStore::Open(store_dir);
   if (!store.ok()) return Fail(store.status());
   const ReferenceStore& s = **store;
-  std::printf("store %s: OK\n  encoder %s\n  %lld entries, %zu episodes, %d-D %s features\n",
-              store_dir.c_str(), s.encoder_id().c_str(), (long long)s.size(), s.episodes().size(),
-              s.dim(), DtypeName(s.dtype()));
+  std::printf(
+      "store %s: OK\n  encoder %s\n  %lld entries, %zu episodes, %d-D %s features, %d patch "
+      "values, arm morph %d px\n",
+      store_dir.c_str(), s.encoder_id().c_str(), (long long)s.size(), s.episodes().size(), s.dim(),
+      DtypeName(s.dtype()), s.patch_dim(), s.arm_morph());
   for (int i = 0; i < s.num_shards(); ++i)
     std::printf("  shard %d: %lld entries\n", i, (long long)s.shard_size(i));
   std::printf("  state bounds (p1..p99):");
   for (int k = 0; k < kStateDim; ++k)
     std::printf(" [%.3f, %.3f]", s.bounds().lo[k], s.bounds().hi[k]);
   std::printf("\n");
+  return 0;
+}
+
+int EvalTranslation(int argc, char** argv) {
+  EvalTranslationOptions o;
+  std::string datasets, tasks, report;
+  int64_t refs = o.num_refs, overlap = o.overlap, threads = o.threads;
+  bool quiet = false;
+  FlagSet f("vicx eval-translation",
+            "Translates held-out expert videos with V2T-ICON (N references and N = 0) and the\n"
+            "kNN baseline, and reports xyz and gripper errors per task and embodiment.");
+  f.String("model", &o.model_dir, "model directory with model.json + model.safetensors (required)");
+  f.String("store", &o.store_dir, "reference store (required)");
+  f.String("datasets", &datasets, "comma-separated held-out dataset directories (required)");
+  f.String("tasks", &tasks, "only these tasks (comma-separated; default all)");
+  f.Int("refs", &refs, "references per frame (N)");
+  f.Int("overlap", &overlap, "frames shared by consecutive model windows");
+  f.Int("threads", &threads, "episodes evaluated in parallel");
+  f.String("report", &report, "also write the figures as JSON to this file");
+  f.Bool("quiet", &quiet, "no progress bar");
+  if (int rc = ParseOrExit(f, argc, argv); rc >= 0) return rc;
+  if (absl::Status st = Required(o.model_dir, "--model", "a model directory"); !st.ok())
+    return Fail(st);
+  if (absl::Status st = Required(o.store_dir, "--store", "a store directory"); !st.ok())
+    return Fail(st);
+  if (absl::Status st = Required(datasets, "--datasets", "a dataset directory"); !st.ok())
+    return Fail(st);
+  if (refs < 0 || refs > 32) return Fail(absl::InvalidArgumentError("--refs: must be within 0..32"));
+  if (overlap < 0 || overlap > 1000)
+    return Fail(absl::InvalidArgumentError("--overlap: must be within 0..1000"));
+  if (threads < 1 || threads > 64)
+    return Fail(absl::InvalidArgumentError("--threads: must be within 1..64"));
+  o.datasets = SplitList(datasets);
+  o.tasks = SplitList(tasks);
+  o.num_refs = int(refs);
+  o.overlap = int(overlap);
+  o.threads = int(threads);
+  o.report_json = report;
+  o.progress = !quiet;
+  auto md = RunEvalTranslation(o);
+  if (!md.ok()) return Fail(md.status());
+  std::fputs(md->c_str(), stdout);
   return 0;
 }
 
@@ -292,6 +344,7 @@ int main(int argc, char** argv) {
   if (verb == "dataset" && argc >= 3 && std::string(argv[2]) == "verify") {
     return vicx::DatasetVerify(argc - 3, argv + 3);
   }
+  if (verb == "eval-translation") return vicx::EvalTranslation(argc - 2, argv + 2);
   if (verb == "index" && argc >= 3) {
     const std::string sub = argv[2];
     if (sub == "build") return vicx::IndexBuild(argc - 3, argv + 3);

@@ -13,10 +13,14 @@ add_library(vicx_core
   npy.cc
   progress.cc
   rng.cc
+  safetensors.cc
   sha256.cc
   store.cc
   store_builder.cc
+  translator.cc
   video.cc
+  v2t/engine.cc
+  v2t/model.cc
 )
 target_include_directories(vicx_core PUBLIC ${PROJECT_SOURCE_DIR})
 # Eigen's large products go to OpenBLAS's sgemm (the same kernel FAISS uses), so the exact

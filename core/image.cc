@@ -92,4 +92,28 @@ absl::Status WritePngAtomic(const std::string& path, const Image& img, int compr
   return WriteFileAtomic(path, bytes);
 }
 
+absl::StatusOr<Image> MorphArm(const Image& img, int radius) {
+  if (img.width <= 0 || img.height <= 0 || (img.channels != 1 && img.channels != 3) ||
+      img.pixels.size() != size_t(img.width) * img.height * img.channels) {
+    return absl::InvalidArgumentError("MorphArm: image has inconsistent size or channels");
+  }
+  if (radius < -16 || radius > 16)
+    return absl::InvalidArgumentError("MorphArm: radius must be within -16..16");
+  if (radius == 0) return img;
+  return CatchCv("MorphArm", [&]() -> absl::StatusOr<Image> {
+    Image out(img.width, img.height, img.channels);
+    const cv::Mat in(img.height, img.width, img.channels == 3 ? CV_8UC3 : CV_8UC1,
+                     const_cast<uint8_t*>(img.pixels.data()));
+    cv::Mat dst(img.height, img.width, in.type(), out.pixels.data());
+    const int r = radius > 0 ? radius : -radius;
+    const cv::Mat kernel = cv::getStructuringElement(cv::MORPH_ELLIPSE, cv::Size(2 * r + 1, 2 * r + 1));
+    if (radius > 0) {
+      cv::dilate(in, dst, kernel);
+    } else {
+      cv::erode(in, dst, kernel);
+    }
+    return out;
+  });
+}
+
 }  // namespace vicx

@@ -35,4 +35,9 @@ absl::StatusOr<Image> DecodePng(absl::string_view bytes);  // also accepts JPEG
 absl::StatusOr<Image> ReadPng(const std::string& path);
 absl::Status WritePngAtomic(const std::string& path, const Image& img, int compression = 3);
 
+// Grows (radius > 0) or shrinks (radius < 0) the non-black pixels of an arm-only frame by
+// |radius| pixels (elliptical kernel). Training augments with it so that a model learns poses
+// rather than one arm's link thickness.
+absl::StatusOr<Image> MorphArm(const Image& arm_only, int radius);
+
 }  // namespace vicx

@@ -151,14 +151,15 @@ StateBounds PercentileBounds(const std::vector<float>& states) {
 
 namespace {
 
-json ManifestJson(const std::string& encoder_id, int dim, int patch_dim, FeatureDtype dtype,
+json ManifestJson(const std::string& encoder_id, int dim, int patch_dim, const StoreWriteOptions& o,
                   const StateBounds& b, const std::vector<StoreEpisode>& eps, const json& shards) {
   return {{"format", kStoreFormat},
           {"version", kStoreVersion},
           {"encoder", encoder_id},
           {"feature_dim", dim},
           {"patch_dim", patch_dim},
-          {"feature_dtype", DtypeName(dtype)},
+          {"feature_dtype", DtypeName(o.dtype)},
+          {"arm_morph", o.arm_morph},
           {"state_dim", kStateDim},
           {"state_layout", {"hand_x_m", "hand_y_m", "hand_z_m", "gripper_open"}},
           {"state_bounds", {{"lo", b.lo}, {"hi", b.hi}, {"percentiles", {1, 99}}}},
@@ -204,7 +205,7 @@ absl::Status WriteStore(const std::string& dir, const std::string& encoder_id,
     list.push_back(*entry);
   }
   const json man =
-      ManifestJson(encoder_id, dim, patch_dim, o.dtype, PercentileBounds(all_states), episodes, list);
+      ManifestJson(encoder_id, dim, patch_dim, o, PercentileBounds(all_states), episodes, list);
   absl::Status st = WriteFileAtomic(JoinPath(tmp, "manifest.json"), Dump(man));
   if (st.ok()) st = RenameDir(tmp, dir);
   if (!st.ok()) (void)RemoveAll(tmp);
@@ -296,6 +297,10 @@ absl::StatusOr<std::unique_ptr<ReferenceStore>> ReferenceStore::Open(const std::
   if (!pdim->is_number_integer() || *pdim < 0 || *pdim > kMaxDim)
     return bad("field 'patch_dim' is out of range");
   st->patch_dim_ = pdim->get<int>();
+  VICX_ASSIGN_OR_RETURN(const json* morph, field("arm_morph"));
+  if (!morph->is_number_integer() || *morph < -16 || *morph > 16)
+    return bad("field 'arm_morph' is not an integer within -16..16");
+  st->arm_morph_ = morph->get<int>();
   VICX_ASSIGN_OR_RETURN(const json* dtype, field("feature_dtype"));
   if (!dtype->is_string()) return bad("field 'feature_dtype' is not a string");
   auto dt = ParseDtype(dtype->get<std::string>());

@@ -76,6 +76,9 @@ class ReferenceStore {
   // Length of the model image vector: patches then the global feature (docs/v2t-icon-model.md).
   int image_dim() const { return patch_dim_ + dim_; }
   FeatureDtype dtype() const { return dtype_; }
+  // Non-zero for training-augmentation stores: frames were encoded with the arm grown (> 0) or
+  // shrunk (< 0) by this many pixels (MorphArm). Reference stores for serving have 0.
+  int arm_morph() const { return arm_morph_; }
   int64_t size() const { return total_; }
   int num_shards() const { return int(shards_.size()); }
   int64_t shard_size(int s) const;
@@ -104,7 +107,7 @@ class ReferenceStore {
   std::vector<uint8_t> Allowed(int shard, const SearchFilter& f) const;  // per row: passes?
 
   std::string dir_, encoder_id_;
-  int dim_ = 0, patch_dim_ = 0;
+  int dim_ = 0, patch_dim_ = 0, arm_morph_ = 0;
   FeatureDtype dtype_ = FeatureDtype::kF32;
   int64_t total_ = 0;
   StateBounds bounds_;
@@ -114,6 +117,7 @@ class ReferenceStore {
 
 struct StoreWriteOptions {
   FeatureDtype dtype = FeatureDtype::kF32;
+  int arm_morph = 0;  // pixels the arm was grown (> 0) or shrunk (< 0) before encoding
 };
 
 // Writes a new store directory atomically (built in DIR.tmp-PID, renamed into place; fails if

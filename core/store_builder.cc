@@ -41,8 +41,8 @@ absl::StatusOr<std::vector<EpisodeMeta>> SelectEpisodes(const DatasetManifest& m
 
 // Encodes every frame of `episodes` into `shard` (appending), in parallel over episodes.
 absl::Status EncodeInto(const std::string& dataset_dir, const std::vector<Selected>& episodes,
-                        const ImageEncoder& encoder, int threads, Progress* progress,
-                        ShardData* shard) {
+                        const ImageEncoder& encoder, int arm_morph, int threads,
+                        Progress* progress, ShardData* shard) {
   struct Encoded {
     std::vector<float> features, patches, states;
     std::vector<uint32_t> frames;
@@ -69,6 +69,7 @@ absl::Status EncodeInto(const std::string& dataset_dir, const std::vector<Select
       Encoded& r = results[i];
       for (int fi = 0; fi < ep->meta.num_frames; ++fi) {
         auto img = ReadPng(ep->ArmFramePath(fi));
+        if (img.ok() && arm_morph != 0) img = MorphArm(*img, arm_morph);
         if (!img.ok()) return fail(img.status());
         if (absl::Status st = encoder.Encode(*img, &f); !st.ok()) {
           return fail(
@@ -110,6 +111,8 @@ absl::Status BuildStore(const std::string& dataset_dir, const std::string& store
     return absl::InvalidArgumentError("--shards: must be within 1..1024");
   if (o.threads < 1 || o.threads > 64)
     return absl::InvalidArgumentError("--threads: must be within 1..64");
+  if (o.arm_morph < -16 || o.arm_morph > 16)
+    return absl::InvalidArgumentError("--arm-morph: must be within -16..16");
   if (PathExists(store_dir)) {
     return absl::AlreadyExistsError(absl::StrCat("--out: '", store_dir, "' already exists"));
   }
@@ -132,12 +135,13 @@ absl::Status BuildStore(const std::string& dataset_dir, const std::string& store
   if (o.progress) progress = std::make_unique<Progress>("index", int64_t(chosen.size()), 0);
   std::vector<ShardData> shards(static_cast<size_t>(k));
   for (int s = 0; s < k; ++s) {
-    VICX_RETURN_IF_ERROR(EncodeInto(dataset_dir, per_shard[size_t(s)], *encoder, o.threads,
+    VICX_RETURN_IF_ERROR(EncodeInto(dataset_dir, per_shard[size_t(s)], *encoder, o.arm_morph, o.threads,
                                     progress.get(), &shards[size_t(s)]));
   }
   if (progress) progress->Finish();
   StoreWriteOptions wo;
   wo.dtype = o.dtype;
+  wo.arm_morph = o.arm_morph;
   return WriteStore(store_dir, encoder->id().ToString(), table, shards, wo);
 }
 
@@ -145,6 +149,8 @@ absl::StatusOr<int> AddToStore(const std::string& store_dir, const std::string& 
                                const StoreBuildOptions& o) {
   VICX_ASSIGN_OR_RETURN(auto store, ReferenceStore::Open(store_dir, /*verify_checksums=*/false));
   VICX_ASSIGN_OR_RETURN(std::unique_ptr<ImageEncoder> encoder, MakeEncoderFor(store->encoder_id()));
+  // New entries must look like the old ones: the store's own arm morph applies.
+  const int store_arm_morph = store->arm_morph();
   VICX_ASSIGN_OR_RETURN(DatasetManifest man, ReadManifest(dataset_dir));
   VICX_ASSIGN_OR_RETURN(std::vector<EpisodeMeta> chosen, SelectEpisodes(man, o));
   std::set<std::string> known;
@@ -162,7 +168,8 @@ absl::StatusOr<int> AddToStore(const std::string& store_dir, const std::string& 
   std::unique_ptr<Progress> progress;
   if (o.progress) progress = std::make_unique<Progress>("index add", int64_t(todo.size()), 0);
   ShardData shard;
-  VICX_RETURN_IF_ERROR(EncodeInto(dataset_dir, todo, *encoder, o.threads, progress.get(), &shard));
+  VICX_RETURN_IF_ERROR(EncodeInto(dataset_dir, todo, *encoder, store_arm_morph, o.threads,
+                                  progress.get(), &shard));
   if (progress) progress->Finish();
   VICX_RETURN_IF_ERROR(AppendShard(store_dir, fresh, shard));
   return int(todo.size());

@@ -19,6 +19,7 @@ struct StoreBuildOptions {
   FeatureDtype dtype = FeatureDtype::kF32;
   std::vector<std::string> tasks;  // empty: all tasks of the dataset
   bool include_failures = false;   // episodes whose expert did not succeed are skipped by default
+  int arm_morph = 0;               // grow (> 0) / shrink (< 0) the arm by this many pixels first
   int threads = 2;
   bool progress = true;
 };

@@ -1,0 +1,223 @@
+#include "client/eval_translation.h"
+
+#include <algorithm>
+#include <atomic>
+#include <cmath>
+#include <map>
+#include <mutex>
+#include <set>
+#include <thread>
+
+#include <nlohmann/json.hpp>
+
+#include "absl/strings/str_cat.h"
+#include "absl/strings/str_format.h"
+#include "absl/strings/str_join.h"
+#include "core/dataset.h"
+#include "core/file_util.h"
+#include "core/progress.h"
+#include "core/status_macros.h"
+#include "core/translator.h"
+#include "sim/task_registry.h"
+
+namespace vicx {
+namespace {
+
+// The three predictors compared, in report order.
+constexpr int kMethods = 3;
+constexpr const char* kMethodNames[kMethods] = {"V2T-ICON N=%d", "V2T-ICON N=0", "kNN top-%d"};
+
+struct Errors {
+  std::vector<double> xyz_mm, gripper;
+  void Add(const Errors& o) {
+    xyz_mm.insert(xyz_mm.end(), o.xyz_mm.begin(), o.xyz_mm.end());
+    gripper.insert(gripper.end(), o.gripper.begin(), o.gripper.end());
+  }
+};
+
+struct Summary {
+  int64_t frames = 0;
+  double mean = 0, median = 0, p95 = 0, gripper = 0;
+};
+
+double Quantile(std::vector<double> v, double q) {
+  if (v.empty()) return 0;
+  std::sort(v.begin(), v.end());
+  return v[size_t(std::lround(q * double(v.size() - 1)))];
+}
+
+double Mean(const std::vector<double>& v) {
+  double s = 0;
+  for (double x : v) s += x;
+  return v.empty() ? 0 : s / double(v.size());
+}
+
+Summary Summarize(const Errors& e) {
+  return {int64_t(e.xyz_mm.size()), Mean(e.xyz_mm), Quantile(e.xyz_mm, 0.5),
+          Quantile(e.xyz_mm, 0.95), Mean(e.gripper)};
+}
+
+// Per (embodiment, task): errors of each method.
+using Results = std::map<std::pair<std::string, std::string>, std::array<Errors, kMethods>>;
+
+struct Job {
+  std::string dataset, episode, task, embodiment;
+};
+
+absl::Status EvalEpisode(const Job& job, const Translator& tr, const EvalTranslationOptions& o,
+                         std::array<Errors, kMethods>* out) {
+  VICX_ASSIGN_OR_RETURN(Episode ep, ReadEpisode(JoinPath(JoinPath(job.dataset, "episodes"),
+                                                          job.episode)));
+  std::vector<ImageFeatures> feats(size_t(ep.meta.num_frames));
+  for (int i = 0; i < ep.meta.num_frames; ++i) {
+    VICX_ASSIGN_OR_RETURN(Image img, ReadPng(ep.ArmFramePath(i)));
+    VICX_RETURN_IF_ERROR(tr.encoder().Encode(img, &feats[size_t(i)]));
+  }
+  TranslateOptions with_refs;
+  with_refs.num_refs = o.num_refs;
+  with_refs.overlap = o.overlap;
+  TranslateOptions no_refs = with_refs;
+  no_refs.num_refs = 0;
+  VICX_ASSIGN_OR_RETURN(Translation a, tr.TranslateFeatures(feats, with_refs));
+  VICX_ASSIGN_OR_RETURN(Translation b, tr.TranslateFeatures(feats, no_refs));
+  const std::vector<RobotState>* preds[kMethods] = {&a.states, &b.states, &a.knn_states};
+  for (int m = 0; m < kMethods; ++m) {
+    for (int i = 0; i < ep.meta.num_frames; ++i) {
+      const RobotState& p = (*preds[m])[size_t(i)];
+      const RobotState& t = ep.states[size_t(i)];
+      const double dx = p[0] - t[0], dy = p[1] - t[1], dz = p[2] - t[2];
+      (*out)[size_t(m)].xyz_mm.push_back(1000.0 * std::sqrt(dx * dx + dy * dy + dz * dz));
+      (*out)[size_t(m)].gripper.push_back(std::fabs(double(p[3]) - double(t[3])));
+    }
+  }
+  return absl::OkStatus();
+}
+
+std::string MethodName(int m, int n) { return absl::StrFormat(kMethodNames[m], n); }
+
+std::string Row(const std::string& label, const Summary& s) {
+  return absl::StrFormat("| %s | %lld | %.1f | %.1f | %.1f | %.3f |\n", label, (long long)s.frames,
+                         s.mean, s.median, s.p95, s.gripper);
+}
+
+}  // namespace
+
+absl::StatusOr<std::string> RunEvalTranslation(const EvalTranslationOptions& o) {
+  if (o.datasets.empty()) return absl::InvalidArgumentError("--datasets: at least one is needed");
+  if (o.threads < 1 || o.threads > 64)
+    return absl::InvalidArgumentError("--threads: must be within 1..64");
+  VICX_ASSIGN_OR_RETURN(auto store, ReferenceStore::Open(o.store_dir, /*verify_checksums=*/true));
+  VICX_ASSIGN_OR_RETURN(auto engine, v2t::Engine::Load(o.model_dir, store->encoder_id()));
+  VICX_ASSIGN_OR_RETURN(auto tr, Translator::Create(store.get(), engine.get()));
+  if (o.num_refs < 1 || o.num_refs > engine->meta().arch.max_refs) {
+    return absl::InvalidArgumentError(
+        absl::StrCat("--refs: must be within 1..", engine->meta().arch.max_refs));
+  }
+
+  const std::set<std::string> only(o.tasks.begin(), o.tasks.end());
+  std::vector<Job> jobs;
+  std::set<std::string> seen_tasks;
+  for (const std::string& d : o.datasets) {
+    VICX_ASSIGN_OR_RETURN(DatasetManifest man, ReadManifest(d));
+    for (const EpisodeMeta& e : man.episodes) {
+      if (!only.empty() && !only.count(e.task)) continue;
+      jobs.push_back({d, e.id, e.task, e.embodiment});
+      seen_tasks.insert(e.task);
+    }
+  }
+  for (const std::string& t : only) {
+    if (!seen_tasks.count(t))
+      return absl::InvalidArgumentError(absl::StrCat("--tasks: no dataset has task '", t, "'"));
+  }
+  if (jobs.empty()) return absl::InvalidArgumentError("--datasets: no episodes to evaluate");
+
+  Results results;
+  std::mutex mu;
+  absl::Status error;
+  std::atomic<size_t> next{0};
+  std::unique_ptr<Progress> progress;
+  if (o.progress) progress = std::make_unique<Progress>("eval", int64_t(jobs.size()), 0);
+  auto work = [&] {
+    for (size_t i; (i = next++) < jobs.size();) {
+      std::array<Errors, kMethods> errs;
+      absl::Status st = EvalEpisode(jobs[i], *tr, o, &errs);
+      std::lock_guard<std::mutex> lock(mu);
+      if (!st.ok()) {
+        if (error.ok()) error = absl::Status(st.code(), absl::StrCat(jobs[i].episode, ": ",
+                                                                     st.message()));
+        return;
+      }
+      auto& dst = results[{jobs[i].embodiment, jobs[i].task}];
+      for (int m = 0; m < kMethods; ++m) dst[size_t(m)].Add(errs[size_t(m)]);
+      if (progress) progress->Advance(1, int64_t(errs[0].xyz_mm.size()));
+    }
+  };
+  std::vector<std::thread> pool;
+  for (int t = 0; t < o.threads; ++t) pool.emplace_back(work);
+  for (auto& th : pool) th.join();
+  VICX_RETURN_IF_ERROR(error);
+  if (progress) progress->Finish();
+
+  const std::vector<std::string> train_list = sim::TrainingTaskNames();
+  const std::set<std::string> training(train_list.begin(), train_list.end());
+  std::string md = absl::StrCat("## Translation accuracy: model ", o.model_dir, ", store ",
+                                o.store_dir, " (", store->size(), " entries)\n\n");
+  nlohmann::json report = {{"model", o.model_dir},
+                           {"store", o.store_dir},
+                           {"refs", o.num_refs},
+                           {"overlap", o.overlap},
+                           {"groups", nlohmann::json::array()}};
+  std::set<std::string> embodiments;
+  for (const auto& [key, _] : results) embodiments.insert(key.first);
+  for (const std::string& emb : embodiments) {
+    absl::StrAppend(&md, "### ", emb, " query videos\n\n",
+                    "| task | frames | xyz mean (mm) | xyz median | xyz p95 | gripper mean abs |\n",
+                    "|---|---|---|---|---|---|\n");
+    for (int m = 0; m < kMethods; ++m) {
+      Errors unseen, trained, all;
+      absl::StrAppend(&md, "| **", MethodName(m, o.num_refs), "** | | | | | |\n");
+      for (const auto& [key, errs] : results) {
+        if (key.first != emb) continue;
+        const bool is_training = training.count(key.second) > 0;
+        const std::string label = key.second + (is_training ? " (training task)" : "");
+        absl::StrAppend(&md, Row(label, Summarize(errs[size_t(m)])));
+        (is_training ? trained : unseen).Add(errs[size_t(m)]);
+        all.Add(errs[size_t(m)]);
+      }
+      const std::pair<const char*, const Errors*> groups[] = {
+          {"unseen tasks", &unseen}, {"training tasks (new seeds)", &trained}, {"all", &all}};
+      for (const auto& [name, e] : groups) {
+        if (e->xyz_mm.empty()) continue;
+        const Summary s = Summarize(*e);
+        absl::StrAppend(&md, Row(absl::StrCat("*", name, "*"), s));
+        report["groups"].push_back({{"embodiment", emb},
+                                    {"method", MethodName(m, o.num_refs)},
+                                    {"group", name},
+                                    {"frames", s.frames},
+                                    {"xyz_mean_mm", s.mean},
+                                    {"xyz_median_mm", s.median},
+                                    {"xyz_p95_mm", s.p95},
+                                    {"gripper_mean_abs", s.gripper}});
+      }
+      for (const auto& [key, errs] : results) {
+        if (key.first != emb) continue;
+        const Summary s = Summarize(errs[size_t(m)]);
+        report["groups"].push_back({{"embodiment", emb},
+                                    {"method", MethodName(m, o.num_refs)},
+                                    {"task", key.second},
+                                    {"frames", s.frames},
+                                    {"xyz_mean_mm", s.mean},
+                                    {"xyz_median_mm", s.median},
+                                    {"xyz_p95_mm", s.p95},
+                                    {"gripper_mean_abs", s.gripper}});
+      }
+    }
+    absl::StrAppend(&md, "\n");
+  }
+  if (!o.report_json.empty()) {
+    VICX_RETURN_IF_ERROR(WriteFileAtomic(o.report_json, report.dump(1)));
+  }
+  return md;
+}
+
+}  // namespace vicx
