@@ -37,3 +37,7 @@ add_subdirectory(ann)
 if(VICX_BUILD_TESTS)
   add_subdirectory(test)
 endif()
+
+if(VICX_WITH_TRAINER)
+  add_subdirectory(train)
+endif()

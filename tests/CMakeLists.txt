@@ -24,3 +24,11 @@ target_link_libraries(retrieval_quality_bench PRIVATE vicx_core)
 # `build/tests/retrieval_speed_bench --store DIR`.
 add_executable(retrieval_speed_bench bench/retrieval_speed_bench.cc)
 target_link_libraries(retrieval_speed_bench PRIVATE vicx_ann vicx_core ${CMAKE_DL_LIBS})
+
+# Benchmark program (not a test): the Eigen V2T-ICON engine against the LibTorch model,
+# `build/tests/engine_speed_bench [--model DIR]`. Needs the trainer's LibTorch build.
+if(VICX_WITH_TRAINER)
+  find_library(OPENBLAS_LIBRARY NAMES openblas REQUIRED)
+  add_executable(engine_speed_bench bench/engine_speed_bench.cc)
+  target_link_libraries(engine_speed_bench PRIVATE vicx_train vicx_core ${OPENBLAS_LIBRARY})
+endif()

@@ -1,0 +1,129 @@
+// `vicx-train --store S --out DIR [--preset cpu|paper] [flags]`: trains V2T-ICON on a
+// reference store and writes model.safetensors + model.json (see core/train/trainer.h).
+//
+// The preset is applied first and every flag overrides one of its fields, so `--help` after
+// `--preset paper` lists the paper preset's values as the defaults.
+#include <cstdio>
+#include <cstdlib>
+#include <cstring>
+#include <string>
+#include <tuple>
+
+#include <spdlog/spdlog.h>
+
+#include "absl/strings/str_cat.h"
+#include "absl/strings/str_split.h"
+#include "core/flags.h"
+#include "core/train/trainer.h"
+
+namespace vicx::train {
+namespace {
+
+int Fail(const absl::Status& st) {
+  const std::string msg(st.message());
+  // FlagSet's messages already begin with the command name.
+  std::fprintf(stderr, "%s%s\n",
+               msg.rfind("vicx-train", 0) == 0 ? "" : "vicx-train: ", msg.c_str());
+  return st.code() == absl::StatusCode::kInvalidArgument ? 2 : 1;
+}
+
+// The preset named on the command line (or in VICX_PRESET), before the other flags are
+// registered with its values as defaults.
+std::string PresetArg(int argc, char** argv) {
+  std::string preset = "cpu";
+  if (const char* env = std::getenv("VICX_PRESET")) preset = env;
+  for (int i = 0; i < argc; ++i) {
+    if (std::strcmp(argv[i], "--preset") == 0 && i + 1 < argc) preset = argv[i + 1];
+    if (std::strncmp(argv[i], "--preset=", 9) == 0) preset = argv[i] + 9;
+  }
+  return preset;
+}
+
+absl::Status ToInt(const char* flag, int64_t v, int* out) {
+  if (v < -1000000000 || v > 1000000000)
+    return absl::InvalidArgumentError(absl::StrCat("--", flag, ": ", v, " is out of range"));
+  *out = int(v);
+  return absl::OkStatus();
+}
+
+int Main(int argc, char** argv) {
+  TrainConfig c;
+  std::string preset = PresetArg(argc, argv);
+  if (absl::Status st = ApplyPreset(preset, &c); !st.ok()) return Fail(st);
+  v2t::Architecture& a = c.arch;
+  int64_t hidden = a.hidden, heads = a.heads, ref_layers = a.ref_layers,
+          temp_layers = a.temp_layers, rounds = a.rounds, mlp_ratio = a.mlp_ratio,
+          window = a.window, max_refs = a.max_refs, batch = c.batch, steps = c.steps,
+          seed = int64_t(c.seed), threads = c.threads, log_every = c.log_every,
+          checkpoint_every = c.checkpoint_every, stop_after = c.stop_after;
+  bool quiet = false;
+  FlagSet f("vicx-train",
+            "Trains V2T-ICON on a reference store (docs/v2t-icon-model.md) and writes\n"
+            "model.safetensors + model.json, loss.csv and loss.png into --out.\n"
+            "Rerunning the same command on the same --out resumes from its checkpoint;\n"
+            "a larger --steps extends a finished run.");
+  std::string augment;
+  f.String("store", &c.store, "reference store directory (required)");
+  f.String("out", &c.out, "output directory (required)");
+  f.String("preset", &preset, "paper (the paper's GPU recipe) or cpu; flags override its fields");
+  f.Int("hidden", &hidden, "hidden width d");
+  f.Int("heads", &heads, "attention heads (hidden / heads must be even)");
+  f.Int("ref-layers", &ref_layers, "reference-attention blocks");
+  f.Int("temp-layers", &temp_layers, "temporal-attention blocks");
+  f.Int("rounds", &rounds, "refinement rounds K");
+  f.Int("mlp-ratio", &mlp_ratio, "MLP width as a multiple of hidden");
+  f.Int("window", &window, "frames per training window T");
+  f.Int("max-refs", &max_refs, "references per frame N");
+  f.Int("batch", &batch, "windows per step");
+  f.Int("steps", &steps, "optimizer steps of the whole run");
+  f.Double("lr", &c.lr, "peak learning rate (Muon and AdamW)");
+  f.Double("weight-decay", &c.weight_decay, "decoupled weight decay");
+  f.Double("warmup-frac", &c.warmup_frac,
+           "share of the steps in linear warmup (then cosine to 0.1 lr)");
+  f.Double("full-refs-prob", &c.full_refs_prob,
+           "chance a window uses all N references (else a count uniform in 0..N-1)");
+  f.Double("grad-clip", &c.grad_clip, "global gradient-norm clip");
+  f.String("augment-stores", &augment,
+           "comma-separated stores of the same frames with the arm morphed\n"
+           "(vicx index build --arm-morph R), used as extra query views");
+  f.Double("augment-prob", &c.augment_prob, "chance a window is drawn from an augmented view");
+  f.Int("seed", &seed, "seed of the initialisation and the window sampler");
+  f.Int("threads", &threads, "LibTorch and search threads");
+  f.Int("log-every", &log_every, "steps between progress lines");
+  f.Int("checkpoint-every", &checkpoint_every, "steps between checkpoints");
+  f.Int("stop-after", &stop_after,
+        "stop after this many steps in this invocation, as an interruption would (-1: no)");
+  f.Bool("quiet", &quiet, "no progress bar while computing neighbours");
+  if (absl::Status st = f.Parse(argc, argv); !st.ok()) return Fail(st);
+  if (f.help_requested()) {
+    std::fputs(f.Usage().c_str(), stdout);
+    return 0;
+  }
+  c.preset = preset;
+  c.augment_stores = absl::StrSplit(augment, ',', absl::SkipWhitespace());
+  if (seed < 0) return Fail(absl::InvalidArgumentError("--seed: must be >= 0"));
+  for (const auto& [flag, v, dst] :
+       {std::tuple{"hidden", hidden, &a.hidden}, std::tuple{"heads", heads, &a.heads},
+        std::tuple{"ref-layers", ref_layers, &a.ref_layers},
+        std::tuple{"temp-layers", temp_layers, &a.temp_layers},
+        std::tuple{"rounds", rounds, &a.rounds}, std::tuple{"mlp-ratio", mlp_ratio, &a.mlp_ratio},
+        std::tuple{"window", window, &a.window}, std::tuple{"max-refs", max_refs, &a.max_refs},
+        std::tuple{"batch", batch, &c.batch}, std::tuple{"threads", threads, &c.threads},
+        std::tuple{"log-every", log_every, &c.log_every},
+        std::tuple{"checkpoint-every", checkpoint_every, &c.checkpoint_every}}) {
+    if (absl::Status st = ToInt(flag, v, dst); !st.ok()) return Fail(st);
+  }
+  c.steps = steps;
+  c.seed = uint64_t(seed);
+  c.stop_after = stop_after;
+  c.progress = !quiet;
+  if (absl::Status st = ValidateTrainConfig(c); !st.ok()) return Fail(st);
+  auto sum = RunTraining(c);
+  if (!sum.ok()) return Fail(sum.status());
+  return 0;
+}
+
+}  // namespace
+}  // namespace vicx::train
+
+int main(int argc, char** argv) { return vicx::train::Main(argc - 1, argv + 1); }

@@ -1,0 +1,160 @@
+// V2T-ICON engine speed: the Eigen engine against the LibTorch model on the same weights.
+//
+//   engine_speed_bench [--model DIR] [--reps 30] [--threads 1]
+//
+// One window of `window` frames with `max_refs` references per frame, at batch 1 and batch 8,
+// timed for the Eigen engine (core/v2t) and the LibTorch module (core/train) in the same run,
+// with the same BLAS thread count. Without --model a freshly initialised model of the shipped
+// architecture's shape is used (speed does not depend on the weights' values). Also reported:
+// the achieved GFLOP/s (multiply-adds counted as 2 flops, from the architecture) against this
+// machine's GEMM peak measured here (512^3 through the same Eigen + OpenBLAS path).
+#include <torch/torch.h>
+
+#include <Eigen/Core>
+#include <algorithm>
+#include <chrono>
+#include <cstdio>
+#include <vector>
+
+#include "core/flags.h"
+#include "core/rng.h"
+#include "core/train/model.h"
+#include "core/v2t/engine.h"
+
+extern "C" void openblas_set_num_threads(int);
+
+using namespace vicx;
+
+namespace {
+
+double Median(std::vector<double> v) {
+  std::sort(v.begin(), v.end());
+  return v[v.size() / 2];
+}
+
+template <typename F>
+double MedianMs(int reps, F&& f) {
+  f();  // warm-up
+  std::vector<double> ms;
+  for (int i = 0; i < reps; ++i) {
+    const auto t0 = std::chrono::steady_clock::now();
+    f();
+    ms.push_back(
+        std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count());
+  }
+  return Median(ms);
+}
+
+// Multiply-add flops of one window's forward, following the engine's structure (reference
+// stream once, the query token per round).
+double WindowFlops(const v2t::Architecture& a, int T, int N) {
+  const double d = a.hidden, D = a.image_dim, m = a.mlp_ratio * d;
+  const double block_token = 2 * (3 * d * d + d * d + 2 * d * m);  // projections + MLP
+  auto attn = [&](double queries, double keys) { return 2 * 2 * queries * keys * d; };
+  double f = 2 * T * D * d + 2 * T * N * (D * d + 4 * d);           // embeddings
+  f += a.ref_layers * T * (N * block_token + attn(N, N));            // reference stream
+  for (int k = 0; k < a.rounds; ++k) {
+    f += a.ref_layers * T * (block_token + attn(1, N + 1));          // query token
+    f += a.temp_layers * (T * block_token + attn(T, T));             // temporal
+    if (k + 1 < a.rounds) f += 2 * T * 2 * d * d;                    // fuse
+  }
+  return f + 2 * T * d * 4;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  std::string model_dir;
+  int64_t reps = 30, threads = 1;
+  FlagSet flags("engine_speed_bench", "Eigen engine vs LibTorch on one V2T-ICON window.");
+  flags.String("model", &model_dir, "model directory (default: a fresh model, shipped shape)");
+  flags.Int("reps", &reps, "timed forwards per configuration (median reported)");
+  flags.Int("threads", &threads, "BLAS / LibTorch threads");
+  if (auto st = flags.Parse(argc - 1, argv + 1); !st.ok() || flags.help_requested()) {
+    std::fputs(st.ok() ? flags.Usage().c_str() : std::string(st.message()).c_str(), stderr);
+    return 2;
+  }
+  if (reps < 1 || threads < 1 || threads > 64) {
+    std::fputs("--reps must be >= 1 and --threads within 1..64\n", stderr);
+    return 2;
+  }
+  openblas_set_num_threads(int(threads));
+  torch::set_num_threads(int(threads));
+  torch::manual_seed(7);
+
+  v2t::ModelMeta meta;
+  if (!model_dir.empty()) {
+    auto m = v2t::ReadModelJson(model_dir + "/model.json");
+    if (!m.ok()) {
+      std::fprintf(stderr, "%s\n", std::string(m.status().message()).c_str());
+      return 1;
+    }
+    meta = *m;
+  } else {
+    meta.arch.hidden = 128;
+    meta.arch.heads = 4;
+    meta.arch.ref_layers = meta.arch.temp_layers = 2;
+    meta.arch.rounds = 2;
+    for (int k = 0; k < kStateDim; ++k) meta.bounds.lo[k] = -1, meta.bounds.hi[k] = 1;
+    meta.encoder_id = "bench";
+    meta.layout = {16, 16, 4, 256};
+  }
+  const v2t::Architecture& a = meta.arch;
+  train::V2tIcon net(a);
+  if (!model_dir.empty()) {
+    auto w = ReadSafetensors(model_dir + "/" + meta.weights_file);
+    if (!w.ok() || !net->LoadNamedTensors(*w).ok()) {
+      std::fputs("cannot load the model's weights\n", stderr);
+      return 1;
+    }
+  }
+  net->eval();
+  auto engine = v2t::Engine::FromTensors(meta, net->ToNamedTensors());
+  if (!engine.ok()) {
+    std::fprintf(stderr, "%s\n", std::string(engine.status().message()).c_str());
+    return 1;
+  }
+
+  // GEMM peak through the same Eigen + OpenBLAS path the engine uses.
+  using RowMat = Eigen::Matrix<float, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>;
+  const RowMat A = RowMat::Random(512, 512), B = RowMat::Random(512, 512);
+  RowMat C(512, 512);
+  const double gemm_ms = MedianMs(int(reps), [&] { C.noalias() = A * B; });
+  const double peak = 2.0 * 512 * 512 * 512 / (gemm_ms * 1e6);
+
+  const int T = a.window, N = a.max_refs, D = a.image_dim;
+  Rng rng(3);
+  std::printf("## V2T-ICON forward, one window T=%d N=%d (hidden %d, %d+%d layers, %d heads, %d "
+              "rounds), %lld thread(s)\n\n",
+              T, N, a.hidden, a.ref_layers, a.temp_layers, a.heads, a.rounds, (long long)threads);
+  std::printf("GEMM peak (512^3, Eigen -> OpenBLAS): %.1f GFLOP/s\n\n", peak);
+  std::printf("| batch | Eigen engine ms | LibTorch ms | LibTorch / Eigen | engine GFLOP/s | "
+              "engine %% of GEMM peak |\n|---|---|---|---|---|---|\n");
+  for (int batch : {1, 8}) {
+    std::vector<v2t::Window> windows(static_cast<size_t>(batch));
+    torch::Tensor q = torch::rand({batch, T, D}), ri = torch::rand({batch, T, N, D});
+    torch::Tensor rs = torch::rand({batch, T, N, 4}) * 2 - 1;
+    torch::Tensor nv = torch::full({batch, T}, N, torch::kInt64);
+    for (int b = 0; b < batch; ++b) {
+      v2t::Window& w = windows[size_t(b)];
+      w.frames = T;
+      w.slots = N;
+      auto copy = [](const torch::Tensor& t, std::vector<float>* dst) {
+        const torch::Tensor c = t.contiguous();
+        dst->assign(c.data_ptr<float>(), c.data_ptr<float>() + c.numel());
+      };
+      copy(q[b], &w.query);
+      copy(ri[b], &w.ref_image);
+      copy(rs[b], &w.ref_state);
+      w.num_valid.assign(size_t(T), N);
+    }
+    std::vector<std::vector<float>> out;
+    const double eigen_ms = MedianMs(int(reps), [&] { (void)(*engine)->Forward(windows, &out); });
+    torch::NoGradGuard no_grad;
+    const double torch_ms = MedianMs(int(reps), [&] { (void)net->forward(q, ri, rs, nv); });
+    const double gflops = batch * WindowFlops(a, T, N) / (eigen_ms * 1e6);
+    std::printf("| %d | %.2f | %.2f | %.2fx | %.1f | %.0f%% |\n", batch, eigen_ms, torch_ms,
+                torch_ms / eigen_ms, gflops, 100.0 * gflops / peak);
+  }
+  return 0;
+}
