@@ -582,13 +582,16 @@ absl::Status ApplyPreset(const std::string& name, TrainConfig* c) {
     c->steps = 8000;
     c->lr = 1e-4;
   } else if (name == "cpu") {
+    // Half the paper's width, 3 + 3 blocks and its 3 rounds: about 3 steps/s at batch 16 on
+    // two cores, so 5,000 steps take about half an hour. Fewer steps than the paper's 8,000 at
+    // batch 8 ask for a 10x higher learning rate.
     a.hidden = 128;
     a.heads = 4;
-    a.ref_layers = 2;
-    a.temp_layers = 2;
-    a.rounds = 2;
+    a.ref_layers = 3;
+    a.temp_layers = 3;
+    a.rounds = 3;
     c->batch = 16;
-    c->steps = 3000;
+    c->steps = 5000;
     c->lr = 1e-3;
   } else {
     return absl::InvalidArgumentError(
