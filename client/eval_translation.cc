@@ -76,6 +76,8 @@ absl::Status EvalEpisode(const Job& job, const Translator& tr, const EvalTransla
   TranslateOptions with_refs;
   with_refs.num_refs = o.num_refs;
   with_refs.overlap = o.overlap;
+  // Held-out episodes are not in the store; should one be, it must not retrieve itself.
+  with_refs.filter.exclude_episodes = {job.episode};
   TranslateOptions no_refs = with_refs;
   no_refs.num_refs = 0;
   VICX_ASSIGN_OR_RETURN(Translation a, tr.TranslateFeatures(feats, with_refs));

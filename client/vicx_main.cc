@@ -5,6 +5,7 @@
 #include <cstdio>
 #include <string>
 
+#include <spdlog/sinks/stdout_color_sinks.h>
 #include <spdlog/spdlog.h>
 
 #include "absl/strings/str_cat.h"
@@ -334,6 +335,8 @@ int EvalTranslation(int argc, char** argv) {
 }  // namespace vicx
 
 int main(int argc, char** argv) {
+  // Log lines go to stderr so that what a verb prints on stdout (reports, tables) stays clean.
+  spdlog::set_default_logger(spdlog::stderr_color_mt("vicx"));
   if (argc < 2 || std::string(argv[1]) == "--help" || std::string(argv[1]) == "help") {
     std::fputs(vicx::kUsage, argc < 2 ? stderr : stdout);
     return argc < 2 ? 2 : 0;

@@ -182,6 +182,10 @@ absl::Status WriteStore(const std::string& dir, const std::string& encoder_id,
                         const std::vector<StoreEpisode>& episodes,
                         const std::vector<ShardData>& shards, const StoreWriteOptions& o) {
   if (shards.empty()) return absl::InvalidArgumentError("a store needs at least one shard");
+  if (o.arm_morph < -16 || o.arm_morph > 16) {
+    return absl::InvalidArgumentError(
+        absl::StrCat("arm_morph ", o.arm_morph, " is not within -16..16"));
+  }
   if (PathExists(dir))
     return absl::AlreadyExistsError(absl::StrCat("store '", dir, "' already exists"));
   const int dim = shards[0].dim, patch_dim = shards[0].patch_dim;

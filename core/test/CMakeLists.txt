@@ -8,6 +8,7 @@ add_executable(vicx_core_test
   safetensors_test.cc
   sha256_test.cc
   store_test.cc
+  translator_test.cc
   v2t_engine_test.cc
 )
 target_link_libraries(vicx_core_test PRIVATE vicx_core GTest::gtest_main nlohmann_json::nlohmann_json)

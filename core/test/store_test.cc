@@ -301,6 +301,62 @@ TEST_F(CorruptStore, ManifestFieldsAreValidated) {
   EXPECT_NE(OpenError().find("not a valid JSON object"), std::string::npos);
 }
 
+TEST(Store, ArmMorphIsRecordedAndKeptByAppend) {
+  Fixture f = MakeStore(20, 2, 8, FeatureDtype::kF32);
+  EXPECT_EQ((*ReferenceStore::Open(f.dir))->arm_morph(), 0);
+  for (int morph : {2, -3, 16, -16}) {
+    const std::string dir = f.dir + "-morph" + std::to_string(morph);
+    StoreWriteOptions o;
+    o.arm_morph = morph;
+    ASSERT_TRUE(WriteStore(dir, "test-encoder/v1[]{}", f.episodes, f.shards, o).ok());
+    auto store = ReferenceStore::Open(dir);
+    ASSERT_TRUE(store.ok()) << store.status();
+    EXPECT_EQ((*store)->arm_morph(), morph);
+  }
+  // Appending a shard keeps the store's morph.
+  const std::string dir = f.dir + "-morph2";
+  ShardData extra = f.shards[0];
+  std::fill(extra.episode.begin(), extra.episode.end(), 10u);
+  ASSERT_TRUE(AppendShard(dir, {{"new-ep", "reach", "canonical"}}, extra).ok());
+  auto store = ReferenceStore::Open(dir);
+  ASSERT_TRUE(store.ok()) << store.status();
+  EXPECT_EQ((*store)->num_shards(), 3);
+  EXPECT_EQ((*store)->arm_morph(), 2);
+}
+
+TEST(Store, WriteRefusesAnArmMorphOutOfRange) {
+  Fixture f = MakeStore(10, 1, 4, FeatureDtype::kF32);
+  for (int morph : {17, -17}) {
+    StoreWriteOptions o;
+    o.arm_morph = morph;
+    const std::string dir = f.dir + "-bad" + std::to_string(morph);
+    const absl::Status st = WriteStore(dir, "e", f.episodes, f.shards, o);
+    EXPECT_EQ(st.code(), absl::StatusCode::kInvalidArgument) << st;
+    EXPECT_NE(st.message().find("arm_morph"), absl::string_view::npos) << st;
+    EXPECT_FALSE(PathExists(dir));
+  }
+}
+
+TEST_F(CorruptStore, ArmMorphOutOfRangeOrMissing) {
+  for (const nlohmann::json& bad : {nlohmann::json(17), nlohmann::json(-17), nlohmann::json("2"),
+                                    nlohmann::json(1.5), nlohmann::json(nullptr)}) {
+    auto m = Manifest();
+    m["arm_morph"] = bad;
+    Write(m);
+    EXPECT_NE(OpenError().find("field 'arm_morph'"), std::string::npos) << bad.dump();
+  }
+  auto m = Manifest();
+  m.erase("arm_morph");
+  Write(m);
+  EXPECT_NE(OpenError().find("missing field 'arm_morph'"), std::string::npos);
+  m = Manifest();
+  m["arm_morph"] = -16;
+  Write(m);
+  auto store = ReferenceStore::Open(f_.dir);
+  ASSERT_TRUE(store.ok()) << store.status();
+  EXPECT_EQ((*store)->arm_morph(), -16);
+}
+
 TEST(Store, RefusesToOverwriteAndValidatesSearchArguments) {
   Fixture f = MakeStore(10, 1, 4, FeatureDtype::kF32);
   EXPECT_EQ(WriteStore(f.dir, "e", f.episodes, f.shards, {}).code(),

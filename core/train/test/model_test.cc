@@ -5,6 +5,7 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <limits>
 #include <set>
@@ -225,6 +226,37 @@ TEST(ModelTest, SafetensorsRoundTrip) {
   EXPECT_NE(st.message().find("extra.weight"), absl::string_view::npos) << st;
 }
 
+// The engine's output minus the LibTorch model's, worst case, on the same inputs.
+double EngineVsTorch(const v2t::Engine& engine, V2tIcon& m, const Inputs& in) {
+  const torch::Tensor mine = Eval(m, in);
+  const int64_t batch = in.query.size(0), t_len = in.query.size(1), n = in.ref_image.size(2);
+  std::vector<v2t::Window> windows(static_cast<size_t>(batch));
+  for (int64_t b = 0; b < batch; ++b) {
+    v2t::Window& w = windows[size_t(b)];
+    w.frames = int(t_len);
+    w.slots = int(n);
+    const torch::Tensor q = in.query[b].contiguous(), ri = in.ref_image[b].contiguous(),
+                        rs = in.ref_state[b].contiguous(), nv = in.num_valid[b].contiguous();
+    w.query.assign(q.data_ptr<float>(), q.data_ptr<float>() + q.numel());
+    w.ref_image.assign(ri.data_ptr<float>(), ri.data_ptr<float>() + ri.numel());
+    w.ref_state.assign(rs.data_ptr<float>(), rs.data_ptr<float>() + rs.numel());
+    for (int64_t t = 0; t < t_len; ++t) w.num_valid.push_back(int(nv[t].item<int64_t>()));
+  }
+  std::vector<std::vector<float>> out;
+  const absl::Status st = engine.Forward(windows, &out);
+  EXPECT_TRUE(st.ok()) << st;
+  if (!st.ok()) return 1e30;
+  double worst = 0;
+  for (int64_t b = 0; b < batch; ++b) {
+    const torch::Tensor flat = mine[b].reshape({-1}).contiguous();
+    for (int64_t i = 0; i < flat.numel(); ++i) {
+      worst = std::max(worst, std::abs(double(out[size_t(b)][size_t(i)]) -
+                                       double(flat.data_ptr<float>()[i])));
+    }
+  }
+  return worst;
+}
+
 TEST(ModelTest, EigenEngineComputesTheSameFunction) {
   v2t::Architecture a = TinyArch();
   a.heads = 4;  // head_dim 4
@@ -238,30 +270,27 @@ TEST(ModelTest, EigenEngineComputesTheSameFunction) {
   auto engine = v2t::Engine::FromTensors(meta, m->ToNamedTensors());
   ASSERT_TRUE(engine.ok()) << engine.status();
   for (int n : {0, 2, 3}) {
-    const Inputs in = RandomInputs(2, 6, n, 12, 30 + n);
-    const torch::Tensor mine = Eval(m, in);
-    std::vector<v2t::Window> batch(2);
-    for (int b = 0; b < 2; ++b) {
-      v2t::Window& w = batch[size_t(b)];
-      w.frames = 6;
-      w.slots = n;
-      const torch::Tensor q = in.query[b].contiguous(), ri = in.ref_image[b].contiguous(),
-                          rs = in.ref_state[b].contiguous(), nv = in.num_valid[b].contiguous();
-      w.query.assign(q.data_ptr<float>(), q.data_ptr<float>() + q.numel());
-      w.ref_image.assign(ri.data_ptr<float>(), ri.data_ptr<float>() + ri.numel());
-      w.ref_state.assign(rs.data_ptr<float>(), rs.data_ptr<float>() + rs.numel());
-      for (int t = 0; t < 6; ++t) w.num_valid.push_back(int(nv[t].item<int64_t>()));
-    }
-    std::vector<std::vector<float>> out;
-    ASSERT_TRUE((*engine)->Forward(batch, &out).ok());
-    double worst = 0;
-    for (int b = 0; b < 2; ++b) {
-      for (int i = 0; i < 6 * 4; ++i) {
-        worst = std::max(worst, std::abs(double(out[size_t(b)][size_t(i)]) -
-                                         mine[b].reshape({-1})[i].item<double>()));
-      }
-    }
-    EXPECT_LT(worst, 1e-4) << "N " << n;
+    EXPECT_LT(EngineVsTorch(**engine, m, RandomInputs(2, 6, n, 12, 30 + n)), 1e-4) << "N " << n;
+  }
+}
+
+// The model we ship, at its real size, with all N = 5 references and with none (N = 0): the
+// issue's parity requirement on normalised outputs.
+TEST(ModelTest, ShippedModelMatchesTheEigenEngine) {
+  const std::string dir = std::string(VICX_SOURCE_DIR) + "/models/v2t-icon-cpu";
+  auto engine = v2t::Engine::Load(dir);
+  ASSERT_TRUE(engine.ok()) << engine.status();
+  const v2t::Architecture& a = (*engine)->meta().arch;
+  auto weights = ReadSafetensors(dir + "/" + (*engine)->meta().weights_file);
+  ASSERT_TRUE(weights.ok()) << weights.status();
+  V2tIcon m(a);
+  ASSERT_TRUE(m->LoadNamedTensors(*weights).ok());
+  for (int n : {a.max_refs, 0}) {
+    Inputs in = RandomInputs(2, a.window, n, a.image_dim, 40 + n);
+    in.query = in.query.abs();  // image vectors are coverages and a normalised feature
+    in.ref_image = in.ref_image.abs();
+    in.num_valid.fill_(n);
+    EXPECT_LT(EngineVsTorch(**engine, m, in), 1e-4) << "N " << n;
   }
 }
 

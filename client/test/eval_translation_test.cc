@@ -1,0 +1,336 @@
+// `vicx eval-translation` end to end on a real, tiny dataset, a store built from it and a tiny
+// random model: the report's tables and JSON, its errors, and the CLI.
+#include "client/eval_translation.h"
+
+#include <fcntl.h>
+#include <gtest/gtest.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <cmath>
+#include <cstdlib>
+#include <random>
+#include <set>
+
+#include <nlohmann/json.hpp>
+
+#include "client/collect.h"
+#include "core/dataset.h"
+#include "core/encoder.h"
+#include "core/file_util.h"
+#include "core/safetensors.h"
+#include "core/sha256.h"
+#include "core/store.h"
+#include "core/store_builder.h"
+#include "core/test/test_tmp.h"
+#include "core/v2t/model.h"
+
+namespace vicx {
+namespace {
+
+using nlohmann::json;
+
+// A tiny V2T-ICON with random weights for `store`'s encoder and layout.
+absl::Status WriteTinyModel(const std::string& dir, const ReferenceStore& store,
+                            const std::string& encoder_id, uint32_t seed = 1) {
+  auto enc = MakeEncoderFor(store.encoder_id());
+  if (!enc.ok()) return enc.status();
+  v2t::ModelMeta m;
+  m.arch.hidden = 16;
+  m.arch.heads = 2;
+  m.arch.ref_layers = 1;
+  m.arch.temp_layers = 1;
+  m.arch.rounds = 2;
+  m.arch.mlp_ratio = 2;
+  m.arch.window = 25;
+  m.arch.max_refs = 5;
+  m.arch.image_dim = store.image_dim();
+  m.encoder_id = encoder_id;
+  m.layout = {(*enc)->grid_h(), (*enc)->grid_w(), (*enc)->patch_dim(), (*enc)->global_dim()};
+  m.bounds = store.bounds();
+  m.training_json = R"({"preset":"test"})";
+  m.git_revision = "test";
+  std::mt19937 rng(seed);
+  std::uniform_real_distribution<float> u(-1.0f, 1.0f);
+  std::vector<NamedTensor> tensors;
+  for (const auto& [name, shape] : v2t::ExpectedTensors(m.arch)) {
+    NamedTensor t{name, shape, {}};
+    int64_t n = 1;
+    for (int64_t d : shape) n *= d;
+    t.data.resize(size_t(n));
+    const bool is_norm =
+        name.find("ln") != std::string::npos || name.find("norm") != std::string::npos;
+    for (float& v : t.data) {
+      v = is_norm
+              ? 1.0f + 0.2f * u(rng)
+              : (shape.size() == 1 ? 0.1f * u(rng) : 1.5f * u(rng) / std::sqrt(float(shape[1])));
+    }
+    tensors.push_back(std::move(t));
+  }
+  auto bytes = EncodeSafetensors(tensors, {{"format", "pt"}});
+  if (!bytes.ok()) return bytes.status();
+  m.weights_size = bytes->size();
+  m.weights_sha256 = Sha256Hex(*bytes);
+  if (absl::Status st = MakeDirs(dir); !st.ok()) return st;
+  if (absl::Status st = WriteFileAtomic(JoinPath(dir, m.weights_file), *bytes); !st.ok()) return st;
+  return WriteModelJson(JoinPath(dir, v2t::kModelJson), m);
+}
+
+// One dataset (a training task and an unseen one, one short episode each), its store and a
+// model, made once per process.
+struct World {
+  std::string root, dataset, store, model;
+  DatasetManifest manifest;
+};
+
+const World& SharedWorld() {
+  static const World* world = [] {
+    auto* w = new World;
+    const char* base = std::getenv("VICX_TEST_TMP");
+    w->root = JoinPath(base ? base : "/tmp/vicx-test",
+                       "EvalTranslationShared-" + std::to_string(::getpid()));
+    EXPECT_TRUE(RemoveAll(w->root).ok());
+    EXPECT_TRUE(MakeDirs(w->root).ok());
+    w->dataset = JoinPath(w->root, "dataset");
+    CollectOptions co;
+    co.out_dir = w->dataset;
+    co.tasks = {{"reach", 1}, {"drawer-close", 1}};
+    co.seed_start = 100;
+    co.width = co.height = 64;
+    co.progress = false;
+    auto sum = RunCollect(co);
+    EXPECT_TRUE(sum.ok()) << sum.status();
+    auto man = ReadManifest(w->dataset);
+    EXPECT_TRUE(man.ok()) << man.status();
+    if (man.ok()) w->manifest = *man;
+    w->store = JoinPath(w->root, "store");
+    StoreBuildOptions so;
+    so.include_failures = true;
+    so.progress = false;
+    EXPECT_TRUE(BuildStore(w->dataset, w->store, so).ok());
+    auto store = ReferenceStore::Open(w->store);
+    EXPECT_TRUE(store.ok()) << store.status();
+    w->model = JoinPath(w->root, "model");
+    if (store.ok()) {
+      EXPECT_TRUE(WriteTinyModel(w->model, **store, (*store)->encoder_id()).ok());
+    }
+    return w;
+  }();
+  return *world;
+}
+
+EvalTranslationOptions Options(const World& w) {
+  EvalTranslationOptions o;
+  o.model_dir = w.model;
+  o.store_dir = w.store;
+  o.datasets = {w.dataset};
+  o.progress = false;
+  return o;
+}
+
+bool Has(const std::string& haystack, const std::string& needle) {
+  return haystack.find(needle) != std::string::npos;
+}
+
+TEST(EvalTranslation, ReportsEveryMethodPerTaskAndGroup) {
+  const World& w = SharedWorld();
+  ASSERT_FALSE(::testing::Test::HasFailure());
+  ASSERT_EQ(w.manifest.frames_per_task.size(), 2u);
+  const std::string dir = testing::ScratchDir();
+  EvalTranslationOptions o = Options(w);
+  o.report_json = JoinPath(dir, "report.json");
+  auto md = RunEvalTranslation(o);
+  ASSERT_TRUE(md.ok()) << md.status();
+  for (const char* s : {"V2T-ICON N=5", "V2T-ICON N=0", "kNN top-5", "### canonical query videos",
+                        "| reach (training task) | ", "| drawer-close | ", "| *unseen tasks* | ",
+                        "| *training tasks (new seeds)* | ", "| *all* | "}) {
+    EXPECT_TRUE(Has(*md, s)) << s << "\n" << *md;
+  }
+  auto text = ReadFile(o.report_json);
+  ASSERT_TRUE(text.ok()) << text.status();
+  const json report = json::parse(*text);
+  EXPECT_EQ(report["refs"], 5);
+  EXPECT_EQ(report["overlap"], 5);
+  EXPECT_EQ(report["model"], w.model);
+  const int64_t reach = w.manifest.frames_per_task.at("reach");
+  const int64_t close = w.manifest.frames_per_task.at("drawer-close");
+  ASSERT_EQ(reach + close, w.manifest.total_frames);
+  int groups = 0, tasks = 0;
+  std::set<std::string> methods;
+  for (const json& g : report["groups"]) {
+    EXPECT_EQ(g["embodiment"], "canonical");
+    methods.insert(g["method"].get<std::string>());
+    for (const char* k : {"xyz_mean_mm", "xyz_median_mm", "xyz_p95_mm", "gripper_mean_abs"}) {
+      ASSERT_TRUE(g[k].is_number()) << g.dump();
+      EXPECT_TRUE(std::isfinite(g[k].get<double>())) << g.dump();
+      EXPECT_GE(g[k].get<double>(), 0.0) << g.dump();
+    }
+    EXPECT_LE(g["xyz_median_mm"].get<double>(), g["xyz_p95_mm"].get<double>());
+    const int64_t frames = g["frames"].get<int64_t>();
+    if (g.contains("group")) {
+      ++groups;
+      const std::string name = g["group"];
+      EXPECT_EQ(frames, name == "all"            ? w.manifest.total_frames
+                        : name == "unseen tasks" ? close
+                                                 : reach)
+          << name;
+    } else {
+      ++tasks;
+      EXPECT_EQ(frames, w.manifest.frames_per_task.at(g["task"].get<std::string>()));
+    }
+  }
+  EXPECT_EQ(groups, 3 * 3);
+  EXPECT_EQ(tasks, 3 * 2);
+  EXPECT_EQ(methods, (std::set<std::string>{"V2T-ICON N=5", "V2T-ICON N=0", "kNN top-5"}));
+
+  // Fewer references and one task: the names follow N, the other task and its group go.
+  o.num_refs = 2;
+  o.tasks = {"reach"};
+  o.threads = 1;
+  o.report_json.clear();
+  md = RunEvalTranslation(o);
+  ASSERT_TRUE(md.ok()) << md.status();
+  EXPECT_TRUE(Has(*md, "V2T-ICON N=2")) << *md;
+  EXPECT_TRUE(Has(*md, "kNN top-2")) << *md;
+  EXPECT_FALSE(Has(*md, "drawer-close")) << *md;
+  EXPECT_FALSE(Has(*md, "*unseen tasks*")) << *md;
+}
+
+TEST(EvalTranslation, Errors) {
+  const World& w = SharedWorld();
+  ASSERT_FALSE(::testing::Test::HasFailure());
+  const std::string dir = testing::ScratchDir();
+  EvalTranslationOptions o = Options(w);
+  o.datasets = {JoinPath(dir, "no-such-dataset")};
+  auto st = RunEvalTranslation(o).status();
+  EXPECT_FALSE(st.ok());
+  EXPECT_TRUE(Has(std::string(st.message()), "no-such-dataset")) << st;
+
+  o = Options(w);
+  o.datasets.clear();
+  st = RunEvalTranslation(o).status();
+  EXPECT_EQ(st.code(), absl::StatusCode::kInvalidArgument);
+  EXPECT_TRUE(Has(std::string(st.message()), "--datasets")) << st;
+
+  o = Options(w);
+  o.tasks = {"reach", "basketball"};
+  st = RunEvalTranslation(o).status();
+  EXPECT_EQ(st.code(), absl::StatusCode::kInvalidArgument);
+  EXPECT_TRUE(Has(std::string(st.message()), "--tasks")) << st;
+  EXPECT_TRUE(Has(std::string(st.message()), "basketball")) << st;
+
+  for (int refs : {0, 6}) {
+    o = Options(w);
+    o.num_refs = refs;
+    st = RunEvalTranslation(o).status();
+    EXPECT_EQ(st.code(), absl::StatusCode::kInvalidArgument) << refs;
+    EXPECT_TRUE(Has(std::string(st.message()), "--refs")) << st;
+  }
+
+  // A model trained on another encoder's features.
+  auto store = ReferenceStore::Open(w.store);
+  ASSERT_TRUE(store.ok());
+  const std::string other = JoinPath(dir, "other-model");
+  ASSERT_TRUE(WriteTinyModel(other, **store, "silhouette/v0[old]{}").ok());
+  o = Options(w);
+  o.model_dir = other;
+  st = RunEvalTranslation(o).status();
+  EXPECT_EQ(st.code(), absl::StatusCode::kFailedPrecondition) << st;
+  EXPECT_TRUE(Has(std::string(st.message()), "silhouette/v0[old]{}")) << st;
+
+  o = Options(w);
+  o.store_dir = JoinPath(dir, "no-such-store");
+  EXPECT_FALSE(RunEvalTranslation(o).ok());
+}
+
+// Runs the real `vicx` binary; returns its exit code, with stdout and stderr in the strings.
+int RunVicx(const std::vector<std::string>& args, const std::string& dir, std::string* out,
+            std::string* err) {
+  const std::string out_path = JoinPath(dir, "stdout"), err_path = JoinPath(dir, "stderr");
+  const pid_t pid = ::fork();
+  if (pid == 0) {
+    const int o = ::open(out_path.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
+    const int e = ::open(err_path.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
+    if (o < 0 || e < 0) ::_exit(126);
+    ::dup2(o, 1);
+    ::dup2(e, 2);
+    std::vector<char*> argv = {const_cast<char*>(VICX_BIN)};
+    for (const auto& a : args) argv.push_back(const_cast<char*>(a.c_str()));
+    argv.push_back(nullptr);
+    ::execv(argv[0], argv.data());
+    ::_exit(127);
+  }
+  int status = 0;
+  ::waitpid(pid, &status, 0);
+  *out = ReadFile(out_path).value_or("");
+  *err = ReadFile(err_path).value_or("");
+  return WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+}
+
+TEST(EvalTranslation, CommandLine) {
+  const World& w = SharedWorld();
+  ASSERT_FALSE(::testing::Test::HasFailure());
+  const std::string dir = testing::ScratchDir();
+  std::string out, err;
+  const std::vector<std::string> base = {"eval-translation", "--model", w.model,
+                                         "--store",          w.store,   "--datasets",
+                                         w.dataset,          "--quiet"};
+  auto with = [&](std::vector<std::string> extra) {
+    std::vector<std::string> a = base;
+    a.insert(a.end(), extra.begin(), extra.end());
+    return a;
+  };
+  EXPECT_EQ(RunVicx(with({"--refs", "99"}), dir, &out, &err), 2) << err;
+  EXPECT_TRUE(Has(err, "--refs")) << err;
+  EXPECT_EQ(RunVicx(with({"--refs", "6"}), dir, &out, &err), 2) << err;  // above max_refs
+  EXPECT_TRUE(Has(err, "--refs")) << err;
+  EXPECT_EQ(RunVicx({"eval-translation", "--store", w.store}, dir, &out, &err), 2);
+  EXPECT_TRUE(Has(err, "--model")) << err;
+
+  const std::string report = JoinPath(dir, "report.json");
+  ASSERT_EQ(RunVicx(with({"--refs", "3", "--report", report}), dir, &out, &err), 0) << err;
+  EXPECT_TRUE(Has(out, "V2T-ICON N=3")) << out;
+  EXPECT_TRUE(Has(out, "kNN top-3")) << out;
+  auto text = ReadFile(report);
+  ASSERT_TRUE(text.ok());
+  EXPECT_EQ(json::parse(*text)["refs"], 3);
+}
+
+TEST(EvalTranslation, IndexBuildWithArmMorph) {
+  const World& w = SharedWorld();
+  ASSERT_FALSE(::testing::Test::HasFailure());
+  const std::string dir = testing::ScratchDir();
+  std::string out, err;
+  const std::string morphed = JoinPath(dir, "morphed");
+  ASSERT_EQ(RunVicx({"index", "build", "--dataset", w.dataset, "--out", morphed, "--arm-morph", "2",
+                     "--include-failures", "--quiet"},
+                    dir, &out, &err),
+            0)
+      << err;
+  EXPECT_EQ(RunVicx({"index", "build", "--dataset", w.dataset, "--out", JoinPath(dir, "bad"),
+                     "--arm-morph", "17", "--quiet"},
+                    dir, &out, &err),
+            2);
+  EXPECT_TRUE(Has(err, "--arm-morph")) << err;
+  auto a = ReferenceStore::Open(w.store);
+  auto b = ReferenceStore::Open(morphed);
+  ASSERT_TRUE(a.ok() && b.ok());
+  EXPECT_EQ((*a)->arm_morph(), 0);
+  EXPECT_EQ((*b)->arm_morph(), 2);
+  ASSERT_EQ((*a)->size(), (*b)->size());
+  ASSERT_EQ((*a)->encoder_id(), (*b)->encoder_id());
+  // Same frames and states, grown silhouettes: the features differ.
+  int differing = 0;
+  for (uint32_t row : {0u, 5u, 20u}) {
+    const Hit h{0, row, 0};
+    EXPECT_EQ((*a)->state(h), (*b)->state(h));
+    std::vector<float> fa(size_t((*a)->image_dim())), fb(fa.size());
+    (*a)->image_vector(h, fa.data());
+    (*b)->image_vector(h, fb.data());
+    differing += fa != fb;
+  }
+  EXPECT_EQ(differing, 3);
+}
+
+}  // namespace
+}  // namespace vicx

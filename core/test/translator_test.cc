@@ -1,0 +1,496 @@
+// The translation path on a small store and a tiny random model on disk: windows, blending,
+// retrieval, the kNN baseline, filters and option validation.
+#include "core/translator.h"
+
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <cmath>
+#include <random>
+#include <set>
+
+#include "core/encoder.h"
+#include "core/file_util.h"
+#include "core/safetensors.h"
+#include "core/sha256.h"
+#include "core/test/test_tmp.h"
+#include "core/v2t/model.h"
+
+namespace vicx {
+namespace {
+
+constexpr int kEpisodes = 6;
+constexpr int kFramesPerEpisode = 30;
+
+// The silhouette encoder's layout, a tiny transformer: fast, but the real image vector size.
+v2t::Architecture TinyArch(int image_dim) {
+  v2t::Architecture a;
+  a.hidden = 16;
+  a.heads = 2;
+  a.ref_layers = 1;
+  a.temp_layers = 1;
+  a.rounds = 2;
+  a.mlp_ratio = 2;
+  a.window = 25;
+  a.max_refs = 5;
+  a.image_dim = image_dim;
+  return a;
+}
+
+// Random weights of the right shapes (as the engine test makes them).
+std::vector<NamedTensor> RandomTensors(const v2t::Architecture& a, uint32_t seed) {
+  std::mt19937 rng(seed);
+  std::uniform_real_distribution<float> u(-1.0f, 1.0f);
+  std::vector<NamedTensor> out;
+  for (const auto& [name, shape] : v2t::ExpectedTensors(a)) {
+    NamedTensor t{name, shape, {}};
+    int64_t n = 1;
+    for (int64_t d : shape) n *= d;
+    t.data.resize(size_t(n));
+    const bool is_norm =
+        name.find("ln") != std::string::npos || name.find("norm") != std::string::npos;
+    const bool is_bias = name.size() > 5 && name.substr(name.size() - 5) == ".bias";
+    for (float& v : t.data) {
+      if (is_bias) {
+        v = 0.1f * u(rng);
+      } else if (is_norm) {
+        v = 1.0f + 0.2f * u(rng);
+      } else {
+        v = 1.5f * u(rng) / std::sqrt(float(shape[1]));
+      }
+    }
+    out.push_back(std::move(t));
+  }
+  return out;
+}
+
+absl::Status WriteModelDir(const std::string& dir, v2t::ModelMeta meta,
+                           const std::vector<NamedTensor>& tensors) {
+  auto bytes = EncodeSafetensors(tensors, {{"format", "pt"}});
+  if (!bytes.ok()) return bytes.status();
+  meta.weights_size = bytes->size();
+  meta.weights_sha256 = Sha256Hex(*bytes);
+  if (absl::Status st = MakeDirs(dir); !st.ok()) return st;
+  if (absl::Status st = WriteFileAtomic(JoinPath(dir, meta.weights_file), *bytes); !st.ok())
+    return st;
+  return WriteModelJson(JoinPath(dir, v2t::kModelJson), meta);
+}
+
+std::vector<float> RandomUnit(std::mt19937& rng, int dim) {
+  std::uniform_real_distribution<float> u(-1.0f, 1.0f);
+  std::vector<float> v(static_cast<size_t>(dim));
+  double norm = 0;
+  for (float& x : v) {
+    x = u(rng);
+    norm += double(x) * x;
+  }
+  for (float& x : v) x /= float(std::sqrt(norm));
+  return v;
+}
+
+bool Contains(const absl::Status& st, const std::string& needle) {
+  return std::string(st.message()).find(needle) != std::string::npos;
+}
+
+// A store of kEpisodes episodes ("ep0".. ; tasks alternate reach / drawer-open) in two shards,
+// random features in the silhouette layout, and a tiny random model trained "on" it.
+class TranslatorTest : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    root_ = testing::ScratchDir();
+    auto enc = MakeEncoder("silhouette");
+    ASSERT_TRUE(enc.ok()) << enc.status();
+    encoder_id_ = (*enc)->id().ToString();
+    grid_h_ = (*enc)->grid_h();
+    grid_w_ = (*enc)->grid_w();
+    cell_dim_ = (*enc)->patch_dim();
+    dim_ = (*enc)->global_dim();
+    patch_dim_ = grid_h_ * grid_w_ * cell_dim_;
+    ASSERT_EQ(patch_dim_ + dim_, 1280);
+
+    std::mt19937 rng(11);
+    std::uniform_real_distribution<float> u(0.0f, 1.0f);
+    for (int e = 0; e < kEpisodes; ++e) {
+      episodes_.push_back({"ep" + std::to_string(e), e % 2 ? "drawer-open" : "reach", "canonical"});
+    }
+    shards_.resize(2);
+    for (int e = 0; e < kEpisodes; ++e) {
+      ShardData& d = shards_[size_t(e < kEpisodes / 2 ? 0 : 1)];
+      d.dim = dim_;
+      d.patch_dim = patch_dim_;
+      for (int f = 0; f < kFramesPerEpisode; ++f) {
+        const std::vector<float> g = RandomUnit(rng, dim_);
+        d.features.insert(d.features.end(), g.begin(), g.end());
+        for (int i = 0; i < patch_dim_; ++i) d.patches.push_back(u(rng));
+        d.states.insert(d.states.end(), {-0.3f + 0.6f * u(rng), 0.4f + 0.4f * u(rng),
+                                         0.05f + 0.25f * u(rng), u(rng)});
+        d.episode.push_back(uint32_t(e));
+        d.frame.push_back(uint32_t(f));
+      }
+    }
+    store_dir_ = JoinPath(root_, "store");
+    ASSERT_TRUE(WriteStore(store_dir_, encoder_id_, episodes_, shards_, {}).ok());
+    auto store = ReferenceStore::Open(store_dir_);
+    ASSERT_TRUE(store.ok()) << store.status();
+    store_ = std::move(*store);
+    ASSERT_EQ(store_->image_dim(), 1280);
+
+    model_dir_ = JoinPath(root_, "model");
+    ASSERT_TRUE(WriteModelDir(model_dir_, Meta(), RandomTensors(TinyArch(1280), 3)).ok());
+    auto engine = v2t::Engine::Load(model_dir_, encoder_id_);
+    ASSERT_TRUE(engine.ok()) << engine.status();
+    engine_ = std::move(*engine);
+    auto tr = Translator::Create(store_.get(), engine_.get());
+    ASSERT_TRUE(tr.ok()) << tr.status();
+    tr_ = std::move(*tr);
+  }
+
+  v2t::ModelMeta Meta() const {
+    v2t::ModelMeta m;
+    m.arch = TinyArch(patch_dim_ + dim_);
+    m.encoder_id = encoder_id_;
+    m.layout = {grid_h_, grid_w_, cell_dim_, dim_};
+    m.bounds = store_->bounds();
+    m.training_json = R"({"preset":"test"})";
+    m.git_revision = "test";
+    m.weights_sha256 = std::string(64, '0');
+    return m;
+  }
+
+  // Random frames in the store's layout.
+  std::vector<ImageFeatures> RandomFrames(int n, uint32_t seed) const {
+    std::mt19937 rng(seed);
+    std::uniform_real_distribution<float> u(0.0f, 1.0f);
+    std::vector<ImageFeatures> out(static_cast<size_t>(n));
+    for (ImageFeatures& f : out) {
+      f.grid_h = grid_h_;
+      f.grid_w = grid_w_;
+      f.patch_dim = cell_dim_;
+      f.patches.resize(size_t(patch_dim_));
+      for (float& v : f.patches) v = u(rng);
+      f.global = RandomUnit(rng, dim_);
+    }
+    return out;
+  }
+
+  // The stored frames of episode `e` as query features.
+  std::vector<ImageFeatures> EpisodeFrames(int e) const {
+    const ShardData& d = shards_[size_t(e < kEpisodes / 2 ? 0 : 1)];
+    std::vector<ImageFeatures> out;
+    for (size_t r = 0; r < d.size(); ++r) {
+      if (d.episode[r] != uint32_t(e)) continue;
+      ImageFeatures f;
+      f.grid_h = grid_h_;
+      f.grid_w = grid_w_;
+      f.patch_dim = cell_dim_;
+      f.patches.assign(d.patches.begin() + ptrdiff_t(r) * patch_dim_,
+                       d.patches.begin() + ptrdiff_t(r + 1) * patch_dim_);
+      f.global.assign(d.features.begin() + ptrdiff_t(r) * dim_,
+                      d.features.begin() + ptrdiff_t(r + 1) * dim_);
+      out.push_back(std::move(f));
+    }
+    return out;
+  }
+
+  // What the translator should compute, from the engine directly: the video's windows, each
+  // frame's references taken from `refs` (the first `slots` of them), blended and denormalised.
+  std::vector<RobotState> Expected(const std::vector<ImageFeatures>& frames, int slots, int overlap,
+                                   const std::vector<std::vector<Hit>>& refs) const {
+    const v2t::ModelMeta& m = engine_->meta();
+    const int n = int(frames.size()), d = m.arch.image_dim;
+    const auto spans = v2t::WindowSpans(n, m.arch.window, overlap);
+    std::vector<v2t::Window> batch;
+    for (const auto& [start, len] : spans) {
+      v2t::Window w;
+      w.frames = len;
+      w.slots = slots;
+      w.num_valid.assign(size_t(len), 0);
+      w.ref_image.assign(size_t(len) * slots * d, 0.f);
+      w.ref_state.assign(size_t(len) * slots * kStateDim, 0.f);
+      for (int t = 0; t < len; ++t) {
+        const std::vector<float> v = ImageVector(frames[size_t(start + t)]);
+        w.query.insert(w.query.end(), v.begin(), v.end());
+        if (slots == 0) continue;
+        const auto& hits = refs[size_t(start + t)];
+        w.num_valid[size_t(t)] = std::min<int>(slots, int(hits.size()));
+        for (int j = 0; j < w.num_valid[size_t(t)]; ++j) {
+          const size_t slot = size_t(t) * slots + size_t(j);
+          store_->image_vector(hits[size_t(j)], &w.ref_image[slot * d]);
+          const auto s = v2t::NormalizeState(m.bounds, store_->state(hits[size_t(j)]));
+          std::copy(s.begin(), s.end(), w.ref_state.begin() + ptrdiff_t(slot) * kStateDim);
+        }
+      }
+      batch.push_back(std::move(w));
+    }
+    std::vector<std::vector<float>> outputs;
+    EXPECT_TRUE(engine_->Forward(batch, &outputs).ok());
+    const std::vector<float> blended = v2t::BlendWindows(n, spans, outputs);
+    std::vector<RobotState> out(static_cast<size_t>(n));
+    for (int i = 0; i < n; ++i) {
+      std::array<float, kStateDim> s;
+      for (int k = 0; k < kStateDim; ++k) s[size_t(k)] = blended[size_t(i) * kStateDim + k];
+      out[size_t(i)] = v2t::DenormalizeState(m.bounds, s);
+    }
+    return out;
+  }
+
+  static void ExpectStatesNear(const std::vector<RobotState>& got,
+                               const std::vector<RobotState>& want, float tol = 1e-5f) {
+    ASSERT_EQ(got.size(), want.size());
+    for (size_t i = 0; i < got.size(); ++i) {
+      for (int k = 0; k < kStateDim; ++k) {
+        EXPECT_NEAR(got[i][k], want[i][k], tol * (1 + std::fabs(want[i][k])))
+            << "frame " << i << " dim " << k;
+      }
+    }
+  }
+
+  std::string root_, store_dir_, model_dir_, encoder_id_;
+  int grid_h_ = 0, grid_w_ = 0, cell_dim_ = 0, dim_ = 0, patch_dim_ = 0;
+  std::vector<StoreEpisode> episodes_;
+  std::vector<ShardData> shards_;
+  std::unique_ptr<ReferenceStore> store_;
+  std::unique_ptr<v2t::Engine> engine_;
+  std::unique_ptr<Translator> tr_;
+};
+
+TEST_F(TranslatorTest, CreateRefusesAModelOfAnotherEncoder) {
+  v2t::ModelMeta m = Meta();
+  m.encoder_id = "silhouette/v0[old]{}";
+  auto engine = v2t::Engine::FromTensors(m, RandomTensors(m.arch, 3));
+  ASSERT_TRUE(engine.ok()) << engine.status();
+  auto tr = Translator::Create(store_.get(), engine->get());
+  ASSERT_FALSE(tr.ok());
+  EXPECT_EQ(tr.status().code(), absl::StatusCode::kFailedPrecondition);
+  EXPECT_TRUE(Contains(tr.status(), "silhouette/v0[old]{}")) << tr.status();
+  EXPECT_TRUE(Contains(tr.status(), encoder_id_)) << tr.status();
+  EXPECT_EQ(tr_->encoder().id().ToString(), encoder_id_);
+}
+
+TEST_F(TranslatorTest, CreateRefusesAModelOfAnotherImageLayout) {
+  v2t::ModelMeta m = Meta();
+  m.arch.image_dim = 1280 - 1;
+  m.layout.global_dim = dim_ - 1;
+  auto engine = v2t::Engine::FromTensors(m, RandomTensors(m.arch, 3));
+  ASSERT_TRUE(engine.ok()) << engine.status();
+  auto tr = Translator::Create(store_.get(), engine->get());
+  ASSERT_FALSE(tr.ok());
+  EXPECT_EQ(tr.status().code(), absl::StatusCode::kFailedPrecondition);
+  EXPECT_TRUE(Contains(tr.status(), "1279")) << tr.status();
+  EXPECT_TRUE(Contains(tr.status(), "1280")) << tr.status();
+}
+
+TEST_F(TranslatorTest, OneStatePerFrameForShortAndLongVideos) {
+  const StateBounds& b = engine_->meta().bounds;
+  float lo[kStateDim], hi[kStateDim];
+  for (int k = 0; k < kStateDim; ++k) {
+    lo[k] = 1e9f;
+    hi[k] = -1e9f;
+  }
+  for (const ShardData& d : shards_) {
+    for (size_t i = 0; i < d.states.size(); ++i) {
+      lo[i % kStateDim] = std::min(lo[i % kStateDim], d.states[i]);
+      hi[i % kStateDim] = std::max(hi[i % kStateDim], d.states[i]);
+    }
+  }
+  for (int n : {1, 7, 25, 26, 60}) {
+    const auto frames = RandomFrames(n, uint32_t(100 + n));
+    for (int refs : {0, 5}) {
+      TranslateOptions o;
+      o.num_refs = refs;
+      auto t = tr_->TranslateFeatures(frames, o);
+      ASSERT_TRUE(t.ok()) << t.status();
+      ASSERT_EQ(t->states.size(), size_t(n)) << "n " << n;
+      ASSERT_EQ(t->knn_states.size(), size_t(n));
+      EXPECT_TRUE(t->refs.empty());  // not asked for
+      for (int i = 0; i < n; ++i) {
+        // Denormalised: back in normalised units the random model's outputs are moderate.
+        const auto s = v2t::NormalizeState(b, t->states[size_t(i)]);
+        for (int k = 0; k < kStateDim; ++k) {
+          ASSERT_TRUE(std::isfinite(t->states[size_t(i)][k]));
+          EXPECT_LT(std::fabs(s[size_t(k)]), 10.f) << "n " << n << " frame " << i;
+          if (refs > 0) {  // a mean of stored states
+            EXPECT_GE(t->knn_states[size_t(i)][k], lo[k] - 1e-5f);
+            EXPECT_LE(t->knn_states[size_t(i)][k], hi[k] + 1e-5f);
+          }
+        }
+      }
+    }
+  }
+}
+
+TEST_F(TranslatorTest, NoReferencesIsTheEngineWithoutContext) {
+  for (int n : {1, 25, 26, 60}) {
+    for (int overlap : {0, 5, 12}) {
+      const auto frames = RandomFrames(n, uint32_t(7 * n + overlap));
+      TranslateOptions o;
+      o.num_refs = 0;
+      o.overlap = overlap;
+      auto t = tr_->TranslateFeatures(frames, o);
+      ASSERT_TRUE(t.ok()) << t.status();
+      SCOPED_TRACE(::testing::Message() << "n " << n << " overlap " << overlap);
+      ExpectStatesNear(t->states, Expected(frames, 0, overlap, {}));
+    }
+  }
+  // The overlap matters once there are several windows.
+  const auto frames = RandomFrames(60, 1);
+  TranslateOptions a, b;
+  a.num_refs = b.num_refs = 0;
+  a.overlap = 0;
+  b.overlap = 12;
+  EXPECT_NE(tr_->TranslateFeatures(frames, a)->states[30],
+            tr_->TranslateFeatures(frames, b)->states[30]);
+}
+
+TEST_F(TranslatorTest, KnnIsTheMeanOfTheKeptReferencesAndTheModelReadsThem) {
+  const auto frames = RandomFrames(40, 5);
+  TranslateOptions o;
+  o.num_refs = 3;
+  o.keep_refs = true;
+  auto t = tr_->TranslateFeatures(frames, o);
+  ASSERT_TRUE(t.ok()) << t.status();
+  ASSERT_EQ(t->refs.size(), frames.size());
+  for (size_t i = 0; i < frames.size(); ++i) {
+    ASSERT_EQ(t->refs[i].size(), 3u);
+    // The hits are the store's own top 3 for this frame.
+    std::vector<std::vector<Hit>> want;
+    ASSERT_TRUE(store_->Search(frames[i].global.data(), 1, 3, {}, &want, 1).ok());
+    for (int j = 0; j < 3; ++j) {
+      EXPECT_EQ(t->refs[i][size_t(j)].shard, want[0][size_t(j)].shard);
+      EXPECT_EQ(t->refs[i][size_t(j)].row, want[0][size_t(j)].row);
+    }
+    RobotState mean{};
+    for (const Hit& h : t->refs[i]) {
+      for (int k = 0; k < kStateDim; ++k) mean[k] += store_->state(h)[k] / 3.f;
+    }
+    for (int k = 0; k < kStateDim; ++k) EXPECT_NEAR(t->knn_states[i][k], mean[k], 1e-6f);
+  }
+  ExpectStatesNear(t->states, Expected(frames, 3, o.overlap, t->refs));
+  // The references change the output.
+  TranslateOptions none;
+  none.num_refs = 0;
+  EXPECT_NE(tr_->TranslateFeatures(frames, none)->states[0], t->states[0]);
+  // N = 0 with keep_refs still retrieves (max_refs of them) but runs without context.
+  none.keep_refs = true;
+  auto z = tr_->TranslateFeatures(frames, none);
+  ASSERT_TRUE(z.ok()) << z.status();
+  ASSERT_EQ(z->refs.size(), frames.size());
+  EXPECT_EQ(z->refs[0].size(), 5u);
+  ExpectStatesNear(z->states, Expected(frames, 0, none.overlap, {}));
+}
+
+TEST_F(TranslatorTest, FilterIsHonoured) {
+  const auto frames = EpisodeFrames(1);
+  ASSERT_EQ(frames.size(), size_t(kFramesPerEpisode));
+  TranslateOptions o;
+  o.keep_refs = true;
+  auto t = tr_->TranslateFeatures(frames, o);
+  ASSERT_TRUE(t.ok()) << t.status();
+  // Unfiltered, a stored frame finds itself first.
+  for (const auto& hits : t->refs) EXPECT_EQ(store_->episode(hits[0]).id, "ep1");
+  o.filter.exclude_episodes = {"ep1"};
+  auto left_out = tr_->TranslateFeatures(frames, o);
+  ASSERT_TRUE(left_out.ok()) << left_out.status();
+  ASSERT_EQ(left_out->refs.size(), frames.size());
+  for (const auto& hits : left_out->refs) {
+    EXPECT_EQ(hits.size(), 5u);
+    for (const Hit& h : hits) EXPECT_NE(store_->episode(h).id, "ep1");
+  }
+  ExpectStatesNear(left_out->states, Expected(frames, 5, o.overlap, left_out->refs));
+  o.filter = {};
+  o.filter.tasks = {"reach"};
+  auto reach_only = tr_->TranslateFeatures(frames, o);
+  ASSERT_TRUE(reach_only.ok());
+  for (const auto& hits : reach_only->refs) {
+    for (const Hit& h : hits) EXPECT_EQ(store_->episode(h).task, "reach");
+  }
+  // A filter that leaves nothing: no references, the kNN state is zero, the model still runs.
+  o.filter.tasks = {"no-such-task"};
+  auto nothing = tr_->TranslateFeatures(frames, o);
+  ASSERT_TRUE(nothing.ok()) << nothing.status();
+  for (const auto& hits : nothing->refs) EXPECT_TRUE(hits.empty());
+  ExpectStatesNear(nothing->states, Expected(frames, 5, o.overlap, nothing->refs));
+}
+
+TEST_F(TranslatorTest, RejectsBadOptionsAndInputs) {
+  const auto frames = RandomFrames(10, 2);
+  TranslateOptions o;
+  o.num_refs = 6;  // max_refs is 5
+  auto st = tr_->TranslateFeatures(frames, o).status();
+  EXPECT_EQ(st.code(), absl::StatusCode::kInvalidArgument);
+  EXPECT_TRUE(Contains(st, "num_refs")) << st;
+  o.num_refs = -1;
+  st = tr_->TranslateFeatures(frames, o).status();
+  EXPECT_EQ(st.code(), absl::StatusCode::kInvalidArgument);
+  EXPECT_TRUE(Contains(st, "num_refs")) << st;
+  o = {};
+  o.overlap = 25;  // the window
+  st = tr_->TranslateFeatures(frames, o).status();
+  EXPECT_EQ(st.code(), absl::StatusCode::kInvalidArgument);
+  EXPECT_TRUE(Contains(st, "overlap")) << st;
+  o.overlap = -1;
+  EXPECT_TRUE(Contains(tr_->TranslateFeatures(frames, o).status(), "overlap"));
+  o = {};
+  st = tr_->TranslateFeatures({}, o).status();
+  EXPECT_EQ(st.code(), absl::StatusCode::kInvalidArgument);
+  EXPECT_TRUE(Contains(st, "frames")) << st;
+  st = tr_->Translate(std::vector<Image>{}, o).status();
+  EXPECT_EQ(st.code(), absl::StatusCode::kInvalidArgument);
+  EXPECT_TRUE(Contains(st, "frames")) << st;
+  auto bad = frames;
+  bad[3].global.pop_back();
+  st = tr_->TranslateFeatures(bad, o).status();
+  EXPECT_EQ(st.code(), absl::StatusCode::kInvalidArgument);
+  EXPECT_TRUE(Contains(st, "frames[3]")) << st;
+  bad = frames;
+  bad[7].patches.resize(bad[7].patches.size() + 4);
+  st = tr_->TranslateFeatures(bad, o).status();
+  EXPECT_TRUE(Contains(st, "frames[7]")) << st;
+  // An image the encoder refuses is named by its index.
+  std::vector<Image> images(3, Image(64, 64, 3));
+  images[1] = Image(2, 2, 3);
+  st = tr_->Translate(images, o).status();
+  EXPECT_FALSE(st.ok());
+  EXPECT_TRUE(Contains(st, "frames[1]")) << st;
+}
+
+TEST_F(TranslatorTest, TranslateEncodesImagesLikeTranslateFeatures) {
+  std::vector<Image> images;
+  for (int i = 0; i < 30; ++i) {
+    Image img(64, 64, 3);
+    const int x0 = 8 + i, y0 = 10 + i / 2;
+    for (int y = y0; y < y0 + 20; ++y) {
+      for (int x = x0; x < x0 + 8; ++x) std::fill_n(img.row(y) + 3 * x, 3, uint8_t(255));
+    }
+    images.push_back(std::move(img));
+  }
+  TranslateOptions o;
+  o.num_refs = 4;
+  o.keep_refs = true;
+  auto t = tr_->Translate(images, o);
+  ASSERT_TRUE(t.ok()) << t.status();
+  ASSERT_EQ(t->states.size(), images.size());
+  EXPECT_GE(t->timings.encode_ms, 0.0);
+  EXPECT_GE(t->timings.model_ms, 0.0);
+  std::vector<ImageFeatures> feats(images.size());
+  for (size_t i = 0; i < images.size(); ++i) {
+    ASSERT_TRUE(tr_->encoder().Encode(images[i], &feats[i]).ok());
+  }
+  auto f = tr_->TranslateFeatures(feats, o);
+  ASSERT_TRUE(f.ok()) << f.status();
+  EXPECT_EQ(t->states, f->states);
+  EXPECT_EQ(t->knn_states, f->knn_states);
+  ASSERT_EQ(t->refs.size(), f->refs.size());
+  for (size_t i = 0; i < t->refs.size(); ++i) {
+    ASSERT_EQ(t->refs[i].size(), f->refs[i].size());
+    for (size_t j = 0; j < t->refs[i].size(); ++j) {
+      EXPECT_EQ(t->refs[i][j].shard, f->refs[i][j].shard);
+      EXPECT_EQ(t->refs[i][j].row, f->refs[i][j].row);
+    }
+  }
+  // Different arm poses give different states.
+  EXPECT_NE(t->states.front(), t->states.back());
+}
+
+}  // namespace
+}  // namespace vicx
