@@ -15,6 +15,7 @@
 #include <nlohmann/json.hpp>
 
 #include "client/collect.h"
+#include "core/test/v2t_test_util.h"
 #include "core/dataset.h"
 #include "core/encoder.h"
 #include "core/file_util.h"
@@ -50,30 +51,7 @@ absl::Status WriteTinyModel(const std::string& dir, const ReferenceStore& store,
   m.bounds = store.bounds();
   m.training_json = R"({"preset":"test"})";
   m.git_revision = "test";
-  std::mt19937 rng(seed);
-  std::uniform_real_distribution<float> u(-1.0f, 1.0f);
-  std::vector<NamedTensor> tensors;
-  for (const auto& [name, shape] : v2t::ExpectedTensors(m.arch)) {
-    NamedTensor t{name, shape, {}};
-    int64_t n = 1;
-    for (int64_t d : shape) n *= d;
-    t.data.resize(size_t(n));
-    const bool is_norm =
-        name.find("ln") != std::string::npos || name.find("norm") != std::string::npos;
-    for (float& v : t.data) {
-      v = is_norm
-              ? 1.0f + 0.2f * u(rng)
-              : (shape.size() == 1 ? 0.1f * u(rng) : 1.5f * u(rng) / std::sqrt(float(shape[1])));
-    }
-    tensors.push_back(std::move(t));
-  }
-  auto bytes = EncodeSafetensors(tensors, {{"format", "pt"}});
-  if (!bytes.ok()) return bytes.status();
-  m.weights_size = bytes->size();
-  m.weights_sha256 = Sha256Hex(*bytes);
-  if (absl::Status st = MakeDirs(dir); !st.ok()) return st;
-  if (absl::Status st = WriteFileAtomic(JoinPath(dir, m.weights_file), *bytes); !st.ok()) return st;
-  return WriteModelJson(JoinPath(dir, v2t::kModelJson), m);
+  return testing::WriteModelDir(dir, m, testing::RandomTensors(m.arch, seed));
 }
 
 // One dataset (a training task and an unseen one, one short episode each), its store and a

@@ -14,10 +14,14 @@
 #include "core/safetensors.h"
 #include "core/sha256.h"
 #include "core/test/test_tmp.h"
+#include "core/test/v2t_test_util.h"
 #include "core/v2t/model.h"
 
 namespace vicx {
 namespace {
+
+using testing::RandomTensors;
+using testing::WriteModelDir;
 
 constexpr int kEpisodes = 6;
 constexpr int kFramesPerEpisode = 30;
@@ -35,45 +39,6 @@ v2t::Architecture TinyArch(int image_dim) {
   a.max_refs = 5;
   a.image_dim = image_dim;
   return a;
-}
-
-// Random weights of the right shapes (as the engine test makes them).
-std::vector<NamedTensor> RandomTensors(const v2t::Architecture& a, uint32_t seed) {
-  std::mt19937 rng(seed);
-  std::uniform_real_distribution<float> u(-1.0f, 1.0f);
-  std::vector<NamedTensor> out;
-  for (const auto& [name, shape] : v2t::ExpectedTensors(a)) {
-    NamedTensor t{name, shape, {}};
-    int64_t n = 1;
-    for (int64_t d : shape) n *= d;
-    t.data.resize(size_t(n));
-    const bool is_norm =
-        name.find("ln") != std::string::npos || name.find("norm") != std::string::npos;
-    const bool is_bias = name.size() > 5 && name.substr(name.size() - 5) == ".bias";
-    for (float& v : t.data) {
-      if (is_bias) {
-        v = 0.1f * u(rng);
-      } else if (is_norm) {
-        v = 1.0f + 0.2f * u(rng);
-      } else {
-        v = 1.5f * u(rng) / std::sqrt(float(shape[1]));
-      }
-    }
-    out.push_back(std::move(t));
-  }
-  return out;
-}
-
-absl::Status WriteModelDir(const std::string& dir, v2t::ModelMeta meta,
-                           const std::vector<NamedTensor>& tensors) {
-  auto bytes = EncodeSafetensors(tensors, {{"format", "pt"}});
-  if (!bytes.ok()) return bytes.status();
-  meta.weights_size = bytes->size();
-  meta.weights_sha256 = Sha256Hex(*bytes);
-  if (absl::Status st = MakeDirs(dir); !st.ok()) return st;
-  if (absl::Status st = WriteFileAtomic(JoinPath(dir, meta.weights_file), *bytes); !st.ok())
-    return st;
-  return WriteModelJson(JoinPath(dir, v2t::kModelJson), meta);
 }
 
 std::vector<float> RandomUnit(std::mt19937& rng, int dim) {

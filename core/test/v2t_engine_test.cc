@@ -14,10 +14,14 @@
 #include "core/file_util.h"
 #include "core/sha256.h"
 #include "core/test/test_tmp.h"
+#include "core/test/v2t_test_util.h"
 #include "core/v2t/model.h"
 
 namespace vicx::v2t {
 namespace {
+
+using testing::RandomTensors;
+using testing::WriteModelDir;
 
 using nlohmann::json;
 
@@ -52,32 +56,6 @@ ModelMeta TinyMeta(const Architecture& a = TinyArch()) {
 }
 
 // Random weights of the right shapes: LayerNorm gains near 1, the rest small and uniform.
-std::vector<NamedTensor> RandomTensors(const Architecture& a, uint32_t seed) {
-  std::mt19937 rng(seed);
-  std::uniform_real_distribution<float> u(-1.0f, 1.0f);
-  std::vector<NamedTensor> out;
-  for (const auto& [name, shape] : ExpectedTensors(a)) {
-    NamedTensor t{name, shape, {}};
-    int64_t n = 1;
-    for (int64_t d : shape) n *= d;
-    t.data.resize(static_cast<size_t>(n));
-    const bool is_norm =
-        name.find("ln") != std::string::npos || name.find("norm") != std::string::npos;
-    const bool is_bias = name.size() > 5 && name.substr(name.size() - 5) == ".bias";
-    for (float& v : t.data) {
-      if (is_bias) {
-        v = 0.1f * u(rng);
-      } else if (is_norm) {
-        v = 1.0f + 0.2f * u(rng);
-      } else {
-        v = 1.5f * u(rng) / std::sqrt(float(shape[1]));
-      }
-    }
-    out.push_back(std::move(t));
-  }
-  return out;
-}
-
 // A window with random inputs; slots past num_valid hold large garbage the model must ignore.
 Window RandomWindow(const Architecture& a, int frames, int slots, const std::vector<int>& valid,
                     uint32_t seed) {
@@ -100,17 +78,6 @@ Window RandomWindow(const Architecture& a, int frames, int slots, const std::vec
     }
   }
   return w;
-}
-
-absl::Status WriteModelDir(const std::string& dir, ModelMeta meta,
-                           const std::vector<NamedTensor>& tensors) {
-  auto bytes = EncodeSafetensors(tensors, {{"format", "pt"}});
-  if (!bytes.ok()) return bytes.status();
-  meta.weights_size = bytes->size();
-  meta.weights_sha256 = Sha256Hex(*bytes);
-  absl::Status st = WriteFileAtomic(JoinPath(dir, meta.weights_file), *bytes);
-  if (!st.ok()) return st;
-  return WriteModelJson(JoinPath(dir, kModelJson), meta);
 }
 
 bool Contains(const absl::Status& st, const std::string& needle) {
