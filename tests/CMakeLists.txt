@@ -14,6 +14,10 @@ if(SYSTEM_PYTHON3)
   add_test(NAME DatasetNumpyReader
            COMMAND ${SYSTEM_PYTHON3} ${CMAKE_CURRENT_SOURCE_DIR}/python/dataset_numpy_test.py
                    $<TARGET_FILE:vicx> ${VICX_TEST_TMP})
+  # ... and the shipped model's weights, as the standard safetensors layout.
+  add_test(NAME ShippedModelSafetensorsNumpy
+           COMMAND ${SYSTEM_PYTHON3} ${CMAKE_CURRENT_SOURCE_DIR}/python/safetensors_numpy_test.py
+                   ${PROJECT_SOURCE_DIR}/models/v2t-icon-cpu)
 endif()
 
 # Retrieval quality on held-out episodes (benchmark program, not a test).

@@ -7,7 +7,9 @@
 // with the same BLAS thread count. Without --model a freshly initialised model of the shipped
 // architecture's shape is used (speed does not depend on the weights' values). Also reported:
 // the achieved GFLOP/s (multiply-adds counted as 2 flops, from the architecture) against this
-// machine's GEMM peak measured here (512^3 through the same Eigen + OpenBLAS path).
+// machine's GEMM peak measured here (1024^3 through the same Eigen + OpenBLAS path). The
+// literal LibTorch column is the doc computed as written (the full [query, refs] sequence with
+// its mask, every round): what a direct port of the paper's forward pass costs.
 #include <torch/torch.h>
 
 #include <Eigen/Core>
@@ -45,14 +47,15 @@ double MedianMs(int reps, F&& f) {
   return Median(ms);
 }
 
-// Multiply-add flops of one window's forward, following the engine's structure (reference
-// stream once, the query token per round).
+// Flops (a multiply-add is 2) of one window's forward as the engine computes it: the reference
+// stream once (its last block only needs keys and values), the query token every round.
 double WindowFlops(const v2t::Architecture& a, int T, int N) {
   const double d = a.hidden, D = a.image_dim, m = a.mlp_ratio * d;
   const double block_token = 2 * (3 * d * d + d * d + 2 * d * m);  // projections + MLP
   auto attn = [&](double queries, double keys) { return 2 * 2 * queries * keys * d; };
   double f = 2 * T * D * d + 2 * T * N * (D * d + 4 * d);           // embeddings
-  f += a.ref_layers * T * (N * block_token + attn(N, N));            // reference stream
+  f += (a.ref_layers - 1) * T * (N * block_token + attn(N, N));      // reference stream
+  f += T * N * 2 * 2 * d * d;                                        // its last K and V
   for (int k = 0; k < a.rounds; ++k) {
     f += a.ref_layers * T * (block_token + attn(1, N + 1));          // query token
     f += a.temp_layers * (T * block_token + attn(T, T));             // temporal
@@ -117,19 +120,20 @@ int main(int argc, char** argv) {
 
   // GEMM peak through the same Eigen + OpenBLAS path the engine uses.
   using RowMat = Eigen::Matrix<float, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>;
-  const RowMat A = RowMat::Random(512, 512), B = RowMat::Random(512, 512);
-  RowMat C(512, 512);
+  const RowMat A = RowMat::Random(1024, 1024), B = RowMat::Random(1024, 1024);
+  RowMat C(1024, 1024);
   const double gemm_ms = MedianMs(int(reps), [&] { C.noalias() = A * B; });
-  const double peak = 2.0 * 512 * 512 * 512 / (gemm_ms * 1e6);
+  const double peak = 2.0 * 1024 * 1024 * 1024 / (gemm_ms * 1e6);
 
   const int T = a.window, N = a.max_refs, D = a.image_dim;
   Rng rng(3);
   std::printf("## V2T-ICON forward, one window T=%d N=%d (hidden %d, %d+%d layers, %d heads, %d "
               "rounds), %lld thread(s)\n\n",
               T, N, a.hidden, a.ref_layers, a.temp_layers, a.heads, a.rounds, (long long)threads);
-  std::printf("GEMM peak (512^3, Eigen -> OpenBLAS): %.1f GFLOP/s\n\n", peak);
-  std::printf("| batch | Eigen engine ms | LibTorch ms | LibTorch / Eigen | engine GFLOP/s | "
-              "engine %% of GEMM peak |\n|---|---|---|---|---|---|\n");
+  std::printf("GEMM peak (1024^3, Eigen -> OpenBLAS, median): %.1f GFLOP/s\n\n", peak);
+  std::printf("| batch | Eigen engine ms | LibTorch ms (same algorithm) | LibTorch / Eigen | "
+              "LibTorch literal ms (full sequence, every round) | literal / Eigen | engine "
+              "GFLOP/s | engine %% of GEMM peak |\n|---|---|---|---|---|---|---|---|\n");
   for (int batch : {1, 8}) {
     std::vector<v2t::Window> windows(static_cast<size_t>(batch));
     torch::Tensor q = torch::rand({batch, T, D}), ri = torch::rand({batch, T, N, D});
@@ -152,9 +156,12 @@ int main(int argc, char** argv) {
     const double eigen_ms = MedianMs(int(reps), [&] { (void)(*engine)->Forward(windows, &out); });
     torch::NoGradGuard no_grad;
     const double torch_ms = MedianMs(int(reps), [&] { (void)net->forward(q, ri, rs, nv); });
+    const double literal_ms =
+        MedianMs(int(reps), [&] { (void)net->ForwardFullSequence(q, ri, rs, nv); });
     const double gflops = batch * WindowFlops(a, T, N) / (eigen_ms * 1e6);
-    std::printf("| %d | %.2f | %.2f | %.2fx | %.1f | %.0f%% |\n", batch, eigen_ms, torch_ms,
-                torch_ms / eigen_ms, gflops, 100.0 * gflops / peak);
+    std::printf("| %d | %.2f | %.2f | %.2fx | %.2f | %.2fx | %.1f | %.0f%% |\n", batch, eigen_ms,
+                torch_ms, torch_ms / eigen_ms, literal_ms, literal_ms / eigen_ms, gflops,
+                100.0 * gflops / peak);
   }
   return 0;
 }
