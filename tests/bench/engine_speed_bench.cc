@@ -7,7 +7,7 @@
 // with the same BLAS thread count. Without --model a freshly initialised model of the shipped
 // architecture's shape is used (speed does not depend on the weights' values). Also reported:
 // the achieved GFLOP/s (multiply-adds counted as 2 flops, from the architecture) against this
-// machine's GEMM peak measured here (1024^3 through the same Eigen + OpenBLAS path). The
+// machine's GEMM peak measured here (OpenBLAS sgemm 1024^3, the engine's kernel). The
 // literal LibTorch column is the doc computed as written (the full [query, refs] sequence with
 // its mask, every round): what a direct port of the paper's forward pass costs.
 #include <torch/torch.h>
@@ -24,6 +24,12 @@
 #include "core/v2t/engine.h"
 
 extern "C" void openblas_set_num_threads(int);
+// OpenBLAS's sgemm, the kernel the engine's products run on (vicx_core routes Eigen's large
+// products to it; this file's own Eigen code does not).
+extern "C" void sgemm_(const char* transa, const char* transb, const int* m, const int* n,
+                       const int* k, const float* alpha, const float* a, const int* lda,
+                       const float* b, const int* ldb, const float* beta, float* c,
+                       const int* ldc);
 
 using namespace vicx;
 
@@ -118,19 +124,22 @@ int main(int argc, char** argv) {
     return 1;
   }
 
-  // GEMM peak through the same Eigen + OpenBLAS path the engine uses.
-  using RowMat = Eigen::Matrix<float, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>;
-  const RowMat A = RowMat::Random(1024, 1024), B = RowMat::Random(1024, 1024);
-  RowMat C(1024, 1024);
-  const double gemm_ms = MedianMs(int(reps), [&] { C.noalias() = A * B; });
-  const double peak = 2.0 * 1024 * 1024 * 1024 / (gemm_ms * 1e6);
+  // GEMM peak: OpenBLAS sgemm, 1024^3, the same kernel and thread count the engine gets.
+  const int g = 1024;
+  const float one = 1, zero = 0;
+  const Eigen::MatrixXf A = Eigen::MatrixXf::Random(g, g), B = Eigen::MatrixXf::Random(g, g);
+  Eigen::MatrixXf C(g, g);
+  const double gemm_ms = MedianMs(int(reps), [&] {
+    sgemm_("N", "N", &g, &g, &g, &one, A.data(), &g, B.data(), &g, &zero, C.data(), &g);
+  });
+  const double peak = 2.0 * g * g * g / (gemm_ms * 1e6);
 
   const int T = a.window, N = a.max_refs, D = a.image_dim;
   Rng rng(3);
   std::printf("## V2T-ICON forward, one window T=%d N=%d (hidden %d, %d+%d layers, %d heads, %d "
               "rounds), %lld thread(s)\n\n",
               T, N, a.hidden, a.ref_layers, a.temp_layers, a.heads, a.rounds, (long long)threads);
-  std::printf("GEMM peak (1024^3, Eigen -> OpenBLAS, median): %.1f GFLOP/s\n\n", peak);
+  std::printf("GEMM peak (OpenBLAS sgemm 1024^3, median): %.1f GFLOP/s\n\n", peak);
   std::printf("| batch | Eigen engine ms | LibTorch ms (same algorithm) | LibTorch / Eigen | "
               "LibTorch literal ms (full sequence, every round) | literal / Eigen | engine "
               "GFLOP/s | engine %% of GEMM peak |\n|---|---|---|---|---|---|---|---|\n");
