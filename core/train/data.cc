@@ -1,6 +1,7 @@
 #include "core/train/data.h"
 
 #include <algorithm>
+#include <cmath>
 #include <cstring>
 #include <map>
 #include <memory>
@@ -242,12 +243,39 @@ absl::Status AddAugmentedView(const ReferenceStore& store, const std::string& st
   return absl::OkStatus();
 }
 
+void ShiftImageVector(const ShiftOptions& s, int dy, int dx, float* v) {
+  const int h = s.grid_h, w = s.grid_w, c = s.patch_dim;
+  auto shift = [&](float* grid, int channels, float fill) {
+    std::vector<float> src(grid, grid + size_t(h) * w * channels);
+    for (int y = 0; y < h; ++y) {
+      for (int x = 0; x < w; ++x) {
+        const int sy = y - dy, sx = x - dx;
+        const bool inside = sy >= 0 && sy < h && sx >= 0 && sx < w;
+        for (int k = 0; k < channels; ++k) {
+          grid[(size_t(y) * w + x) * channels + k] =
+              inside ? src[(size_t(sy) * w + sx) * channels + k] : fill;
+        }
+      }
+    }
+  };
+  shift(v, c, 0.f);
+  float* g = v + size_t(h) * w * c;
+  shift(g, 1, *std::min_element(g, g + s.global_dim));
+  double mean = 0, norm = 0;
+  for (int i = 0; i < s.global_dim; ++i) mean += g[i];
+  mean /= s.global_dim;
+  for (int i = 0; i < s.global_dim; ++i) norm += (g[i] - mean) * (g[i] - mean);
+  const double scale = norm > 0 ? 1 / std::sqrt(norm) : 0;
+  for (int i = 0; i < s.global_dim; ++i) g[i] = float((g[i] - mean) * scale);
+}
+
 WindowSampler::WindowSampler(const TrainingData& data, int window, double full_refs_prob,
-                             uint64_t seed, double view_prob)
+                             uint64_t seed, double view_prob, const ShiftOptions& shift)
     : data_(data),
       window_(window),
       full_refs_prob_(full_refs_prob),
       view_prob_(data.views.empty() ? 0 : view_prob),
+      shift_(shift),
       rng_(SeedFor(seed, "vicx-train-windows")) {
   cum_.push_back(0);
   for (size_t i = 0; i < data_.sequences.size(); ++i) {
@@ -309,6 +337,20 @@ void WindowSampler::Sample(int batch, Batch* out) {
         ++valid;
       }
       out->num_valid[f] = valid;
+    }
+    if (shift_.prob > 0 && shift_.max_cells > 0 && rng_.Uniform() < shift_.prob) {
+      const int span = 2 * shift_.max_cells + 1;
+      int dy = 0, dx = 0;
+      while (dy == 0 && dx == 0) {
+        dy = std::min(span - 1, int(rng_.Uniform() * span)) - shift_.max_cells;
+        dx = std::min(span - 1, int(rng_.Uniform() * span)) - shift_.max_cells;
+      }
+      for (int t = 0; t < t_len; ++t) {
+        const size_t f = size_t(b) * size_t(t_len) + size_t(t);
+        ShiftImageVector(shift_, dy, dx, &out->query[f * size_t(dim)]);
+        for (int j = 0; j < out->num_valid[f]; ++j)
+          ShiftImageVector(shift_, dy, dx, &out->ref_image[(f * size_t(n) + size_t(j)) * size_t(dim)]);
+      }
     }
   }
 }

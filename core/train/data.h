@@ -76,6 +76,22 @@ absl::Status AddAugmentedView(const ReferenceStore& store, const std::string& st
 // The neighbour-cache key: the store manifest's sha256 and N.
 absl::StatusOr<std::string> NeighbourCacheKey(const std::string& store_dir, int max_refs);
 
+// Shifted windows: every query and reference image of the window moved by the same (dy, dx)
+// cells of the encoder's grid, as if the camera had moved. A shifted frame's state is no longer
+// a function of its image alone, but its references, shifted with it, still pair images with
+// states: such a window is solved by reading the references, which is what in-context
+// calibration is for. Needs an encoder whose global feature is a grid of the patch grid's size.
+struct ShiftOptions {
+  double prob = 0;    // chance a window is shifted
+  int max_cells = 0;  // |dy|, |dx| <= max_cells, not both 0
+  int grid_h = 0, grid_w = 0, patch_dim = 0, global_dim = 0;
+};
+
+// Moves one image vector (patch grid, then global grid) by (dy, dx) cells: patches fill with
+// zeros (no arm), the global grid with its background level, then it is centred and
+// L2-normalised again as the encoder leaves it.
+void ShiftImageVector(const ShiftOptions& s, int dy, int dx, float* v);
+
 // One batch, laid out as the model's inputs (row-major, batch first).
 struct Batch {
   int batch = 0, window = 0, refs = 0, image_dim = 0;
@@ -93,7 +109,7 @@ class WindowSampler {
   // neighbours the frame has), so that the model learns to work with little or no context.
   // `view_prob`: the chance that a window is drawn from one of data.views (chosen uniformly).
   WindowSampler(const TrainingData& data, int window, double full_refs_prob, uint64_t seed,
-                double view_prob = 0);
+                double view_prob = 0, const ShiftOptions& shift = {});
 
   int64_t num_windows() const { return total_windows_; }
   int usable_sequences() const { return int(usable_.size()); }
@@ -109,6 +125,7 @@ class WindowSampler {
   const TrainingData& data_;
   int window_;
   double full_refs_prob_, view_prob_;
+  ShiftOptions shift_;
   Rng rng_;
   std::vector<int> usable_;   // indices into data_.sequences
   std::vector<int64_t> cum_;  // cumulative window counts over usable_, size usable_ + 1

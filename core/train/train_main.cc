@@ -63,6 +63,7 @@ int Main(int argc, char** argv) {
             "Rerunning the same command on the same --out resumes from its checkpoint;\n"
             "a larger --steps extends a finished run.");
   std::string augment;
+  int64_t shift_cells = 2;
   f.String("store", &c.store, "reference store directory (required)");
   f.String("out", &c.out, "output directory (required)");
   f.String("preset", &preset, "paper (the paper's GPU recipe) or cpu; flags override its fields");
@@ -87,6 +88,9 @@ int Main(int argc, char** argv) {
            "comma-separated stores of the same frames with the arm morphed\n"
            "(vicx index build --arm-morph R), used as extra query views");
   f.Double("augment-prob", &c.augment_prob, "chance a window is drawn from an augmented view");
+  f.Double("shift-prob", &c.shift_prob,
+           "chance a window's query and reference images are all shifted alike (camera moved)");
+  f.Int("shift-cells", &shift_cells, "largest shift, in encoder grid cells");
   f.Int("seed", &seed, "seed of the initialisation and the window sampler");
   f.Int("threads", &threads, "LibTorch and search threads");
   f.Int("log-every", &log_every, "steps between progress lines");
@@ -101,6 +105,7 @@ int Main(int argc, char** argv) {
   }
   c.preset = preset;
   c.augment_stores = absl::StrSplit(augment, ',', absl::SkipWhitespace());
+  if (absl::Status st = ToInt("shift-cells", shift_cells, &c.shift_cells); !st.ok()) return Fail(st);
   if (seed < 0) return Fail(absl::InvalidArgumentError("--seed: must be >= 0"));
   for (const auto& [flag, v, dst] :
        {std::tuple{"hidden", hidden, &a.hidden}, std::tuple{"heads", heads, &a.heads},

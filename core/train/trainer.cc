@@ -353,6 +353,7 @@ absl::Status Export(const TrainConfig& c, const ReferenceStore& store,
       {"tasks", std::vector<std::string>(tasks.begin(), tasks.end())},
       {"refs_sampling", RefsSampling(c)},
       {"augmentation", AugmentationJson(c, data)},
+      {"shift", {{"window_prob", c.shift_prob}, {"max_cells", c.shift_cells}}},
       {"final_loss", FinalLoss(history)},
       {"seconds", seconds}};
   v2t::ModelMeta meta;
@@ -397,7 +398,14 @@ absl::StatusOr<TrainSummary> Train(const TrainConfig& config) {
   for (const std::string& view : c.augment_stores) {
     VICX_RETURN_IF_ERROR(AddAugmentedView(*store, c.store, view, dopt, &data));
   }
-  WindowSampler sampler(data, c.arch.window, c.full_refs_prob, c.seed, c.augment_prob);
+  ShiftOptions shift{c.shift_prob, c.shift_cells, layout.grid_h, layout.grid_w, layout.patch_dim,
+                     layout.global_dim};
+  if (c.shift_prob > 0 && layout.global_dim != layout.grid_h * layout.grid_w) {
+    return absl::InvalidArgumentError(absl::StrCat(
+        "--shift-prob: the encoder's global feature (", layout.global_dim,
+        " values) is not a grid of its ", layout.grid_h, " x ", layout.grid_w, " patch grid"));
+  }
+  WindowSampler sampler(data, c.arch.window, c.full_refs_prob, c.seed, c.augment_prob, shift);
   if (sampler.num_windows() == 0) {
     return absl::FailedPreconditionError(absl::StrCat("store '", c.store, "' has no episode of ",
                                                       c.arch.window, " or more frames (--window)"));
@@ -627,6 +635,8 @@ absl::Status ValidateTrainConfig(const TrainConfig& c) {
   VICX_RETURN_IF_ERROR(CheckRange("warmup-frac", c.warmup_frac, 0, 1));
   VICX_RETURN_IF_ERROR(CheckRange("full-refs-prob", c.full_refs_prob, 0, 1));
   VICX_RETURN_IF_ERROR(CheckRange("augment-prob", c.augment_prob, 0, 1));
+  VICX_RETURN_IF_ERROR(CheckRange("shift-prob", c.shift_prob, 0, 1));
+  VICX_RETURN_IF_ERROR(CheckRange("shift-cells", c.shift_cells, 1, 64));
   VICX_RETURN_IF_ERROR(CheckRange("grad-clip", c.grad_clip, 1e-12, 1e12));
   VICX_RETURN_IF_ERROR(CheckRange("threads", c.threads, 1, 256));
   VICX_RETURN_IF_ERROR(CheckRange("log-every", c.log_every, 1, 1e9));
@@ -656,6 +666,8 @@ std::map<std::string, std::string> RunDefinition(const TrainConfig& c,
           {"grad-clip", num(c.grad_clip)},
           {"augment-stores", absl::StrJoin(c.augment_stores, ",")},
           {"augment-prob", num(c.augment_prob)},
+          {"shift-prob", num(c.shift_prob)},
+          {"shift-cells", absl::StrCat(c.shift_cells)},
           {"seed", absl::StrCat(c.seed)}};
 }
 

@@ -40,6 +40,10 @@ struct TrainConfig {
   // that a window is drawn from one of them.
   std::vector<std::string> augment_stores;
   double augment_prob = 0.5;
+  // Shifted windows (see data.h): the chance a window is shifted and the largest shift in
+  // encoder grid cells.
+  double shift_prob = 0;
+  int shift_cells = 2;
   double grad_clip = 1.0;
   uint64_t seed = 0;
   int threads = 2;

@@ -250,6 +250,59 @@ TEST(TrainData, AugmentedViewsGiveQueriesFromTheViewAndItsOwnNeighbours) {
   EXPECT_NE(st.message().find("--augment-stores"), absl::string_view::npos) << st;
 }
 
+TEST(TrainData, ShiftMovesPatchAndGlobalGridsAlike) {
+  // A 4 x 4 grid with 2-value patches and a 16-value global grid; one "arm" cell at (1, 1).
+  ShiftOptions s{1.0, 1, 4, 4, 2, 16};
+  std::vector<float> v(4 * 4 * 2 + 16, 0.f);
+  v[(1 * 4 + 1) * 2] = 1.f;
+  v[(1 * 4 + 1) * 2 + 1] = 0.5f;
+  for (int i = 0; i < 16; ++i) v[32 + i] = -1.f / std::sqrt(240.f);
+  v[32 + 1 * 4 + 1] = 15.f / std::sqrt(240.f);  // centred, unit norm, like the encoder's
+  std::vector<float> moved = v;
+  ShiftImageVector(s, 1, -1, moved.data());  // down one row, left one column
+  for (int c = 0; c < 16; ++c) {
+    const bool arm = c == 2 * 4 + 0;
+    EXPECT_EQ(moved[size_t(c) * 2], arm ? 1.f : 0.f) << c;
+    EXPECT_EQ(moved[size_t(c) * 2 + 1], arm ? 0.5f : 0.f) << c;
+    EXPECT_NEAR(moved[32 + size_t(c)], v[32 + (arm ? 5 : 0)], 1e-6) << c;
+  }
+  // Shifted out of the grid: nothing left, the global feature is all background (zero).
+  ShiftImageVector(s, 3, 3, moved.data());
+  for (float x : moved) EXPECT_EQ(x, 0.f);
+}
+
+TEST(TrainData, ShiftedWindowsMoveQueriesAndReferencesTogether) {
+  const std::string tmp = vicx::testing::ScratchDir();
+  const std::string dir = MakeSyntheticStore(tmp + "/store", 6, 30);
+  auto store = ReferenceStore::Open(dir);
+  ASSERT_TRUE(store.ok()) << store.status();
+  DataOptions o;
+  o.max_refs = 2;
+  auto data = LoadTrainingData(**store, dir, o);
+  ASSERT_TRUE(data.ok()) << data.status();
+  const ShiftOptions never{0.0, 2, 16, 16, 4, 256}, always{1.0, 2, 16, 16, 4, 256};
+  WindowSampler plain(*data, 25, 1.0, 9, 0, never), shifted(*data, 25, 1.0, 9, 0, always);
+  Batch a, b;
+  plain.Sample(1, &a);
+  shifted.Sample(1, &b);
+  EXPECT_EQ(a.target, b.target);  // same windows: the shift draws come after them
+  // Some (dy, dx) in [-2, 2]^2 maps every query and reference of the window to its shifted twin.
+  const size_t d = 1280;
+  int found = 0;
+  for (int dy = -2; dy <= 2; ++dy) {
+    for (int dx = -2; dx <= 2; ++dx) {
+      if (dy == 0 && dx == 0) continue;
+      Batch c = a;
+      for (size_t f = 0; f < 25; ++f) {
+        ShiftImageVector(always, dy, dx, &c.query[f * d]);
+        for (size_t j = 0; j < 2; ++j) ShiftImageVector(always, dy, dx, &c.ref_image[(f * 2 + j) * d]);
+      }
+      found += c.query == b.query && c.ref_image == b.ref_image;
+    }
+  }
+  EXPECT_EQ(found, 1);
+}
+
 TEST(Trainer, TrainsExportsAndResumes) {
   const std::string tmp = vicx::testing::ScratchDir();
   const std::string store = MakeSyntheticStore(tmp + "/store", 20, 30, 1);
