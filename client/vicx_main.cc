@@ -204,7 +204,7 @@ absl::Status ApplyIndexFlags(StoreBuildOptions& o, const std::string& tasks, int
 int IndexBuild(int argc, char** argv) {
   StoreBuildOptions o;
   std::string dataset, out, tasks, dtype = "f32";
-  int64_t shards = 1, threads = 2, arm_morph = 0;
+  int64_t shards = 1, threads = 2;
   bool quiet = false;
   FlagSet f("vicx index build",
             "Encodes every arm-only frame of a dataset with the frozen encoder\n"
@@ -214,7 +214,7 @@ int IndexBuild(int argc, char** argv) {
   f.Int("shards", &shards, "number of shards (whole episodes per shard, balanced by frames)");
   f.String("encoder", &o.encoder, "frozen image encoder: silhouette or hog");
   f.String("dtype", &dtype, "stored feature type: f32 or f16");
-  f.Int("arm-morph", &arm_morph,
+  f.Int("arm-morph", &o.arm_morph,
         "grow (> 0) or shrink (< 0) the arm by this many pixels before encoding\n"
         "(training augmentation stores only)");
   IndexFlags(f, o, tasks, threads, quiet);
@@ -229,9 +229,8 @@ int IndexBuild(int argc, char** argv) {
     return Fail(absl::InvalidArgumentError(absl::StrCat("--dtype: ", dt.status().message())));
   o.dtype = *dt;
   o.shards = int(shards);
-  if (arm_morph < -16 || arm_morph > 16)
+  if (o.arm_morph < -16 || o.arm_morph > 16)
     return Fail(absl::InvalidArgumentError("--arm-morph: must be within -16..16"));
-  o.arm_morph = int(arm_morph);
   if (absl::Status st = ApplyIndexFlags(o, tasks, threads, quiet); !st.ok()) return Fail(st);
   if (absl::Status st = BuildStore(dataset, out, o); !st.ok()) return Fail(st);
   auto store = ReferenceStore::Open(out);
@@ -292,7 +291,6 @@ int IndexInfo(int argc, char** argv) {
 int EvalTranslation(int argc, char** argv) {
   EvalTranslationOptions o;
   std::string datasets, tasks, report;
-  int64_t refs = o.num_refs, overlap = o.overlap, threads = o.threads;
   bool quiet = false;
   FlagSet f("vicx eval-translation",
             "Translates held-out expert videos with V2T-ICON (N references and N = 0) and the\n"
@@ -301,9 +299,9 @@ int EvalTranslation(int argc, char** argv) {
   f.String("store", &o.store_dir, "reference store (required)");
   f.String("datasets", &datasets, "comma-separated held-out dataset directories (required)");
   f.String("tasks", &tasks, "only these tasks (comma-separated; default all)");
-  f.Int("refs", &refs, "references per frame (N)");
-  f.Int("overlap", &overlap, "frames shared by consecutive model windows");
-  f.Int("threads", &threads, "episodes evaluated in parallel");
+  f.Int("refs", &o.num_refs, "references per frame (N)");
+  f.Int("overlap", &o.overlap, "frames shared by consecutive model windows");
+  f.Int("threads", &o.threads, "episodes evaluated in parallel");
   f.String("report", &report, "also write the figures as JSON to this file");
   f.Bool("quiet", &quiet, "no progress bar");
   if (int rc = ParseOrExit(f, argc, argv); rc >= 0) return rc;
@@ -313,16 +311,14 @@ int EvalTranslation(int argc, char** argv) {
     return Fail(st);
   if (absl::Status st = Required(datasets, "--datasets", "a dataset directory"); !st.ok())
     return Fail(st);
-  if (refs < 0 || refs > 32) return Fail(absl::InvalidArgumentError("--refs: must be within 0..32"));
-  if (overlap < 0 || overlap > 1000)
+  if (o.num_refs < 0 || o.num_refs > 32)
+    return Fail(absl::InvalidArgumentError("--refs: must be within 0..32"));
+  if (o.overlap < 0 || o.overlap > 1000)
     return Fail(absl::InvalidArgumentError("--overlap: must be within 0..1000"));
-  if (threads < 1 || threads > 64)
+  if (o.threads < 1 || o.threads > 64)
     return Fail(absl::InvalidArgumentError("--threads: must be within 1..64"));
   o.datasets = SplitList(datasets);
   o.tasks = SplitList(tasks);
-  o.num_refs = int(refs);
-  o.overlap = int(overlap);
-  o.threads = int(threads);
   o.report_json = report;
   o.progress = !quiet;
   auto md = RunEvalTranslation(o);

@@ -31,6 +31,20 @@ void FlagSet::Int(const std::string& name, int64_t* dst, std::string help) {
            }};
 }
 
+void FlagSet::Int(const std::string& name, int* dst, std::string help) {
+  order_.push_back(name);
+  flags_[name] =
+      Flag{std::move(help), absl::StrCat(*dst), false, [dst](const std::string& v) {
+             int parsed = 0;  // SimpleAtoi clamps on overflow; keep the old value on errors
+             if (!absl::SimpleAtoi(v, &parsed)) {
+               return absl::InvalidArgumentError(
+                   absl::StrCat("'", v, "' is not an integer within the int range"));
+             }
+             *dst = parsed;
+             return absl::OkStatus();
+           }};
+}
+
 void FlagSet::Double(const std::string& name, double* dst, std::string help) {
   order_.push_back(name);
   flags_[name] =

@@ -21,6 +21,8 @@ class FlagSet {
 
   void String(const std::string& name, std::string* dst, std::string help);
   void Int(const std::string& name, int64_t* dst, std::string help);
+  // An int field bound directly; a value outside int's range is an error naming the flag.
+  void Int(const std::string& name, int* dst, std::string help);
   void Double(const std::string& name, double* dst, std::string help);
   void Bool(const std::string& name, bool* dst, std::string help);
 

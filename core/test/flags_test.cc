@@ -59,6 +59,26 @@ TEST(Flags, ErrorsNameTheFlag) {
   EXPECT_FALSE(k.Parse(positional.argc(), positional.argv()).ok());
 }
 
+TEST(Flags, IntFieldsAreBoundDirectlyAndRangeChecked) {
+  int n = 5;
+  FlagSet f("vicx t", "test");
+  f.Int("n", &n, "an int field");
+  std::vector<std::string> args = {"--n", "-42"};
+  std::vector<char*> argv;
+  for (auto& a : args) argv.push_back(a.data());
+  ASSERT_TRUE(f.Parse(int(argv.size()), argv.data()).ok());
+  EXPECT_EQ(n, -42);
+  std::vector<std::string> big = {"--n", "4294967301"};  // 2^32 + 5 must not wrap to 5
+  std::vector<char*> bargv;
+  for (auto& a : big) bargv.push_back(a.data());
+  FlagSet g("vicx t", "test");
+  g.Int("n", &n, "an int field");
+  const absl::Status st = g.Parse(int(bargv.size()), bargv.data());
+  EXPECT_FALSE(st.ok());
+  EXPECT_NE(std::string(st.message()).find("--n"), std::string::npos) << st;
+  EXPECT_EQ(n, -42);
+}
+
 TEST(Flags, EnvironmentIsOverriddenByFlags) {
   std::string out, mode;
   FlagSet f("t", "");

@@ -7,7 +7,6 @@
 #include <cstdlib>
 #include <cstring>
 #include <string>
-#include <tuple>
 
 #include <spdlog/spdlog.h>
 
@@ -39,23 +38,12 @@ std::string PresetArg(int argc, char** argv) {
   return preset;
 }
 
-absl::Status ToInt(const char* flag, int64_t v, int* out) {
-  if (v < -1000000000 || v > 1000000000)
-    return absl::InvalidArgumentError(absl::StrCat("--", flag, ": ", v, " is out of range"));
-  *out = int(v);
-  return absl::OkStatus();
-}
-
 int Main(int argc, char** argv) {
   TrainConfig c;
   std::string preset = PresetArg(argc, argv);
   if (absl::Status st = ApplyPreset(preset, &c); !st.ok()) return Fail(st);
   v2t::Architecture& a = c.arch;
-  int64_t hidden = a.hidden, heads = a.heads, ref_layers = a.ref_layers,
-          temp_layers = a.temp_layers, rounds = a.rounds, mlp_ratio = a.mlp_ratio,
-          window = a.window, max_refs = a.max_refs, batch = c.batch, steps = c.steps,
-          seed = int64_t(c.seed), threads = c.threads, log_every = c.log_every,
-          checkpoint_every = c.checkpoint_every, stop_after = c.stop_after;
+  int64_t seed = int64_t(c.seed);  // the config's seed is unsigned; a negative one is refused
   bool quiet = false;
   FlagSet f("vicx-train",
             "Trains V2T-ICON on a reference store (docs/v2t-icon-model.md) and writes\n"
@@ -63,20 +51,19 @@ int Main(int argc, char** argv) {
             "Rerunning the same command on the same --out resumes from its checkpoint;\n"
             "a larger --steps extends a finished run.");
   std::string augment;
-  int64_t shift_cells = 2;
   f.String("store", &c.store, "reference store directory (required)");
   f.String("out", &c.out, "output directory (required)");
   f.String("preset", &preset, "paper (the paper's GPU recipe) or cpu; flags override its fields");
-  f.Int("hidden", &hidden, "hidden width d");
-  f.Int("heads", &heads, "attention heads (hidden / heads must be even)");
-  f.Int("ref-layers", &ref_layers, "reference-attention blocks");
-  f.Int("temp-layers", &temp_layers, "temporal-attention blocks");
-  f.Int("rounds", &rounds, "refinement rounds K");
-  f.Int("mlp-ratio", &mlp_ratio, "MLP width as a multiple of hidden");
-  f.Int("window", &window, "frames per training window T");
-  f.Int("max-refs", &max_refs, "references per frame N");
-  f.Int("batch", &batch, "windows per step");
-  f.Int("steps", &steps, "optimizer steps of the whole run");
+  f.Int("hidden", &a.hidden, "hidden width d");
+  f.Int("heads", &a.heads, "attention heads (hidden / heads must be even)");
+  f.Int("ref-layers", &a.ref_layers, "reference-attention blocks");
+  f.Int("temp-layers", &a.temp_layers, "temporal-attention blocks");
+  f.Int("rounds", &a.rounds, "refinement rounds K");
+  f.Int("mlp-ratio", &a.mlp_ratio, "MLP width as a multiple of hidden");
+  f.Int("window", &a.window, "frames per training window T");
+  f.Int("max-refs", &a.max_refs, "references per frame N");
+  f.Int("batch", &c.batch, "windows per step");
+  f.Int("steps", &c.steps, "optimizer steps of the whole run");
   f.Double("lr", &c.lr, "peak learning rate (Muon and AdamW)");
   f.Double("weight-decay", &c.weight_decay, "decoupled weight decay");
   f.Double("warmup-frac", &c.warmup_frac,
@@ -90,12 +77,12 @@ int Main(int argc, char** argv) {
   f.Double("augment-prob", &c.augment_prob, "chance a window is drawn from an augmented view");
   f.Double("shift-prob", &c.shift_prob,
            "chance a window's query and reference images are all shifted alike (camera moved)");
-  f.Int("shift-cells", &shift_cells, "largest shift, in encoder grid cells");
+  f.Int("shift-cells", &c.shift_cells, "largest shift, in encoder grid cells");
   f.Int("seed", &seed, "seed of the initialisation and the window sampler");
-  f.Int("threads", &threads, "LibTorch and search threads");
-  f.Int("log-every", &log_every, "steps between progress lines");
-  f.Int("checkpoint-every", &checkpoint_every, "steps between checkpoints");
-  f.Int("stop-after", &stop_after,
+  f.Int("threads", &c.threads, "LibTorch and search threads");
+  f.Int("log-every", &c.log_every, "steps between progress lines");
+  f.Int("checkpoint-every", &c.checkpoint_every, "steps between checkpoints");
+  f.Int("stop-after", &c.stop_after,
         "stop after this many steps in this invocation, as an interruption would (-1: no)");
   f.Bool("quiet", &quiet, "no progress bar while computing neighbours");
   if (absl::Status st = f.Parse(argc, argv); !st.ok()) return Fail(st);
@@ -105,22 +92,8 @@ int Main(int argc, char** argv) {
   }
   c.preset = preset;
   c.augment_stores = absl::StrSplit(augment, ',', absl::SkipWhitespace());
-  if (absl::Status st = ToInt("shift-cells", shift_cells, &c.shift_cells); !st.ok()) return Fail(st);
   if (seed < 0) return Fail(absl::InvalidArgumentError("--seed: must be >= 0"));
-  for (const auto& [flag, v, dst] :
-       {std::tuple{"hidden", hidden, &a.hidden}, std::tuple{"heads", heads, &a.heads},
-        std::tuple{"ref-layers", ref_layers, &a.ref_layers},
-        std::tuple{"temp-layers", temp_layers, &a.temp_layers},
-        std::tuple{"rounds", rounds, &a.rounds}, std::tuple{"mlp-ratio", mlp_ratio, &a.mlp_ratio},
-        std::tuple{"window", window, &a.window}, std::tuple{"max-refs", max_refs, &a.max_refs},
-        std::tuple{"batch", batch, &c.batch}, std::tuple{"threads", threads, &c.threads},
-        std::tuple{"log-every", log_every, &c.log_every},
-        std::tuple{"checkpoint-every", checkpoint_every, &c.checkpoint_every}}) {
-    if (absl::Status st = ToInt(flag, v, dst); !st.ok()) return Fail(st);
-  }
-  c.steps = steps;
   c.seed = uint64_t(seed);
-  c.stop_after = stop_after;
   c.progress = !quiet;
   if (absl::Status st = ValidateTrainConfig(c); !st.ok()) return Fail(st);
   auto sum = RunTraining(c);
