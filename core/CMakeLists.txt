@@ -10,6 +10,7 @@ add_library(vicx_core
   file_util.cc
   flags.cc
   image.cc
+  math_threads.cc
   npy.cc
   progress.cc
   rng.cc
@@ -31,6 +32,10 @@ target_link_libraries(vicx_core
   PUBLIC absl::status absl::statusor absl::strings absl::str_format spdlog::spdlog Eigen3::Eigen Threads::Threads
   PRIVATE nlohmann_json::nlohmann_json opencv_core opencv_imgproc opencv_imgcodecs opencv_videoio
           ${OPENBLAS_LIBRARY})
+
+if(VICX_SANITIZE)
+  target_sources(vicx_core INTERFACE ${CMAKE_CURRENT_SOURCE_DIR}/lsan_suppressions.cc)
+endif()
 
 add_subdirectory(ann)
 

@@ -44,8 +44,8 @@ static_assert(sizeof(ShardHeader) == 32);
 size_t ElemSize(FeatureDtype d) { return d == FeatureDtype::kF32 ? 4 : 2; }
 
 uint64_t ShardBytes(uint64_t n, uint32_t dim, uint32_t patch_dim, FeatureDtype d) {
-  return sizeof(ShardHeader) + n * (uint64_t(dim) + patch_dim) * ElemSize(d) +
-         n * kStateDim * 4 + n * 4 + n * 4;
+  return sizeof(ShardHeader) + n * (uint64_t(dim) + patch_dim) * ElemSize(d) + n * kStateDim * 4 +
+         n * 4 + n * 4;
 }
 
 void AppendFeatures(const std::vector<float>& v, FeatureDtype dtype, std::string* out) {
@@ -88,8 +88,8 @@ std::string EncodeShard(const ShardData& s, FeatureDtype dtype) {
 
 absl::Status CheckShardData(const ShardData& s, size_t num_episodes) {
   const size_t n = s.size();
-  if (s.dim <= 0 || s.dim > kMaxDim || s.features.size() != n * size_t(s.dim) ||
-      s.patch_dim < 0 || s.patch_dim > kMaxDim || s.patches.size() != n * size_t(s.patch_dim) ||
+  if (s.dim <= 0 || s.dim > kMaxDim || s.features.size() != n * size_t(s.dim) || s.patch_dim < 0 ||
+      s.patch_dim > kMaxDim || s.patches.size() != n * size_t(s.patch_dim) ||
       s.states.size() != n * kStateDim || s.frame.size() != n) {
     return absl::InvalidArgumentError("shard arrays have inconsistent sizes");
   }
@@ -220,9 +220,9 @@ absl::Status AppendShard(const std::string& dir, const std::vector<StoreEpisode>
                          const ShardData& shard) {
   VICX_ASSIGN_OR_RETURN(auto store, ReferenceStore::Open(dir, /*verify_checksums=*/false));
   if (shard.dim != store->dim() || shard.patch_dim != store->patch_dim()) {
-    return absl::InvalidArgumentError(absl::StrCat(
-        "new shard has feature/patch dims ", shard.dim, "/", shard.patch_dim, ", the store has ",
-        store->dim(), "/", store->patch_dim()));
+    return absl::InvalidArgumentError(absl::StrCat("new shard has feature/patch dims ", shard.dim,
+                                                   "/", shard.patch_dim, ", the store has ",
+                                                   store->dim(), "/", store->patch_dim()));
   }
   std::set<std::string> known;
   for (const auto& e : store->episodes()) known.insert(e.id);
@@ -350,7 +350,8 @@ absl::StatusOr<std::unique_ptr<ReferenceStore>> ReferenceStore::Open(const std::
     if (file != ShardName(int(i)))
       return bad(absl::StrCat(where, ": file must be '", ShardName(int(i)), "'"));
     const uint64_t n = s["entries"], size = s["size"];
-    if (n > (uint64_t{1} << 32) || size != ShardBytes(n, uint32_t(st->dim_), uint32_t(st->patch_dim_), st->dtype_)) {
+    if (n > (uint64_t{1} << 32) ||
+        size != ShardBytes(n, uint32_t(st->dim_), uint32_t(st->patch_dim_), st->dtype_)) {
       return bad(absl::StrCat(where, ": size does not match entries and feature dim"));
     }
     const std::string fpath = JoinPath(dir, file);
@@ -372,7 +373,8 @@ absl::StatusOr<std::unique_ptr<ReferenceStore>> ReferenceStore::Open(const std::
     ShardHeader h;
     std::memcpy(&h, base, sizeof(h));
     if (std::memcmp(h.magic, kMagic, 8) != 0 || h.version != kShardVersion || h.n != n ||
-        h.dim != uint32_t(st->dim_) || h.patch_dim != uint32_t(st->patch_dim_) || h.dtype != (st->dtype_ == FeatureDtype::kF32 ? 0u : 1u)) {
+        h.dim != uint32_t(st->dim_) || h.patch_dim != uint32_t(st->patch_dim_) ||
+        h.dtype != (st->dtype_ == FeatureDtype::kF32 ? 0u : 1u)) {
       return absl::DataLossError(
           absl::StrCat("shard '", fpath, "' header does not match the manifest"));
     }
@@ -454,7 +456,14 @@ absl::Status ReferenceStore::Search(const float* queries, int nq, int k, const S
       !filter.exclude_episodes.empty() || !filter.tasks.empty() || !filter.embodiments.empty();
   using RowMat = Eigen::Matrix<float, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>;
   const Eigen::Map<const RowMat> q(queries, nq, dim_);
-  // Per shard, per query: the best k as (score, row), found by a blocked GEMM + partial top-k.
+  // GEMM scores depend in their last bits on how many queries share the product (the kernel's
+  // blocking changes with the shape), which would let the same frame get differently ordered
+  // references in different batches. So the GEMM only shortlists k + kMargin candidates, and
+  // the shortlist is re-scored with a fixed-order double-precision dot product and ranked on
+  // that: results are the same whatever else is in the batch.
+  constexpr int kMargin = 8;
+  const int kc = k + kMargin;
+  // Per shard, per query: the best kc as (score, row), found by a blocked GEMM + partial top-k.
   struct Cand {
     float score;
     uint32_t shard, row;
@@ -490,7 +499,7 @@ absl::Status ReferenceStore::Search(const float* queries, int nq, int k, const S
           const uint32_t row = uint32_t(r0 + j);
           if (filtered && !allowed[row]) continue;
           const float sc = scores(qi, Eigen::Index(j));
-          if (int(heap.size()) < k) {
+          if (int(heap.size()) < kc) {
             heap.push_back({sc, uint32_t(si), row});
             std::push_heap(heap.begin(), heap.end(), worse);
           } else if (sc > heap.front().score) {
@@ -515,10 +524,18 @@ absl::Status ReferenceStore::Search(const float* queries, int nq, int k, const S
     }
     for (auto& th : pool) th.join();
   }
+  std::vector<float> feat(static_cast<size_t>(dim_));
   for (int qi = 0; qi < nq; ++qi) {
     std::vector<Cand> all;
     for (const auto& heaps : per_shard)
       all.insert(all.end(), heaps[size_t(qi)].begin(), heaps[size_t(qi)].end());
+    const float* qv = queries + ptrdiff_t(qi) * dim_;
+    for (Cand& c : all) {
+      feature(Hit{c.shard, c.row, 0.f}, feat.data());
+      double dot = 0;
+      for (int d = 0; d < dim_; ++d) dot += double(qv[d]) * double(feat[size_t(d)]);
+      c.score = float(dot);
+    }
     std::sort(all.begin(), all.end(), [](const Cand& a, const Cand& b) {
       if (a.score != b.score) return a.score > b.score;
       return a.shard != b.shard ? a.shard < b.shard : a.row < b.row;

@@ -11,6 +11,15 @@ namespace {
 // A video longer than this is almost certainly a client bug; it also bounds request memory.
 constexpr int kMaxVideoFrames = 4096;
 
+absl::Status CheckFrameCount(size_t n) {
+  if (n == 0) return absl::InvalidArgumentError("frames: the video has no frames");
+  if (n > size_t(kMaxVideoFrames)) {
+    return absl::InvalidArgumentError(
+        absl::StrCat("frames: ", n, " frames, at most ", kMaxVideoFrames));
+  }
+  return absl::OkStatus();
+}
+
 double MsSince(std::chrono::steady_clock::time_point t0) {
   return std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
 }
@@ -24,7 +33,8 @@ std::vector<float> ImageVector(const ImageFeatures& f) {
 }
 
 absl::StatusOr<std::unique_ptr<Translator>> Translator::Create(const ReferenceStore* store,
-                                                               const v2t::Engine* engine) {
+                                                               const v2t::Engine* engine,
+                                                               SearchFn search) {
   const v2t::ModelMeta& m = engine->meta();
   if (m.encoder_id != store->encoder_id()) {
     return absl::FailedPreconditionError(
@@ -39,24 +49,27 @@ absl::StatusOr<std::unique_ptr<Translator>> Translator::Create(const ReferenceSt
   std::unique_ptr<Translator> t(new Translator());
   t->store_ = store;
   t->engine_ = engine;
+  t->search_ = std::move(search);
   VICX_ASSIGN_OR_RETURN(t->encoder_, MakeEncoderFor(store->encoder_id()));
   return t;
 }
 
-absl::StatusOr<Translation> Translator::Translate(const std::vector<Image>& arm_frames,
-                                                  const TranslateOptions& options) const {
-  if (arm_frames.empty()) return absl::InvalidArgumentError("frames: the video has no frames");
-  if (int(arm_frames.size()) > kMaxVideoFrames) {
-    return absl::InvalidArgumentError(
-        absl::StrCat("frames: ", arm_frames.size(), " frames, at most ", kMaxVideoFrames));
-  }
-  const auto t0 = std::chrono::steady_clock::now();
+absl::StatusOr<std::vector<ImageFeatures>> Translator::Encode(
+    const std::vector<Image>& arm_frames) const {
+  VICX_RETURN_IF_ERROR(CheckFrameCount(arm_frames.size()));
   std::vector<ImageFeatures> feats(arm_frames.size());
   for (size_t i = 0; i < arm_frames.size(); ++i) {
     if (absl::Status st = encoder_->Encode(arm_frames[i], &feats[i]); !st.ok()) {
       return absl::Status(st.code(), absl::StrCat("frames[", i, "]: ", st.message()));
     }
   }
+  return feats;
+}
+
+absl::StatusOr<Translation> Translator::Translate(const std::vector<Image>& arm_frames,
+                                                  const TranslateOptions& options) const {
+  const auto t0 = std::chrono::steady_clock::now();
+  VICX_ASSIGN_OR_RETURN(std::vector<ImageFeatures> feats, Encode(arm_frames));
   const double encode_ms = MsSince(t0);
   VICX_ASSIGN_OR_RETURN(Translation out, TranslateFeatures(feats, options));
   out.timings.encode_ms = encode_ms;
@@ -65,25 +78,31 @@ absl::StatusOr<Translation> Translator::Translate(const std::vector<Image>& arm_
 
 absl::StatusOr<Translation> Translator::TranslateFeatures(const std::vector<ImageFeatures>& frames,
                                                           const TranslateOptions& o) const {
+  VICX_ASSIGN_OR_RETURN(PreparedVideo p, Prepare(frames, o));
+  const auto t0 = std::chrono::steady_clock::now();
+  std::vector<std::vector<float>> outputs;
+  VICX_RETURN_IF_ERROR(engine_->Forward(p.windows, &outputs));
+  p.timings.model_ms = MsSince(t0);
+  return Finish(std::move(p), outputs, o.keep_refs);
+}
+
+absl::Status Translator::CheckOptions(const TranslateOptions& o) const {
   const v2t::Architecture& arch = engine_->meta().arch;
-  const int n = int(frames.size());
-  if (n == 0) return absl::InvalidArgumentError("frames: the video has no frames");
-  if (n > kMaxVideoFrames) {
-    return absl::InvalidArgumentError(
-        absl::StrCat("frames: ", n, " frames, at most ", kMaxVideoFrames));
-  }
   if (o.num_refs < 0 || o.num_refs > arch.max_refs) {
-    return absl::InvalidArgumentError(absl::StrCat("num_refs: ", o.num_refs,
-                                                   " is outside 0..", arch.max_refs,
-                                                   " (the model's context size)"));
+    return absl::InvalidArgumentError(absl::StrCat("num_refs: ", o.num_refs, " is outside 0..",
+                                                   arch.max_refs, " (the model's context size)"));
   }
   if (o.overlap < 0 || o.overlap >= arch.window) {
-    return absl::InvalidArgumentError(
-        absl::StrCat("overlap: must be within 0..", arch.window - 1));
+    return absl::InvalidArgumentError(absl::StrCat("overlap: must be within 0..", arch.window - 1));
   }
-  const int dim = store_->dim(), image_dim = arch.image_dim;
+  return absl::OkStatus();
+}
+
+absl::Status Translator::Retrieve(const std::vector<ImageFeatures>& frames, int k,
+                                  const SearchFilter& filter, int threads,
+                                  std::vector<std::vector<Hit>>* hits) const {
+  const int n = int(frames.size()), dim = store_->dim(), image_dim = engine_->meta().arch.image_dim;
   std::vector<float> global(size_t(n) * dim);
-  std::vector<float> query(size_t(n) * image_dim);
   for (int i = 0; i < n; ++i) {
     const ImageFeatures& f = frames[size_t(i)];
     if (int(f.global.size()) != dim || int(f.patches.size()) + dim != image_dim) {
@@ -91,67 +110,88 @@ absl::StatusOr<Translation> Translator::TranslateFeatures(const std::vector<Imag
           absl::StrCat("frames[", i, "]: features do not have the store's layout"));
     }
     std::copy(f.global.begin(), f.global.end(), global.begin() + ptrdiff_t(i) * dim);
-    std::copy(f.patches.begin(), f.patches.end(), query.begin() + ptrdiff_t(i) * image_dim);
-    std::copy(f.global.begin(), f.global.end(),
-              query.begin() + ptrdiff_t(i) * image_dim + ptrdiff_t(f.patches.size()));
   }
+  hits->assign(size_t(n), {});
+  if (k <= 0 || n == 0) return absl::OkStatus();
+  if (search_) return search_(global.data(), n, k, filter, hits, threads);
+  return store_->Search(global.data(), n, k, filter, hits, threads);
+}
 
-  Translation out;
-  // N = 0 needs no search, unless the caller wants references back (then max_refs of them).
-  const int k = o.num_refs > 0 ? o.num_refs : (o.keep_refs ? arch.max_refs : 0);
-  std::vector<std::vector<Hit>> hits(static_cast<size_t>(n));
-  auto t0 = std::chrono::steady_clock::now();
-  if (k > 0) {
-    VICX_RETURN_IF_ERROR(store_->Search(global.data(), n, k, o.filter, &hits, o.search_threads));
-  }
-  out.timings.retrieve_ms = MsSince(t0);
-
+v2t::Window Translator::MakeWindow(const std::vector<ImageFeatures>& frames,
+                                   const std::vector<std::vector<Hit>>& hits, int start, int len,
+                                   int num_refs) const {
+  const int image_dim = engine_->meta().arch.image_dim;
   const StateBounds& bounds = engine_->meta().bounds;
-  t0 = std::chrono::steady_clock::now();
-  const auto spans = v2t::WindowSpans(n, arch.window, o.overlap);
-  std::vector<v2t::Window> windows(spans.size());
-  for (size_t w = 0; w < spans.size(); ++w) {
-    const auto [start, len] = spans[w];
-    v2t::Window& win = windows[w];
-    win.frames = len;
-    win.slots = o.num_refs;
-    win.query.assign(query.begin() + ptrdiff_t(start) * image_dim,
-                     query.begin() + ptrdiff_t(start + len) * image_dim);
-    win.ref_image.assign(size_t(len) * o.num_refs * image_dim, 0.f);
-    win.ref_state.assign(size_t(len) * o.num_refs * kStateDim, 0.f);
-    win.num_valid.assign(size_t(len), 0);
-    for (int t = 0; t < len && o.num_refs > 0; ++t) {
-      const auto& fh = hits[size_t(start + t)];
-      const int valid = std::min<int>(o.num_refs, int(fh.size()));
-      win.num_valid[size_t(t)] = valid;
-      for (int j = 0; j < valid; ++j) {
-        const size_t slot = size_t(t) * o.num_refs + size_t(j);
-        store_->image_vector(fh[size_t(j)], &win.ref_image[slot * image_dim]);
-        const auto s = v2t::NormalizeState(bounds, store_->state(fh[size_t(j)]));
-        std::copy(s.begin(), s.end(), win.ref_state.begin() + ptrdiff_t(slot) * kStateDim);
-      }
+  v2t::Window win;
+  win.frames = len;
+  win.slots = num_refs;
+  win.query.reserve(size_t(len) * image_dim);
+  for (int t = 0; t < len; ++t) {
+    const std::vector<float> v = ImageVector(frames[size_t(start + t)]);
+    win.query.insert(win.query.end(), v.begin(), v.end());
+  }
+  win.ref_image.assign(size_t(len) * num_refs * image_dim, 0.f);
+  win.ref_state.assign(size_t(len) * num_refs * kStateDim, 0.f);
+  win.num_valid.assign(size_t(len), 0);
+  for (int t = 0; t < len && num_refs > 0; ++t) {
+    const auto& fh = hits[size_t(start + t)];
+    const int valid = std::min<int>(num_refs, int(fh.size()));
+    win.num_valid[size_t(t)] = valid;
+    for (int j = 0; j < valid; ++j) {
+      const size_t slot = size_t(t) * num_refs + size_t(j);
+      store_->image_vector(fh[size_t(j)], &win.ref_image[slot * image_dim]);
+      const auto s = v2t::NormalizeState(bounds, store_->state(fh[size_t(j)]));
+      std::copy(s.begin(), s.end(), win.ref_state.begin() + ptrdiff_t(slot) * kStateDim);
     }
   }
-  std::vector<std::vector<float>> outputs;
-  VICX_RETURN_IF_ERROR(engine_->Forward(windows, &outputs));
-  const std::vector<float> blended = v2t::BlendWindows(n, spans, outputs);
-  out.timings.model_ms = MsSince(t0);
+  return win;
+}
 
+absl::StatusOr<PreparedVideo> Translator::Prepare(const std::vector<ImageFeatures>& frames,
+                                                  const TranslateOptions& o) const {
+  VICX_RETURN_IF_ERROR(CheckFrameCount(frames.size()));
+  VICX_RETURN_IF_ERROR(CheckOptions(o));
+  const v2t::Architecture& arch = engine_->meta().arch;
+  PreparedVideo p;
+  p.num_frames = int(frames.size());
+  // N = 0 needs no search, unless the caller wants references back (then max_refs of them).
+  const int k = o.num_refs > 0 ? o.num_refs : (o.keep_refs ? arch.max_refs : 0);
+  const auto t0 = std::chrono::steady_clock::now();
+  VICX_RETURN_IF_ERROR(Retrieve(frames, k, o.filter, o.search_threads, &p.hits));
+  p.timings.retrieve_ms = MsSince(t0);
+  p.spans = v2t::WindowSpans(p.num_frames, arch.window, o.overlap);
+  for (const auto& [start, len] : p.spans) {
+    p.windows.push_back(MakeWindow(frames, p.hits, start, len, o.num_refs));
+  }
+  return p;
+}
+
+RobotState Translator::OutputState(const std::vector<float>& blended, int row) const {
+  std::array<float, kStateDim> s;
+  std::copy(blended.begin() + ptrdiff_t(row) * kStateDim,
+            blended.begin() + ptrdiff_t(row + 1) * kStateDim, s.begin());
+  return v2t::DenormalizeState(engine_->meta().bounds, s);
+}
+
+Translation Translator::Finish(PreparedVideo p, const std::vector<std::vector<float>>& outputs,
+                               bool keep_refs) const {
+  const int n = p.num_frames;
+  const std::vector<float> blended = v2t::BlendWindows(n, p.spans, outputs);
+  Translation out;
+  out.timings = p.timings;
   out.states.resize(size_t(n));
   out.knn_states.resize(size_t(n));
   for (int i = 0; i < n; ++i) {
-    std::array<float, kStateDim> s;
-    std::copy(blended.begin() + ptrdiff_t(i) * kStateDim,
-              blended.begin() + ptrdiff_t(i + 1) * kStateDim, s.begin());
-    out.states[size_t(i)] = v2t::DenormalizeState(bounds, s);
+    out.states[size_t(i)] = OutputState(blended, i);
     RobotState mean{};
-    for (const Hit& h : hits[size_t(i)]) {
+    const auto& fh = p.hits[size_t(i)];
+    for (const Hit& h : fh) {
       const RobotState r = store_->state(h);
-      for (int d = 0; d < kStateDim; ++d) mean[d] += r[d] / float(hits[size_t(i)].size());
+      for (int d = 0; d < kStateDim; ++d) mean[d] += r[d] / float(fh.size());
     }
     out.knn_states[size_t(i)] = mean;
   }
-  if (o.keep_refs) out.refs = std::move(hits);
+  if (keep_refs) out.refs = std::move(p.hits);
   return out;
 }
 

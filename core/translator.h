@@ -8,7 +8,9 @@
 // mean state of the retrieved references) comes out of the same retrieval.
 #pragma once
 
+#include <functional>
 #include <memory>
+#include <utility>
 #include <vector>
 
 #include "absl/status/statusor.h"
@@ -19,30 +21,48 @@
 namespace vicx {
 
 struct TranslateOptions {
-  int num_refs = 5;         // references per frame; 0 runs the model without context
-  int overlap = 5;          // frames shared by consecutive windows
-  SearchFilter filter;      // e.g. leave-one-episode-out
-  int search_threads = 1;   // a server runs many requests at once: one thread each by default
-  bool keep_refs = false;   // return the retrieved references per frame
+  int num_refs = 5;        // references per frame; 0 runs the model without context
+  int overlap = 5;         // frames shared by consecutive windows
+  SearchFilter filter;     // e.g. leave-one-episode-out
+  int search_threads = 1;  // a server runs many requests at once: one thread each by default
+  bool keep_refs = false;  // return the retrieved references per frame
 };
 
 struct TranslateTimings {
   double encode_ms = 0, retrieve_ms = 0, model_ms = 0;
 };
 
+// A video cut into model windows with its references filled in: what Prepare hands to the
+// engine (possibly batched with other videos' windows) and Finish turns into states.
+struct PreparedVideo {
+  int num_frames = 0;
+  std::vector<std::pair<int, int>> spans;  // (start, length) per window, as WindowSpans gives
+  std::vector<v2t::Window> windows;
+  std::vector<std::vector<Hit>> hits;  // per frame
+  TranslateTimings timings;            // retrieve_ms (and what the caller adds)
+};
+
 struct Translation {
-  std::vector<RobotState> states;           // one per frame, V2T-ICON
-  std::vector<RobotState> knn_states;       // one per frame: mean of the retrieved references
-  std::vector<std::vector<Hit>> refs;       // per frame, when keep_refs
+  std::vector<RobotState> states;      // one per frame, V2T-ICON
+  std::vector<RobotState> knn_states;  // one per frame: mean of the retrieved references
+  std::vector<std::vector<Hit>> refs;  // per frame, when keep_refs
   TranslateTimings timings;
 };
+
+// How references are found, with ReferenceStore::Search's semantics and arguments (queries
+// [nq x dim], k, filter, out, threads). Empty: the store's exact search. A server may plug in an
+// approximate index over the same store (core/ann's AnnIndex::Search).
+using SearchFn =
+    std::function<absl::Status(const float* queries, int nq, int k, const SearchFilter& filter,
+                               std::vector<std::vector<Hit>>* out, int threads)>;
 
 class Translator {
  public:
   // Both must outlive the translator. Fails unless the model was trained on the store's encoder
   // and its image vectors have the store's layout.
   static absl::StatusOr<std::unique_ptr<Translator>> Create(const ReferenceStore* store,
-                                                           const v2t::Engine* engine);
+                                                            const v2t::Engine* engine,
+                                                            SearchFn search = nullptr);
 
   const ImageEncoder& encoder() const { return *encoder_; }
 
@@ -53,11 +73,38 @@ class Translator {
   absl::StatusOr<Translation> TranslateFeatures(const std::vector<ImageFeatures>& frames,
                                                 const TranslateOptions& options) const;
 
+  // The stages of TranslateFeatures, for callers that run the engine themselves (the server
+  // batches windows of concurrent requests): Encode, Prepare (checks, retrieval, windows),
+  // engine().Forward(prepared.windows), Finish.
+  absl::StatusOr<std::vector<ImageFeatures>> Encode(const std::vector<Image>& arm_frames) const;
+  absl::StatusOr<PreparedVideo> Prepare(const std::vector<ImageFeatures>& frames,
+                                        const TranslateOptions& options) const;
+  // `outputs[i]` is the engine's output for prepared.windows[i].
+  Translation Finish(PreparedVideo prepared, const std::vector<std::vector<float>>& outputs,
+                     bool keep_refs) const;
+
+  // Pieces of Prepare for streaming callers, which see a video a few frames at a time.
+  // Checks the options against the model (num_refs, overlap).
+  absl::Status CheckOptions(const TranslateOptions& options) const;
+  // Top-k references of each frame (k = 0: none), frames checked against the store's layout.
+  absl::Status Retrieve(const std::vector<ImageFeatures>& frames, int k, const SearchFilter& filter,
+                        int threads, std::vector<std::vector<Hit>>* hits) const;
+  // The window of frames [start, start + length) with `num_refs` references per frame.
+  v2t::Window MakeWindow(const std::vector<ImageFeatures>& frames,
+                         const std::vector<std::vector<Hit>>& hits, int start, int length,
+                         int num_refs) const;
+  // Denormalised model state of blended normalised output row `row` of `blended`.
+  RobotState OutputState(const std::vector<float>& blended, int row) const;
+
+  const v2t::Engine& engine() const { return *engine_; }
+  const ReferenceStore& store() const { return *store_; }
+
  private:
   Translator() = default;
   const ReferenceStore* store_ = nullptr;
   const v2t::Engine* engine_ = nullptr;
   std::unique_ptr<ImageEncoder> encoder_;
+  SearchFn search_;
 };
 
 // The model image vector of an encoded frame: patches, then the global feature.

@@ -7,6 +7,11 @@
 #include <opencv2/imgproc.hpp>
 #include <opencv2/videoio.hpp>
 
+#include <algorithm>
+#include <filesystem>
+
+#include "absl/strings/ascii.h"
+#include "absl/strings/match.h"
 #include "absl/strings/str_cat.h"
 
 namespace vicx {
@@ -100,6 +105,82 @@ Image TileImages(const std::vector<const Image*>& images, int per_row) {
     }
   }
   return out;
+}
+
+namespace {
+
+absl::Status CheckSameSize(const std::vector<Image>& frames, const std::string& where) {
+  const Image& f = frames.back();
+  if (f.width != frames.front().width || f.height != frames.front().height) {
+    return absl::InvalidArgumentError(
+        absl::StrCat(where, ": frame ", frames.size() - 1, " is ", f.width, "x", f.height,
+                     ", frame 0 is ", frames.front().width, "x", frames.front().height));
+  }
+  return absl::OkStatus();
+}
+
+absl::StatusOr<std::vector<Image>> ReadFrameDir(const std::string& dir, int max_frames) {
+  std::vector<std::string> files;
+  std::error_code ec;
+  for (const auto& e : std::filesystem::directory_iterator(dir, ec)) {
+    const std::string name = absl::AsciiStrToLower(e.path().filename().string());
+    if (e.is_regular_file() && (absl::EndsWith(name, ".png") || absl::EndsWith(name, ".jpg") ||
+                                absl::EndsWith(name, ".jpeg"))) {
+      files.push_back(e.path().string());
+    }
+  }
+  if (ec) return absl::NotFoundError(absl::StrCat(dir, ": ", ec.message()));
+  if (files.empty())
+    return absl::InvalidArgumentError(absl::StrCat(dir, ": no PNG or JPEG frames"));
+  if (int(files.size()) > max_frames) {
+    return absl::InvalidArgumentError(
+        absl::StrCat(dir, ": ", files.size(), " frames, at most ", max_frames));
+  }
+  std::sort(files.begin(), files.end());
+  std::vector<Image> frames;
+  for (const std::string& f : files) {
+    auto img = ReadPng(f);  // PNG or JPEG
+    if (!img.ok()) return absl::InvalidArgumentError(absl::StrCat(f, ": ", img.status().message()));
+    frames.push_back(std::move(*img));
+    if (absl::Status st = CheckSameSize(frames, dir); !st.ok()) return st;
+  }
+  return frames;
+}
+
+}  // namespace
+
+absl::StatusOr<std::vector<Image>> ReadVideoFrames(const std::string& path, int max_frames) {
+  std::error_code ec;
+  if (std::filesystem::is_directory(path, ec)) {
+    const std::string arm = path + "/arm";
+    if (std::filesystem::is_directory(arm, ec)) return ReadFrameDir(arm, max_frames);
+    return ReadFrameDir(path, max_frames);
+  }
+  if (!std::filesystem::is_regular_file(path, ec)) {
+    return absl::NotFoundError(absl::StrCat(path, ": no such video file or frame directory"));
+  }
+  cv::VideoCapture cap(path, cv::CAP_FFMPEG);
+  if (!cap.isOpened())
+    return absl::InvalidArgumentError(absl::StrCat(path, ": not a readable video"));
+  std::vector<Image> frames;
+  cv::Mat bgr, rgb;
+  while (cap.read(bgr)) {
+    if (int(frames.size()) >= max_frames) {
+      return absl::InvalidArgumentError(absl::StrCat(path, ": more than ", max_frames, " frames"));
+    }
+    if (bgr.empty() || bgr.type() != CV_8UC3) {
+      return absl::InvalidArgumentError(
+          absl::StrCat(path, ": frame ", frames.size(), " is not 8-bit colour"));
+    }
+    cv::cvtColor(bgr, rgb, cv::COLOR_BGR2RGB);
+    Image img(rgb.cols, rgb.rows, 3);
+    for (int y = 0; y < rgb.rows; ++y) std::memcpy(img.row(y), rgb.ptr(y), size_t(rgb.cols) * 3);
+    frames.push_back(std::move(img));
+    if (absl::Status st = CheckSameSize(frames, path); !st.ok()) return st;
+  }
+  if (frames.empty())
+    return absl::InvalidArgumentError(absl::StrCat(path, ": the video has no frames"));
+  return frames;
 }
 
 }  // namespace vicx

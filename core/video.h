@@ -29,6 +29,12 @@ class Mp4Writer {
   std::unique_ptr<Impl> impl_;
 };
 
+// The frames of a video for translation: an MP4 (or any container FFmpeg reads) file, a
+// directory of PNG/JPEG frames (file names sorted), or a dataset episode directory (its arm/
+// frames). Fails on more than `max_frames` frames, on frames of different sizes, and on a
+// directory without frames; errors name the file.
+absl::StatusOr<std::vector<Image>> ReadVideoFrames(const std::string& path, int max_frames);
+
 // Tiles `images` (same size, RGB) into rows of `per_row`, padding the last row with black.
 Image TileImages(const std::vector<const Image*>& images, int per_row);
 

@@ -18,6 +18,3 @@ if(VICX_BUILD_TESTS)
   add_subdirectory(test)
 endif()
 
-if(VICX_SANITIZE)
-  target_sources(vicx_sim INTERFACE ${CMAKE_CURRENT_SOURCE_DIR}/lsan_suppressions.cc)
-endif()

@@ -24,6 +24,7 @@
 #include "absl/strings/str_split.h"
 #include "core/encoder.h"
 #include "core/file_util.h"
+#include "core/math_threads.h"
 #include "core/safetensors.h"
 #include "core/sha256.h"
 #include "core/status_macros.h"
@@ -36,8 +37,7 @@
 
 // OpenBLAS's own thread pool (LibTorch's matrix products go to it) spins against LibTorch's
 // OpenMP threads when both are > 1: measured 5-10x slower steps on 2 cores. Training therefore
-// runs OpenBLAS single-threaded and leaves the parallelism to LibTorch.
-extern "C" void openblas_set_num_threads(int num_threads);
+// runs OpenBLAS single-threaded (SetMathThreads(1) below) and leaves the parallelism to LibTorch.
 
 namespace vicx::train {
 namespace {
@@ -375,7 +375,7 @@ absl::StatusOr<TrainSummary> Train(const TrainConfig& config) {
   VICX_ASSIGN_OR_RETURN(auto store, ReferenceStore::Open(c.store));
   VICX_RETURN_IF_ERROR(MakeDirs(c.out));
   VICX_ASSIGN_OR_RETURN(FileLock lock, FileLock::Acquire(JoinPath(c.out, ".lock")));
-  openblas_set_num_threads(c.threads);  // for the neighbour search, before LibTorch runs
+  SetMathThreads(c.threads);  // for the neighbour search, before LibTorch runs
   VICX_ASSIGN_OR_RETURN(auto encoder, MakeEncoderFor(store->encoder_id()));
   const v2t::ImageLayout layout{encoder->grid_h(), encoder->grid_w(), encoder->patch_dim(),
                                 encoder->global_dim()};
@@ -422,7 +422,7 @@ absl::StatusOr<TrainSummary> Train(const TrainConfig& config) {
                     : 0.0,
       c.arch.max_refs);
 
-  openblas_set_num_threads(1);
+  SetMathThreads(1);
   torch::set_num_threads(c.threads);
   torch::manual_seed(c.seed);
   V2tIcon model(c.arch);
