@@ -54,6 +54,11 @@ find_package(mujoco REQUIRED)
 find_package(OpenGL REQUIRED COMPONENTS OpenGL EGL)
 find_library(OSMESA_LIBRARY OSMesa REQUIRED)
 
+# The service: gRPC + protobuf for the wire, prometheus-cpp for /metrics.
+find_package(Protobuf REQUIRED)
+find_package(gRPC REQUIRED)
+find_package(prometheus-cpp REQUIRED)
+
 if(VICX_BUILD_TESTS)
   find_package(GTest REQUIRED)
   enable_testing()
@@ -65,7 +70,9 @@ endif()
 # Generated and runtime data the tests need (scratch datasets) live under the build tree.
 set(VICX_TEST_TMP "${CMAKE_BINARY_DIR}/test-tmp")
 
+add_subdirectory(proto)
 add_subdirectory(core)
 add_subdirectory(sim)
+add_subdirectory(server)
 add_subdirectory(client)
 add_subdirectory(tests)
