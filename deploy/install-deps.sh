@@ -29,9 +29,11 @@ packages=(
   # retrieval
   libfaiss-dev libopenblas-dev libopenblas0-pthread
   # service
-  libgrpc++-dev protobuf-compiler-grpc libprotobuf-dev protobuf-compiler prometheus-cpp-dev
+  libgrpc++-dev protobuf-compiler-grpc libprotobuf-dev protobuf-compiler prometheus-cpp-dev openssl
   # tests and benchmarks
   libgtest-dev libgmock-dev libbenchmark-dev python3-numpy
+  # a gRPC implementation we did not write, for the wire-compatibility test
+  python3-grpcio python3-protobuf
 )
 if [ "$with_trainer" = 1 ]; then
   packages+=(libtorch-dev)

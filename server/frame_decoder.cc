@@ -1,0 +1,106 @@
+#include "server/frame_decoder.h"
+
+#include "absl/strings/str_cat.h"
+#include "absl/strings/string_view.h"
+
+namespace vicx::server {
+namespace {
+
+using vicx::v1::Frame;
+using vicx::v1::ImageEncoding;
+
+bool HasPngSignature(absl::string_view b) {
+  return b.size() >= 8 && b.substr(0, 8) == absl::string_view("\x89PNG\r\n\x1a\n", 8);
+}
+bool HasJpegSignature(absl::string_view b) {
+  return b.size() >= 3 && static_cast<unsigned char>(b[0]) == 0xFF &&
+         static_cast<unsigned char>(b[1]) == 0xD8 && static_cast<unsigned char>(b[2]) == 0xFF;
+}
+
+absl::Status Invalid(const std::string& field, absl::string_view why) {
+  return absl::InvalidArgumentError(absl::StrCat(field, ": ", why));
+}
+
+}  // namespace
+
+absl::StatusOr<Image> DecodeFrame(const Frame& frame, int max_side, const std::string& field) {
+  const absl::string_view data = frame.data();
+  if (data.empty()) return Invalid(field + ".data", "empty");
+  if (frame.width() > uint32_t(max_side) || frame.height() > uint32_t(max_side)) {
+    return Invalid(
+        field, absl::StrCat(frame.width(), "x", frame.height(),
+                            " is larger than the server's limit of ", max_side, " pixels a side"));
+  }
+  Image img;
+  switch (frame.encoding()) {
+    case vicx::v1::IMAGE_ENCODING_PNG:
+    case vicx::v1::IMAGE_ENCODING_JPEG: {
+      const bool png = frame.encoding() == vicx::v1::IMAGE_ENCODING_PNG;
+      if (png ? !HasPngSignature(data) : !HasJpegSignature(data)) {
+        return Invalid(field + ".data", png ? "not a PNG file (encoding says PNG)"
+                                            : "not a JPEG file (encoding says JPEG)");
+      }
+      auto decoded = DecodePng(data);
+      if (!decoded.ok()) return Invalid(field + ".data", decoded.status().message());
+      img = std::move(*decoded);
+      if (img.width > max_side || img.height > max_side) {
+        return Invalid(field, absl::StrCat(img.width, "x", img.height,
+                                           " is larger than the server's limit of ", max_side,
+                                           " pixels a side"));
+      }
+      if ((frame.width() != 0 && int(frame.width()) != img.width) ||
+          (frame.height() != 0 && int(frame.height()) != img.height)) {
+        return Invalid(field, absl::StrCat("width/height say ", frame.width(), "x", frame.height(),
+                                           " but the image is ", img.width, "x", img.height));
+      }
+      break;
+    }
+    case vicx::v1::IMAGE_ENCODING_RAW_RGB8: {
+      if (frame.width() == 0 || frame.height() == 0) {
+        return Invalid(field, "width and height are required for RAW_RGB8");
+      }
+      const size_t want = size_t(frame.width()) * frame.height() * 3;
+      if (data.size() != want) {
+        return Invalid(field + ".data", absl::StrCat(data.size(), " bytes, but ", frame.width(),
+                                                     "x", frame.height(), " RGB8 is ", want));
+      }
+      img = Image(int(frame.width()), int(frame.height()), 3);
+      std::copy(data.begin(), data.end(), img.pixels.begin());
+      break;
+    }
+    case vicx::v1::IMAGE_ENCODING_UNSPECIFIED:
+      return Invalid(field + ".encoding", "unspecified (PNG, JPEG or RAW_RGB8)");
+    default:
+      return Invalid(field + ".encoding", absl::StrCat("unknown value ", int(frame.encoding())));
+  }
+  if (img.channels != 3) {
+    return Invalid(field + ".data", absl::StrCat("has ", img.channels, " channels, RGB wanted"));
+  }
+  return img;
+}
+
+absl::StatusOr<std::vector<Image>> DecodeFrames(
+    const google::protobuf::RepeatedPtrField<Frame>& frames, const FrameLimits& limits,
+    const std::string& field) {
+  if (frames.empty()) return Invalid(field, "the video has no frames");
+  if (frames.size() > limits.max_frames) {
+    return Invalid(field, absl::StrCat(frames.size(), " frames, the server takes at most ",
+                                       limits.max_frames, " per request"));
+  }
+  std::vector<Image> out;
+  out.reserve(size_t(frames.size()));
+  for (int i = 0; i < frames.size(); ++i) {
+    const std::string name = absl::StrCat(field, "[", i, "]");
+    auto img = DecodeFrame(frames[i], limits.max_side, name);
+    if (!img.ok()) return img.status();
+    if (!out.empty() && (img->width != out.front().width || img->height != out.front().height)) {
+      return Invalid(
+          name, absl::StrCat("is ", img->width, "x", img->height, " but ", field, "[0] is ",
+                             out.front().width, "x", out.front().height, " (mixed resolutions)"));
+    }
+    out.push_back(std::move(*img));
+  }
+  return out;
+}
+
+}  // namespace vicx::server

@@ -1,0 +1,43 @@
+// What the server serves at one time: a verified model, a verified store and the translator
+// over both, loaded together so that a reload replaces them together.
+//
+// Requests take a shared_ptr to the current bundle when they start, so a hot reload (SIGHUP or
+// the Reload RPC) swaps in a new bundle while in-flight requests finish on the old one, which
+// is freed when the last of them is done.
+#pragma once
+
+#include <cstdint>
+#include <memory>
+#include <string>
+
+#include "absl/status/statusor.h"
+#include "core/ann/ann_index.h"
+#include "core/store.h"
+#include "core/translator.h"
+#include "core/v2t/engine.h"
+
+namespace vicx::server {
+
+struct ServingBundle {
+  std::string model_dir, store_dir;
+  std::shared_ptr<const v2t::Engine> engine;
+  std::unique_ptr<const ReferenceStore> store;
+  std::unique_ptr<const AnnIndex> ann;  // null: exact search
+  std::unique_ptr<const Translator> translator;
+  std::string model_id;  // first 16 hex digits of the weights' sha256
+  std::string store_id;  // first 16 hex digits of the store manifest's sha256
+  int64_t loaded_unix_ms = 0;
+};
+
+struct BundlePaths {
+  std::string model_dir, store_dir;
+  std::string ann_index;  // an AnnIndex file built from this store (vicx index ann); empty: exact
+  int ann_ef_search = 128;
+};
+
+// Loads and verifies all of them (the store's shard checksums included; an ANN index must have
+// been built from this very store) and checks that the model was trained on the store's
+// encoder. Errors say which part failed and why.
+absl::StatusOr<std::shared_ptr<const ServingBundle>> LoadServingBundle(const BundlePaths& paths);
+
+}  // namespace vicx::server

@@ -1,0 +1,19 @@
+# Tests of the server: unit tests of its parts and integration tests that start the real
+# server on an ephemeral loopback port with a tiny model and store generated on disk.
+add_library(vicx_server_testing tiny_bundle.cc)
+target_link_libraries(vicx_server_testing PUBLIC vicx_core PRIVATE opencv_core opencv_imgproc)
+
+add_executable(make_tiny_bundle make_tiny_bundle.cc)
+target_link_libraries(make_tiny_bundle PRIVATE vicx_server_testing)
+
+add_executable(vicx_server_test
+  auth_test.cc
+  frame_decoder_test.cc
+  server_test.cc
+  window_batcher_test.cc
+)
+target_link_libraries(vicx_server_test PRIVATE vicx_server vicx_server_testing vicx_rpc_client
+                      GTest::gtest_main)
+target_compile_definitions(vicx_server_test PRIVATE OPENSSL_BIN="/usr/bin/openssl")
+gtest_discover_tests(vicx_server_test PROPERTIES ENVIRONMENT "VICX_TEST_TMP=${VICX_TEST_TMP}"
+                     DISCOVERY_TIMEOUT 60)

@@ -1,0 +1,653 @@
+// Integration tests: the real vicx-server (VicxServer) on an ephemeral loopback port, a tiny
+// model and store on disk, and real gRPC clients (TranslatorClient and raw stubs).
+#include "server/vicx_server.h"
+
+#include <arpa/inet.h>
+#include <gtest/gtest.h>
+#include <netinet/in.h>
+#include <sys/socket.h>
+#include <unistd.h>
+
+#include <cmath>
+#include <cstdlib>
+#include <thread>
+
+#include "absl/strings/match.h"
+#include "absl/strings/numbers.h"
+#include "absl/strings/str_cat.h"
+#include "absl/strings/str_split.h"
+#include "client/translator_client.h"
+#include "client/wire_frames.h"
+#include "core/encoder.h"
+#include "core/file_util.h"
+#include "core/test/test_tmp.h"
+#include "core/translator.h"
+#include "server/test/tiny_bundle.h"
+
+namespace vicx::server {
+namespace {
+
+namespace pb = vicx::v1;
+using testing::MakeTinyBundle;
+using testing::TinyArmFrame;
+using testing::TinyBundle;
+
+// GET http://127.0.0.1:PORT/PATH, the body ("" on failure).
+std::string HttpGet(int port, const std::string& path) {
+  const int fd = socket(AF_INET, SOCK_STREAM, 0);
+  if (fd < 0) return "";
+  sockaddr_in addr{};
+  addr.sin_family = AF_INET;
+  addr.sin_port = htons(uint16_t(port));
+  addr.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
+  std::string out;
+  if (connect(fd, reinterpret_cast<sockaddr*>(&addr), sizeof(addr)) == 0) {
+    const std::string req =
+        "GET " + path + " HTTP/1.1\r\nHost: localhost\r\nConnection: close\r\n\r\n";
+    if (write(fd, req.data(), req.size()) == ssize_t(req.size())) {
+      char buf[4096];
+      ssize_t n;
+      while ((n = read(fd, buf, sizeof(buf))) > 0) out.append(buf, size_t(n));
+    }
+  }
+  close(fd);
+  const size_t body = out.find("\r\n\r\n");
+  return body == std::string::npos ? "" : out.substr(body + 4);
+}
+
+// The value of the sample line starting with `series` (name and labels exactly), or -1.
+double Metric(const std::string& text, const std::string& series) {
+  for (absl::string_view line : absl::StrSplit(text, '\n')) {
+    if (absl::StartsWith(line, series + " ")) {
+      double v = 0;
+      if (absl::SimpleAtod(line.substr(series.size() + 1), &v)) return v;
+    }
+  }
+  return -1;
+}
+
+pb::TranslateVideoRequest VideoRequest(const std::vector<Image>& frames) {
+  pb::TranslateVideoRequest req;
+  for (const Image& f : frames) *req.add_frames() = *EncodeFrame(f, pb::IMAGE_ENCODING_PNG);
+  return req;
+}
+
+std::vector<Image> LongVideo(int frames, int size) {
+  std::vector<Image> v;
+  for (int f = 0; f < frames; ++f) v.push_back(TinyArmFrame(f % 6, f, frames, size));
+  return v;
+}
+
+class ServerTest : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    root_ = vicx::testing::ScratchDir();
+    auto b = MakeTinyBundle(JoinPath(root_, "bundle"));
+    ASSERT_TRUE(b.ok()) << b.status();
+    bundle_ = std::move(*b);
+  }
+
+  ServerOptions Options() const {
+    ServerOptions o;
+    o.bundle.model_dir = bundle_.model_dir;
+    o.bundle.store_dir = bundle_.store_dir;
+    o.listen = "127.0.0.1:0";
+    o.metrics_listen = "127.0.0.1:0";
+    o.batcher.max_delay = std::chrono::microseconds(500);
+    return o;
+  }
+
+  void Start(ServerOptions o) {
+    auto s = VicxServer::Start(std::move(o));
+    ASSERT_TRUE(s.ok()) << s.status();
+    server_ = std::move(*s);
+    ASSERT_TRUE(server_->WaitLoaded().ok());
+  }
+  void Start() { Start(Options()); }
+
+  std::unique_ptr<TranslatorClient> Client(const std::string& token = "",
+                                           const std::string& ca = "") const {
+    ClientOptions o;
+    o.address = absl::StrCat(ca.empty() ? "127.0.0.1" : "localhost", ":", server_->port());
+    o.auth_token = token;
+    o.tls_ca_file = ca;
+    o.max_attempts = 1;
+    o.deadline = std::chrono::seconds(60);
+    auto c = TranslatorClient::Connect(o);
+    EXPECT_TRUE(c.ok()) << c.status();
+    return std::move(*c);
+  }
+
+  // The same translation in process, on the same files.
+  Translation InProcess(const std::vector<Image>& frames, const TranslateOptions& o) const {
+    auto store = ReferenceStore::Open(bundle_.store_dir);
+    EXPECT_TRUE(store.ok());
+    auto engine = v2t::Engine::Load(bundle_.model_dir);
+    EXPECT_TRUE(engine.ok());
+    auto tr = Translator::Create(store->get(), engine->get());
+    EXPECT_TRUE(tr.ok());
+    auto t = (*tr)->Translate(frames, o);
+    EXPECT_TRUE(t.ok()) << t.status();
+    return *t;
+  }
+
+  std::string Metrics() const { return HttpGet(server_->metrics_port(), "/metrics"); }
+
+  static void ExpectStatesNear(const google::protobuf::RepeatedPtrField<pb::RobotState>& got,
+                               const std::vector<RobotState>& want) {
+    ASSERT_EQ(got.size(), int(want.size()));
+    for (int i = 0; i < got.size(); ++i) {
+      EXPECT_NEAR(got[i].x(), want[size_t(i)][0], 1e-5) << i;
+      EXPECT_NEAR(got[i].y(), want[size_t(i)][1], 1e-5) << i;
+      EXPECT_NEAR(got[i].z(), want[size_t(i)][2], 1e-5) << i;
+      EXPECT_NEAR(got[i].gripper(), want[size_t(i)][3], 1e-5) << i;
+    }
+  }
+
+  std::string root_;
+  TinyBundle bundle_;
+  std::unique_ptr<VicxServer> server_;
+};
+
+TEST_F(ServerTest, TranslateVideoEqualsTheInProcessTranslator) {
+  Start();
+  auto client = Client();
+  for (int frames : {1, 25, 30, 90}) {
+    std::vector<Image> video = frames == 30 ? bundle_.videos[2] : LongVideo(frames, 64);
+    pb::TranslateVideoRequest req = VideoRequest(video);
+    req.mutable_options()->add_exclude_episodes("ep2");
+    req.mutable_options()->set_return_refs(true);
+    auto resp = client->TranslateVideo(req);
+    ASSERT_TRUE(resp.ok()) << resp.status();
+    TranslateOptions o;
+    o.filter.exclude_episodes = {"ep2"};
+    ExpectStatesNear(resp->states(), InProcess(video, o).states);
+    EXPECT_EQ(resp->num_refs(), 5u);
+    EXPECT_EQ(resp->model_id().size(), 16u);
+    EXPECT_EQ(resp->store_id().size(), 16u);
+    ASSERT_EQ(resp->refs_size(), frames);
+    for (const auto& fr : resp->refs()) {
+      ASSERT_EQ(fr.refs_size(), 5);
+      for (const auto& r : fr.refs()) EXPECT_NE(r.episode(), "ep2");
+    }
+    EXPECT_GT(resp->timings().total_ms(), 0);
+  }
+}
+
+TEST_F(ServerTest, NumRefsDefaultsToFiveAndZeroRunsWithoutContext) {
+  Start();
+  auto client = Client();
+  const auto& video = bundle_.videos[1];
+  pb::TranslateVideoRequest req = VideoRequest(video);
+  auto unset = client->TranslateVideo(req);
+  ASSERT_TRUE(unset.ok()) << unset.status();
+  EXPECT_EQ(unset->num_refs(), 5u);
+  req.mutable_options()->set_num_refs(0);
+  auto zero = client->TranslateVideo(req);
+  ASSERT_TRUE(zero.ok()) << zero.status();
+  EXPECT_EQ(zero->num_refs(), 0u);
+  TranslateOptions o;
+  o.num_refs = 0;
+  ExpectStatesNear(zero->states(), InProcess(video, o).states);
+}
+
+TEST_F(ServerTest, ConcurrentRequestsAreBatchedAndEachGetsItsOwnAnswer) {
+  ServerOptions opts = Options();
+  opts.batcher.workers = 1;
+  opts.batcher.max_delay = std::chrono::milliseconds(20);
+  Start(opts);
+  auto client = Client();
+  constexpr int kThreads = 8;
+  std::vector<std::vector<RobotState>> want(kThreads);
+  for (int t = 0; t < kThreads; ++t) want[t] = InProcess(bundle_.videos[size_t(t % 6)], {}).states;
+  std::vector<std::thread> threads;
+  std::atomic<int> failures{0};
+  for (int t = 0; t < kThreads; ++t) {
+    threads.emplace_back([&, t] {
+      for (int i = 0; i < 3; ++i) {
+        auto resp = client->TranslateVideo(VideoRequest(bundle_.videos[size_t(t % 6)]));
+        if (!resp.ok()) {
+          ++failures;
+          continue;
+        }
+        for (int f = 0; f < resp->states_size(); ++f) {
+          if (std::abs(resp->states(f).x() - want[t][size_t(f)][0]) > 1e-5) ++failures;
+        }
+      }
+    });
+  }
+  for (auto& th : threads) th.join();
+  EXPECT_EQ(failures.load(), 0);
+  const std::string m = Metrics();
+  EXPECT_EQ(Metric(m, R"(vicx_requests_total{code="OK",method="TranslateVideo"})"), 24);
+  // Some engine call carried more than one request's window.
+  const double calls = Metric(m, "vicx_model_batch_windows_count");
+  EXPECT_GT(calls, 0);
+  EXPECT_LT(calls, 24);
+}
+
+TEST_F(ServerTest, StreamingEqualsTheWholeVideoAndArrivesWindowByWindow) {
+  Start();
+  auto client = Client();
+  const std::vector<Image> video = LongVideo(80, 64);
+  auto whole = client->TranslateVideo(VideoRequest(video));
+  ASSERT_TRUE(whole.ok()) << whole.status();
+
+  auto ctx = client->NewContext();
+  auto stream = client->stub()->TranslateStream(ctx.get());
+  for (size_t i = 0; i < video.size(); i += 7) {
+    pb::TranslateStreamRequest msg;
+    if (i == 0) msg.mutable_options()->set_num_refs(5);
+    for (size_t j = i; j < std::min(video.size(), i + 7); ++j) {
+      *msg.add_frames() = *EncodeFrame(video[j], pb::IMAGE_ENCODING_PNG);
+    }
+    ASSERT_TRUE(stream->Write(msg));
+  }
+  ASSERT_TRUE(stream->WritesDone());
+  pb::TranslateStreamResponse resp;
+  google::protobuf::RepeatedPtrField<pb::RobotState> states;
+  int messages = 0;
+  while (stream->Read(&resp)) {
+    EXPECT_EQ(int(resp.first_frame()), states.size());
+    for (const auto& s : resp.states()) *states.Add() = s;
+    ++messages;
+  }
+  ASSERT_TRUE(stream->Finish().ok());
+  EXPECT_GT(messages, 2);  // 80 frames = 4 windows of 25 overlapping by 5
+  ASSERT_EQ(states.size(), 80);
+  for (int i = 0; i < 80; ++i) {
+    EXPECT_NEAR(states[i].x(), whole->states(i).x(), 1e-5) << i;
+    EXPECT_NEAR(states[i].z(), whole->states(i).z(), 1e-5) << i;
+    EXPECT_NEAR(states[i].gripper(), whole->states(i).gripper(), 1e-5) << i;
+  }
+}
+
+TEST_F(ServerTest, RetrieveRefsByFramesAndByEmbeddings) {
+  Start();
+  auto client = Client();
+  pb::RetrieveRefsRequest req;
+  *req.add_frames() = *EncodeFrame(bundle_.videos[1][10], pb::IMAGE_ENCODING_PNG);
+  req.set_k(3);
+  auto by_frames = client->RetrieveRefs(req);
+  ASSERT_TRUE(by_frames.ok()) << by_frames.status();
+  ASSERT_EQ(by_frames->results_size(), 1);
+  ASSERT_EQ(by_frames->results(0).refs_size(), 3);
+  const auto& top = by_frames->results(0).refs(0);
+  EXPECT_EQ(top.episode(), "ep1");
+  EXPECT_EQ(top.frame_index(), 10u);
+  EXPECT_EQ(top.task(), "drawer-open");
+  EXPECT_NEAR(top.score(), 1.0, 1e-4);
+  EXPECT_GE(top.score(), by_frames->results(0).refs(2).score());
+
+  req.mutable_options()->add_exclude_episodes("ep1");
+  auto excluded = client->RetrieveRefs(req);
+  ASSERT_TRUE(excluded.ok());
+  for (const auto& r : excluded->results(0).refs()) EXPECT_NE(r.episode(), "ep1");
+
+  auto enc = MakeEncoder("silhouette");
+  ASSERT_TRUE(enc.ok());
+  ImageFeatures f;
+  ASSERT_TRUE((*enc)->Encode(bundle_.videos[1][10], &f).ok());
+  pb::RetrieveRefsRequest by_emb;
+  by_emb.set_k(3);
+  auto* e = by_emb.add_embeddings();
+  for (float v : f.global) e->add_values(v);
+  auto emb = client->RetrieveRefs(by_emb);
+  ASSERT_TRUE(emb.ok()) << emb.status();
+  for (int i = 0; i < 3; ++i) {
+    EXPECT_EQ(emb->results(0).refs(i).ref_id(), by_frames->results(0).refs(i).ref_id());
+  }
+}
+
+TEST_F(ServerTest, GetInfoDescribesModelStoreAndLimits) {
+  Start();
+  auto info = Client()->GetInfo();
+  ASSERT_TRUE(info.ok()) << info.status();
+  EXPECT_EQ(info->model().window(), 25u);
+  EXPECT_EQ(info->model().max_refs(), 5u);
+  EXPECT_EQ(info->model().hidden(), 16u);
+  EXPECT_TRUE(absl::StartsWith(info->model().encoder_id(), "silhouette"));
+  EXPECT_EQ(info->store().entries(), uint64_t(testing::kTinyEpisodes * testing::kTinyFrames));
+  EXPECT_EQ(info->store().shard_entries_size(), 2);
+  EXPECT_EQ(info->store().episodes(), uint32_t(testing::kTinyEpisodes));
+  EXPECT_EQ(info->max_frames(), 512u);
+  EXPECT_FALSE(info->server_version().empty());
+}
+
+TEST_F(ServerTest, HealthIsServingAfterLoadAndNotServingWhileDraining) {
+  Start();
+  auto client = Client();
+  ASSERT_TRUE(client->WaitForServing(std::chrono::seconds(5)).ok());
+  server_->BeginDrain();
+  const absl::Status st = client->WaitForServing(std::chrono::milliseconds(200));
+  EXPECT_EQ(st.code(), absl::StatusCode::kUnavailable);
+  EXPECT_NE(std::string(st.message()).find("NOT_SERVING"), std::string::npos) << st;
+  // Draining still serves: load balancers move traffic away, nothing is dropped.
+  EXPECT_TRUE(client->TranslateVideo(VideoRequest(bundle_.videos[0])).ok());
+}
+
+TEST_F(ServerTest, AFailedLoadNeverServes) {
+  ServerOptions o = Options();
+  o.bundle.model_dir = JoinPath(root_, "no-such-model");
+  auto s = VicxServer::Start(o);
+  ASSERT_TRUE(s.ok()) << s.status();
+  server_ = std::move(*s);
+  const absl::Status loaded = server_->WaitLoaded();
+  EXPECT_FALSE(loaded.ok());
+  EXPECT_NE(std::string(loaded.message()).find("no-such-model"), std::string::npos) << loaded;
+  auto client = Client();
+  EXPECT_EQ(client->WaitForServing(std::chrono::milliseconds(200)).code(),
+            absl::StatusCode::kUnavailable);
+  auto resp = client->TranslateVideo(VideoRequest(bundle_.videos[0]));
+  EXPECT_EQ(resp.status().code(), absl::StatusCode::kUnavailable);
+  EXPECT_NE(std::string(resp.status().message()).find("loading"), std::string::npos);
+}
+
+TEST_F(ServerTest, MetricsAreServedAsPrometheusText) {
+  Start();
+  auto client = Client();
+  ASSERT_TRUE(client->TranslateVideo(VideoRequest(bundle_.videos[0])).ok());
+  pb::TranslateVideoRequest bad;
+  EXPECT_FALSE(client->TranslateVideo(bad).ok());
+  const std::string m = Metrics();
+  EXPECT_EQ(Metric(m, R"(vicx_requests_total{code="OK",method="TranslateVideo"})"), 1) << m;
+  EXPECT_EQ(Metric(m, R"(vicx_requests_total{code="INVALID_ARGUMENT",method="TranslateVideo"})"),
+            1);
+  EXPECT_EQ(Metric(m, "vicx_store_entries"), 180);
+  EXPECT_EQ(Metric(m, "vicx_store_shards"), 2);
+  EXPECT_EQ(Metric(m, "vicx_requests_in_flight"), 0);
+  for (const char* stage : {"decode", "encode", "retrieve", "queue", "model", "total"}) {
+    EXPECT_EQ(Metric(m, absl::StrCat(R"(vicx_stage_seconds_count{stage=")", stage, R"("})")), 1)
+        << stage;
+  }
+  EXPECT_NE(m.find(R"(vicx_stage_seconds_bucket{stage="model",le="0.001"})"), std::string::npos);
+  EXPECT_EQ(Metric(m, "vicx_model_batch_windows_count"), 1);
+  EXPECT_NE(m.find("vicx_model_info{model_id=\""), std::string::npos);
+}
+
+// A video long enough (PNG decoding alone takes a while) that a short deadline passes mid-way.
+pb::TranslateVideoRequest SlowRequest() { return VideoRequest(LongVideo(500, 256)); }
+
+TEST_F(ServerTest, DeadlineExceededStopsTheWork) {
+  Start();
+  auto client = Client();
+  const pb::TranslateVideoRequest req = SlowRequest();
+  grpc::ClientContext ctx;
+  ctx.set_deadline(std::chrono::system_clock::now() + std::chrono::milliseconds(30));
+  pb::TranslateVideoResponse resp;
+  EXPECT_EQ(client->stub()->TranslateVideo(&ctx, req, &resp).error_code(),
+            grpc::StatusCode::DEADLINE_EXCEEDED);
+  // The server gives up at its next check and never reaches the model.
+  std::string m;
+  for (int i = 0; i < 500; ++i) {
+    m = Metrics();
+    if (Metric(m, R"(vicx_requests_total{code="DEADLINE_EXCEEDED",method="TranslateVideo"})") == 1)
+      break;
+    std::this_thread::sleep_for(std::chrono::milliseconds(20));
+  }
+  EXPECT_EQ(Metric(m, R"(vicx_requests_total{code="DEADLINE_EXCEEDED",method="TranslateVideo"})"),
+            1)
+      << m;
+  EXPECT_EQ(Metric(m, R"(vicx_stage_seconds_count{stage="model"})"), -1);  // never observed
+}
+
+TEST_F(ServerTest, ACancelledCallStopsTheWork) {
+  Start();
+  auto client = Client();
+  const pb::TranslateVideoRequest req = SlowRequest();
+  grpc::ClientContext ctx;
+  std::thread canceller([&] {
+    std::this_thread::sleep_for(std::chrono::milliseconds(30));
+    ctx.TryCancel();
+  });
+  pb::TranslateVideoResponse resp;
+  EXPECT_EQ(client->stub()->TranslateVideo(&ctx, req, &resp).error_code(),
+            grpc::StatusCode::CANCELLED);
+  canceller.join();
+  std::string m;
+  for (int i = 0; i < 500; ++i) {
+    m = Metrics();
+    if (Metric(m, R"(vicx_requests_total{code="CANCELLED",method="TranslateVideo"})") == 1) break;
+    std::this_thread::sleep_for(std::chrono::milliseconds(20));
+  }
+  EXPECT_EQ(Metric(m, R"(vicx_requests_total{code="CANCELLED",method="TranslateVideo"})"), 1) << m;
+  EXPECT_EQ(Metric(m, R"(vicx_stage_seconds_count{stage="model"})"), -1);
+}
+
+TEST_F(ServerTest, RequestsBeyondTheLimitAreResourceExhausted) {
+  ServerOptions o = Options();
+  o.service.max_in_flight = 1;
+  Start(o);
+  auto client = Client();
+  absl::Status slow;
+  std::thread t([&] { slow = client->TranslateVideo(SlowRequest()).status(); });
+  while (Metric(Metrics(), "vicx_requests_in_flight") != 1) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(2));
+  }
+  auto second = client->GetInfo();
+  EXPECT_EQ(second.status().code(), absl::StatusCode::kResourceExhausted) << second.status();
+  EXPECT_NE(std::string(second.status().message()).find("limit of 1"), std::string::npos);
+  t.join();
+  EXPECT_TRUE(slow.ok()) << slow;
+}
+
+TEST_F(ServerTest, MessagesOverTheSizeLimitAreRefused) {
+  ServerOptions o = Options();
+  o.max_message_bytes = 256 << 10;
+  Start(o);
+  pb::TranslateVideoRequest req;
+  for (int i = 0; i < 30; ++i) {  // 30 raw 64x64 frames = 360 KiB
+    *req.add_frames() = *EncodeFrame(bundle_.videos[0][size_t(i)], pb::IMAGE_ENCODING_RAW_RGB8);
+  }
+  EXPECT_EQ(Client()->TranslateVideo(req).status().code(), absl::StatusCode::kResourceExhausted);
+}
+
+TEST_F(ServerTest, BearerTokenIsRequiredWhenConfigured) {
+  ServerOptions o = Options();
+  o.service.auth_token = "s3cret-token";
+  Start(o);
+  const auto req = VideoRequest(bundle_.videos[0]);
+  EXPECT_EQ(Client()->TranslateVideo(req).status().code(), absl::StatusCode::kUnauthenticated);
+  EXPECT_EQ(Client("wrong")->TranslateVideo(req).status().code(),
+            absl::StatusCode::kUnauthenticated);
+  EXPECT_EQ(Client("wrong")->GetInfo().status().code(), absl::StatusCode::kUnauthenticated);
+  EXPECT_TRUE(Client("s3cret-token")->TranslateVideo(req).ok());
+  // Health needs no token: probes are not clients.
+  EXPECT_TRUE(Client()->WaitForServing(std::chrono::seconds(5)).ok());
+}
+
+TEST_F(ServerTest, TlsWithASelfSignedCertificate) {
+  const std::string cert = JoinPath(root_, "cert.pem"), key = JoinPath(root_, "key.pem");
+  const std::string cmd =
+      absl::StrCat(OPENSSL_BIN, " req -x509 -newkey rsa:2048 -nodes -days 1 -subj /CN=localhost",
+                   " -addext subjectAltName=DNS:localhost,IP:127.0.0.1 -keyout ", key, " -out ",
+                   cert, " > /dev/null 2>&1");
+  ASSERT_EQ(std::system(cmd.c_str()), 0) << cmd;
+  ServerOptions o = Options();
+  o.tls_cert_file = cert;
+  o.tls_key_file = key;
+  Start(o);
+  auto tls = Client("", cert);
+  auto info = tls->GetInfo();
+  EXPECT_TRUE(info.ok()) << info.status();
+  EXPECT_TRUE(tls->TranslateVideo(VideoRequest(bundle_.videos[0])).ok());
+  // A plaintext client cannot talk to it.
+  EXPECT_EQ(Client()->GetInfo().status().code(), absl::StatusCode::kUnavailable);
+}
+
+TEST_F(ServerTest, BadTlsOrListenOptionsFailAtStart) {
+  ServerOptions o = Options();
+  o.tls_cert_file = JoinPath(root_, "missing.pem");
+  auto s = VicxServer::Start(o);
+  EXPECT_EQ(s.status().code(), absl::StatusCode::kInvalidArgument);
+  EXPECT_NE(std::string(s.status().message()).find("--tls-cert/--tls-key"), std::string::npos);
+  o.tls_key_file = JoinPath(root_, "missing-key.pem");
+  EXPECT_NE(std::string(VicxServer::Start(o).status().message()).find("--tls-cert"),
+            std::string::npos);
+  ServerOptions bad = Options();
+  bad.listen = "256.1.1.1:99999";
+  EXPECT_FALSE(VicxServer::Start(bad).ok());
+}
+
+struct BadCase {
+  std::string what;
+  std::function<void(pb::TranslateVideoRequest*)> mutate;
+  absl::StatusCode code;
+  std::string needle;
+};
+
+TEST_F(ServerTest, MalformedTranslateRequestsNameTheFieldAndFrame) {
+  Start();
+  auto client = Client();
+  const Image frame = bundle_.videos[0][0];
+  const Image small = TinyArmFrame(0, 0, 30, 32);
+  const std::vector<BadCase> cases = {
+      {"no frames", [](pb::TranslateVideoRequest* r) { r->clear_frames(); },
+       absl::StatusCode::kInvalidArgument, "frames: the video has no frames"},
+      {"too many frames",
+       [&](pb::TranslateVideoRequest* r) {
+         for (int i = 0; i < 513; ++i)
+           *r->add_frames() = *EncodeFrame(small, pb::IMAGE_ENCODING_PNG);
+       },
+       absl::StatusCode::kInvalidArgument, "at most 512"},
+      {"unknown input kind",
+       [](pb::TranslateVideoRequest* r) {
+         r->mutable_options()->set_input_kind(static_cast<pb::InputKind>(9));
+       },
+       absl::StatusCode::kInvalidArgument, "options.input_kind: unknown value 9"},
+      {"full scene",
+       [](pb::TranslateVideoRequest* r) {
+         r->mutable_options()->set_input_kind(pb::INPUT_KIND_FULL_SCENE);
+       },
+       absl::StatusCode::kUnimplemented, "options.input_kind: FULL_SCENE"},
+      {"num_refs too large",
+       [](pb::TranslateVideoRequest* r) { r->mutable_options()->set_num_refs(6); },
+       absl::StatusCode::kInvalidArgument, "options.num_refs: 6 is outside 0..5"},
+      {"empty excluded episode",
+       [](pb::TranslateVideoRequest* r) { r->mutable_options()->add_exclude_episodes(""); },
+       absl::StatusCode::kInvalidArgument, "options.exclude_episodes[0]"},
+      {"mixed resolutions",
+       [&](pb::TranslateVideoRequest* r) {
+         *r->add_frames() = *EncodeFrame(small, pb::IMAGE_ENCODING_PNG);
+       },
+       absl::StatusCode::kInvalidArgument, "frames[3]: is 32x32 but frames[0] is 64x64"},
+      {"undecodable PNG",
+       [](pb::TranslateVideoRequest* r) {
+         r->mutable_frames(1)->set_data("\x89PNG\r\n\x1a\nnope");
+       },
+       absl::StatusCode::kInvalidArgument, "frames[1].data"},
+      {"unknown encoding",
+       [](pb::TranslateVideoRequest* r) {
+         r->mutable_frames(2)->set_encoding(static_cast<pb::ImageEncoding>(42));
+       },
+       absl::StatusCode::kInvalidArgument, "frames[2].encoding: unknown value 42"},
+      {"raw size mismatch",
+       [&](pb::TranslateVideoRequest* r) {
+         *r->mutable_frames(0) = *EncodeFrame(frame, pb::IMAGE_ENCODING_RAW_RGB8);
+         r->mutable_frames(0)->set_height(63);
+       },
+       absl::StatusCode::kInvalidArgument, "frames[0].data"},
+  };
+  for (const BadCase& c : cases) {
+    pb::TranslateVideoRequest req = VideoRequest({frame, frame, frame});
+    c.mutate(&req);
+    auto resp = client->TranslateVideo(req);
+    ASSERT_FALSE(resp.ok()) << c.what;
+    EXPECT_EQ(resp.status().code(), c.code) << c.what << ": " << resp.status();
+    EXPECT_NE(std::string(resp.status().message()).find(c.needle), std::string::npos)
+        << c.what << ": " << resp.status();
+  }
+  // The server is unharmed.
+  EXPECT_TRUE(client->TranslateVideo(VideoRequest({frame})).ok());
+}
+
+TEST_F(ServerTest, MalformedRetrieveRequestsNameTheField) {
+  Start();
+  auto client = Client();
+  const pb::Frame frame = *EncodeFrame(bundle_.videos[0][0], pb::IMAGE_ENCODING_PNG);
+  auto code_and = [&](const pb::RetrieveRefsRequest& r, absl::StatusCode code,
+                      const std::string& needle) {
+    auto resp = client->RetrieveRefs(r);
+    ASSERT_FALSE(resp.ok()) << needle;
+    EXPECT_EQ(resp.status().code(), code) << resp.status();
+    EXPECT_NE(std::string(resp.status().message()).find(needle), std::string::npos)
+        << resp.status();
+  };
+  pb::RetrieveRefsRequest none;
+  code_and(none, absl::StatusCode::kInvalidArgument, "send exactly one");
+  pb::RetrieveRefsRequest both;
+  *both.add_frames() = frame;
+  both.add_embeddings()->add_values(1);
+  code_and(both, absl::StatusCode::kInvalidArgument, "send exactly one");
+  pb::RetrieveRefsRequest big_k;
+  *big_k.add_frames() = frame;
+  big_k.set_k(65);
+  code_and(big_k, absl::StatusCode::kInvalidArgument, "k: 65 is outside 1..64");
+  pb::RetrieveRefsRequest short_emb;
+  short_emb.add_embeddings()->add_values(1);
+  code_and(short_emb, absl::StatusCode::kInvalidArgument, "embeddings[0].values: 1 values");
+  pb::RetrieveRefsRequest unnormalised;
+  auto* e = unnormalised.add_embeddings();
+  for (int i = 0; i < 256; ++i) e->add_values(1);
+  code_and(unnormalised, absl::StatusCode::kInvalidArgument, "must be L2-normalised");
+  pb::RetrieveRefsRequest nan;
+  auto* n = nan.add_embeddings();
+  for (int i = 0; i < 256; ++i) n->add_values(i == 3 ? NAN : 0.0625f);
+  code_and(nan, absl::StatusCode::kInvalidArgument, "not finite");
+}
+
+TEST_F(ServerTest, HotReloadSwapsTheModelWithoutDroppingRequests) {
+  Start();
+  auto client = Client();
+  const auto req = VideoRequest(bundle_.videos[3]);
+  auto before = client->TranslateVideo(req);
+  ASSERT_TRUE(before.ok());
+
+  // A slow request in flight while the model is replaced and reloaded finishes on the old one.
+  absl::StatusOr<pb::TranslateVideoResponse> in_flight;
+  std::thread t([&] { in_flight = client->TranslateVideo(SlowRequest()); });
+  while (Metric(Metrics(), "vicx_requests_in_flight") < 1) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(2));
+  }
+  ASSERT_TRUE(testing::WriteTinyModel(bundle_.model_dir, bundle_.store_dir, 99).ok());
+  auto reloaded = client->Reload();
+  ASSERT_TRUE(reloaded.ok()) << reloaded.status();
+  EXPECT_NE(reloaded->model_id(), before->model_id());
+  t.join();
+  ASSERT_TRUE(in_flight.ok()) << in_flight.status();
+  EXPECT_EQ(in_flight->model_id(), before->model_id());
+
+  auto after = client->TranslateVideo(req);
+  ASSERT_TRUE(after.ok());
+  EXPECT_EQ(after->model_id(), reloaded->model_id());
+  EXPECT_NE(after->states(0).x(), before->states(0).x());
+
+  // A reload that fails validation keeps the current model serving and says why.
+  ASSERT_TRUE(WriteFileAtomic(JoinPath(bundle_.model_dir, "model.json"), "{").ok());
+  auto failed = client->Reload();
+  ASSERT_FALSE(failed.ok());
+  EXPECT_NE(std::string(failed.status().message()).find("still serving"), std::string::npos)
+      << failed.status();
+  auto still = client->TranslateVideo(req);
+  ASSERT_TRUE(still.ok()) << still.status();
+  EXPECT_EQ(still->model_id(), reloaded->model_id());
+  const std::string m = Metrics();
+  EXPECT_EQ(Metric(m, R"(vicx_reloads_total{result="failed"})"), 1);
+  EXPECT_EQ(Metric(m, R"(vicx_reloads_total{result="ok"})"), 2);  // the initial load, then one
+}
+
+TEST_F(ServerTest, ShutdownLetsInFlightRequestsFinish) {
+  Start();
+  auto client = Client();
+  absl::Status slow;
+  std::thread t([&] { slow = client->TranslateVideo(SlowRequest()).status(); });
+  while (Metric(Metrics(), "vicx_requests_in_flight") < 1) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(2));
+  }
+  server_->Shutdown(std::chrono::seconds(60));
+  t.join();
+  EXPECT_TRUE(slow.ok()) << slow;
+}
+
+}  // namespace
+}  // namespace vicx::server

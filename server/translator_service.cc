@@ -1,0 +1,548 @@
+#include "server/translator_service.h"
+
+#include <cmath>
+#include <utility>
+
+#include <spdlog/spdlog.h>
+
+#include "absl/strings/str_cat.h"
+#include "server/auth.h"
+
+namespace vicx::server {
+namespace {
+
+namespace pb = vicx::v1;
+using Clock = std::chrono::system_clock;
+
+constexpr int kDefaultRefs = 5;
+constexpr int kMaxRetrieveK = 64;
+
+grpc::Status ToGrpc(const absl::Status& st) {
+  if (st.ok()) return grpc::Status::OK;
+  // absl and gRPC share the canonical code numbering.
+  return grpc::Status(static_cast<grpc::StatusCode>(st.code()), std::string(st.message()));
+}
+
+double MsSince(std::chrono::steady_clock::time_point t0) {
+  return std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+}
+
+const char* CodeName(grpc::StatusCode c) {
+  switch (c) {
+    case grpc::OK:
+      return "OK";
+    case grpc::CANCELLED:
+      return "CANCELLED";
+    case grpc::UNKNOWN:
+      return "UNKNOWN";
+    case grpc::INVALID_ARGUMENT:
+      return "INVALID_ARGUMENT";
+    case grpc::DEADLINE_EXCEEDED:
+      return "DEADLINE_EXCEEDED";
+    case grpc::NOT_FOUND:
+      return "NOT_FOUND";
+    case grpc::ALREADY_EXISTS:
+      return "ALREADY_EXISTS";
+    case grpc::PERMISSION_DENIED:
+      return "PERMISSION_DENIED";
+    case grpc::RESOURCE_EXHAUSTED:
+      return "RESOURCE_EXHAUSTED";
+    case grpc::FAILED_PRECONDITION:
+      return "FAILED_PRECONDITION";
+    case grpc::ABORTED:
+      return "ABORTED";
+    case grpc::OUT_OF_RANGE:
+      return "OUT_OF_RANGE";
+    case grpc::UNIMPLEMENTED:
+      return "UNIMPLEMENTED";
+    case grpc::INTERNAL:
+      return "INTERNAL";
+    case grpc::UNAVAILABLE:
+      return "UNAVAILABLE";
+    case grpc::DATA_LOSS:
+      return "DATA_LOSS";
+    case grpc::UNAUTHENTICATED:
+      return "UNAUTHENTICATED";
+    default:
+      return "UNKNOWN";
+  }
+}
+
+void SetState(const RobotState& s, pb::RobotState* out) {
+  out->set_x(s[0]);
+  out->set_y(s[1]);
+  out->set_z(s[2]);
+  out->set_gripper(s[3]);
+}
+
+void SetRefs(const ReferenceStore& store, const std::vector<Hit>& hits, pb::FrameRefs* out) {
+  for (const Hit& h : hits) {
+    pb::Reference* r = out->add_refs();
+    const StoreEpisode& e = store.episode(h);
+    r->set_episode(e.id);
+    r->set_task(e.task);
+    r->set_embodiment(e.embodiment);
+    r->set_frame_index(store.frame(h));
+    r->set_score(h.score);
+    SetState(store.state(h), r->mutable_state());
+    r->set_ref_id((uint64_t(h.shard) << 32) | h.row);
+  }
+}
+
+// The request's options as the translator's, checked against the model.
+absl::StatusOr<TranslateOptions> ParseOptions(const pb::TranslateOptions& o, const ServingBundle& b,
+                                              int overlap, int search_threads) {
+  switch (o.input_kind()) {
+    case pb::INPUT_KIND_UNSPECIFIED:
+    case pb::INPUT_KIND_ARM_ONLY:
+      break;
+    case pb::INPUT_KIND_FULL_SCENE:
+      return absl::UnimplementedError(
+          "options.input_kind: FULL_SCENE needs a segmentation step this server does not have; "
+          "send arm-only frames");
+    default:
+      return absl::InvalidArgumentError(
+          absl::StrCat("options.input_kind: unknown value ", int(o.input_kind())));
+  }
+  TranslateOptions t;
+  const int max_refs = b.engine->meta().arch.max_refs;
+  if (o.has_num_refs() && o.num_refs() > uint32_t(max_refs)) {
+    return absl::InvalidArgumentError(absl::StrCat("options.num_refs: ", o.num_refs(),
+                                                   " is outside 0..", max_refs,
+                                                   " (the model's context size)"));
+  }
+  t.num_refs = o.has_num_refs() ? int(o.num_refs()) : std::min(kDefaultRefs, max_refs);
+  t.overlap = overlap;
+  t.search_threads = search_threads;
+  t.keep_refs = o.return_refs();
+  for (int i = 0; i < o.exclude_episodes_size(); ++i) {
+    if (o.exclude_episodes(i).empty()) {
+      return absl::InvalidArgumentError(
+          absl::StrCat("options.exclude_episodes[", i, "]: empty episode id"));
+    }
+  }
+  t.filter.exclude_episodes.assign(o.exclude_episodes().begin(), o.exclude_episodes().end());
+  t.filter.tasks.assign(o.tasks().begin(), o.tasks().end());
+  t.filter.embodiments.assign(o.embodiments().begin(), o.embodiments().end());
+  return t;
+}
+
+}  // namespace
+
+// One RPC from admission to its log line. Finish() records the status; the destructor records
+// metrics and logs.
+class TranslatorService::Call {
+ public:
+  Call(TranslatorService* svc, grpc::ServerContext* ctx, const char* method)
+      : svc_(svc), ctx_(ctx), method_(method), start_(std::chrono::steady_clock::now()) {
+    const auto cap = Clock::now() + svc->options_.max_request_time;
+    deadline_ = std::min(ctx->deadline(), cap);
+    admitted_ = svc_->in_flight_.fetch_add(1) < svc_->options_.max_in_flight;
+    svc_->metrics_->InFlight(1);
+  }
+  ~Call() {
+    svc_->in_flight_.fetch_sub(1);
+    svc_->metrics_->InFlight(-1);
+    const double ms = MsSince(start_);
+    const char* code = CodeName(status_.error_code());
+    svc_->metrics_->Request(method_, code, ms / 1000.0);
+    if (status_.ok()) {
+      spdlog::info("{} peer={} frames={} refs={} status=OK ms={:.2f}", method_, ctx_->peer(),
+                   frames_, refs_, ms);
+    } else {
+      spdlog::info("{} peer={} frames={} refs={} status={} ms={:.2f} error=\"{}\"", method_,
+                   ctx_->peer(), frames_, refs_, code, ms, status_.error_message());
+    }
+  }
+
+  // Authentication, admission and a loaded bundle; OK or why not.
+  absl::Status Begin() {
+    const std::string& token = svc_->options_.auth_token;
+    if (!token.empty()) {
+      const auto& md = ctx_->client_metadata();
+      auto it = md.find("authorization");
+      const bool ok =
+          it != md.end() &&
+          BearerTokenMatches(absl::string_view(it->second.data(), it->second.size()), token);
+      if (!ok) {
+        return absl::UnauthenticatedError(
+            "a valid 'authorization: Bearer <token>' metadata entry is required");
+      }
+    }
+    if (!admitted_) {
+      return absl::ResourceExhaustedError(absl::StrCat("the server is serving its limit of ",
+                                                       svc_->options_.max_in_flight,
+                                                       " requests; retry later"));
+    }
+    bundle_ = svc_->bundle();
+    if (bundle_ == nullptr) {
+      return absl::UnavailableError("the model and store are still loading");
+    }
+    return Alive();
+  }
+
+  // DEADLINE_EXCEEDED or CANCELLED once the caller's time is up or it went away.
+  absl::Status Alive() const {
+    if (Clock::now() >= deadline_) {
+      return absl::DeadlineExceededError(absl::StrCat(method_, ": deadline exceeded"));
+    }
+    if (ctx_->IsCancelled()) return absl::CancelledError(absl::StrCat(method_, ": cancelled"));
+    return absl::OkStatus();
+  }
+
+  grpc::Status Finish(const absl::Status& st) {
+    status_ = ToGrpc(st);
+    return status_;
+  }
+
+  const ServingBundle& bundle() const { return *bundle_; }
+  std::shared_ptr<const ServingBundle> bundle_ptr() const { return bundle_; }
+  Clock::time_point deadline() const { return deadline_; }
+  grpc::ServerContext* ctx() const { return ctx_; }
+  void Note(int frames, int refs) {
+    frames_ = frames;
+    refs_ = refs;
+  }
+
+ private:
+  TranslatorService* svc_;
+  grpc::ServerContext* ctx_;
+  const char* method_;
+  std::chrono::steady_clock::time_point start_;
+  Clock::time_point deadline_;
+  bool admitted_ = false;
+  std::shared_ptr<const ServingBundle> bundle_;
+  grpc::Status status_;
+  int frames_ = 0, refs_ = -1;
+};
+
+TranslatorService::TranslatorService(ServiceOptions options, WindowBatcher* batcher,
+                                     ServerMetrics* metrics, std::function<absl::Status()> reload)
+    : options_(std::move(options)),
+      batcher_(batcher),
+      metrics_(metrics),
+      reload_(std::move(reload)) {}
+
+void TranslatorService::SetBundle(std::shared_ptr<const ServingBundle> bundle) {
+  std::lock_guard<std::mutex> lock(mu_);
+  bundle_ = std::move(bundle);
+}
+
+std::shared_ptr<const ServingBundle> TranslatorService::bundle() const {
+  std::lock_guard<std::mutex> lock(mu_);
+  return bundle_;
+}
+
+grpc::Status TranslatorService::TranslateVideo(grpc::ServerContext* ctx,
+                                               const pb::TranslateVideoRequest* req,
+                                               pb::TranslateVideoResponse* resp) {
+  Call call(this, ctx, "TranslateVideo");
+  auto run = [&]() -> absl::Status {
+    if (absl::Status st = call.Begin(); !st.ok()) return st;
+    // On its way to the model: a batch being formed now may wait for it.
+    WindowBatcher::Announcement coming = batcher_->Announce();
+    const ServingBundle& b = call.bundle();
+    auto opts = ParseOptions(req->options(), b, options_.overlap, options_.search_threads);
+    if (!opts.ok()) return opts.status();
+    call.Note(req->frames_size(), opts->num_refs);
+
+    auto t0 = std::chrono::steady_clock::now();
+    auto images = DecodeFrames(req->frames(), options_.frames);
+    if (!images.ok()) return images.status();
+    const double decode_ms = MsSince(t0);
+    if (absl::Status st = call.Alive(); !st.ok()) return st;
+
+    t0 = std::chrono::steady_clock::now();
+    auto feats = b.translator->Encode(*images);
+    if (!feats.ok()) return feats.status();
+    const double encode_ms = MsSince(t0);
+    if (absl::Status st = call.Alive(); !st.ok()) return st;
+
+    auto prepared = b.translator->Prepare(*feats, *opts);
+    if (!prepared.ok()) return prepared.status();
+    if (absl::Status st = call.Alive(); !st.ok()) return st;
+
+    BatchResult batch;
+    std::vector<v2t::Window> windows = std::move(prepared->windows);
+    if (absl::Status st = batcher_->Run(
+            b.engine, std::move(windows), call.deadline(), [ctx] { return ctx->IsCancelled(); },
+            &batch, &coming);
+        !st.ok()) {
+      return st;
+    }
+    const double retrieve_ms = prepared->timings.retrieve_ms;
+    Translation tr = b.translator->Finish(std::move(*prepared), batch.outputs, opts->keep_refs);
+
+    for (const RobotState& s : tr.states) SetState(s, resp->add_states());
+    for (const auto& hits : tr.refs) SetRefs(*b.store, hits, resp->add_refs());
+    resp->set_model_id(b.model_id);
+    resp->set_store_id(b.store_id);
+    resp->set_num_refs(uint32_t(opts->num_refs));
+    pb::StageTimings* tm = resp->mutable_timings();
+    tm->set_decode_ms(decode_ms);
+    tm->set_encode_ms(encode_ms);
+    tm->set_retrieve_ms(retrieve_ms);
+    tm->set_queue_ms(batch.queue_ms);
+    tm->set_model_ms(batch.model_ms);
+    tm->set_total_ms(decode_ms + encode_ms + retrieve_ms + batch.queue_ms + batch.model_ms);
+    metrics_->Stage("decode", decode_ms / 1000);
+    metrics_->Stage("encode", encode_ms / 1000);
+    metrics_->Stage("retrieve", retrieve_ms / 1000);
+    metrics_->Stage("queue", batch.queue_ms / 1000);
+    metrics_->Stage("model", batch.model_ms / 1000);
+    metrics_->Stage("total", tm->total_ms() / 1000);
+    return absl::OkStatus();
+  };
+  return call.Finish(run());
+}
+
+grpc::Status TranslatorService::TranslateStream(
+    grpc::ServerContext* ctx,
+    grpc::ServerReaderWriter<pb::TranslateStreamResponse, pb::TranslateStreamRequest>* stream) {
+  Call call(this, ctx, "TranslateStream");
+  auto run = [&]() -> absl::Status {
+    if (absl::Status st = call.Begin(); !st.ok()) return st;
+    const ServingBundle& b = call.bundle();
+    const int window = b.engine->meta().arch.window;
+    const int stride = window - options_.overlap;
+
+    pb::TranslateStreamRequest msg;
+    if (!stream->Read(&msg))
+      return absl::InvalidArgumentError("frames: the stream has no messages");
+    auto opts = ParseOptions(msg.options(), b, options_.overlap, options_.search_threads);
+    if (!opts.ok()) return opts.status();
+
+    std::vector<ImageFeatures> feats;
+    std::vector<std::vector<Hit>> hits;
+    std::vector<std::pair<int, int>> spans;  // windows run so far
+    std::vector<std::vector<float>> outputs;
+    int emitted = 0, width = 0, height = 0;
+
+    auto run_windows = [&](const std::vector<std::pair<int, int>>& todo) -> absl::Status {
+      std::vector<v2t::Window> windows;
+      for (const auto& [start, len] : todo) {
+        windows.push_back(b.translator->MakeWindow(feats, hits, start, len, opts->num_refs));
+      }
+      BatchResult r;
+      if (absl::Status st = batcher_->Run(
+              b.engine, std::move(windows), call.deadline(), [ctx] { return ctx->IsCancelled(); },
+              &r);
+          !st.ok()) {
+        return st;
+      }
+      spans.insert(spans.end(), todo.begin(), todo.end());
+      std::move(r.outputs.begin(), r.outputs.end(), std::back_inserter(outputs));
+      return absl::OkStatus();
+    };
+    // Frames before `upto` are final: every window that covers them has run.
+    auto emit = [&](int upto) -> absl::Status {
+      if (upto <= emitted) return absl::OkStatus();
+      const std::vector<float> blended = v2t::BlendWindows(upto, spans, outputs);
+      pb::TranslateStreamResponse out;
+      out.set_first_frame(uint32_t(emitted));
+      out.set_model_id(b.model_id);
+      for (int f = emitted; f < upto; ++f)
+        SetState(b.translator->OutputState(blended, f), out.add_states());
+      if (!stream->Write(out)) return absl::CancelledError("TranslateStream: the caller went away");
+      emitted = upto;
+      return absl::OkStatus();
+    };
+
+    do {
+      if (absl::Status st = call.Alive(); !st.ok()) return st;
+      const int first = int(feats.size());
+      if (first + msg.frames_size() > options_.frames.max_frames) {
+        return absl::InvalidArgumentError(
+            absl::StrCat("frames: more than ", options_.frames.max_frames,
+                         " frames in the stream (the server's limit)"));
+      }
+      std::vector<Image> images;
+      for (int i = 0; i < msg.frames_size(); ++i) {
+        const std::string field = absl::StrCat("frames[", first + i, "]");
+        auto img = DecodeFrame(msg.frames(i), options_.frames.max_side, field);
+        if (!img.ok()) return img.status();
+        if (width == 0) {
+          width = img->width;
+          height = img->height;
+        } else if (img->width != width || img->height != height) {
+          return absl::InvalidArgumentError(absl::StrCat(field, ": is ", img->width, "x",
+                                                         img->height, " but frames[0] is ", width,
+                                                         "x", height, " (mixed resolutions)"));
+        }
+        images.push_back(std::move(*img));
+      }
+      if (images.empty()) continue;
+      auto enc = b.translator->Encode(images);
+      if (!enc.ok()) {
+        return absl::Status(enc.status().code(),
+                            absl::StrCat("(frames from ", first, ") ", enc.status().message()));
+      }
+      std::vector<std::vector<Hit>> new_hits;
+      if (absl::Status st = b.translator->Retrieve(*enc, opts->num_refs, opts->filter,
+                                                   opts->search_threads, &new_hits);
+          !st.ok()) {
+        return st;
+      }
+      std::move(enc->begin(), enc->end(), std::back_inserter(feats));
+      std::move(new_hits.begin(), new_hits.end(), std::back_inserter(hits));
+      // A window starting at s is one of WindowSpans' full windows once frames beyond s + window
+      // have arrived; run those, then emit what they made final.
+      std::vector<std::pair<int, int>> todo;
+      for (int s = int(spans.size()) * stride; s + window < int(feats.size()); s += stride) {
+        todo.push_back({s, window});
+      }
+      if (!todo.empty()) {
+        if (absl::Status st = run_windows(todo); !st.ok()) return st;
+        // The newest window's first frame is final too: the tail window starts after it.
+        if (absl::Status st = emit(spans.back().first + 1); !st.ok()) return st;
+      }
+    } while (stream->Read(&msg));
+
+    const int n = int(feats.size());
+    call.Note(n, opts->num_refs);
+    if (n == 0) return absl::InvalidArgumentError("frames: the stream carried no frames");
+    const auto all = v2t::WindowSpans(n, window, options_.overlap);
+    std::vector<std::pair<int, int>> rest(all.begin() + ptrdiff_t(spans.size()), all.end());
+    if (absl::Status st = run_windows(rest); !st.ok()) return st;
+    return emit(n);
+  };
+  return call.Finish(run());
+}
+
+grpc::Status TranslatorService::RetrieveRefs(grpc::ServerContext* ctx,
+                                             const pb::RetrieveRefsRequest* req,
+                                             pb::RetrieveRefsResponse* resp) {
+  Call call(this, ctx, "RetrieveRefs");
+  auto run = [&]() -> absl::Status {
+    if (absl::Status st = call.Begin(); !st.ok()) return st;
+    const ServingBundle& b = call.bundle();
+    if (req->k() > uint32_t(kMaxRetrieveK)) {
+      return absl::InvalidArgumentError(
+          absl::StrCat("k: ", req->k(), " is outside 1..", kMaxRetrieveK));
+    }
+    const int k = req->k() == 0 ? kDefaultRefs : int(req->k());
+    auto opts = ParseOptions(req->options(), b, options_.overlap, options_.search_threads);
+    if (!opts.ok()) return opts.status();
+    const bool have_frames = req->frames_size() > 0, have_emb = req->embeddings_size() > 0;
+    if (have_frames == have_emb) {
+      return absl::InvalidArgumentError("frames/embeddings: send exactly one of the two");
+    }
+    std::vector<std::vector<Hit>> hits;
+    pb::StageTimings* tm = resp->mutable_timings();
+    const auto t0 = std::chrono::steady_clock::now();
+    if (have_frames) {
+      call.Note(req->frames_size(), k);
+      auto images = DecodeFrames(req->frames(), options_.frames);
+      if (!images.ok()) return images.status();
+      tm->set_decode_ms(MsSince(t0));
+      if (absl::Status st = call.Alive(); !st.ok()) return st;
+      const auto t1 = std::chrono::steady_clock::now();
+      auto feats = b.translator->Encode(*images);
+      if (!feats.ok()) return feats.status();
+      tm->set_encode_ms(MsSince(t1));
+      if (absl::Status st = call.Alive(); !st.ok()) return st;
+      const auto t2 = std::chrono::steady_clock::now();
+      if (absl::Status st =
+              b.translator->Retrieve(*feats, k, opts->filter, opts->search_threads, &hits);
+          !st.ok()) {
+        return st;
+      }
+      tm->set_retrieve_ms(MsSince(t2));
+    } else {
+      const int n = req->embeddings_size(), dim = b.store->dim();
+      call.Note(n, k);
+      if (n > options_.frames.max_frames) {
+        return absl::InvalidArgumentError(
+            absl::StrCat("embeddings: ", n, " queries, at most ", options_.frames.max_frames));
+      }
+      std::vector<float> q;
+      q.reserve(size_t(n) * dim);
+      for (int i = 0; i < n; ++i) {
+        const auto& v = req->embeddings(i).values();
+        if (v.size() != dim) {
+          return absl::InvalidArgumentError(absl::StrCat("embeddings[", i, "].values: ", v.size(),
+                                                         " values, the store's features have ",
+                                                         dim));
+        }
+        double norm = 0;
+        for (float x : v) {
+          if (!std::isfinite(x)) {
+            return absl::InvalidArgumentError(
+                absl::StrCat("embeddings[", i, "].values: not finite"));
+          }
+          norm += double(x) * x;
+        }
+        if (std::abs(std::sqrt(norm) - 1.0) > 1e-3) {
+          return absl::InvalidArgumentError(absl::StrCat(
+              "embeddings[", i, "].values: norm ", std::sqrt(norm), ", must be L2-normalised"));
+        }
+        q.insert(q.end(), v.begin(), v.end());
+      }
+      if (absl::Status st =
+              b.store->Search(q.data(), n, k, opts->filter, &hits, opts->search_threads);
+          !st.ok()) {
+        return st;
+      }
+      tm->set_retrieve_ms(MsSince(t0));
+    }
+    for (const auto& h : hits) SetRefs(*b.store, h, resp->add_results());
+    tm->set_total_ms(MsSince(t0));
+    return absl::OkStatus();
+  };
+  return call.Finish(run());
+}
+
+grpc::Status TranslatorService::GetInfo(grpc::ServerContext* ctx, const pb::GetInfoRequest*,
+                                        pb::GetInfoResponse* resp) {
+  Call call(this, ctx, "GetInfo");
+  auto run = [&]() -> absl::Status {
+    if (absl::Status st = call.Begin(); !st.ok()) return st;
+    const ServingBundle& b = call.bundle();
+    const v2t::ModelMeta& m = b.engine->meta();
+    pb::ModelInfo* mi = resp->mutable_model();
+    mi->set_model_id(b.model_id);
+    mi->set_encoder_id(m.encoder_id);
+    mi->set_hidden(uint32_t(m.arch.hidden));
+    mi->set_heads(uint32_t(m.arch.heads));
+    mi->set_ref_layers(uint32_t(m.arch.ref_layers));
+    mi->set_temp_layers(uint32_t(m.arch.temp_layers));
+    mi->set_rounds(uint32_t(m.arch.rounds));
+    mi->set_window(uint32_t(m.arch.window));
+    mi->set_max_refs(uint32_t(m.arch.max_refs));
+    mi->set_image_dim(uint32_t(m.arch.image_dim));
+    mi->set_git_revision(m.git_revision);
+    mi->set_training_json(m.training_json);
+    pb::StoreInfo* si = resp->mutable_store();
+    si->set_store_id(b.store_id);
+    si->set_encoder_id(b.store->encoder_id());
+    si->set_entries(uint64_t(b.store->size()));
+    for (int s = 0; s < b.store->num_shards(); ++s) {
+      si->add_shard_entries(uint64_t(b.store->shard_size(s)));
+    }
+    si->set_episodes(uint32_t(b.store->episodes().size()));
+    si->set_dim(uint32_t(b.store->dim()));
+    si->set_dtype(b.store->dtype() == FeatureDtype::kF16 ? "f16" : "f32");
+    resp->set_server_version(VICX_VERSION);
+    resp->set_max_frames(uint32_t(options_.frames.max_frames));
+    resp->set_max_batch_windows(uint32_t(batcher_->options().max_batch_windows));
+    resp->set_loaded_unix_ms(uint64_t(b.loaded_unix_ms));
+    return absl::OkStatus();
+  };
+  return call.Finish(run());
+}
+
+grpc::Status TranslatorService::Reload(grpc::ServerContext* ctx, const pb::ReloadRequest*,
+                                       pb::ReloadResponse* resp) {
+  Call call(this, ctx, "Reload");
+  auto run = [&]() -> absl::Status {
+    if (absl::Status st = call.Begin(); !st.ok()) return st;
+    if (absl::Status st = reload_(); !st.ok()) return st;
+    auto b = bundle();
+    resp->set_model_id(b->model_id);
+    resp->set_store_id(b->store_id);
+    return absl::OkStatus();
+  };
+  return call.Finish(run());
+}
+
+}  // namespace vicx::server

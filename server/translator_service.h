@@ -1,0 +1,71 @@
+// The vicx.v1.Translator gRPC service over the current serving bundle.
+//
+// Every RPC: authenticate (when a token is configured), admit (bounded in-flight requests),
+// validate the request (INVALID_ARGUMENT naming the field and frame), then run the stages
+// decode -> encode -> retrieve -> model (batched across requests by the WindowBatcher) ->
+// blend, checking the deadline and the caller between stages. One log line and metrics per RPC.
+#pragma once
+
+#include <atomic>
+#include <chrono>
+#include <functional>
+#include <memory>
+#include <mutex>
+#include <string>
+
+#include <grpcpp/grpcpp.h>
+
+#include "absl/status/status.h"
+#include "server/frame_decoder.h"
+#include "server/metrics.h"
+#include "server/serving_bundle.h"
+#include "server/window_batcher.h"
+#include "vicx/v1/translator.grpc.pb.h"
+
+namespace vicx::server {
+
+struct ServiceOptions {
+  FrameLimits frames;
+  std::string auth_token;  // empty: no authentication
+  int search_threads = 1;  // per request
+  int overlap = 5;         // frames shared by consecutive model windows
+  int max_in_flight = 64;  // RPCs served at once; more get RESOURCE_EXHAUSTED
+  // Upper bound on any request's time in the server, whatever deadline the caller set.
+  std::chrono::milliseconds max_request_time{30000};
+};
+
+class TranslatorService final : public vicx::v1::Translator::Service {
+ public:
+  // `batcher` and `metrics` must outlive the service; `reload` re-reads model and store.
+  TranslatorService(ServiceOptions options, WindowBatcher* batcher, ServerMetrics* metrics,
+                    std::function<absl::Status()> reload);
+
+  void SetBundle(std::shared_ptr<const ServingBundle> bundle);
+  std::shared_ptr<const ServingBundle> bundle() const;
+
+  grpc::Status TranslateVideo(grpc::ServerContext* ctx, const vicx::v1::TranslateVideoRequest* req,
+                              vicx::v1::TranslateVideoResponse* resp) override;
+  grpc::Status TranslateStream(
+      grpc::ServerContext* ctx,
+      grpc::ServerReaderWriter<vicx::v1::TranslateStreamResponse, vicx::v1::TranslateStreamRequest>*
+          stream) override;
+  grpc::Status RetrieveRefs(grpc::ServerContext* ctx, const vicx::v1::RetrieveRefsRequest* req,
+                            vicx::v1::RetrieveRefsResponse* resp) override;
+  grpc::Status GetInfo(grpc::ServerContext* ctx, const vicx::v1::GetInfoRequest* req,
+                       vicx::v1::GetInfoResponse* resp) override;
+  grpc::Status Reload(grpc::ServerContext* ctx, const vicx::v1::ReloadRequest* req,
+                      vicx::v1::ReloadResponse* resp) override;
+
+ private:
+  class Call;  // one RPC's admission, timing, metrics and log line
+
+  const ServiceOptions options_;
+  WindowBatcher* const batcher_;
+  ServerMetrics* const metrics_;
+  const std::function<absl::Status()> reload_;
+  std::atomic<int> in_flight_{0};
+  mutable std::mutex mu_;
+  std::shared_ptr<const ServingBundle> bundle_;
+};
+
+}  // namespace vicx::server
