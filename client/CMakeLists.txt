@@ -1,12 +1,21 @@
-# client: command-line tools over sim + core (later also the gRPC client, planners, evaluation).
+# client: the gRPC client library (TranslatorClient) and the command-line tools over sim + core.
+add_library(vicx_rpc_client
+  load_bench.cc
+  translator_client.cc
+  wire_frames.cc
+)
+target_link_libraries(vicx_rpc_client PUBLIC vicx_proto vicx_core vicx_ann gRPC::grpc++)
+
 add_library(vicx_client
+  cli.cc
   collect.cc
   demo.cc
   eval_translation.cc
   expert_rollout.cc
+  rpc_commands.cc
 )
 target_link_libraries(vicx_client
-  PUBLIC vicx_sim vicx_core
+  PUBLIC vicx_sim vicx_core vicx_ann vicx_rpc_client
   PRIVATE nlohmann_json::nlohmann_json)
 
 add_executable(vicx vicx_main.cc)

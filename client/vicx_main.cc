@@ -1,7 +1,8 @@
 // `vicx <verb> --flag value ...`: the VICX command-line tool.
 //
-// Verbs: collect (expert dataset), demo (one expert video per task), dataset verify.
+// Verbs: collect, demo, dataset verify, index build|add|info, eval-translation, translate, bench.
 // Each verb owns its flags; `vicx VERB --help` lists them.
+#include <chrono>
 #include <cstdio>
 #include <string>
 
@@ -10,9 +11,11 @@
 
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_split.h"
+#include "client/cli.h"
 #include "client/collect.h"
 #include "client/demo.h"
 #include "client/eval_translation.h"
+#include "core/ann/ann_index.h"
 #include "core/dataset.h"
 #include "core/file_util.h"
 #include "core/flags.h"
@@ -32,31 +35,13 @@ verbs:
   index build      encode a dataset's arm-only frames into a new sharded reference store
   index add        append a dataset's new episodes to a store as one more shard
   index info       a store's encoder, size and shards (verifies every shard's sha256)
+  index ann        build an approximate-search (HNSW) index over a store for vicx-server
   eval-translation translation accuracy of a model on held-out expert videos (V2T-ICON, N=0, kNN)
+  translate        send a video (MP4 or frame directory) to a vicx-server, print its trajectory
+  bench            load benchmark of running vicx-servers (concurrency sweep, side by side)
 
 `vicx <verb> --help` lists the verb's flags.
 )";
-
-int Fail(const absl::Status& st) {
-  std::fprintf(stderr, "vicx: %s\n", std::string(st.message()).c_str());
-  return st.code() == absl::StatusCode::kInvalidArgument ? 2 : 1;
-}
-
-// The error for a required flag left empty: "--dataset: a dataset directory is required".
-absl::Status Required(const std::string& value, const char* flag, const char* what) {
-  if (!value.empty()) return absl::OkStatus();
-  return absl::InvalidArgumentError(absl::StrCat(flag, ": ", what, " is required"));
-}
-
-// Parses flags; returns -1 to continue, or the exit code.
-int ParseOrExit(FlagSet& flags, int argc, char** argv) {
-  if (absl::Status st = flags.Parse(argc, argv); !st.ok()) return Fail(st);
-  if (flags.help_requested()) {
-    std::fputs(flags.Usage().c_str(), stdout);
-    return 0;
-  }
-  return -1;
-}
 
 absl::Status CheckSize(int64_t width, int64_t height) {
   if (width < 16 || height < 16 || width > kMaxFrameSide || height > kMaxFrameSide) {
@@ -64,10 +49,6 @@ absl::Status CheckSize(int64_t width, int64_t height) {
         absl::StrCat("--width/--height: must be within 16..", kMaxFrameSide));
   }
   return absl::OkStatus();
-}
-
-std::vector<std::string> SplitList(const std::string& s) {
-  return absl::StrSplit(s, ',', absl::SkipWhitespace());
 }
 
 int Collect(int argc, char** argv) {
@@ -288,6 +269,42 @@ int IndexInfo(int argc, char** argv) {
   return 0;
 }
 
+int IndexAnn(int argc, char** argv) {
+  std::string store_dir, out;
+  AnnOptions o;
+  int threads = 2;
+  FlagSet f("vicx index ann",
+            "Builds an approximate-search index (FAISS HNSW) over a store's features, for\n"
+            "vicx-server --ann-index. The file records the store it was built from.");
+  f.String("store", &store_dir, "store directory (required)");
+  f.String("out", &out, "index file to write (default: STORE/ann-KIND.faiss)");
+  f.String("kind", &o.kind, std::string("index kind: ") + AnnKinds());
+  f.Int("m", &o.hnsw_m, "HNSW graph degree");
+  f.Int("ef-construction", &o.ef_construction, "HNSW build beam width");
+  f.Int("threads", &threads, "build threads");
+  if (int rc = ParseOrExit(f, argc, argv); rc >= 0) return rc;
+  if (absl::Status st = Required(store_dir, "--store", "a store directory"); !st.ok())
+    return Fail(st);
+  if (threads < 1 || threads > 64)
+    return Fail(absl::InvalidArgumentError("--threads: must be within 1..64"));
+  if (o.hnsw_m < 4 || o.hnsw_m > 128)
+    return Fail(absl::InvalidArgumentError("--m: must be within 4..128"));
+  if (o.ef_construction < 8 || o.ef_construction > 4096)
+    return Fail(absl::InvalidArgumentError("--ef-construction: must be within 8..4096"));
+  o.build_threads = threads;
+  if (out.empty()) out = JoinPath(store_dir, absl::StrCat("ann-", o.kind, ".faiss"));
+  auto store = ReferenceStore::Open(store_dir);
+  if (!store.ok()) return Fail(store.status());
+  const auto t0 = std::chrono::steady_clock::now();
+  auto index = AnnIndex::Build(**store, o);
+  if (!index.ok()) return Fail(index.status());
+  if (absl::Status st = (*index)->Save(out); !st.ok()) return Fail(st);
+  std::printf("index %s: %s over %lld entries, built in %.1f s\n", out.c_str(),
+              (*index)->kind().c_str(), (long long)(*index)->size(),
+              std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count());
+  return 0;
+}
+
 int EvalTranslation(int argc, char** argv) {
   EvalTranslationOptions o;
   std::string datasets, tasks, report;
@@ -344,11 +361,14 @@ int main(int argc, char** argv) {
     return vicx::DatasetVerify(argc - 3, argv + 3);
   }
   if (verb == "eval-translation") return vicx::EvalTranslation(argc - 2, argv + 2);
+  if (verb == "translate") return vicx::TranslateCommand(argc - 2, argv + 2);
+  if (verb == "bench") return vicx::BenchCommand(argc - 2, argv + 2);
   if (verb == "index" && argc >= 3) {
     const std::string sub = argv[2];
     if (sub == "build") return vicx::IndexBuild(argc - 3, argv + 3);
     if (sub == "add") return vicx::IndexAdd(argc - 3, argv + 3);
     if (sub == "info") return vicx::IndexInfo(argc - 3, argv + 3);
+    if (sub == "ann") return vicx::IndexAnn(argc - 3, argv + 3);
   }
   std::fprintf(stderr, "vicx: unknown verb '%s'\n\n%s", verb.c_str(), vicx::kUsage);
   return 2;

@@ -18,6 +18,12 @@ if(SYSTEM_PYTHON3)
   add_test(NAME ShippedModelSafetensorsNumpy
            COMMAND ${SYSTEM_PYTHON3} ${CMAKE_CURRENT_SOURCE_DIR}/python/safetensors_numpy_test.py
                    ${PROJECT_SOURCE_DIR}/models/v2t-icon-cpu)
+  # Debian's python3-grpcio calls vicx-server with messages generated from proto/ alone.
+  add_test(NAME GrpcWireCompatibility
+           COMMAND ${SYSTEM_PYTHON3} ${CMAKE_CURRENT_SOURCE_DIR}/python/grpc_wire_test.py
+                   $<TARGET_FILE:vicx-server> $<TARGET_FILE:make_tiny_bundle>
+                   $<TARGET_FILE:protobuf::protoc> ${PROJECT_SOURCE_DIR}/proto ${VICX_TEST_TMP})
+  set_tests_properties(GrpcWireCompatibility PROPERTIES TIMEOUT 120)
 endif()
 
 # Retrieval quality on held-out episodes (benchmark program, not a test).
