@@ -343,6 +343,33 @@ TEST_F(ServerTest, AFailedLoadNeverServes) {
   EXPECT_NE(std::string(resp.status().message()).find("loading"), std::string::npos);
 }
 
+TEST_F(ServerTest, TheClientRetriesUnavailableOnlyWithBackoff) {
+  ServerOptions o = Options();
+  o.bundle.model_dir = JoinPath(root_, "no-such-model");  // never loads: UNAVAILABLE
+  auto s = VicxServer::Start(o);
+  ASSERT_TRUE(s.ok()) << s.status();
+  server_ = std::move(*s);
+  EXPECT_FALSE(server_->WaitLoaded().ok());
+  ClientOptions co;
+  co.address = absl::StrCat("127.0.0.1:", server_->port());
+  co.max_attempts = 3;
+  co.initial_backoff = std::chrono::milliseconds(20);
+  auto client = TranslatorClient::Connect(co);
+  ASSERT_TRUE(client.ok());
+  EXPECT_EQ((*client)->GetInfo().status().code(), absl::StatusCode::kUnavailable);
+  EXPECT_EQ(Metric(Metrics(), R"(vicx_requests_total{code="UNAVAILABLE",method="GetInfo"})"), 3);
+
+  Start();  // a loaded server: an invalid request is answered once, never retried
+  co.address = absl::StrCat("127.0.0.1:", server_->port());
+  auto loaded = TranslatorClient::Connect(co);
+  ASSERT_TRUE(loaded.ok());
+  EXPECT_EQ((*loaded)->TranslateVideo(pb::TranslateVideoRequest()).status().code(),
+            absl::StatusCode::kInvalidArgument);
+  EXPECT_EQ(
+      Metric(Metrics(), R"(vicx_requests_total{code="INVALID_ARGUMENT",method="TranslateVideo"})"),
+      1);
+}
+
 TEST_F(ServerTest, MetricsAreServedAsPrometheusText) {
   Start();
   auto client = Client();

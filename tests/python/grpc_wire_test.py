@@ -8,7 +8,7 @@ calls, so nothing of our C++ code or of generated service stubs is involved. Aga
 on a tiny bundle (make_tiny_bundle) it checks the standard health and reflection services,
 GetInfo, TranslateVideo with raw RGB frames, that TranslateStream returns the same states in
 contiguous pieces, RetrieveRefs, the INVALID_ARGUMENT messages the protocol documents, and that
-SIGTERM drains the server to exit code 0.
+SIGHUP reloads it in place and SIGTERM drains it to exit code 0.
 
 usage: grpc_wire_test.py VICX_SERVER MAKE_TINY_BUNDLE PROTOC PROTO_DIR SCRATCH_DIR
 """
@@ -294,6 +294,17 @@ def main():
         errors.append(expect_invalid(bad, "frames[2]"))
         errors.append(expect_invalid(pb.TranslateVideoRequest(
             frames=frames[:3], options=pb.TranslateOptions(num_refs=9)), "num_refs"))
+
+        # SIGHUP reloads model and store in place: a second "serving model" log line, and the
+        # same answers afterwards.
+        proc.send_signal(signal.SIGHUP)
+        deadline = time.time() + 30
+        while log_tail(log_path, lines=1 << 20).count("serving model") < 2:
+            if time.time() > deadline or proc.poll() is not None:
+                fail("no reload after SIGHUP; log tail:\n" + log_tail(log_path))
+            time.sleep(0.05)
+        again = check_video(translate, pb, frames, options, info)
+        assert list(again.states) == list(video.states), "states changed across a SIGHUP reload"
 
         proc.send_signal(signal.SIGTERM)
         try:
