@@ -21,25 +21,11 @@ namespace vicx {
 namespace {
 
 using testing::RandomTensors;
+using testing::TinyArch;
 using testing::WriteModelDir;
 
 constexpr int kEpisodes = 6;
 constexpr int kFramesPerEpisode = 30;
-
-// The silhouette encoder's layout, a tiny transformer: fast, but the real image vector size.
-v2t::Architecture TinyArch(int image_dim) {
-  v2t::Architecture a;
-  a.hidden = 16;
-  a.heads = 2;
-  a.ref_layers = 1;
-  a.temp_layers = 1;
-  a.rounds = 2;
-  a.mlp_ratio = 2;
-  a.window = 25;
-  a.max_refs = 5;
-  a.image_dim = image_dim;
-  return a;
-}
 
 std::vector<float> RandomUnit(std::mt19937& rng, int dim) {
   std::uniform_real_distribution<float> u(-1.0f, 1.0f);

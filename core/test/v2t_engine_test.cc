@@ -28,17 +28,11 @@ using nlohmann::json;
 // ---------------------------------------------------------------------------------------------
 // Fixtures
 
+// The shared tiny architecture on 12-D image vectors, with windows short enough for the
+// literal double-precision forward.
 Architecture TinyArch() {
-  Architecture a;
-  a.hidden = 16;
-  a.heads = 2;
-  a.ref_layers = 1;
-  a.temp_layers = 1;
-  a.rounds = 2;
-  a.mlp_ratio = 2;
+  Architecture a = testing::TinyArch(12);
   a.window = 8;
-  a.max_refs = 5;
-  a.image_dim = 12;
   return a;
 }
 

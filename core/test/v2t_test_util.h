@@ -43,6 +43,22 @@ inline std::vector<NamedTensor> RandomTensors(const v2t::Architecture& a, uint32
   return out;
 }
 
+// A tiny transformer (hidden 16, 1 + 1 blocks, 2 rounds) over image vectors of `image_dim`:
+// fast, but the real window (25) and context size (5).
+inline v2t::Architecture TinyArch(int image_dim) {
+  v2t::Architecture a;
+  a.hidden = 16;
+  a.heads = 2;
+  a.ref_layers = 1;
+  a.temp_layers = 1;
+  a.rounds = 2;
+  a.mlp_ratio = 2;
+  a.window = 25;
+  a.max_refs = 5;
+  a.image_dim = image_dim;
+  return a;
+}
+
 // DIR/model.safetensors + DIR/model.json recording the weights' size and sha256.
 inline absl::Status WriteModelDir(const std::string& dir, v2t::ModelMeta meta,
                                   const std::vector<NamedTensor>& tensors) {

@@ -28,20 +28,6 @@ void HandAt(int e, int f, int frames, int size, double* px, double* py, RobotSta
   (*s)[3] = t > 0.5 ? 1.0f : 0.0f;
 }
 
-v2t::Architecture TinyArch(int image_dim) {
-  v2t::Architecture a;
-  a.hidden = 16;
-  a.heads = 2;
-  a.ref_layers = 1;
-  a.temp_layers = 1;
-  a.rounds = 2;
-  a.mlp_ratio = 2;
-  a.window = 25;
-  a.max_refs = 5;
-  a.image_dim = image_dim;
-  return a;
-}
-
 }  // namespace
 
 Image TinyArmFrame(int episode, int frame, int frames, int size) {
@@ -64,7 +50,7 @@ absl::Status WriteTinyModel(const std::string& model_dir, const std::string& sto
   VICX_ASSIGN_OR_RETURN(auto store, ReferenceStore::Open(store_dir));
   VICX_ASSIGN_OR_RETURN(auto enc, MakeEncoderFor(store->encoder_id()));
   v2t::ModelMeta m;
-  m.arch = TinyArch(store->image_dim());
+  m.arch = vicx::testing::TinyArch(store->image_dim());
   m.encoder_id = store->encoder_id();
   m.layout = {enc->grid_h(), enc->grid_w(), enc->patch_dim(), enc->global_dim()};
   m.bounds = store->bounds();

@@ -54,6 +54,26 @@ class WindowBatcherTest : public ::testing::Test {
   std::shared_ptr<const v2t::Engine> engine_, other_engine_;
 };
 
+// The windows of every engine call the batcher makes.
+class BatchSizes {
+ public:
+  BatcherHooks Hooks() {
+    return {[this](int n) {
+              std::lock_guard<std::mutex> l(mu_);
+              sizes_.push_back(n);
+            },
+            nullptr};
+  }
+  std::vector<int> Get() {
+    std::lock_guard<std::mutex> l(mu_);
+    return sizes_;
+  }
+
+ private:
+  std::mutex mu_;
+  std::vector<int> sizes_;
+};
+
 void ExpectNear(const std::vector<float>& a, const std::vector<float>& b) {
   ASSERT_EQ(a.size(), b.size());
   for (size_t i = 0; i < a.size(); ++i) EXPECT_NEAR(a[i], b[i], 1e-5) << i;
@@ -77,13 +97,8 @@ TEST_F(WindowBatcherTest, ConcurrentRequestsShareOneEngineCall) {
   o.workers = 1;
   o.max_batch_windows = 8;
   o.max_delay = std::chrono::seconds(30);
-  std::mutex mu;
-  std::vector<int> batches;
-  WindowBatcher b(o, {[&](int n) {
-                        std::lock_guard<std::mutex> l(mu);
-                        batches.push_back(n);
-                      },
-                      nullptr});
+  BatchSizes sizes;
+  WindowBatcher b(o, sizes.Hooks());
   constexpr int kRequests = 4;
   std::vector<WindowBatcher::Announcement> coming;
   for (int i = 0; i < kRequests; ++i) coming.push_back(b.Announce());
@@ -102,20 +117,15 @@ TEST_F(WindowBatcherTest, ConcurrentRequestsShareOneEngineCall) {
     ASSERT_TRUE(status[i].ok()) << status[i];
     ExpectNear(results[i].outputs.at(0), Direct(windows[i]));
   }
-  EXPECT_EQ(batches, std::vector<int>{kRequests});
+  EXPECT_EQ(sizes.Get(), std::vector<int>{kRequests});
 }
 
 TEST_F(WindowBatcherTest, EnginesNeverShareACall) {
   BatcherOptions o;
   o.workers = 1;
   o.max_delay = std::chrono::seconds(30);
-  std::mutex mu;
-  std::vector<int> batches;
-  WindowBatcher b(o, {[&](int n) {
-                        std::lock_guard<std::mutex> l(mu);
-                        batches.push_back(n);
-                      },
-                      nullptr});
+  BatchSizes sizes;
+  WindowBatcher b(o, sizes.Hooks());
   std::vector<WindowBatcher::Announcement> coming;
   for (int i = 0; i < 4; ++i) coming.push_back(b.Announce());
   std::vector<std::thread> threads;
@@ -129,6 +139,7 @@ TEST_F(WindowBatcherTest, EnginesNeverShareACall) {
   }
   for (auto& t : threads) t.join();
   for (const auto& s : status) EXPECT_TRUE(s.ok()) << s;
+  std::vector<int> batches = sizes.Get();
   std::sort(batches.begin(), batches.end());
   EXPECT_EQ(batches, (std::vector<int>{2, 2}));
 }
