@@ -541,6 +541,7 @@ TEST(V2tModel, JsonRoundTrip) {
   EXPECT_EQ(r->arch.state_dim, 4);
   EXPECT_EQ(r->arch.rope_base, 500.0);
   EXPECT_EQ(r->arch.ln_eps, 1e-6);
+  EXPECT_EQ(r->arch.decoder_anchor, DecoderAnchor::kNone);
   EXPECT_EQ(r->encoder_id, m.encoder_id);
   EXPECT_EQ(r->layout.grid_h, 2);
   EXPECT_EQ(r->layout.grid_w, 2);
@@ -559,6 +560,16 @@ TEST(V2tModel, JsonRoundTrip) {
   EXPECT_EQ(j["version"], 1);
   EXPECT_EQ(j["state_bounds"]["percentiles"], json::parse("[1, 99]"));
   EXPECT_EQ(j["training"]["steps"], 3);
+
+  // The anchor round-trips, and a model.json from before it existed reads as "none".
+  m.arch.decoder_anchor = DecoderAnchor::kRefMean;
+  ASSERT_TRUE(WriteModelJson(path, m).ok());
+  EXPECT_EQ(ReadModelJson(path)->arch.decoder_anchor, DecoderAnchor::kRefMean);
+  json old = json::parse(*ReadFile(path));
+  old["architecture"].erase("decoder_anchor");
+  ASSERT_TRUE(WriteFileAtomic(path, old.dump()).ok());
+  EXPECT_EQ(ReadModelJson(path)->arch.decoder_anchor, DecoderAnchor::kNone);
+  m.arch.decoder_anchor = DecoderAnchor::kNone;
 
   // Empty training text is written as {}.
   m.training_json = "";
@@ -612,6 +623,8 @@ TEST(V2tModel, ReadRejectsBadFields) {
       {[](json* j) { (*j)["architecture"]["ln_eps"] = -1.0; }, "ln_eps"},
       {[](json* j) { (*j)["architecture"]["rope_base"] = "big"; }, "rope_base"},
       {[](json* j) { (*j)["architecture"]["max_refs"] = -1; }, "max_refs"},
+      {[](json* j) { (*j)["architecture"]["decoder_anchor"] = "ref_median"; }, "decoder_anchor"},
+      {[](json* j) { (*j)["architecture"]["decoder_anchor"] = 1; }, "decoder_anchor"},
       {[](json* j) { (*j)["architecture"]["hidden"] = 1e30; }, "hidden"},
       {[](json* j) { (*j)["encoder"] = ""; }, "'encoder'"},
       {[](json* j) { (*j)["encoder"] = 5; }, "'encoder'"},

@@ -201,7 +201,7 @@ torch::Tensor V2tIconImpl::forward(const torch::Tensor& query, const torch::Tens
     z = Temporal(ref_norm(x).reshape({b, t, arch_.hidden}));
     if (k + 1 < arch_.rounds) q = fuse(torch::cat({e.eq, z.reshape({m, 1, arch_.hidden})}, -1));
   }
-  return decoder(z);
+  return Decode(z, ref_state_norm, e.valid);
 }
 
 torch::Tensor V2tIconImpl::ForwardFullSequence(const torch::Tensor& query,
@@ -222,7 +222,23 @@ torch::Tensor V2tIconImpl::ForwardFullSequence(const torch::Tensor& query,
     z = Temporal(ref_norm(x.select(1, 0)).reshape({b, t, arch_.hidden}));
     if (k + 1 < arch_.rounds) q = fuse(torch::cat({e.eq, z.reshape({m, 1, arch_.hidden})}, -1));
   }
-  return decoder(z);
+  return Decode(z, ref_state_norm, e.valid);
+}
+
+torch::Tensor V2tIconImpl::Decode(const torch::Tensor& z, const torch::Tensor& ref_state_norm,
+                                  const torch::Tensor& valid) {
+  torch::Tensor out = decoder(z);  // [B, T, 4]
+  if (arch_.decoder_anchor != v2t::DecoderAnchor::kRefMean || ref_state_norm.size(2) == 0) {
+    return out;
+  }
+  const int64_t b = z.size(0), t = z.size(1), n = ref_state_norm.size(2);
+  // Mean of the valid slots (0 where a frame has none); invalid slots may hold anything.
+  const torch::Tensor keep =
+      (torch::arange(n, torch::kLong).unsqueeze(0) < valid.unsqueeze(1)).unsqueeze(-1);  // [M,N,1]
+  const torch::Tensor rs =
+      ref_state_norm.reshape({b * t, n, arch_.state_dim}).masked_fill(keep.logical_not(), 0.0);
+  const torch::Tensor count = valid.clamp_min(1).to(rs.scalar_type()).unsqueeze(-1);  // [M,1]
+  return out + (rs.sum(1) / count).reshape({b, t, arch_.state_dim});
 }
 
 std::vector<NamedTensor> V2tIconImpl::ToNamedTensors() const {

@@ -108,6 +108,10 @@ class V2tIconImpl : public torch::nn::Module {
                  const torch::Tensor& ref_state_norm, const torch::Tensor& num_valid);
   // h [B, T, d] -> z [B, T, d] through the temporal blocks and temp_norm.
   torch::Tensor Temporal(const torch::Tensor& h);
+  // z [B, T, d] -> states [B, T, 4]: the decoder, plus the references' mean state when the
+  // architecture anchors on it (valid [M] as Embedded holds it).
+  torch::Tensor Decode(const torch::Tensor& z, const torch::Tensor& ref_state_norm,
+                       const torch::Tensor& valid);
   Block ref_block(size_t i);
 
   v2t::Architecture arch_;

@@ -62,6 +62,10 @@ int Main(int argc, char** argv) {
   f.Int("mlp-ratio", &a.mlp_ratio, "MLP width as a multiple of hidden");
   f.Int("window", &a.window, "frames per training window T");
   f.Int("max-refs", &a.max_refs, "references per frame N");
+  std::string anchor = v2t::DecoderAnchorName(a.decoder_anchor);
+  f.String("decoder-anchor", &anchor,
+           "none (the decoder gives the state) or ref_mean (it gives the offset from the mean\n"
+           "of the frame's reference states)");
   f.Int("batch", &c.batch, "windows per step");
   f.Int("steps", &c.steps, "optimizer steps of the whole run");
   f.Double("lr", &c.lr, "peak learning rate (Muon and AdamW)");
@@ -89,6 +93,14 @@ int Main(int argc, char** argv) {
   if (f.help_requested()) {
     std::fputs(f.Usage().c_str(), stdout);
     return 0;
+  }
+  c.preset = preset;
+  if (anchor == "ref_mean") {
+    a.decoder_anchor = v2t::DecoderAnchor::kRefMean;
+  } else if (anchor != "none") {
+    return Fail(absl::InvalidArgumentError("--decoder-anchor: none or ref_mean"));
+  } else {
+    a.decoder_anchor = v2t::DecoderAnchor::kNone;
   }
   c.preset = preset;
   c.augment_stores = absl::StrSplit(augment, ',', absl::SkipWhitespace());

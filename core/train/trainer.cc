@@ -307,9 +307,10 @@ json AugmentationJson(const TrainConfig& c, const TrainingData& data) {
     views.push_back({{"store", v.store_dir}, {"arm_morph_px", v.arm_morph}});
   return {{"window_prob", data.views.empty() ? 0.0 : c.augment_prob},
           {"views", views},
-          {"what", "a window drawn from a view takes its query images from a store encoded with "
-                   "the arm grown/shrunk by arm_morph_px, and its references from the main store "
-                   "retrieved with the view's global features"}};
+          {"what",
+           "a window drawn from a view takes its query images from a store encoded with "
+           "the arm grown/shrunk by arm_morph_px, and its references from the main store "
+           "retrieved with the view's global features"}};
 }
 
 absl::Status Export(const TrainConfig& c, const ReferenceStore& store,
@@ -398,8 +399,8 @@ absl::StatusOr<TrainSummary> Train(const TrainConfig& config) {
   for (const std::string& view : c.augment_stores) {
     VICX_RETURN_IF_ERROR(AddAugmentedView(*store, c.store, view, dopt, &data));
   }
-  ShiftOptions shift{c.shift_prob, c.shift_cells, layout.grid_h, layout.grid_w, layout.patch_dim,
-                     layout.global_dim};
+  ShiftOptions shift{c.shift_prob,  c.shift_cells,    layout.grid_h,
+                     layout.grid_w, layout.patch_dim, layout.global_dim};
   if (c.shift_prob > 0 && layout.global_dim != layout.grid_h * layout.grid_w) {
     return absl::InvalidArgumentError(absl::StrCat(
         "--shift-prob: the encoder's global feature (", layout.global_dim,
@@ -648,27 +649,33 @@ std::map<std::string, std::string> RunDefinition(const TrainConfig& c,
                                                  const std::string& store_key) {
   auto num = [](double v) { return absl::StrFormat("%.17g", v); };
   const v2t::Architecture& a = c.arch;
-  return {{"store", absl::StrCat("manifest sha256 ", store_key)},
-          {"preset", c.preset},
-          {"hidden", absl::StrCat(a.hidden)},
-          {"heads", absl::StrCat(a.heads)},
-          {"ref-layers", absl::StrCat(a.ref_layers)},
-          {"temp-layers", absl::StrCat(a.temp_layers)},
-          {"rounds", absl::StrCat(a.rounds)},
-          {"mlp-ratio", absl::StrCat(a.mlp_ratio)},
-          {"window", absl::StrCat(a.window)},
-          {"max-refs", absl::StrCat(a.max_refs)},
-          {"batch", absl::StrCat(c.batch)},
-          {"lr", num(c.lr)},
-          {"weight-decay", num(c.weight_decay)},
-          {"warmup-frac", num(c.warmup_frac)},
-          {"full-refs-prob", num(c.full_refs_prob)},
-          {"grad-clip", num(c.grad_clip)},
-          {"augment-stores", absl::StrJoin(c.augment_stores, ",")},
-          {"augment-prob", num(c.augment_prob)},
-          {"shift-prob", num(c.shift_prob)},
-          {"shift-cells", absl::StrCat(c.shift_cells)},
-          {"seed", absl::StrCat(c.seed)}};
+  std::map<std::string, std::string> def = {
+      {"store", absl::StrCat("manifest sha256 ", store_key)},
+      {"preset", c.preset},
+      {"hidden", absl::StrCat(a.hidden)},
+      {"heads", absl::StrCat(a.heads)},
+      {"ref-layers", absl::StrCat(a.ref_layers)},
+      {"temp-layers", absl::StrCat(a.temp_layers)},
+      {"rounds", absl::StrCat(a.rounds)},
+      {"mlp-ratio", absl::StrCat(a.mlp_ratio)},
+      {"window", absl::StrCat(a.window)},
+      {"max-refs", absl::StrCat(a.max_refs)},
+      {"batch", absl::StrCat(c.batch)},
+      {"lr", num(c.lr)},
+      {"weight-decay", num(c.weight_decay)},
+      {"warmup-frac", num(c.warmup_frac)},
+      {"full-refs-prob", num(c.full_refs_prob)},
+      {"grad-clip", num(c.grad_clip)},
+      {"augment-stores", absl::StrJoin(c.augment_stores, ",")},
+      {"augment-prob", num(c.augment_prob)},
+      {"shift-prob", num(c.shift_prob)},
+      {"shift-cells", absl::StrCat(c.shift_cells)},
+      {"seed", absl::StrCat(c.seed)}};
+  // Recorded only when set, so that runs from before the option still resume.
+  if (a.decoder_anchor != v2t::DecoderAnchor::kNone) {
+    def["decoder-anchor"] = v2t::DecoderAnchorName(a.decoder_anchor);
+  }
+  return def;
 }
 
 absl::StatusOr<TrainSummary> RunTraining(const TrainConfig& config) {

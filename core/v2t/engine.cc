@@ -492,7 +492,15 @@ absl::Status Engine::Forward(const std::vector<Window>& batch,
       q.noalias() += z * w.fuse_z.transpose();
     }
   }
-  const Mat states = Apply(w.decoder, z);
+  Mat states = Apply(w.decoder, z);
+  if (a.decoder_anchor == DecoderAnchor::kRefMean) {
+    for (int f = 0; f < num_frames; ++f) {
+      const Group& g = frame_refs[size_t(f)];
+      if (g.count > 0) {
+        states.row(f) += ref_state.middleRows(g.begin, g.count).colwise().mean();
+      }
+    }
+  }
 
   for (size_t i = 0; i < batch.size(); ++i) {
     const Group& g = windows[i];

@@ -161,6 +161,17 @@ absl::StatusOr<ModelMeta> ParseModelJson(const json& j, const std::string& path)
   }
   VICX_ASSIGN_OR_RETURN(arch.rope_base, a.Number("rope_base"));
   VICX_ASSIGN_OR_RETURN(arch.ln_eps, a.Number("ln_eps"));
+  if (arch_json->contains("decoder_anchor")) {  // absent in models written before it existed
+    VICX_ASSIGN_OR_RETURN(const std::string anchor, a.String("decoder_anchor"));
+    if (anchor == "none") {
+      arch.decoder_anchor = DecoderAnchor::kNone;
+    } else if (anchor == "ref_mean") {
+      arch.decoder_anchor = DecoderAnchor::kRefMean;
+    } else {
+      return absl::DataLossError(absl::StrCat(path, ": architecture field 'decoder_anchor' = '",
+                                              anchor, "' is not none or ref_mean"));
+    }
+  }
   if (absl::Status st = ValidateArchitecture(arch); !st.ok()) {
     return absl::DataLossError(absl::StrCat(path, ": ", st.message()));
   }
@@ -215,6 +226,10 @@ absl::StatusOr<ModelMeta> ParseModelJson(const json& j, const std::string& path)
 }
 
 }  // namespace
+
+const char* DecoderAnchorName(DecoderAnchor a) {
+  return a == DecoderAnchor::kRefMean ? "ref_mean" : "none";
+}
 
 absl::Status ValidateArchitecture(const Architecture& a) {
   VICX_RETURN_IF_ERROR(CheckRange("hidden", a.hidden, 2, kMaxHidden));
@@ -303,7 +318,8 @@ absl::Status WriteModelJson(const std::string& path, const ModelMeta& m) {
         {"image_dim", a.image_dim},
         {"state_dim", a.state_dim},
         {"rope_base", a.rope_base},
-        {"ln_eps", a.ln_eps}}},
+        {"ln_eps", a.ln_eps},
+        {"decoder_anchor", DecoderAnchorName(a.decoder_anchor)}}},
       {"encoder", m.encoder_id},
       {"image_layout",
        {{"grid_h", m.layout.grid_h},

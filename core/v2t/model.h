@@ -25,6 +25,13 @@ inline constexpr char kModelFormat[] = "vicx-v2t-icon";
 inline constexpr int kModelVersion = 1;
 inline constexpr char kModelJson[] = "model.json";
 
+// What the linear decoder's output is added to. kNone: the decoder gives the state (the
+// paper's network). kRefMean: it gives the state's offset from the mean of the frame's valid
+// reference states (normalised; nothing is added for a frame without references), so that the
+// references anchor the prediction and the network learns corrections to them.
+enum class DecoderAnchor { kNone, kRefMean };
+const char* DecoderAnchorName(DecoderAnchor a);  // "none", "ref_mean"
+
 struct Architecture {
   int hidden = 256;
   int heads = 8;
@@ -38,6 +45,7 @@ struct Architecture {
   int state_dim = 4;
   double rope_base = 10000.0;
   double ln_eps = 1e-5;
+  DecoderAnchor decoder_anchor = DecoderAnchor::kNone;  // model.json: optional, default "none"
 };
 
 // hidden % heads == 0, even head_dim, every field within a sane range, state_dim == 4.

@@ -250,27 +250,50 @@ double EngineVsTorch(const v2t::Engine& engine, V2tIcon& m, const Inputs& in) {
   for (int64_t b = 0; b < batch; ++b) {
     const torch::Tensor flat = mine[b].reshape({-1}).contiguous();
     for (int64_t i = 0; i < flat.numel(); ++i) {
-      worst = std::max(worst, std::abs(double(out[size_t(b)][size_t(i)]) -
-                                       double(flat.data_ptr<float>()[i])));
+      worst = std::max(
+          worst, std::abs(double(out[size_t(b)][size_t(i)]) - double(flat.data_ptr<float>()[i])));
     }
   }
   return worst;
 }
 
 TEST(ModelTest, EigenEngineComputesTheSameFunction) {
+  for (auto anchor : {v2t::DecoderAnchor::kNone, v2t::DecoderAnchor::kRefMean}) {
+    v2t::Architecture a = TinyArch();
+    a.heads = 4;  // head_dim 4
+    a.decoder_anchor = anchor;
+    V2tIcon m = PerturbedModel(a, 21);
+    v2t::ModelMeta meta;
+    meta.arch = a;
+    meta.encoder_id = "test/v1[]{}";
+    meta.layout = {2, 2, 2, 4};  // 2 x 2 x 2 + 4 = 12
+    meta.bounds.lo = {-1, -1, -1, -1};
+    meta.bounds.hi = {1, 1, 1, 1};
+    auto engine = v2t::Engine::FromTensors(meta, m->ToNamedTensors());
+    ASSERT_TRUE(engine.ok()) << engine.status();
+    for (int n : {0, 2, 3}) {
+      EXPECT_LT(EngineVsTorch(**engine, m, RandomInputs(2, 6, n, 12, 30 + n)), 1e-4)
+          << "N " << n << " anchor " << v2t::DecoderAnchorName(anchor);
+    }
+  }
+}
+
+TEST(ModelTest, RefMeanAnchorAddsTheMeanOfValidReferenceStates) {
   v2t::Architecture a = TinyArch();
-  a.heads = 4;  // head_dim 4
-  V2tIcon m = PerturbedModel(a, 21);
-  v2t::ModelMeta meta;
-  meta.arch = a;
-  meta.encoder_id = "test/v1[]{}";
-  meta.layout = {2, 2, 2, 4};  // 2 x 2 x 2 + 4 = 12
-  meta.bounds.lo = {-1, -1, -1, -1};
-  meta.bounds.hi = {1, 1, 1, 1};
-  auto engine = v2t::Engine::FromTensors(meta, m->ToNamedTensors());
-  ASSERT_TRUE(engine.ok()) << engine.status();
-  for (int n : {0, 2, 3}) {
-    EXPECT_LT(EngineVsTorch(**engine, m, RandomInputs(2, 6, n, 12, 30 + n)), 1e-4) << "N " << n;
+  V2tIcon plain = PerturbedModel(a, 9);
+  a.decoder_anchor = v2t::DecoderAnchor::kRefMean;
+  V2tIcon anchored = PerturbedModel(a, 9);  // the same weights
+  Inputs in = RandomInputs(1, 6, 3, 12, 2);
+  in.num_valid = torch::tensor({{0, 1, 2, 3, 3, 2}}, torch::kLong);
+  in.ref_state[0][2][2].fill_(std::numeric_limits<float>::quiet_NaN());  // invalid slot
+  const torch::Tensor diff = Eval(anchored, in) - Eval(plain, in);
+  for (int t = 0; t < 6; ++t) {
+    const int64_t nv = in.num_valid[0][t].item<int64_t>();
+    for (int d = 0; d < 4; ++d) {
+      double mean = 0;
+      for (int64_t j = 0; j < nv; ++j) mean += in.ref_state[0][t][j][d].item<double>() / double(nv);
+      EXPECT_NEAR(diff[0][t][d].item<double>(), mean, 1e-5) << "t " << t << " d " << d;
+    }
   }
 }
 
