@@ -15,6 +15,7 @@ add_library(vicx_core
   progress.cc
   rng.cc
   safetensors.cc
+  segment.cc
   sha256.cc
   store.cc
   store_builder.cc

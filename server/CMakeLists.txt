@@ -4,6 +4,7 @@ add_library(vicx_server
   frame_decoder.cc
   metrics.cc
   metrics_http.cc
+  segmenter.cc
   serving_bundle.cc
   translator_service.cc
   vicx_server.cc

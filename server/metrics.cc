@@ -31,7 +31,7 @@ ServerMetrics::ServerMetrics() : registry_(std::make_shared<prometheus::Registry
   stage_seconds_ = &BuildHistogram()
                         .Name("vicx_stage_seconds")
                         .Help(
-                            "Time per translation stage (decode, encode, retrieve, queue, "
+                            "Time per translation stage (decode, segment, encode, retrieve, queue, "
                             "model, total)")
                         .Register(*registry_);
   in_flight_ = &BuildGauge()

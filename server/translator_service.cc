@@ -7,6 +7,7 @@
 
 #include "absl/strings/str_cat.h"
 #include "server/auth.h"
+#include "server/segmenter.h"
 
 namespace vicx::server {
 namespace {
@@ -96,10 +97,8 @@ absl::StatusOr<TranslateOptions> ParseOptions(const pb::TranslateOptions& o, con
     case pb::INPUT_KIND_UNSPECIFIED:
     case pb::INPUT_KIND_ARM_ONLY:
       break;
-    case pb::INPUT_KIND_FULL_SCENE:
-      return absl::UnimplementedError(
-          "options.input_kind: FULL_SCENE needs a segmentation step this server does not have; "
-          "send arm-only frames");
+    case pb::INPUT_KIND_FULL_SCENE:  // Segmenter::FromOptions checks its segmentation
+      break;
     default:
       return absl::InvalidArgumentError(
           absl::StrCat("options.input_kind: unknown value ", int(o.input_kind())));
@@ -125,6 +124,18 @@ absl::StatusOr<TranslateOptions> ParseOptions(const pb::TranslateOptions& o, con
   t.filter.tasks.assign(o.tasks().begin(), o.tasks().end());
   t.filter.embodiments.assign(o.embodiments().begin(), o.embodiments().end());
   return t;
+}
+
+// Segments every frame in place when the request sends full scenes; returns the time it took.
+absl::StatusOr<double> SegmentAll(const Segmenter& seg, std::vector<Image>* frames) {
+  if (!seg.active()) return 0.0;
+  const auto t0 = std::chrono::steady_clock::now();
+  for (size_t i = 0; i < frames->size(); ++i) {
+    auto arm = seg.Apply((*frames)[i], absl::StrCat("frames[", i, "]"));
+    if (!arm.ok()) return arm.status();
+    (*frames)[i] = std::move(*arm);
+  }
+  return MsSince(t0);
 }
 
 }  // namespace
@@ -246,10 +257,15 @@ grpc::Status TranslatorService::TranslateVideo(grpc::ServerContext* ctx,
     if (!opts.ok()) return opts.status();
     call.Note(req->frames_size(), opts->num_refs);
 
+    auto seg = Segmenter::FromOptions(req->options(), options_.frames);
+    if (!seg.ok()) return seg.status();
     auto t0 = std::chrono::steady_clock::now();
     auto images = DecodeFrames(req->frames(), options_.frames);
     if (!images.ok()) return images.status();
     const double decode_ms = MsSince(t0);
+    if (absl::Status st = call.Alive(); !st.ok()) return st;
+    auto segment_ms = SegmentAll(*seg, &*images);
+    if (!segment_ms.ok()) return segment_ms.status();
     if (absl::Status st = call.Alive(); !st.ok()) return st;
 
     t0 = std::chrono::steady_clock::now();
@@ -280,12 +296,15 @@ grpc::Status TranslatorService::TranslateVideo(grpc::ServerContext* ctx,
     resp->set_num_refs(uint32_t(opts->num_refs));
     pb::StageTimings* tm = resp->mutable_timings();
     tm->set_decode_ms(decode_ms);
+    tm->set_segment_ms(*segment_ms);
     tm->set_encode_ms(encode_ms);
     tm->set_retrieve_ms(retrieve_ms);
     tm->set_queue_ms(batch.queue_ms);
     tm->set_model_ms(batch.model_ms);
-    tm->set_total_ms(decode_ms + encode_ms + retrieve_ms + batch.queue_ms + batch.model_ms);
+    tm->set_total_ms(decode_ms + *segment_ms + encode_ms + retrieve_ms + batch.queue_ms +
+                     batch.model_ms);
     metrics_->Stage("decode", decode_ms / 1000);
+    if (seg->active()) metrics_->Stage("segment", *segment_ms / 1000);
     metrics_->Stage("encode", encode_ms / 1000);
     metrics_->Stage("retrieve", retrieve_ms / 1000);
     metrics_->Stage("queue", batch.queue_ms / 1000);
@@ -311,6 +330,8 @@ grpc::Status TranslatorService::TranslateStream(
       return absl::InvalidArgumentError("frames: the stream has no messages");
     auto opts = ParseOptions(msg.options(), b, options_.overlap, options_.search_threads);
     if (!opts.ok()) return opts.status();
+    auto seg = Segmenter::FromOptions(msg.options(), options_.frames);
+    if (!seg.ok()) return seg.status();
 
     std::vector<ImageFeatures> feats;
     std::vector<std::vector<Hit>> hits;
@@ -369,7 +390,9 @@ grpc::Status TranslatorService::TranslateStream(
                                                          img->height, " but frames[0] is ", width,
                                                          "x", height, " (mixed resolutions)"));
         }
-        images.push_back(std::move(*img));
+        auto arm = seg->Apply(*img, field);
+        if (!arm.ok()) return arm.status();
+        images.push_back(std::move(*arm));
       }
       if (images.empty()) continue;
       auto enc = b.translator->Encode(images);
@@ -432,10 +455,15 @@ grpc::Status TranslatorService::RetrieveRefs(grpc::ServerContext* ctx,
     const auto t0 = std::chrono::steady_clock::now();
     if (have_frames) {
       call.Note(req->frames_size(), k);
+      auto seg = Segmenter::FromOptions(req->options(), options_.frames);
+      if (!seg.ok()) return seg.status();
       auto images = DecodeFrames(req->frames(), options_.frames);
       if (!images.ok()) return images.status();
       tm->set_decode_ms(MsSince(t0));
       if (absl::Status st = call.Alive(); !st.ok()) return st;
+      auto segment_ms = SegmentAll(*seg, &*images);
+      if (!segment_ms.ok()) return segment_ms.status();
+      tm->set_segment_ms(*segment_ms);
       const auto t1 = std::chrono::steady_clock::now();
       auto feats = b.translator->Encode(*images);
       if (!feats.ok()) return feats.status();

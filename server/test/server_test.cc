@@ -20,6 +20,7 @@
 #include "client/wire_frames.h"
 #include "core/encoder.h"
 #include "core/file_util.h"
+#include "core/segment.h"
 #include "core/test/test_tmp.h"
 #include "core/translator.h"
 #include "server/test/tiny_bundle.h"
@@ -172,6 +173,55 @@ TEST_F(ServerTest, TranslateVideoEqualsTheInProcessTranslator) {
     }
     EXPECT_GT(resp->timings().total_ms(), 0);
   }
+}
+
+// A full-scene version of a tiny video: the arm over a blue gradient wall.
+std::vector<Image> OverScene(const std::vector<Image>& arm_only, Image* background) {
+  const int w = arm_only[0].width, h = arm_only[0].height;
+  *background = Image(w, h, 3);
+  for (int y = 0; y < h; ++y) {
+    for (int x = 0; x < w; ++x) {
+      uint8_t* p = background->row(y) + 3 * x;
+      p[0] = 20;
+      p[1] = uint8_t(120 + x);
+      p[2] = uint8_t(190 + y / 2);
+    }
+  }
+  std::vector<Image> out;
+  for (const Image& a : arm_only) {
+    Image f = *background;
+    for (size_t i = 0; i < a.pixels.size(); i += 3) {
+      if (a.pixels[i] || a.pixels[i + 1] || a.pixels[i + 2]) {
+        std::copy_n(a.pixels.begin() + ptrdiff_t(i), 3, f.pixels.begin() + ptrdiff_t(i));
+      }
+    }
+    out.push_back(std::move(f));
+  }
+  return out;
+}
+
+TEST_F(ServerTest, FullSceneFramesAreSegmentedAsTheRequestSays) {
+  Start();
+  auto client = Client();
+  Image background;
+  const std::vector<Image> scene = OverScene(bundle_.videos[4], &background);
+  pb::TranslateVideoRequest req = VideoRequest(scene);
+  req.mutable_options()->set_input_kind(pb::INPUT_KIND_FULL_SCENE);
+  auto* seg = req.mutable_options()->mutable_segmentation();
+  seg->set_method(pb::Segmentation::METHOD_BACKGROUND);
+  *seg->mutable_background() = *EncodeFrame(background, pb::IMAGE_ENCODING_PNG);
+  auto resp = client->TranslateVideo(req);
+  ASSERT_TRUE(resp.ok()) << resp.status();
+  EXPECT_GE(resp->timings().segment_ms(), 0);
+  std::vector<Image> segmented;
+  for (const Image& f : scene) segmented.push_back(*SegmentByBackground(f, {background, 30}));
+  ExpectStatesNear(resp->states(), InProcess(segmented, {}).states);
+  // Without segmentation the scene would be read as one big robot: a different trajectory.
+  auto unsegmented = client->TranslateVideo(VideoRequest(scene));
+  ASSERT_TRUE(unsegmented.ok());
+  EXPECT_GT(std::abs(unsegmented->states(0).x() - resp->states(0).x()) +
+                std::abs(unsegmented->states(0).z() - resp->states(0).z()),
+            1e-4);
 }
 
 TEST_F(ServerTest, NumRefsDefaultsToFiveAndZeroRunsWithoutContext) {
@@ -542,11 +592,26 @@ TEST_F(ServerTest, MalformedTranslateRequestsNameTheFieldAndFrame) {
          r->mutable_options()->set_input_kind(static_cast<pb::InputKind>(9));
        },
        absl::StatusCode::kInvalidArgument, "options.input_kind: unknown value 9"},
-      {"full scene",
+      {"full scene without a segmentation method",
        [](pb::TranslateVideoRequest* r) {
          r->mutable_options()->set_input_kind(pb::INPUT_KIND_FULL_SCENE);
        },
-       absl::StatusCode::kUnimplemented, "options.input_kind: FULL_SCENE"},
+       absl::StatusCode::kInvalidArgument, "options.segmentation.method"},
+      {"full scene with a background of another size",
+       [&](pb::TranslateVideoRequest* r) {
+         r->mutable_options()->set_input_kind(pb::INPUT_KIND_FULL_SCENE);
+         auto* seg = r->mutable_options()->mutable_segmentation();
+         seg->set_method(pb::Segmentation::METHOD_BACKGROUND);
+         *seg->mutable_background() = *EncodeFrame(small, pb::IMAGE_ENCODING_PNG);
+       },
+       absl::StatusCode::kInvalidArgument, "frames[0]: background: is 32x32"},
+      {"colour key without colours",
+       [](pb::TranslateVideoRequest* r) {
+         r->mutable_options()->set_input_kind(pb::INPUT_KIND_FULL_SCENE);
+         r->mutable_options()->mutable_segmentation()->set_method(
+             pb::Segmentation::METHOD_COLOR_KEY);
+       },
+       absl::StatusCode::kInvalidArgument, "options.segmentation.key_colors_rgb"},
       {"num_refs too large",
        [](pb::TranslateVideoRequest* r) { r->mutable_options()->set_num_refs(6); },
        absl::StatusCode::kInvalidArgument, "options.num_refs: 6 is outside 0..5"},

@@ -1,0 +1,32 @@
+// The request's segmentation step: full-scene frames -> arm-only frames (core/segment.h),
+// configured from vicx.v1.Segmentation and checked once per request.
+#pragma once
+
+#include <string>
+#include <variant>
+
+#include "absl/status/statusor.h"
+#include "core/image.h"
+#include "core/segment.h"
+#include "server/frame_decoder.h"
+#include "vicx/v1/translator.pb.h"
+
+namespace vicx::server {
+
+class Segmenter {
+ public:
+  // None for arm-only input; for FULL_SCENE, the configured method (INVALID_ARGUMENT naming
+  // options.segmentation.* when it is missing or malformed).
+  static absl::StatusOr<Segmenter> FromOptions(const vicx::v1::TranslateOptions& options,
+                                               const FrameLimits& limits);
+
+  bool active() const { return !std::holds_alternative<std::monostate>(method_); }
+  // The arm-only version of `frame` (returned unchanged when inactive); `field` names it in
+  // errors ("frames[3]").
+  absl::StatusOr<Image> Apply(const Image& frame, const std::string& field) const;
+
+ private:
+  std::variant<std::monostate, BackgroundSegmentation, ColorKeySegmentation> method_;
+};
+
+}  // namespace vicx::server
