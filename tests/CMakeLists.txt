@@ -4,6 +4,11 @@
 add_executable(expert_check bench/expert_check.cc)
 target_link_libraries(expert_check PRIVATE vicx_sim vicx_core)
 
+# Benchmark program (not a test): PID replay of the experts' true states per task,
+# `build/tests/replay_bench [--seeds 20]`.
+add_executable(replay_bench bench/replay_bench.cc)
+target_link_libraries(replay_bench PRIVATE vicx_sim vicx_core)
+
 # Benchmark program (not a test): `build/tests/sim_bench`.
 add_executable(sim_bench bench/sim_bench.cc)
 target_link_libraries(sim_bench PRIVATE vicx_client vicx_sim vicx_core)

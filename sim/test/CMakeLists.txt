@@ -2,6 +2,7 @@
 add_executable(vicx_sim_test
   env_test.cc
   render_test.cc
+  state_tracker_test.cc
   tasks_test.cc
 )
 target_link_libraries(vicx_sim_test PRIVATE vicx_sim vicx_core GTest::gtest_main)

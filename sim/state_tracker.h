@@ -1,0 +1,50 @@
+// Executes a planned robot-state trajectory in the simulator by PID tracking: the executor of
+// the paper's Algorithm 2, which turns translated states (hand xyz + gripper opening) into
+// Meta-World actions.
+//
+// Position: for each waypoint in turn, actions a = clip(kp * e + ki * sum(e) + kd * de) on the
+// hand's position error e (in cm, so kp = 1 moves the mocap target by the whole error, up to
+// the 1 cm a step that the action limit allows) plus a feed-forward of the plan's velocity, for
+// at most `steps_per_waypoint` env steps (the last waypoint: `final_hold_steps` more) or until
+// the hand is within `tolerance_m`. Gripper: the plan's opening `gripper_lookahead`
+// waypoints ahead decides: close (+1) below `close_below`, open (-1) otherwise. Looking ahead
+// compensates for the fingers' travel time, which the opening in a video only shows after the
+// command was given. Tracking stops at the task's success or at the episode's step cap.
+#pragma once
+
+#include <vector>
+
+#include "core/dataset.h"
+#include "sim/env.h"
+
+namespace vicx::sim {
+
+// Defaults tuned on true-state replay (tests/bench/replay_bench.cc; see issue 6's note).
+struct TrackerOptions {
+  double kp = 2.0;
+  double ki = 0.0;
+  double kd = 0.0;
+  // Feed-forward of the plan's own velocity (cm per waypoint), on the first step at a waypoint:
+  // keeps pushes and throws at the plan's speed instead of stopping at every waypoint.
+  double kv = 0.5;
+  int steps_per_waypoint = 3;
+  double tolerance_m = 0.004;
+  int gripper_lookahead = 5;
+  // Extra steps spent on the last waypoint: a plan that ends just short of success (the task
+  // criterion needs the hand to settle) gets the chance to get there.
+  int final_hold_steps = 10;
+  double close_below = 0.8;  // plan opening (0 closed .. 1 open) under which the gripper closes
+};
+
+struct TrackResult {
+  bool success = false;
+  int steps = 0;            // env steps taken by this call
+  int waypoints = 0;        // waypoints visited
+  double mean_error_m = 0;  // hand-to-waypoint distance when leaving each waypoint
+};
+
+// Tracks plan[1..] from the env's current state (plan[0] is where the plan starts, normally the
+// current state). Returns at success, at the step cap, or after the last waypoint.
+TrackResult TrackStates(Env& env, const std::vector<RobotState>& plan, const TrackerOptions& o);
+
+}  // namespace vicx::sim

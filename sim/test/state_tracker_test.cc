@@ -1,0 +1,75 @@
+#include "sim/state_tracker.h"
+
+#include <gtest/gtest.h>
+
+#include "sim/test/test_env.h"
+
+namespace vicx::sim {
+namespace {
+
+// The expert's rollout from the env's current state, as robot states (one per step), and the
+// snapshot to start again from.
+std::vector<RobotState> RecordExpert(Env& env, Snapshot* start) {
+  *start = env.Save();
+  std::vector<RobotState> plan{env.State()};
+  while (true) {
+    const StepResult r = env.Step(env.ExpertAction());
+    plan.push_back(env.State());
+    if (r.success || r.truncated) break;
+  }
+  return plan;
+}
+
+TEST(StateTracker, ReplayingTheExpertsStatesSucceeds) {
+  for (const char* task : {"reach", "drawer-open", "basketball", "button-press-topdown"}) {
+    auto env = MakeEnv(task);
+    ASSERT_NE(env, nullptr);
+    env->Reset(3);
+    Snapshot start;
+    const std::vector<RobotState> plan = RecordExpert(*env, &start);
+    ASSERT_TRUE(env->succeeded()) << task;
+    ASSERT_TRUE(env->Restore(start).ok());
+    ASSERT_FALSE(env->succeeded());
+    const TrackResult r = TrackStates(*env, plan, TrackerOptions{});
+    EXPECT_TRUE(r.success) << task;
+    EXPECT_TRUE(env->succeeded()) << task;
+    EXPECT_GT(r.steps, 0);
+    EXPECT_LT(r.mean_error_m, 0.02) << task;
+  }
+}
+
+TEST(StateTracker, StandingStillDoesNotSolveTheTask) {
+  auto env = MakeEnv("reach");
+  ASSERT_NE(env, nullptr);
+  env->Reset(5);
+  const std::vector<RobotState> plan(30, env->State());
+  const TrackerOptions o;
+  const TrackResult r = TrackStates(*env, plan, o);
+  EXPECT_FALSE(r.success);
+  EXPECT_EQ(r.waypoints, 29);
+  EXPECT_LE(r.steps, 29 * o.steps_per_waypoint + o.final_hold_steps);
+  EXPECT_LT(r.mean_error_m, 0.01);
+}
+
+TEST(StateTracker, TheGripperFollowsThePlannedOpening) {
+  auto env = MakeEnv("reach");
+  ASSERT_NE(env, nullptr);
+  env->Reset(1);
+  const RobotState s0 = env->State();
+  std::vector<RobotState> plan(40, s0);
+  for (size_t i = 10; i < plan.size(); ++i) plan[i][3] = 0.0f;  // closed from waypoint 10 on
+  TrackStates(*env, plan, TrackerOptions{});
+  EXPECT_LT(env->State()[3], s0[3] - 0.2f) << "opening " << env->State()[3] << " from " << s0[3];
+}
+
+TEST(StateTracker, APlanWithoutWaypointsDoesNothing) {
+  auto env = MakeEnv("reach");
+  ASSERT_NE(env, nullptr);
+  env->Reset(0);
+  EXPECT_EQ(TrackStates(*env, {}, TrackerOptions{}).steps, 0);
+  EXPECT_EQ(TrackStates(*env, {env->State()}, TrackerOptions{}).steps, 0);
+  EXPECT_EQ(env->step(), 0);
+}
+
+}  // namespace
+}  // namespace vicx::sim

@@ -1,0 +1,86 @@
+// True-state replay: the upper bound of any translator. For each task and seed, the scripted
+// expert's rollout is recorded as robot states (one per env step, as plan videos have one frame
+// per step), the scene is restored to its start, and the states are executed by PID tracking
+// (sim/state_tracker.h). Prints the success rate per task and the steps taken.
+//   replay_bench [--tasks all|a,b] [--seeds 20] [--embodiment canonical] [--kp 1 ...]
+#include <cstdio>
+#include <string>
+#include <vector>
+
+#include "absl/strings/str_split.h"
+#include "core/flags.h"
+#include "sim/env.h"
+#include "sim/state_tracker.h"
+#include "sim/task_registry.h"
+
+using namespace vicx;
+using namespace vicx::sim;
+
+int main(int argc, char** argv) {
+  std::string tasks = "all", emb = "canonical";
+  int seeds = 20;
+  TrackerOptions t;
+  FlagSet f("replay_bench", "PID replay of the expert's true states, per task.");
+  f.String("tasks", &tasks, "comma-separated tasks or 'all'");
+  f.Int("seeds", &seeds, "seeds per task (0..seeds-1)");
+  f.String("embodiment", &emb, "canonical or industrial");
+  f.Double("kp", &t.kp, "proportional gain (action per cm)");
+  f.Double("ki", &t.ki, "integral gain");
+  f.Double("kd", &t.kd, "derivative gain");
+  f.Double("kv", &t.kv, "feed-forward gain on the plan's velocity");
+  f.Int("steps-per-waypoint", &t.steps_per_waypoint, "env steps per waypoint at most");
+  f.Double("tolerance", &t.tolerance_m, "waypoint reached within this distance (m)");
+  f.Int("gripper-lookahead", &t.gripper_lookahead, "waypoints ahead that decide the gripper");
+  f.Double("close-below", &t.close_below, "plan opening under which the gripper closes");
+  f.Int("final-hold-steps", &t.final_hold_steps, "extra steps on the last waypoint");
+  if (auto st = f.Parse(argc - 1, argv + 1); !st.ok() || f.help_requested()) {
+    std::fputs(st.ok() ? f.Usage().c_str() : (std::string(st.message()) + "\n").c_str(),
+               st.ok() ? stdout : stderr);
+    return st.ok() ? 0 : 2;
+  }
+  auto embodiment = ParseEmbodiment(emb);
+  if (!embodiment.ok()) {
+    std::fprintf(stderr, "%s\n", std::string(embodiment.status().message()).c_str());
+    return 2;
+  }
+  std::vector<std::string> names =
+      tasks == "all" ? AllTaskNames() : std::vector<std::string>(absl::StrSplit(tasks, ','));
+  std::printf("| task | expert SR | replay SR | expert steps (mean) | replay steps (mean) |\n");
+  std::printf("|---|---|---|---|---|\n");
+  int total = 0, total_ok = 0;
+  for (const std::string& name : names) {
+    EnvOptions o;
+    o.task = name;
+    o.embodiment = *embodiment;
+    auto env = Env::Create(o);
+    if (!env.ok()) {
+      std::fprintf(stderr, "%s: %s\n", name.c_str(), std::string(env.status().message()).c_str());
+      return 1;
+    }
+    int expert_ok = 0, replay_ok = 0;
+    double expert_steps = 0, replay_steps = 0;
+    for (int s = 0; s < seeds; ++s) {
+      Env& e = **env;
+      e.Reset(uint64_t(s));
+      const Snapshot start = e.Save();
+      std::vector<RobotState> plan{e.State()};
+      while (true) {
+        const StepResult r = e.Step(e.ExpertAction());
+        plan.push_back(e.State());
+        if (r.success || r.truncated) break;
+      }
+      expert_ok += e.succeeded();
+      expert_steps += e.step();
+      if (!e.Restore(start).ok()) return 1;
+      const TrackResult tr = TrackStates(e, plan, t);
+      replay_ok += tr.success;
+      replay_steps += tr.steps;
+    }
+    total += seeds;
+    total_ok += replay_ok;
+    std::printf("| %s | %.0f%% | %.0f%% | %.0f | %.0f |\n", name.c_str(), 100.0 * expert_ok / seeds,
+                100.0 * replay_ok / seeds, expert_steps / seeds, replay_steps / seeds);
+  }
+  std::printf("\nreplay overall: %d / %d (%.1f%%)\n", total_ok, total, 100.0 * total_ok / total);
+  return 0;
+}
