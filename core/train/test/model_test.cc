@@ -12,22 +12,20 @@
 
 #include "core/safetensors.h"
 #include "core/test/test_tmp.h"
+#include "core/test/v2t_test_util.h"
 #include "core/v2t/engine.h"
 
 namespace vicx::train {
 namespace {
 
+// The shared tiny architecture with two reference blocks, three rounds and short windows, so
+// that the literal full-sequence path and the masks are exercised at every depth.
 v2t::Architecture TinyArch() {
-  v2t::Architecture a;
-  a.hidden = 16;
-  a.heads = 2;
+  v2t::Architecture a = vicx::testing::TinyArch(12);
   a.ref_layers = 2;
-  a.temp_layers = 1;
   a.rounds = 3;
-  a.mlp_ratio = 2;
   a.window = 6;
   a.max_refs = 3;
-  a.image_dim = 12;
   return a;
 }
 
