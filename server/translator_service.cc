@@ -207,9 +207,7 @@ class TranslatorService::Call {
   }
 
   const ServingBundle& bundle() const { return *bundle_; }
-  std::shared_ptr<const ServingBundle> bundle_ptr() const { return bundle_; }
   Clock::time_point deadline() const { return deadline_; }
-  grpc::ServerContext* ctx() const { return ctx_; }
   void Note(int frames, int refs) {
     frames_ = frames;
     refs_ = refs;
