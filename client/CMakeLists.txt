@@ -8,10 +8,12 @@ target_link_libraries(vicx_rpc_client PUBLIC vicx_proto vicx_core vicx_ann gRPC:
 
 add_library(vicx_client
   cli.cc
+  closed_loop.cc
   collect.cc
   demo.cc
   eval_translation.cc
   expert_rollout.cc
+  oracle_planner.cc
   rpc_commands.cc
 )
 target_link_libraries(vicx_client

@@ -9,6 +9,11 @@ target_link_libraries(expert_check PRIVATE vicx_sim vicx_core)
 add_executable(replay_bench bench/replay_bench.cc)
 target_link_libraries(replay_bench PRIVATE vicx_sim vicx_core)
 
+# Benchmark program (not a test): closed-loop SR and PPC with the oracle planner,
+# `build/tests/closed_loop_bench --store STORE [--seeds 3]`.
+add_executable(closed_loop_bench bench/closed_loop_bench.cc)
+target_link_libraries(closed_loop_bench PRIVATE vicx_client vicx_sim vicx_core)
+
 # Benchmark program (not a test): `build/tests/sim_bench`.
 add_executable(sim_bench bench/sim_bench.cc)
 target_link_libraries(sim_bench PRIVATE vicx_client vicx_sim vicx_core)

@@ -1,0 +1,111 @@
+// Closed-loop VICX in one process (Algorithm 2 with the clean oracle planner): success rate and
+// penalized planning count (the paper's Appendix B.2) per task and translator.
+//   closed_loop_bench --store S [--model models/v2t-icon-cpu] [--tasks a,b] [--seeds 3]
+//                     [--translators true,v2t5,v2t0,knn] [--budget 10] [--horizon 50]
+// Translators: true (the plan's true states: the upper bound), v2t5 / v2t0 (V2T-ICON with 5 / no
+// references), knn (the mean state of the top-5 references).
+#include <cstdio>
+#include <map>
+#include <string>
+#include <vector>
+
+#include <spdlog/sinks/stdout_color_sinks.h>
+#include <spdlog/spdlog.h>
+
+#include "absl/strings/str_split.h"
+#include "client/closed_loop.h"
+#include "core/flags.h"
+#include "core/math_threads.h"
+#include "core/store.h"
+#include "core/translator.h"
+#include "core/v2t/engine.h"
+#include "sim/task_registry.h"
+
+using namespace vicx;
+
+int main(int argc, char** argv) {
+  std::string store_dir, model_dir = "models/v2t-icon-cpu", tasks,
+                         translators = "true,v2t5,v2t0,knn", emb = "canonical";
+  int seeds = 3;
+  ClosedLoopOptions o;
+  FlagSet f("closed_loop_bench", "Closed-loop success rate and PPC per task and translator.");
+  f.String("store", &store_dir, "reference store (required)");
+  f.String("model", &model_dir, "V2T-ICON model directory");
+  f.String("tasks", &tasks, "comma-separated tasks (default: the paper's 9 evaluation tasks)");
+  f.Int("seeds", &seeds, "seeds per task (0..seeds-1)");
+  f.String("translators", &translators, "comma-separated: true, v2t5, v2t0, knn");
+  f.String("embodiment", &emb, "canonical or industrial");
+  f.Int("budget", &o.budget, "planning cycles C");
+  f.Int("horizon", &o.horizon, "plan frames after the first");
+  if (auto st = f.Parse(argc - 1, argv + 1); !st.ok() || f.help_requested()) {
+    std::fputs(st.ok() ? f.Usage().c_str() : (std::string(st.message()) + "\n").c_str(),
+               st.ok() ? stdout : stderr);
+    return st.ok() ? 0 : 2;
+  }
+  auto fail = [](const absl::Status& st) {
+    std::fprintf(stderr, "closed_loop_bench: %s\n", std::string(st.message()).c_str());
+    return 1;
+  };
+  if (store_dir.empty()) return fail(absl::InvalidArgumentError("--store: required"));
+  SetMathThreads(1);
+  spdlog::set_default_logger(spdlog::stderr_color_mt("bench"));  // the table alone on stdout
+  auto embodiment = sim::ParseEmbodiment(emb);
+  if (!embodiment.ok()) return fail(embodiment.status());
+  auto store = ReferenceStore::Open(store_dir);
+  if (!store.ok()) return fail(store.status());
+  auto engine = v2t::Engine::Load(model_dir, (*store)->encoder_id());
+  if (!engine.ok()) return fail(engine.status());
+  auto tr = Translator::Create(store->get(), engine->get());
+  if (!tr.ok()) return fail(tr.status());
+  const std::vector<std::string> names =
+      tasks.empty() ? sim::EvaluationTaskNames()
+                    : std::vector<std::string>(absl::StrSplit(tasks, ',', absl::SkipEmpty()));
+  const std::vector<std::string> methods = absl::StrSplit(translators, ',', absl::SkipEmpty());
+  auto translate_with = [&](const std::string& m) -> TranslateFn {
+    return [&, m](const PlanVideo& p) -> absl::StatusOr<std::vector<RobotState>> {
+      if (m == "true") return p.true_states;
+      TranslateOptions to;
+      to.num_refs = m == "v2t0" ? 0 : 5;
+      auto t = (*tr)->Translate(p.frames, to);
+      if (!t.ok()) return t.status();
+      return m == "knn" ? t->knn_states : t->states;
+    };
+  };
+  std::map<std::string, std::pair<int, double>> total;  // method -> (successes, ppc sum)
+  std::printf("| task | %s |\n|---|", translators.c_str());
+  for (size_t i = 0; i < methods.size(); ++i) std::printf("---|");
+  std::printf("\n");
+  for (const std::string& name : names) {
+    RenderedSimOptions so;
+    so.task = name;
+    so.embodiment = *embodiment;
+    auto sim = MakeRenderedSim(so);
+    if (!sim.ok()) return fail(sim.status());
+    auto planner = OraclePlanner::Create(so);
+    if (!planner.ok()) return fail(planner.status());
+    std::printf("| %s |", name.c_str());
+    for (const std::string& m : methods) {
+      int ok = 0;
+      double ppc = 0;
+      for (int s = 0; s < seeds; ++s) {
+        sim->env->Reset(uint64_t(100000 + s));  // seeds never used for training data
+        auto r = RunClosedLoop(*sim->env, **planner, translate_with(m), o);
+        if (!r.ok()) return fail(r.status());
+        ok += r->success;
+        ppc += r->success ? r->cycles : o.budget;
+      }
+      total[m].first += ok;
+      total[m].second += ppc;
+      std::printf(" SR %d/%d PPC %.2f |", ok, seeds, ppc / seeds);
+      std::fflush(stdout);
+    }
+    std::printf("\n");
+  }
+  std::printf("| **overall** |");
+  const int runs = int(names.size()) * seeds;
+  for (const std::string& m : methods) {
+    std::printf(" SR %.1f%% PPC %.2f |", 100.0 * total[m].first / runs, total[m].second / runs);
+  }
+  std::printf("\n");
+  return 0;
+}
