@@ -11,6 +11,7 @@ add_library(vicx_client
   closed_loop.cc
   collect.cc
   demo.cc
+  eval_metrics.cc
   eval_translation.cc
   expert_rollout.cc
   oracle_planner.cc

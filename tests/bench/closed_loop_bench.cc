@@ -14,6 +14,7 @@
 
 #include "absl/strings/str_split.h"
 #include "client/closed_loop.h"
+#include "client/eval_metrics.h"
 #include "core/flags.h"
 #include "core/math_threads.h"
 #include "core/store.h"
@@ -71,7 +72,7 @@ int main(int argc, char** argv) {
       return m == "knn" ? t->knn_states : t->states;
     };
   };
-  std::map<std::string, std::pair<int, double>> total;  // method -> (successes, ppc sum)
+  std::map<std::string, std::vector<RunOutcome>> total;  // method -> every run
   std::printf("| task | %s |\n|---|", translators.c_str());
   for (size_t i = 0; i < methods.size(); ++i) std::printf("---|");
   std::printf("\n");
@@ -85,26 +86,26 @@ int main(int argc, char** argv) {
     if (!planner.ok()) return fail(planner.status());
     std::printf("| %s |", name.c_str());
     for (const std::string& m : methods) {
-      int ok = 0;
-      double ppc = 0;
+      std::vector<RunOutcome> runs;
       for (int s = 0; s < seeds; ++s) {
         sim->env->Reset(uint64_t(100000 + s));  // seeds never used for training data
         auto r = RunClosedLoop(*sim->env, **planner, translate_with(m), o);
         if (!r.ok()) return fail(r.status());
-        ok += r->success;
-        ppc += r->success ? r->cycles : o.budget;
+        runs.push_back({r->success, r->cycles});
       }
-      total[m].first += ok;
-      total[m].second += ppc;
-      std::printf(" SR %d/%d PPC %.2f |", ok, seeds, ppc / seeds);
+      total[m].insert(total[m].end(), runs.begin(), runs.end());
+      auto mt = AggregateRuns(runs, o.budget);
+      if (!mt.ok()) return fail(mt.status());
+      std::printf(" SR %d/%d PPC %.2f |", mt->successes, mt->runs, mt->penalized_planning);
       std::fflush(stdout);
     }
     std::printf("\n");
   }
   std::printf("| **overall** |");
-  const int runs = int(names.size()) * seeds;
-  for (const std::string& m : methods) {
-    std::printf(" SR %.1f%% PPC %.2f |", 100.0 * total[m].first / runs, total[m].second / runs);
+  for (const std::string& m : methods) {  // over the union of runs, as the paper aggregates
+    auto mt = AggregateRuns(total[m], o.budget);
+    if (!mt.ok()) return fail(mt.status());
+    std::printf(" SR %.1f%% PPC %.2f |", 100.0 * mt->success_rate, mt->penalized_planning);
   }
   std::printf("\n");
   return 0;
