@@ -135,11 +135,9 @@ absl::StatusOr<InProcessBaseline> MeasureInProcess(const std::string& model_dir,
   SearchFn search;
   if (!ann_index.empty()) {
     AnnOptions ao;
-    ao.ef_search = 128;  // vicx-server's default --ann-ef-search
+    ao.ef_search = kServingEfSearch;
     VICX_ASSIGN_OR_RETURN(ann, AnnIndex::Load(ann_index, *store, ao));
-    search = [&ann](const float* q, int nq, int k, const SearchFilter& f,
-                    std::vector<std::vector<Hit>>* out,
-                    int) { return ann->Search(q, nq, k, f, out); };
+    search = ann->AsSearchFn();
   }
   VICX_ASSIGN_OR_RETURN(auto tr, Translator::Create(store.get(), engine.get(), search));
   TranslateOptions opts;

@@ -127,8 +127,9 @@ v2t::Window Translator::MakeWindow(const std::vector<ImageFeatures>& frames,
   win.slots = num_refs;
   win.query.reserve(size_t(len) * image_dim);
   for (int t = 0; t < len; ++t) {
-    const std::vector<float> v = ImageVector(frames[size_t(start + t)]);
-    win.query.insert(win.query.end(), v.begin(), v.end());
+    const ImageFeatures& f = frames[size_t(start + t)];  // its image vector, without a copy
+    win.query.insert(win.query.end(), f.patches.begin(), f.patches.end());
+    win.query.insert(win.query.end(), f.global.begin(), f.global.end());
   }
   win.ref_image.assign(size_t(len) * num_refs * image_dim, 0.f);
   win.ref_state.assign(size_t(len) * num_refs * kStateDim, 0.f);

@@ -37,10 +37,7 @@ absl::StatusOr<std::shared_ptr<const ServingBundle>> LoadServingBundle(const Bun
                                                             ann.status().message()));
     }
     b->ann = std::move(*ann);
-    const AnnIndex* index = b->ann.get();
-    search = [index](const float* q, int nq, int k, const SearchFilter& f,
-                     std::vector<std::vector<Hit>>* out,
-                     int) { return index->Search(q, nq, k, f, out); };
+    search = b->ann->AsSearchFn();
   }
   auto tr = Translator::Create(b->store.get(), b->engine.get(), std::move(search));
   if (!tr.ok()) {

@@ -32,7 +32,7 @@ struct ServingBundle {
 struct BundlePaths {
   std::string model_dir, store_dir;
   std::string ann_index;  // an AnnIndex file built from this store (vicx index ann); empty: exact
-  int ann_ef_search = 128;
+  int ann_ef_search = kServingEfSearch;
 };
 
 // Loads and verifies all of them (the store's shard checksums included; an ANN index must have

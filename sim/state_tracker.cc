@@ -57,4 +57,13 @@ TrackResult TrackStates(Env& env, const std::vector<RobotState>& plan, const Tra
   return r;
 }
 
+std::vector<RobotState> RecordExpertStates(Env& env) {
+  std::vector<RobotState> plan{env.State()};
+  while (true) {
+    const StepResult r = env.Step(env.ExpertAction());
+    plan.push_back(env.State());
+    if (r.success || r.truncated) return plan;
+  }
+}
+
 }  // namespace vicx::sim

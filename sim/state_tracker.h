@@ -47,4 +47,9 @@ struct TrackResult {
 // current state). Returns at success, at the step cap, or after the last waypoint.
 TrackResult TrackStates(Env& env, const std::vector<RobotState>& plan, const TrackerOptions& o);
 
+// The scripted expert's rollout from the env's current state as robot states, one per env step
+// as plan videos have one frame per step (the first is the current state), until success or the
+// step cap. The env is left where the expert ended; Save() before and Restore() to replay.
+std::vector<RobotState> RecordExpertStates(Env& env);
+
 }  // namespace vicx::sim

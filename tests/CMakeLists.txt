@@ -7,7 +7,7 @@ target_link_libraries(expert_check PRIVATE vicx_sim vicx_core)
 # Benchmark program (not a test): PID replay of the experts' true states per task,
 # `build/tests/replay_bench [--seeds 20]`.
 add_executable(replay_bench bench/replay_bench.cc)
-target_link_libraries(replay_bench PRIVATE vicx_sim vicx_core)
+target_link_libraries(replay_bench PRIVATE vicx_client vicx_sim vicx_core)
 
 # Benchmark program (not a test): closed-loop SR and PPC with the oracle planner,
 # `build/tests/closed_loop_bench --store STORE [--seeds 3]`.

@@ -467,4 +467,9 @@ absl::StatusOr<std::unique_ptr<AnnIndex>> AnnIndex::Load(const std::string& path
   return std::unique_ptr<AnnIndex>(new AnnIndex(store, kind, std::move(index), options));
 }
 
+SearchFn AnnIndex::AsSearchFn() const {
+  return [this](const float* q, int nq, int k, const SearchFilter& f,
+                std::vector<std::vector<Hit>>* out, int) { return Search(q, nq, k, f, out); };
+}
+
 }  // namespace vicx

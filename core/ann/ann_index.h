@@ -24,12 +24,17 @@
 #include "absl/status/status.h"
 #include "absl/status/statusor.h"
 #include "core/store.h"
+#include "core/translator.h"
 
 namespace faiss {
 struct Index;
 }  // namespace faiss
 
 namespace vicx {
+
+// The HNSW beam width vicx-server searches with by default (--ann-ef-search): recall@5 >= 0.95
+// on the default store at about 0.1 ms a query.
+inline constexpr int kServingEfSearch = 128;
 
 struct AnnOptions {
   std::string kind = "hnsw";  // "flat" or "hnsw"
@@ -69,6 +74,10 @@ class AnnIndex {
   // beam) is answered by the store's exact search instead. Safe to call concurrently.
   absl::Status Search(const float* queries, int nq, int k, const SearchFilter& filter,
                       std::vector<std::vector<Hit>>* out) const;
+
+  // This index as the translator's reference search (core/translator.h). The index must outlive
+  // the function; searches use the index's thread setting, not the translator's.
+  SearchFn AsSearchFn() const;
 
   const std::string& kind() const { return kind_; }
   int64_t size() const { return int64_t(shard_offset_.back()); }

@@ -7,26 +7,13 @@
 namespace vicx::sim {
 namespace {
 
-// The expert's rollout from the env's current state, as robot states (one per step), and the
-// snapshot to start again from.
-std::vector<RobotState> RecordExpert(Env& env, Snapshot* start) {
-  *start = env.Save();
-  std::vector<RobotState> plan{env.State()};
-  while (true) {
-    const StepResult r = env.Step(env.ExpertAction());
-    plan.push_back(env.State());
-    if (r.success || r.truncated) break;
-  }
-  return plan;
-}
-
 TEST(StateTracker, ReplayingTheExpertsStatesSucceeds) {
   for (const char* task : {"reach", "drawer-open", "basketball", "button-press-topdown"}) {
     auto env = MakeEnv(task);
     ASSERT_NE(env, nullptr);
     env->Reset(3);
-    Snapshot start;
-    const std::vector<RobotState> plan = RecordExpert(*env, &start);
+    const Snapshot start = env->Save();
+    const std::vector<RobotState> plan = RecordExpertStates(*env);
     ASSERT_TRUE(env->succeeded()) << task;
     ASSERT_TRUE(env->Restore(start).ok());
     ASSERT_FALSE(env->succeeded());

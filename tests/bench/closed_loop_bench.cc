@@ -13,6 +13,7 @@
 #include <spdlog/spdlog.h>
 
 #include "absl/strings/str_split.h"
+#include "client/cli.h"
 #include "client/closed_loop.h"
 #include "client/eval_metrics.h"
 #include "core/flags.h"
@@ -38,26 +39,18 @@ int main(int argc, char** argv) {
   f.String("embodiment", &emb, "canonical or industrial");
   f.Int("budget", &o.budget, "planning cycles C");
   f.Int("horizon", &o.horizon, "plan frames after the first");
-  if (auto st = f.Parse(argc - 1, argv + 1); !st.ok() || f.help_requested()) {
-    std::fputs(st.ok() ? f.Usage().c_str() : (std::string(st.message()) + "\n").c_str(),
-               st.ok() ? stdout : stderr);
-    return st.ok() ? 0 : 2;
-  }
-  auto fail = [](const absl::Status& st) {
-    std::fprintf(stderr, "closed_loop_bench: %s\n", std::string(st.message()).c_str());
-    return 1;
-  };
-  if (store_dir.empty()) return fail(absl::InvalidArgumentError("--store: required"));
+  if (int rc = ParseOrExit(f, argc - 1, argv + 1); rc >= 0) return rc;
+  if (store_dir.empty()) return Fail(absl::InvalidArgumentError("--store: required"));
   SetMathThreads(1);
   spdlog::set_default_logger(spdlog::stderr_color_mt("bench"));  // the table alone on stdout
   auto embodiment = sim::ParseEmbodiment(emb);
-  if (!embodiment.ok()) return fail(embodiment.status());
+  if (!embodiment.ok()) return Fail(embodiment.status());
   auto store = ReferenceStore::Open(store_dir);
-  if (!store.ok()) return fail(store.status());
+  if (!store.ok()) return Fail(store.status());
   auto engine = v2t::Engine::Load(model_dir, (*store)->encoder_id());
-  if (!engine.ok()) return fail(engine.status());
+  if (!engine.ok()) return Fail(engine.status());
   auto tr = Translator::Create(store->get(), engine->get());
-  if (!tr.ok()) return fail(tr.status());
+  if (!tr.ok()) return Fail(tr.status());
   const std::vector<std::string> names =
       tasks.empty() ? sim::EvaluationTaskNames()
                     : std::vector<std::string>(absl::StrSplit(tasks, ',', absl::SkipEmpty()));
@@ -81,21 +74,21 @@ int main(int argc, char** argv) {
     so.task = name;
     so.embodiment = *embodiment;
     auto sim = MakeRenderedSim(so);
-    if (!sim.ok()) return fail(sim.status());
+    if (!sim.ok()) return Fail(sim.status());
     auto planner = OraclePlanner::Create(so);
-    if (!planner.ok()) return fail(planner.status());
+    if (!planner.ok()) return Fail(planner.status());
     std::printf("| %s |", name.c_str());
     for (const std::string& m : methods) {
       std::vector<RunOutcome> runs;
       for (int s = 0; s < seeds; ++s) {
         sim->env->Reset(uint64_t(100000 + s));  // seeds never used for training data
         auto r = RunClosedLoop(*sim->env, **planner, translate_with(m), o);
-        if (!r.ok()) return fail(r.status());
+        if (!r.ok()) return Fail(r.status());
         runs.push_back({r->success, r->cycles});
       }
       total[m].insert(total[m].end(), runs.begin(), runs.end());
       auto mt = AggregateRuns(runs, o.budget);
-      if (!mt.ok()) return fail(mt.status());
+      if (!mt.ok()) return Fail(mt.status());
       std::printf(" SR %d/%d PPC %.2f |", mt->successes, mt->runs, mt->penalized_planning);
       std::fflush(stdout);
     }
@@ -104,7 +97,7 @@ int main(int argc, char** argv) {
   std::printf("| **overall** |");
   for (const std::string& m : methods) {  // over the union of runs, as the paper aggregates
     auto mt = AggregateRuns(total[m], o.budget);
-    if (!mt.ok()) return fail(mt.status());
+    if (!mt.ok()) return Fail(mt.status());
     std::printf(" SR %.1f%% PPC %.2f |", 100.0 * mt->success_rate, mt->penalized_planning);
   }
   std::printf("\n");

@@ -28,8 +28,7 @@ extern "C" void openblas_set_num_threads(int);
 // products to it; this file's own Eigen code does not).
 extern "C" void sgemm_(const char* transa, const char* transb, const int* m, const int* n,
                        const int* k, const float* alpha, const float* a, const int* lda,
-                       const float* b, const int* ldb, const float* beta, float* c,
-                       const int* ldc);
+                       const float* b, const int* ldb, const float* beta, float* c, const int* ldc);
 
 using namespace vicx;
 
@@ -59,13 +58,13 @@ double WindowFlops(const v2t::Architecture& a, int T, int N) {
   const double d = a.hidden, D = a.image_dim, m = a.mlp_ratio * d;
   const double block_token = 2 * (3 * d * d + d * d + 2 * d * m);  // projections + MLP
   auto attn = [&](double queries, double keys) { return 2 * 2 * queries * keys * d; };
-  double f = 2 * T * D * d + 2 * T * N * (D * d + 4 * d);           // embeddings
-  f += (a.ref_layers - 1) * T * (N * block_token + attn(N, N));      // reference stream
-  f += T * N * 2 * 2 * d * d;                                        // its last K and V
+  double f = 2 * T * D * d + 2 * T * N * (D * d + 4 * d);        // embeddings
+  f += (a.ref_layers - 1) * T * (N * block_token + attn(N, N));  // reference stream
+  f += T * N * 2 * 2 * d * d;                                    // its last K and V
   for (int k = 0; k < a.rounds; ++k) {
-    f += a.ref_layers * T * (block_token + attn(1, N + 1));          // query token
-    f += a.temp_layers * (T * block_token + attn(T, T));             // temporal
-    if (k + 1 < a.rounds) f += 2 * T * 2 * d * d;                    // fuse
+    f += a.ref_layers * T * (block_token + attn(1, N + 1));  // query token
+    f += a.temp_layers * (T * block_token + attn(T, T));     // temporal
+    if (k + 1 < a.rounds) f += 2 * T * 2 * d * d;            // fuse
   }
   return f + 2 * T * d * 4;
 }
@@ -136,13 +135,15 @@ int main(int argc, char** argv) {
 
   const int T = a.window, N = a.max_refs, D = a.image_dim;
   Rng rng(3);
-  std::printf("## V2T-ICON forward, one window T=%d N=%d (hidden %d, %d+%d layers, %d heads, %d "
-              "rounds), %lld thread(s)\n\n",
-              T, N, a.hidden, a.ref_layers, a.temp_layers, a.heads, a.rounds, (long long)threads);
+  std::printf(
+      "## V2T-ICON forward, one window T=%d N=%d (hidden %d, %d+%d layers, %d heads, %d "
+      "rounds), %lld thread(s)\n\n",
+      T, N, a.hidden, a.ref_layers, a.temp_layers, a.heads, a.rounds, (long long)threads);
   std::printf("GEMM peak (OpenBLAS sgemm 1024^3, median): %.1f GFLOP/s\n\n", peak);
-  std::printf("| batch | Eigen engine ms | LibTorch ms (same algorithm) | LibTorch / Eigen | "
-              "LibTorch literal ms (full sequence, every round) | literal / Eigen | engine "
-              "GFLOP/s | engine %% of GEMM peak |\n|---|---|---|---|---|---|---|---|\n");
+  std::printf(
+      "| batch | Eigen engine ms | LibTorch ms (same algorithm) | LibTorch / Eigen | "
+      "LibTorch literal ms (full sequence, every round) | literal / Eigen | engine "
+      "GFLOP/s | engine %% of GEMM peak |\n|---|---|---|---|---|---|---|---|\n");
   for (int batch : {1, 8}) {
     std::vector<v2t::Window> windows(static_cast<size_t>(batch));
     torch::Tensor q = torch::rand({batch, T, D}), ri = torch::rand({batch, T, N, D});

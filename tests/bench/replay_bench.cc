@@ -8,6 +8,7 @@
 #include <vector>
 
 #include "absl/strings/str_split.h"
+#include "client/cli.h"
 #include "core/flags.h"
 #include "sim/env.h"
 #include "sim/state_tracker.h"
@@ -33,16 +34,9 @@ int main(int argc, char** argv) {
   f.Int("gripper-lookahead", &t.gripper_lookahead, "waypoints ahead that decide the gripper");
   f.Double("close-below", &t.close_below, "plan opening under which the gripper closes");
   f.Int("final-hold-steps", &t.final_hold_steps, "extra steps on the last waypoint");
-  if (auto st = f.Parse(argc - 1, argv + 1); !st.ok() || f.help_requested()) {
-    std::fputs(st.ok() ? f.Usage().c_str() : (std::string(st.message()) + "\n").c_str(),
-               st.ok() ? stdout : stderr);
-    return st.ok() ? 0 : 2;
-  }
+  if (int rc = ParseOrExit(f, argc - 1, argv + 1); rc >= 0) return rc;
   auto embodiment = ParseEmbodiment(emb);
-  if (!embodiment.ok()) {
-    std::fprintf(stderr, "%s\n", std::string(embodiment.status().message()).c_str());
-    return 2;
-  }
+  if (!embodiment.ok()) return Fail(embodiment.status());
   std::vector<std::string> names =
       tasks == "all" ? AllTaskNames() : std::vector<std::string>(absl::StrSplit(tasks, ','));
   std::printf("| task | expert SR | replay SR | expert steps (mean) | replay steps (mean) |\n");
@@ -53,22 +47,14 @@ int main(int argc, char** argv) {
     o.task = name;
     o.embodiment = *embodiment;
     auto env = Env::Create(o);
-    if (!env.ok()) {
-      std::fprintf(stderr, "%s: %s\n", name.c_str(), std::string(env.status().message()).c_str());
-      return 1;
-    }
+    if (!env.ok()) return Fail(env.status());
     int expert_ok = 0, replay_ok = 0;
     double expert_steps = 0, replay_steps = 0;
     for (int s = 0; s < seeds; ++s) {
       Env& e = **env;
       e.Reset(uint64_t(s));
       const Snapshot start = e.Save();
-      std::vector<RobotState> plan{e.State()};
-      while (true) {
-        const StepResult r = e.Step(e.ExpertAction());
-        plan.push_back(e.State());
-        if (r.success || r.truncated) break;
-      }
+      const std::vector<RobotState> plan = RecordExpertStates(e);
       expert_ok += e.succeeded();
       expert_steps += e.step();
       if (!e.Restore(start).ok()) return 1;
