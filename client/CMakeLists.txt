@@ -1,10 +1,11 @@
 # client: the gRPC client library (TranslatorClient) and the command-line tools over sim + core.
 add_library(vicx_rpc_client
+  grpc_planner.cc
   load_bench.cc
+  planner_wire.cc
   translator_client.cc
-  wire_frames.cc
 )
-target_link_libraries(vicx_rpc_client PUBLIC vicx_proto vicx_core vicx_ann gRPC::grpc++)
+target_link_libraries(vicx_rpc_client PUBLIC vicx_proto vicx_wire vicx_core vicx_sim vicx_ann gRPC::grpc++)
 
 add_library(vicx_client
   cli.cc
@@ -15,16 +16,20 @@ add_library(vicx_client
   eval_translation.cc
   expert_rollout.cc
   oracle_planner.cc
+  plan_degradation.cc
+  plan_translators.cc
   rpc_commands.cc
 )
 target_link_libraries(vicx_client
   PUBLIC vicx_sim vicx_core vicx_ann vicx_rpc_client
-  PRIVATE nlohmann_json::nlohmann_json)
+  PRIVATE nlohmann_json::nlohmann_json opencv_core opencv_imgproc)
 
 add_executable(vicx vicx_main.cc)
 target_link_libraries(vicx PRIVATE vicx_client spdlog::spdlog)
+add_executable(vicx-videogen videogen_main.cc videogen_service.cc)
+target_link_libraries(vicx-videogen PRIVATE vicx_client gRPC::grpc++_reflection spdlog::spdlog)
 # User-facing programs go to build/bin.
-set_target_properties(vicx PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/bin)
+set_target_properties(vicx vicx-videogen PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/bin)
 
 if(VICX_BUILD_TESTS)
   add_subdirectory(test)

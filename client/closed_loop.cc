@@ -4,28 +4,70 @@
 #include "core/status_macros.h"
 
 namespace vicx {
+namespace {
 
-absl::StatusOr<ClosedLoopResult> RunClosedLoop(sim::Env& env, OraclePlanner& planner,
-                                               const TranslateFn& translate,
+absl::StatusOr<CycleRecord> Execute(sim::Env& env, const PlanVideo& plan,
+                                    const TranslateFn& translate,
+                                    const sim::TrackerOptions& tracker) {
+  VICX_ASSIGN_OR_RETURN(std::vector<RobotState> states, translate(plan));
+  if (states.size() != plan.frames.size()) {
+    return absl::InternalError(absl::StrCat("translator returned ", states.size(), " states for ",
+                                            plan.frames.size(), " frames"));
+  }
+  const sim::TrackResult t = sim::TrackStates(env, states, tracker);
+  return CycleRecord{int(plan.frames.size()), t.steps, t.success || env.succeeded()};
+}
+
+}  // namespace
+
+absl::StatusOr<ClosedLoopResult> RunClosedLoop(sim::Env& env, sim::Renderer& renderer,
+                                               VideoPlanner& planner, const TranslateFn& translate,
                                                const ClosedLoopOptions& o) {
-  if (o.budget < 1) return absl::InvalidArgumentError("budget: must be >= 1");
+  if (o.budget < 1) return absl::InvalidArgumentError("budget: must be >= 1 (0 is open loop)");
+  if (o.horizon < 1 || o.horizon > 511) {
+    return absl::InvalidArgumentError("horizon: must be within 1..511");
+  }
   ClosedLoopResult r;
   for (int c = 1; c <= o.budget; ++c) {
     r.cycles = c;
-    VICX_ASSIGN_OR_RETURN(PlanVideo plan, planner.Plan(env.Save(), o.horizon));
-    VICX_ASSIGN_OR_RETURN(std::vector<RobotState> states, translate(plan));
-    if (states.size() != plan.frames.size()) {
-      return absl::InternalError(absl::StrCat("translator returned ", states.size(), " states for ",
-                                              plan.frames.size(), " frames"));
+    const sim::Snapshot snap = env.Save();
+    PlanRequest req;
+    VICX_RETURN_IF_ERROR(renderer.RenderRgb(env.model(), env.data(), &req.observation));
+    req.prompt = o.prompt;
+    req.num_frames = o.horizon + 1;
+    req.snapshot = &snap;
+    req.task = env.options().task;
+    req.embodiment = env.options().embodiment;
+    req.seed = o.seed;
+    req.cycle = c;
+    VICX_ASSIGN_OR_RETURN(PlanVideo plan, planner.Plan(req));
+    if (plan.frames.size() < 2) {
+      return absl::InternalError(absl::StrCat("cycle ", c, ": the planner returned ",
+                                              plan.frames.size(), " frames (needs 2 or more)"));
     }
-    const sim::TrackResult t = sim::TrackStates(env, states, o.tracker);
-    r.steps += t.steps;
-    if (t.success || env.succeeded()) {
+    VICX_ASSIGN_OR_RETURN(CycleRecord rec, Execute(env, plan, translate, o.tracker));
+    r.steps += rec.steps;
+    r.per_cycle.push_back(rec);
+    if (rec.success) {
       r.success = true;
       return r;
     }
     if (env.step() >= sim::kMaxEpisodeSteps) return r;
   }
+  return r;
+}
+
+absl::StatusOr<ClosedLoopResult> RunOpenLoop(sim::Env& env, const PlanVideo& plan,
+                                             const TranslateFn& translate,
+                                             const sim::TrackerOptions& tracker) {
+  if (plan.frames.size() < 2) {
+    return absl::InvalidArgumentError("plan video: needs 2 or more frames");
+  }
+  ClosedLoopResult r;
+  VICX_ASSIGN_OR_RETURN(CycleRecord rec, Execute(env, plan, translate, tracker));
+  r.steps = rec.steps;
+  r.success = rec.success;
+  r.per_cycle.push_back(rec);
   return r;
 }
 

@@ -1,14 +1,17 @@
 // The paper's Algorithm 2: plan a video from the current state, translate it into robot
 // states, execute them by PID tracking, and replan from where execution left off, until the
-// task succeeds or the planning budget C is spent.
+// task succeeds or the planning budget C is spent. C = 0 is the open-loop mode: one external
+// plan video, translated and executed once.
 #pragma once
 
 #include <functional>
+#include <string>
 #include <vector>
 
 #include "absl/status/statusor.h"
-#include "client/oracle_planner.h"
+#include "client/video_planner.h"
 #include "sim/env.h"
+#include "sim/renderer.h"
 #include "sim/state_tracker.h"
 
 namespace vicx {
@@ -19,18 +22,34 @@ using TranslateFn = std::function<absl::StatusOr<std::vector<RobotState>>(const 
 struct ClosedLoopOptions {
   int budget = 10;   // C: planning cycles at most
   int horizon = 50;  // frames per plan after the first
+  std::string prompt;
+  uint64_t seed = 0;  // the run's seed: with the cycle, it seeds the planner's degradation
   sim::TrackerOptions tracker;
+};
+
+struct CycleRecord {
+  int plan_frames = 0;
+  int steps = 0;  // env steps executed
+  bool success = false;
 };
 
 struct ClosedLoopResult {
   bool success = false;
-  int cycles = 0;  // planning cycles used (the success cycle, or all of them)
+  int cycles = 0;  // planning cycles used (the success cycle, or all of them); 0 for open loop
   int steps = 0;   // env steps executed
+  std::vector<CycleRecord> per_cycle;
 };
 
-// Runs from the env's current state (the caller resets it to the run's seed).
-absl::StatusOr<ClosedLoopResult> RunClosedLoop(sim::Env& env, OraclePlanner& planner,
-                                               const TranslateFn& translate,
+// Runs from the env's current state (the caller resets it to the run's seed). `renderer`
+// renders the observation each plan is asked from.
+absl::StatusOr<ClosedLoopResult> RunClosedLoop(sim::Env& env, sim::Renderer& renderer,
+                                               VideoPlanner& planner, const TranslateFn& translate,
                                                const ClosedLoopOptions& options);
+
+// Open loop (C = 0): translates `plan` (an external video, or one plan asked for beforehand)
+// and executes it once.
+absl::StatusOr<ClosedLoopResult> RunOpenLoop(sim::Env& env, const PlanVideo& plan,
+                                             const TranslateFn& translate,
+                                             const sim::TrackerOptions& tracker);
 
 }  // namespace vicx

@@ -66,8 +66,8 @@ struct Job {
 
 absl::Status EvalEpisode(const Job& job, const Translator& tr, const EvalTranslationOptions& o,
                          std::array<Errors, kMethods>* out) {
-  VICX_ASSIGN_OR_RETURN(Episode ep, ReadEpisode(JoinPath(JoinPath(job.dataset, "episodes"),
-                                                          job.episode)));
+  VICX_ASSIGN_OR_RETURN(Episode ep,
+                        ReadEpisode(JoinPath(JoinPath(job.dataset, "episodes"), job.episode)));
   std::vector<ImageFeatures> feats(size_t(ep.meta.num_frames));
   for (int i = 0; i < ep.meta.num_frames; ++i) {
     VICX_ASSIGN_OR_RETURN(Image img, ReadPng(ep.ArmFramePath(i)));
@@ -145,8 +145,8 @@ absl::StatusOr<std::string> RunEvalTranslation(const EvalTranslationOptions& o) 
       absl::Status st = EvalEpisode(jobs[i], *tr, o, &errs);
       std::lock_guard<std::mutex> lock(mu);
       if (!st.ok()) {
-        if (error.ok()) error = absl::Status(st.code(), absl::StrCat(jobs[i].episode, ": ",
-                                                                     st.message()));
+        if (error.ok())
+          error = absl::Status(st.code(), absl::StrCat(jobs[i].episode, ": ", st.message()));
         return;
       }
       auto& dst = results[{jobs[i].embodiment, jobs[i].task}];

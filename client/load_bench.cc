@@ -8,12 +8,12 @@
 
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_format.h"
-#include "client/wire_frames.h"
 #include "core/ann/ann_index.h"
 #include "core/status_macros.h"
 #include "core/store.h"
 #include "core/translator.h"
 #include "core/v2t/engine.h"
+#include "proto/frame_codec.h"
 
 namespace vicx {
 namespace {

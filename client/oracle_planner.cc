@@ -1,37 +1,100 @@
 #include "client/oracle_planner.h"
 
+#include <algorithm>
+#include <cmath>
+
 #include "absl/strings/str_cat.h"
 #include "core/status_macros.h"
 
 namespace vicx {
 
-absl::StatusOr<std::unique_ptr<OraclePlanner>> OraclePlanner::Create(
-    const RenderedSimOptions& options) {
-  std::unique_ptr<OraclePlanner> p(new OraclePlanner());
-  VICX_ASSIGN_OR_RETURN(p->sim_, MakeRenderedSim(options));
-  return p;
+absl::StatusOr<std::unique_ptr<OraclePlanner>> OraclePlanner::Create(const OracleOptions& o) {
+  VICX_RETURN_IF_ERROR(ValidateProfile(o.profile));
+  return std::unique_ptr<OraclePlanner>(new OraclePlanner(o));
 }
 
-absl::StatusOr<PlanVideo> OraclePlanner::Plan(const sim::Snapshot& from, int horizon) {
-  if (horizon < 1) return absl::InvalidArgumentError("horizon: must be >= 1");
-  sim::Env& env = *sim_.env;
-  VICX_RETURN_IF_ERROR(env.Restore(from));
-  PlanVideo plan;
-  sim::Frame frame;
-  for (int i = 0;; ++i) {
-    VICX_RETURN_IF_ERROR(sim_.renderer->Render(env.model(), env.data(), &frame));
-    plan.frames.push_back(std::move(frame.arm_only));
-    plan.true_states.push_back(env.State());
-    if (i == horizon) break;
-    const sim::StepResult r = env.Step(env.ExpertAction());
-    if (r.truncated || (r.success && i > 0)) {
-      // One more frame shows the state the step reached.
-      VICX_RETURN_IF_ERROR(sim_.renderer->Render(env.model(), env.data(), &frame));
-      plan.frames.push_back(std::move(frame.arm_only));
-      plan.true_states.push_back(env.State());
-      break;
-    }
+absl::StatusOr<RenderedSim*> OraclePlanner::SimFor(const std::string& task,
+                                                   sim::Embodiment embodiment) {
+  auto key = std::make_pair(task, embodiment);
+  auto it = sims_.find(key);
+  if (it == sims_.end()) {
+    RenderedSimOptions so;
+    so.task = task;
+    so.embodiment = embodiment;
+    so.scene_dir = o_.scene_dir;
+    so.render = o_.render;
+    VICX_ASSIGN_OR_RETURN(RenderedSim sim, MakeRenderedSim(so));
+    it = sims_.emplace(key, std::move(sim)).first;
   }
+  return &it->second;
+}
+
+absl::StatusOr<PlanVideo> OraclePlanner::Plan(const PlanRequest& req) {
+  if (req.num_frames < 2 || req.num_frames > 512) {
+    return absl::InvalidArgumentError(
+        absl::StrCat("num_frames: ", req.num_frames, " is outside 2..512"));
+  }
+  if (req.snapshot == nullptr) {
+    return absl::InvalidArgumentError("oracle planner: the request carries no simulator snapshot");
+  }
+  if (req.cycle < 1) return absl::InvalidArgumentError("cycle: must be >= 1");
+  VICX_ASSIGN_OR_RETURN(RenderedSim * sim, SimFor(req.task, req.embodiment));
+  sim::Env& env = *sim->env;
+  Rng rng(SeedFor(req.seed * 1000003ull + uint64_t(req.cycle), "oracle-plan"));
+  const CycleDegradation cyc = DrawCycle(o_.profile, rng);
+  const int last_frame = req.num_frames - 1;
+  const int max_steps = int(std::lround(last_frame * cyc.speed));
+
+  // 1. The expert's actions from the snapshot, until success or the episode cap.
+  VICX_RETURN_IF_ERROR(env.Restore(*req.snapshot));
+  std::vector<sim::Action> actions;
+  for (int k = 0; k < max_steps; ++k) {
+    const sim::Action a = env.ExpertAction();
+    actions.push_back(a);
+    const sim::StepResult r = env.Step(a);
+    if (r.truncated || r.success) break;
+  }
+
+  // 2. Replay, displaced by the plan error, rendering the frames the playback speed picks.
+  VICX_RETURN_IF_ERROR(env.Restore(*req.snapshot));
+  auto offset = [&](int k) {
+    const double f = std::min(1.0, double(k) / o_.profile.target_error_ramp_steps);
+    return std::array<double, 2>{cyc.offset_x * f, cyc.offset_y * f};
+  };
+  PlanVideo plan;
+  plan.arm_only = !o_.full_scene;
+  sim::Frame frame;
+  auto record = [&]() -> absl::Status {
+    VICX_RETURN_IF_ERROR(sim->renderer->Render(env.model(), env.data(), &frame));
+    plan.frames.push_back(o_.full_scene ? std::move(frame.rgb) : std::move(frame.arm_only));
+    plan.masks.push_back(std::move(frame.mask));
+    plan.true_states.push_back(env.State());
+    return absl::OkStatus();
+  };
+  int total = int(actions.size()), k = 0;  // steps available, steps replayed
+  VICX_RETURN_IF_ERROR(record());
+  for (int i = 1; i <= last_frame; ++i) {
+    const int want = std::min(int(std::lround(i * cyc.speed)), total);
+    if (want == k && k == total) break;  // the plan ended with the previous frame
+    while (k < want) {
+      sim::Action a = actions[size_t(k)];
+      if (cyc.target_error) {
+        const auto d0 = offset(k), d1 = offset(k + 1);
+        a[0] = std::clamp(a[0] + 100.0 * (d1[0] - d0[0]), -1.0, 1.0);
+        a[1] = std::clamp(a[1] + 100.0 * (d1[1] - d0[1]), -1.0, 1.0);
+      }
+      const sim::StepResult r = env.Step(a);
+      ++k;
+      if (r.truncated || r.success) total = k;  // a displaced plan may end sooner
+      if (k == total) break;
+    }
+    VICX_RETURN_IF_ERROR(record());
+  }
+  // 3. Image degradation, per frame.
+  for (size_t i = 0; i < plan.frames.size(); ++i) {
+    DegradeFrame(o_.profile, cyc, plan.masks[i], rng, &plan.frames[i]);
+  }
+  if (!o_.full_scene) plan.masks.clear();  // arm-only frames need no segmenting
   return plan;
 }
 

@@ -1,40 +1,49 @@
 // The oracle video planner: a stand-in for a video generation model that knows the physics.
 //
 // Given the client's simulator snapshot, it restores its own copy of the scene, runs the task's
-// scripted expert for the plan horizon and renders each step, so a "generated video" is the
-// arm-only frames of what the expert would do from here, with the true robot state of every
-// frame alongside (for true-state replay, the translators' upper bound). Degradation profiles
-// (plan errors, resampling, blur, noise) that make plans hard the way generated videos are
-// hard are not implemented yet (issue 6).
+// scripted expert for the plan horizon and renders it, so a "generated video" is what the
+// expert would do from here, with the true robot state of every frame alongside (for
+// true-state replay, the translators' upper bound). A degradation profile
+// (client/plan_degradation.h) makes the plan wrong or hard the way generated videos are:
+//   1. the expert runs from the snapshot and its actions are recorded (no rendering);
+//   2. the actions are replayed from the snapshot, displaced by the cycle's plan error if it
+//      has one, and the frames are rendered at the cycle's playback speed: frame i shows env
+//      step round(i * speed);
+//   3. every frame gets the cycle's blur, colour shift, noise and jitter.
+// The true states are those of the replay, i.e. of what the (possibly wrong) video shows.
 #pragma once
 
+#include <map>
 #include <memory>
-#include <vector>
+#include <utility>
 
 #include "absl/status/statusor.h"
 #include "client/expert_rollout.h"
-#include "core/dataset.h"
-#include "core/image.h"
-#include "sim/env.h"
+#include "client/plan_degradation.h"
+#include "client/video_planner.h"
 
 namespace vicx {
 
-struct PlanVideo {
-  std::vector<Image> frames;            // arm-only; frames[0] is the snapshot's own state
-  std::vector<RobotState> true_states;  // one per frame
+struct OracleOptions {
+  DegradationProfile profile;  // default: clean
+  bool full_scene = false;     // hand over full-scene frames (with masks) instead of arm-only
+  sim::RenderOptions render;
+  std::string scene_dir;
 };
 
-class OraclePlanner {
+class OraclePlanner : public VideoPlanner {
  public:
-  // Its own env and renderer for `options`' task and embodiment.
-  static absl::StatusOr<std::unique_ptr<OraclePlanner>> Create(const RenderedSimOptions& options);
+  static absl::StatusOr<std::unique_ptr<OraclePlanner>> Create(const OracleOptions& options);
 
-  // Frames 0..horizon (fewer if the expert succeeds or the episode cap comes first).
-  absl::StatusOr<PlanVideo> Plan(const sim::Snapshot& from, int horizon);
+  // Needs request.snapshot, task and embodiment; the observation and prompt are not read.
+  absl::StatusOr<PlanVideo> Plan(const PlanRequest& request) override;
 
  private:
-  OraclePlanner() = default;
-  RenderedSim sim_;
+  explicit OraclePlanner(OracleOptions o) : o_(std::move(o)) {}
+  absl::StatusOr<RenderedSim*> SimFor(const std::string& task, sim::Embodiment embodiment);
+
+  OracleOptions o_;
+  std::map<std::pair<std::string, sim::Embodiment>, RenderedSim> sims_;
 };
 
 }  // namespace vicx

@@ -11,10 +11,10 @@
 #include "client/cli.h"
 #include "client/load_bench.h"
 #include "client/translator_client.h"
-#include "client/wire_frames.h"
 #include "core/file_util.h"
 #include "core/math_threads.h"
 #include "core/video.h"
+#include "proto/frame_codec.h"
 
 namespace vicx {
 namespace {

@@ -4,8 +4,8 @@
 #include <thread>
 
 #include "absl/strings/str_cat.h"
-#include "client/wire_frames.h"
 #include "core/file_util.h"
+#include "proto/frame_codec.h"
 
 namespace vicx {
 
@@ -41,7 +41,6 @@ absl::StatusOr<std::unique_ptr<TranslatorClient>> TranslatorClient::Connect(Clie
   std::unique_ptr<TranslatorClient> c(new TranslatorClient());
   c->channel_ = grpc::CreateCustomChannel(o.address, creds, args);
   c->stub_ = pb::Translator::NewStub(c->channel_);
-  c->health_ = grpc::health::v1::Health::NewStub(c->channel_);
   c->options_ = std::move(o);
   return c;
 }
@@ -74,7 +73,10 @@ absl::StatusOr<Resp> TranslatorClient::Call(const Req& request, Fn&& fn) {
   }
 }
 
-absl::Status TranslatorClient::WaitForServing(std::chrono::milliseconds timeout) {
+absl::Status WaitForHealthServing(grpc::Channel* channel, const std::string& service,
+                                  const std::string& address, std::chrono::milliseconds timeout) {
+  auto health = grpc::health::v1::Health::NewStub(
+      std::shared_ptr<grpc::Channel>(channel, [](grpc::Channel*) {}));
   const auto until = std::chrono::steady_clock::now() + timeout;
   auto backoff = std::chrono::milliseconds(20);
   std::string last = "no answer";
@@ -82,21 +84,25 @@ absl::Status TranslatorClient::WaitForServing(std::chrono::milliseconds timeout)
     grpc::ClientContext ctx;
     ctx.set_deadline(std::chrono::system_clock::now() + std::chrono::seconds(2));
     grpc::health::v1::HealthCheckRequest req;
-    req.set_service("vicx.v1.Translator");
+    req.set_service(service);
     grpc::health::v1::HealthCheckResponse resp;
-    const grpc::Status st = health_->Check(&ctx, req, &resp);
+    const grpc::Status st = health->Check(&ctx, req, &resp);
     if (st.ok() && resp.status() == grpc::health::v1::HealthCheckResponse::SERVING) {
       return absl::OkStatus();
     }
     last = st.ok() ? grpc::health::v1::HealthCheckResponse::ServingStatus_Name(resp.status())
                    : st.error_message();
     if (std::chrono::steady_clock::now() + backoff >= until) {
-      return absl::UnavailableError(absl::StrCat(options_.address, " is not SERVING after ",
+      return absl::UnavailableError(absl::StrCat(address, " is not SERVING ", service, " after ",
                                                  timeout.count(), " ms (last: ", last, ")"));
     }
     std::this_thread::sleep_for(backoff);
     backoff = std::min(backoff * 2, std::chrono::milliseconds(1000));
   }
+}
+
+absl::Status TranslatorClient::WaitForServing(std::chrono::milliseconds timeout) {
+  return WaitForHealthServing(channel_.get(), "vicx.v1.Translator", options_.address, timeout);
 }
 
 absl::StatusOr<pb::TranslateVideoResponse> TranslatorClient::TranslateVideo(

@@ -62,9 +62,12 @@ class TranslatorClient {
   ClientOptions options_;
   std::shared_ptr<grpc::Channel> channel_;
   std::unique_ptr<vicx::v1::Translator::Stub> stub_;
-  std::unique_ptr<grpc::health::v1::Health::Stub> health_;
 };
 
 absl::Status FromGrpc(const grpc::Status& st);
+
+// Polls grpc.health.v1 on `channel` until `service` is SERVING, or says what it last saw.
+absl::Status WaitForHealthServing(grpc::Channel* channel, const std::string& service,
+                                  const std::string& address, std::chrono::milliseconds timeout);
 
 }  // namespace vicx

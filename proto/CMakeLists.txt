@@ -1,5 +1,6 @@
-# proto: the wire contract (package vicx.v1). Generated code only; the .proto files are the
-# source of truth and are all a client in another language needs.
+# proto: the wire contract (package vicx.v1): the generated code, and vicx_wire, the one codec
+# of images <-> wire frames that the server, the clients and vicx-videogen share. The .proto
+# files are the source of truth and are all a client in another language needs.
 set(VICX_PROTOS vicx/v1/frames.proto vicx/v1/translator.proto vicx/v1/planner.proto
                 grpc/health/v1/health.proto)
 set(VICX_PROTO_OUT ${CMAKE_CURRENT_BINARY_DIR}/gen)
@@ -29,3 +30,8 @@ add_library(vicx_proto ${generated})
 target_compile_options(vicx_proto PRIVATE -w)
 target_include_directories(vicx_proto PUBLIC ${VICX_PROTO_OUT})
 target_link_libraries(vicx_proto PUBLIC protobuf::libprotobuf gRPC::grpc++)
+
+add_library(vicx_wire frame_codec.cc)
+target_link_libraries(vicx_wire PUBLIC vicx_proto vicx_core)
+
+# Its tests are in server/test/frame_codec_test.cc (they share the server's test frames).

@@ -1,7 +1,6 @@
 # server: gRPC services over core (vicx-server). core never sees gRPC; this folder adapts.
 add_library(vicx_server
   auth.cc
-  frame_decoder.cc
   metrics.cc
   metrics_http.cc
   segmenter.cc
@@ -12,7 +11,7 @@ add_library(vicx_server
 )
 target_compile_definitions(vicx_server PRIVATE VICX_VERSION="${PROJECT_VERSION}")
 target_link_libraries(vicx_server
-  PUBLIC vicx_proto vicx_core vicx_ann gRPC::grpc++ absl::status absl::statusor
+  PUBLIC vicx_proto vicx_wire vicx_core vicx_ann gRPC::grpc++ absl::status absl::statusor
   PRIVATE gRPC::grpc++_reflection prometheus-cpp::core spdlog::spdlog)
 
 add_executable(vicx-server server_main.cc)

@@ -8,7 +8,7 @@
 #include "absl/status/statusor.h"
 #include "core/image.h"
 #include "core/segment.h"
-#include "server/frame_decoder.h"
+#include "proto/frame_codec.h"
 #include "vicx/v1/translator.pb.h"
 
 namespace vicx::server {

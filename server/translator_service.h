@@ -16,7 +16,7 @@
 #include <grpcpp/grpcpp.h>
 
 #include "absl/status/status.h"
-#include "server/frame_decoder.h"
+#include "proto/frame_codec.h"
 #include "server/metrics.h"
 #include "server/serving_bundle.h"
 #include "server/window_batcher.h"

@@ -7,6 +7,7 @@ add_library(vicx_sim
   gl_context.cc
   renderer.cc
   scene_xml.cc
+  snapshot_codec.cc
   state_tracker.cc
   task_registry.cc
   ${VICX_TASK_SOURCES}

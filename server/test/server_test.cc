@@ -17,7 +17,7 @@
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_split.h"
 #include "client/translator_client.h"
-#include "client/wire_frames.h"
+#include "proto/frame_codec.h"
 #include "core/encoder.h"
 #include "core/file_util.h"
 #include "core/segment.h"

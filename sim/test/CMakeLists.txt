@@ -2,6 +2,7 @@
 add_executable(vicx_sim_test
   env_test.cc
   render_test.cc
+  snapshot_codec_test.cc
   state_tracker_test.cc
   tasks_test.cc
 )

@@ -16,6 +16,8 @@
 #include "client/cli.h"
 #include "client/closed_loop.h"
 #include "client/eval_metrics.h"
+#include "client/oracle_planner.h"
+#include "client/plan_translators.h"
 #include "core/flags.h"
 #include "core/math_threads.h"
 #include "core/store.h"
@@ -39,8 +41,12 @@ int main(int argc, char** argv) {
   f.String("embodiment", &emb, "canonical or industrial");
   f.Int("budget", &o.budget, "planning cycles C");
   f.Int("horizon", &o.horizon, "plan frames after the first");
+  DegradationFlags deg;
+  deg.Register(f);
   if (int rc = ParseOrExit(f, argc - 1, argv + 1); rc >= 0) return rc;
   if (store_dir.empty()) return Fail(absl::InvalidArgumentError("--store: required"));
+  auto profile = deg.Resolve();
+  if (!profile.ok()) return Fail(profile.status());
   SetMathThreads(1);
   spdlog::set_default_logger(spdlog::stderr_color_mt("bench"));  // the table alone on stdout
   auto embodiment = sim::ParseEmbodiment(emb);
@@ -55,16 +61,16 @@ int main(int argc, char** argv) {
       tasks.empty() ? sim::EvaluationTaskNames()
                     : std::vector<std::string>(absl::StrSplit(tasks, ',', absl::SkipEmpty()));
   const std::vector<std::string> methods = absl::StrSplit(translators, ',', absl::SkipEmpty());
-  auto translate_with = [&](const std::string& m) -> TranslateFn {
-    return [&, m](const PlanVideo& p) -> absl::StatusOr<std::vector<RobotState>> {
-      if (m == "true") return p.true_states;
-      TranslateOptions to;
-      to.num_refs = m == "v2t0" ? 0 : 5;
-      auto t = (*tr)->Translate(p.frames, to);
-      if (!t.ok()) return t.status();
-      return m == "knn" ? t->knn_states : t->states;
-    };
-  };
+  std::vector<TranslatorKind> kinds;
+  for (const std::string& m : methods) {
+    auto k = ParseTranslator(m);
+    if (!k.ok()) return Fail(k.status());
+    kinds.push_back(*k);
+  }
+  OracleOptions oo;
+  oo.profile = *profile;
+  auto planner = OraclePlanner::Create(oo);
+  if (!planner.ok()) return Fail(planner.status());
   std::map<std::string, std::vector<RunOutcome>> total;  // method -> every run
   std::printf("| task | %s |\n|---|", translators.c_str());
   for (size_t i = 0; i < methods.size(); ++i) std::printf("---|");
@@ -75,14 +81,16 @@ int main(int argc, char** argv) {
     so.embodiment = *embodiment;
     auto sim = MakeRenderedSim(so);
     if (!sim.ok()) return Fail(sim.status());
-    auto planner = OraclePlanner::Create(so);
-    if (!planner.ok()) return Fail(planner.status());
     std::printf("| %s |", name.c_str());
-    for (const std::string& m : methods) {
+    for (size_t mi = 0; mi < methods.size(); ++mi) {
+      const std::string& m = methods[mi];
+      const TranslateFn fn = MakeTranslateFn(kinds[mi], TranslationBackend{tr->get(), nullptr},
+                                             SegmentMethod::kMask, *embodiment);
       std::vector<RunOutcome> runs;
       for (int s = 0; s < seeds; ++s) {
-        sim->env->Reset(uint64_t(100000 + s));  // seeds never used for training data
-        auto r = RunClosedLoop(*sim->env, **planner, translate_with(m), o);
+        o.seed = uint64_t(100000 + s);  // seeds never used for training data
+        sim->env->Reset(o.seed);
+        auto r = RunClosedLoop(*sim->env, *sim->renderer, **planner, fn, o);
         if (!r.ok()) return Fail(r.status());
         runs.push_back({r->success, r->cycles});
       }

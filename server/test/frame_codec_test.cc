@@ -1,15 +1,14 @@
-#include "server/frame_decoder.h"
+#include "proto/frame_codec.h"
 
 #include <gtest/gtest.h>
 
-#include "client/wire_frames.h"
 #include "server/test/tiny_bundle.h"
 
-namespace vicx::server {
+namespace vicx {
 namespace {
 
 namespace pb = vicx::v1;
-using testing::TinyArmFrame;
+using server::testing::TinyArmFrame;
 
 google::protobuf::RepeatedPtrField<pb::Frame> Frames(std::vector<pb::Frame> v) {
   google::protobuf::RepeatedPtrField<pb::Frame> out;
@@ -90,4 +89,4 @@ TEST(FrameDecoder, EveryMalformedFrameIsNamed) {
 }
 
 }  // namespace
-}  // namespace vicx::server
+}  // namespace vicx

@@ -1,4 +1,6 @@
-// Wire frames (vicx.v1.Frame) -> RGB images, with every field checked.
+// Images <-> wire frames (vicx.v1.Frame), for the server, the clients and vicx-videogen.
+//
+// Decoding checks every field.
 //
 // Errors are INVALID_ARGUMENT naming the field and the frame index ("frames[3].data: not a PNG
 // file"), so a caller can find the bad frame in a long video. All frames of a video must have
@@ -13,7 +15,7 @@
 #include "google/protobuf/repeated_ptr_field.h"
 #include "vicx/v1/frames.pb.h"
 
-namespace vicx::server {
+namespace vicx {
 
 struct FrameLimits {
   int max_frames = 512;
@@ -28,4 +30,8 @@ absl::StatusOr<std::vector<Image>> DecodeFrames(
 absl::StatusOr<Image> DecodeFrame(const vicx::v1::Frame& frame, int max_side,
                                   const std::string& field);
 
-}  // namespace vicx::server
+// PNG (lossless, compact for arm-only frames) or raw RGB8. Fails only on an empty image or a
+// PNG encoder error.
+absl::StatusOr<vicx::v1::Frame> EncodeFrame(const Image& image, vicx::v1::ImageEncoding encoding);
+
+}  // namespace vicx
