@@ -12,17 +12,26 @@ add_library(vicx_client
   closed_loop.cc
   collect.cc
   demo.cc
+  eval_command.cc
+  eval_grid.cc
   eval_metrics.cc
+  eval_report.cc
+  eval_run.cc
   eval_translation.cc
   expert_rollout.cc
+  http_planner.cc
+  forked_workers.cc
   oracle_planner.cc
   plan_degradation.cc
   plan_translators.cc
   rpc_commands.cc
+  run_log.cc
+  service_process.cc
 )
 target_link_libraries(vicx_client
   PUBLIC vicx_sim vicx_core vicx_ann vicx_rpc_client
-  PRIVATE nlohmann_json::nlohmann_json opencv_core opencv_imgproc)
+  PUBLIC nlohmann_json::nlohmann_json
+  PRIVATE opencv_core opencv_imgproc spdlog::spdlog absl::str_format)
 
 add_executable(vicx vicx_main.cc)
 target_link_libraries(vicx PRIVATE vicx_client spdlog::spdlog)

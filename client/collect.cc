@@ -1,12 +1,5 @@
 #include "client/collect.h"
 
-#include <fcntl.h>
-#include <poll.h>
-#include <signal.h>
-#include <sys/prctl.h>
-#include <sys/wait.h>
-#include <unistd.h>
-
 #include <chrono>
 #include <cstdio>
 #include <map>
@@ -18,9 +11,9 @@
 #include "absl/strings/numbers.h"
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_join.h"
-#include "absl/strings/str_replace.h"
 #include "absl/strings/str_split.h"
 #include "client/expert_rollout.h"
+#include "client/forked_workers.h"
 #include "core/dataset.h"
 #include "core/file_util.h"
 #include "core/progress.h"
@@ -166,120 +159,6 @@ class Worker {
   std::map<std::string, RenderedSim> sims_;
 };
 
-void WriteLine(int fd, const std::string& line) { (void)WriteAll(fd, line, "collect pipe"); }
-
-// Runs jobs in forked worker processes, reporting each committed episode over a pipe.
-absl::Status RunForked(const CollectOptions& o, const std::vector<Job>& jobs, Progress* progress,
-                       CollectSummary* sum) {
-  struct Child {
-    pid_t pid;
-    int fd;
-    std::string buf;
-  };
-  std::vector<Child> children;
-  absl::Status error;
-  const int n = std::min<int>(o.workers, int(jobs.size()));
-  const pid_t parent = ::getpid();
-  for (int w = 0; w < n; ++w) {
-    int fds[2];
-    if (::pipe2(fds, O_CLOEXEC) != 0) {
-      error = absl::ResourceExhaustedError("collect: pipe() failed");
-      break;
-    }
-    std::fflush(nullptr);
-    const pid_t pid = ::fork();
-    if (pid < 0) {
-      ::close(fds[0]);
-      ::close(fds[1]);
-      error = absl::ResourceExhaustedError("collect: fork() failed");
-      break;
-    }
-    if (pid == 0) {
-      ::close(fds[0]);
-      ::prctl(PR_SET_PDEATHSIG, SIGTERM);  // never outlive the parent
-      if (::getppid() != parent) ::_exit(1);
-      Worker worker(o);
-      for (size_t j = w; j < jobs.size(); j += n) {
-        auto r = worker.Run(jobs[j]);
-        if (!r.ok()) {
-          WriteLine(fds[1],
-                    absl::StrCat("E ", jobs[j].id, ": ",
-                                 absl::StrReplaceAll(r.status().ToString(), {{"\n", " "}}), "\n"));
-          ::_exit(1);
-        }
-        WriteLine(fds[1], absl::StrCat("D ", r->frames, " ", r->success ? 1 : 0, "\n"));
-      }
-      ::_exit(0);
-    }
-    ::close(fds[1]);
-    children.push_back({pid, fds[0], ""});
-  }
-  // On any error every started worker is stopped, and every worker is always reaped.
-  if (!error.ok()) {
-    for (Child& c : children) ::kill(c.pid, SIGTERM);
-  }
-  size_t open = children.size();
-  while (open > 0) {
-    std::vector<pollfd> pfds;
-    std::vector<Child*> who;
-    for (Child& c : children) {
-      if (c.fd >= 0) {
-        pfds.push_back({c.fd, POLLIN, 0});
-        who.push_back(&c);
-      }
-    }
-    if (::poll(pfds.data(), pfds.size(), -1) < 0) {
-      if (errno == EINTR) continue;
-      if (error.ok()) error = absl::InternalError("collect: poll() failed");
-      for (Child& c : children) ::kill(c.pid, SIGTERM);
-      for (Child& c : children) {
-        if (c.fd >= 0) ::close(c.fd);
-        c.fd = -1;
-      }
-      break;
-    }
-    for (size_t i = 0; i < pfds.size(); ++i) {
-      if (!(pfds[i].revents & (POLLIN | POLLHUP | POLLERR))) continue;
-      Child& c = *who[i];
-      char buf[4096];
-      const ssize_t got = ::read(c.fd, buf, sizeof(buf));
-      if (got <= 0) {
-        ::close(c.fd);
-        c.fd = -1;
-        --open;
-        continue;
-      }
-      c.buf.append(buf, size_t(got));
-      size_t nl;
-      while ((nl = c.buf.find('\n')) != std::string::npos) {
-        const std::string line = c.buf.substr(0, nl);
-        c.buf.erase(0, nl + 1);
-        if (line.rfind("D ", 0) == 0) {
-          std::vector<std::string> parts = absl::StrSplit(line, ' ');
-          int64_t frames = 0, ok = 0;
-          if (parts.size() == 3 && absl::SimpleAtoi(parts[1], &frames) &&
-              absl::SimpleAtoi(parts[2], &ok)) {
-            ++sum->collected;
-            sum->frames_collected += frames;
-            if (progress) progress->Advance(1, frames);
-          }
-        } else if (line.rfind("E ", 0) == 0 && error.ok()) {
-          error = absl::InternalError(absl::StrCat("collect worker failed on ", line.substr(2)));
-          for (Child& other : children) ::kill(other.pid, SIGTERM);
-        }
-      }
-    }
-  }
-  for (Child& c : children) {
-    int status = 0;
-    ::waitpid(c.pid, &status, 0);
-    if (error.ok() && !(WIFEXITED(status) && WEXITSTATUS(status) == 0)) {
-      error = absl::InternalError(absl::StrCat("collect worker ", c.pid, " exited abnormally"));
-    }
-  }
-  return error;
-}
-
 }  // namespace
 
 absl::StatusOr<std::vector<std::pair<std::string, int64_t>>> ParseTaskCounts(
@@ -337,7 +216,27 @@ absl::StatusOr<CollectSummary> RunCollect(const CollectOptions& o) {
       if (progress) progress->Advance(1, r->frames);
     }
   } else if (!pending.empty()) {
-    VICX_RETURN_IF_ERROR(RunForked(o, pending, progress.get(), &sum));
+    // Each worker reports "FRAMES" per committed episode; the episodes are on disk already.
+    auto make_runner = [&]() -> absl::StatusOr<JobRunner> {
+      auto worker = std::make_shared<Worker>(o);
+      return JobRunner([worker, &pending](size_t j) -> absl::StatusOr<std::string> {
+        auto r = worker->Run(pending[j]);
+        if (!r.ok()) {
+          return absl::Status(r.status().code(),
+                              absl::StrCat("episode ", pending[j].id, ": ", r.status().message()));
+        }
+        return absl::StrCat(r->frames);
+      });
+    };
+    auto on_result = [&](size_t, const std::string& frames) -> absl::Status {
+      int64_t f = 0;
+      if (!absl::SimpleAtoi(frames, &f)) return absl::InternalError("collect: bad worker report");
+      ++sum.collected;
+      sum.frames_collected += f;
+      if (progress) progress->Advance(1, f);
+      return absl::OkStatus();
+    };
+    VICX_RETURN_IF_ERROR(RunForked("collect", o.workers, pending.size(), make_runner, on_result));
   }
   if (progress) progress->Finish();
   sum.complete = sum.already_done + sum.collected == sum.planned;

@@ -37,6 +37,9 @@ verbs:
   index info       a store's encoder, size and shards (verifies every shard's sha256)
   index ann        build an approximate-search (HNSW) index over a store for vicx-server
   eval-translation translation accuracy of a model on held-out expert videos (V2T-ICON, N=0, kNN)
+  eval             closed-loop VICX over tasks x seeds x embodiments x translators: the paper's tables
+  eval merge       join the run logs of --shard runs into one log and its tables
+  eval report      the tables and charts of a run log
   translate        send a video (MP4 or frame directory) to a vicx-server, print its trajectory
   bench            load benchmark of running vicx-servers (concurrency sweep, side by side)
 
@@ -361,6 +364,7 @@ int main(int argc, char** argv) {
     return vicx::DatasetVerify(argc - 3, argv + 3);
   }
   if (verb == "eval-translation") return vicx::EvalTranslation(argc - 2, argv + 2);
+  if (verb == "eval") return vicx::EvalCommand(argc - 2, argv + 2);
   if (verb == "translate") return vicx::TranslateCommand(argc - 2, argv + 2);
   if (verb == "bench") return vicx::BenchCommand(argc - 2, argv + 2);
   if (verb == "index" && argc >= 3) {

@@ -1,0 +1,41 @@
+// A local service process (vicx-server, vicx-videogen) started for the duration of a job, as
+// `vicx eval` does when no running endpoint is given.
+//
+// The binary is started with the given flags plus --listen 127.0.0.1:0; its stderr goes to a
+// log file, and its stdout is read until the "serving on port N" line every VICX service
+// prints once it is ready (vicx-server: after its model and store are loaded). Destroying the
+// handle sends SIGTERM and reaps the process (SIGKILL after a grace period).
+#pragma once
+
+#include <sys/types.h>
+
+#include <chrono>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "absl/status/statusor.h"
+
+namespace vicx {
+
+class ServiceProcess {
+ public:
+  static absl::StatusOr<std::unique_ptr<ServiceProcess>> Start(const std::string& binary,
+                                                               const std::vector<std::string>& args,
+                                                               const std::string& log_path,
+                                                               std::chrono::seconds ready_timeout);
+  ~ServiceProcess();
+
+  int port() const { return port_; }
+  std::string address() const { return "127.0.0.1:" + std::to_string(port_); }
+
+ private:
+  ServiceProcess() = default;
+  pid_t pid_ = -1;
+  int port_ = 0;
+};
+
+// A sibling program of the running one (same directory), e.g. "vicx-server" next to `vicx`.
+absl::StatusOr<std::string> SiblingBinary(const std::string& name);
+
+}  // namespace vicx
