@@ -52,3 +52,13 @@ if(VICX_WITH_TRAINER)
   add_executable(engine_speed_bench bench/engine_speed_bench.cc)
   target_link_libraries(engine_speed_bench PRIVATE vicx_train vicx_core ${OPENBLAS_LIBRARY})
 endif()
+
+# End to end: vicx eval with vicx-server and vicx-videogen as separate processes on loopback.
+add_executable(vicx_e2e_test eval_e2e_test.cc)
+target_link_libraries(vicx_e2e_test PRIVATE vicx_client vicx_server_testing GTest::gtest_main)
+target_compile_definitions(vicx_e2e_test PRIVATE VICX_BIN="$<TARGET_FILE:vicx>"
+                           VICX_VIDEOGEN="$<TARGET_FILE:vicx-videogen>"
+                           VICX_PROMPTS="${PROJECT_SOURCE_DIR}/models/prompts")
+add_dependencies(vicx_e2e_test vicx vicx-server vicx-videogen)
+gtest_discover_tests(vicx_e2e_test PROPERTIES ENVIRONMENT "VICX_TEST_TMP=${VICX_TEST_TMP}"
+                     TIMEOUT 300)

@@ -1,0 +1,139 @@
+// End to end over real sockets: `vicx eval` starts vicx-server (a tiny model and store written
+// to disk) and vicx-videogen, and runs closed-loop VICX for one task and two seeds; and the
+// oracle over gRPC plans exactly what it plans in process (determinism per seed and cycle).
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <gtest/gtest.h>
+
+#include <fcntl.h>
+
+#include "client/expert_rollout.h"
+#include "client/grpc_planner.h"
+#include "client/oracle_planner.h"
+#include "client/run_log.h"
+#include "client/service_process.h"
+#include "core/file_util.h"
+#include "core/test/test_tmp.h"
+#include "server/test/tiny_bundle.h"
+
+namespace vicx {
+namespace {
+
+int RunToEnd(const std::vector<std::string>& args, const std::string& log) {
+  const pid_t pid = ::fork();
+  if (pid == 0) {
+    const int fd = ::open(log.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
+    ::dup2(fd, 1);
+    ::dup2(fd, 2);
+    std::vector<char*> argv;
+    for (const auto& s : args) argv.push_back(const_cast<char*>(s.c_str()));
+    argv.push_back(nullptr);
+    ::execv(argv[0], argv.data());
+    ::_exit(127);
+  }
+  int status = 0;
+  ::waitpid(pid, &status, 0);
+  return WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+}
+
+TEST(EvalEndToEnd, ThreePartiesOverLoopback) {
+  const std::string dir = testing::ScratchDir();
+  auto bundle = server::testing::MakeTinyBundle(JoinPath(dir, "bundle"));
+  ASSERT_TRUE(bundle.ok()) << bundle.status();
+  const std::string out = JoinPath(dir, "eval"), log = JoinPath(dir, "eval.log");
+  const int rc = RunToEnd({VICX_BIN,        "eval",
+                           "--out",         out,
+                           "--store",       bundle->store_dir,
+                           "--model",       bundle->model_dir,
+                           "--tasks",       "reach",
+                           "--seeds",       "2",
+                           "--embodiments", "canonical",
+                           "--translators", "true,v2t5,knn",
+                           "--width",       "64",
+                           "--height",      "64",
+                           "--horizon",     "30",
+                           "--budget",      "3",
+                           "--workers",     "2",
+                           "--quiet",       "--prompts",
+                           VICX_PROMPTS},
+                          log);
+  ASSERT_EQ(rc, 0) << *ReadFile(log);
+  auto c = ReadRunLog(JoinPath(out, "runs.jsonl"));
+  ASSERT_TRUE(c.ok()) << c.status();
+  ASSERT_EQ(c->records.size(), 6u);
+  for (const RunRecord& r : c->records) {
+    EXPECT_GE(r.cycles, 1);
+    EXPECT_LE(r.cycles, 3);
+    if (r.run.translator == TranslatorKind::kTrue) EXPECT_TRUE(r.success) << r.run.Key();
+  }
+  // The settings name the served model and the oracle's profile (the default, generative).
+  EXPECT_EQ(c->settings["model_id"].get<std::string>().size(), 16u);
+  EXPECT_EQ(c->settings["planner"]["profile"]["name"], "generative");
+  // Both services ran as separate processes and logged.
+  EXPECT_NE(ReadFile(JoinPath(out, "logs/vicx-server.log"))->find("loaded"), std::string::npos);
+  EXPECT_NE(ReadFile(JoinPath(out, "logs/vicx-videogen.log"))->find("profile 'generative'"),
+            std::string::npos);
+  EXPECT_NE(ReadFile(log)->find("| `reach` |"), std::string::npos);  // the table on stdout
+}
+
+TEST(EvalEndToEnd, VideogenPlansWhatTheOraclePlansInProcess) {
+  const std::string dir = testing::ScratchDir();
+  auto videogen = ServiceProcess::Start(
+      VICX_VIDEOGEN, {"--profile", "generative", "--width", "64", "--height", "64"},
+      JoinPath(dir, "videogen.log"), std::chrono::seconds(60));
+  ASSERT_TRUE(videogen.ok()) << videogen.status();
+  auto remote = GrpcPlanner::Connect({(*videogen)->address()});
+  ASSERT_TRUE(remote.ok());
+  ASSERT_TRUE((*remote)->WaitForServing(std::chrono::seconds(20)).ok());
+  OracleOptions oo;
+  oo.profile = *NamedProfile("generative");
+  oo.render.width = oo.render.height = 64;
+  auto local = OraclePlanner::Create(oo);
+  ASSERT_TRUE(local.ok());
+
+  RenderedSimOptions so;
+  so.task = "door-close";
+  so.embodiment = sim::Embodiment::kIndustrial;
+  so.render = oo.render;
+  auto sim = MakeRenderedSim(so);
+  ASSERT_TRUE(sim.ok());
+  sim->env->Reset(100007);
+  for (int i = 0; i < 12; ++i) sim->env->Step(sim->env->ExpertAction());
+  const sim::Snapshot snap = sim->env->Save();
+  for (int cycle : {1, 2, 3}) {
+    PlanRequest req;
+    req.snapshot = &snap;
+    req.task = so.task;
+    req.embodiment = so.embodiment;
+    req.seed = 100007;
+    req.cycle = cycle;
+    req.num_frames = 21;
+    ASSERT_TRUE(
+        sim->renderer->RenderRgb(sim->env->model(), sim->env->data(), &req.observation).ok());
+    auto a = (*remote)->Plan(req);
+    auto b = (*local)->Plan(req);
+    ASSERT_TRUE(a.ok()) << a.status();
+    ASSERT_TRUE(b.ok()) << b.status();
+    EXPECT_EQ(a->true_states, b->true_states) << cycle;
+    ASSERT_EQ(a->frames.size(), b->frames.size());
+    for (size_t i = 0; i < a->frames.size(); ++i)
+      EXPECT_EQ(a->frames[i].pixels, b->frames[i].pixels);
+    EXPECT_TRUE(a->arm_only);
+  }
+  // Without a snapshot the endpoint says it is not a video model.
+  PlanRequest bare;
+  bare.task = "door-close";
+  bare.num_frames = 5;
+  auto st = (*remote)->Plan(bare).status();
+  EXPECT_EQ(st.code(), absl::StatusCode::kFailedPrecondition) << st;
+  EXPECT_NE(st.message().find("oracle_snapshot"), absl::string_view::npos);
+  bare.snapshot = &snap;
+  bare.num_frames = 1;  // out of range: the field is named
+  st = (*remote)->Plan(bare).status();
+  EXPECT_EQ(st.code(), absl::StatusCode::kInvalidArgument);
+  EXPECT_NE(st.message().find("num_frames"), absl::string_view::npos) << st;
+}
+
+}  // namespace
+}  // namespace vicx
