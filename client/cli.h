@@ -23,6 +23,7 @@ std::vector<std::string> SplitList(const std::string& s);
 // Verbs that talk to a vicx-server (rpc_commands.cc).
 int TranslateCommand(int argc, char** argv);
 int BenchCommand(int argc, char** argv);
+int ExecuteCommand(int argc, char** argv);  // open loop, C = 0
 // `vicx eval` and its sub-verbs (eval_command.cc).
 int EvalCommand(int argc, char** argv);
 

@@ -78,7 +78,7 @@ int Report(int argc, char** argv) {
   FlagSet f("vicx eval report",
             "Writes the tables and charts of a run log (also of a partial one).");
   f.String("runs", &runs, "runs.jsonl file (required)");
-  f.String("out", &out, "output directory (default: the log's directory)");
+  f.String("out", &out, "output directory (empty: the log's directory)");
   if (int rc = ParseOrExit(f, argc, argv); rc >= 0) return rc;
   if (absl::Status st = Required(runs, "--runs", "a run log"); !st.ok()) return Fail(st);
   auto c = ReadRunLog(runs);
@@ -109,18 +109,17 @@ int EvalCommand(int argc, char** argv) {
       "Also: `vicx eval merge` (join shards), `vicx eval report` (tables of a run log).");
   f.String("out", &o.out_dir, "output directory: runs.jsonl, tables, charts, logs (required)");
   f.Bool("quick", &quick, "a small grid (3 tasks, 2 seeds, canonical, true + v2t5): minutes");
-  f.String("tasks", &tasks,
-           "comma-separated tasks (default: the 9 evaluation tasks + sweep-soccer)");
-  f.Int("seeds", &seeds, "seeds per task (default 20; --quick 2)");
+  f.String("tasks", &tasks, "comma-separated tasks (empty: the 9 evaluation tasks + sweep-soccer)");
+  f.Int("seeds", &seeds, "seeds per task (-1: 20, or 2 with --quick)");
   f.Int("seed-start", &seed_start, "first seed");
-  f.String("embodiments", &embodiments, "comma-separated: canonical, industrial (default both)");
-  f.String("translators", &translators, "comma-separated: true, v2t5, v2t0, knn (default all)");
+  f.String("embodiments", &embodiments, "comma-separated: canonical, industrial (empty: both)");
+  f.String("translators", &translators, "comma-separated: true, v2t5, v2t0, knn (empty: all)");
   f.Int("budget", &o.budget, "planning cycles C");
   f.Int("horizon", &o.horizon, "plan frames after the first");
   f.String("shard", &shard, "run only shard I of N of the grid (I/N)");
   f.Int("workers", &o.workers, "parallel worker processes");
   f.Int("max-new-runs", &o.max_new_runs, "stop after this many new runs (-1: no limit)");
-  f.String("server", &o.server, "address of a running vicx-server (default: start one)");
+  f.String("server", &o.server, "address of a running vicx-server (empty: start one)");
   f.String("store", &o.store_dir,
            "reference store, for a vicx-server started here or --in-process");
   f.String("model", &o.model_dir, "V2T-ICON model directory");

@@ -87,6 +87,8 @@ bool NeedsTranslation(const EvalGrid& g) {
 struct Endpoints {
   std::string translator;  // host:port, or empty (in process, or no learned translator)
   std::string planner;     // "oracle", grpc://..., http://...
+  // Started here, on loopback: frames to and from them travel raw, not as PNG.
+  bool local_translator = false, local_planner = false;
 };
 
 // A worker's translation backend.
@@ -122,7 +124,8 @@ absl::StatusOr<std::unique_ptr<Backend>> MakeBackend(const EvalOptions& o, const
 }
 
 absl::StatusOr<std::unique_ptr<VideoPlanner>> MakePlanner(const EvalOptions& o,
-                                                          const std::string& spec) {
+                                                          const std::string& spec,
+                                                          bool raw_frames) {
   if (spec == "oracle") {
     OracleOptions oo;
     oo.profile = o.profile;
@@ -134,6 +137,7 @@ absl::StatusOr<std::unique_ptr<VideoPlanner>> MakePlanner(const EvalOptions& o,
   if (spec.rfind("grpc://", 0) == 0) {
     GrpcPlannerOptions go;
     go.address = spec.substr(7);
+    go.raw_frames = raw_frames;
     VICX_ASSIGN_OR_RETURN(std::unique_ptr<GrpcPlanner> p, GrpcPlanner::Connect(go));
     VICX_RETURN_IF_ERROR(p->WaitForServing(std::chrono::seconds(60)));
     return std::unique_ptr<VideoPlanner>(std::move(p));
@@ -157,7 +161,8 @@ class EvalWorker {
     SetMathThreads(1);  // parallelism is across worker processes
     std::unique_ptr<EvalWorker> w(new EvalWorker(o));
     VICX_ASSIGN_OR_RETURN(w->backend_, MakeBackend(o, ep));
-    VICX_ASSIGN_OR_RETURN(w->planner_, MakePlanner(o, ep.planner));
+    VICX_ASSIGN_OR_RETURN(w->planner_, MakePlanner(o, ep.planner, ep.local_planner));
+    w->raw_frames_ = ep.local_translator;
     return w;
   }
 
@@ -170,8 +175,9 @@ class EvalWorker {
     co.seed = run.seed;
     VICX_ASSIGN_OR_RETURN(co.prompt, LoadPrompt(o_.prompts_dir, run.task, run.embodiment));
     const TranslateFn fn = MakeTranslateFn(
-        run.translator, TranslationBackend{backend_->local.get(), backend_->remote.get()},
-        o_.segment, run.embodiment);
+        run.translator,
+        TranslationBackend{backend_->local.get(), backend_->remote.get(), raw_frames_}, o_.segment,
+        run.embodiment);
     sim->env->Reset(run.seed);
     VICX_ASSIGN_OR_RETURN(ClosedLoopResult r,
                           RunClosedLoop(*sim->env, *sim->renderer, *planner_, fn, co));
@@ -206,6 +212,7 @@ class EvalWorker {
   const EvalOptions& o_;
   std::unique_ptr<Backend> backend_;
   std::unique_ptr<VideoPlanner> planner_;
+  bool raw_frames_ = false;
   std::map<std::pair<std::string, sim::Embodiment>, RenderedSim> sims_;
 };
 
@@ -276,6 +283,7 @@ absl::StatusOr<EvalSummary> RunEval(const EvalOptions& o) {
           server, ServiceProcess::Start(bin, args, JoinPath(o.out_dir, "logs/vicx-server.log"),
                                         std::chrono::seconds(600)));
       ep.translator = server->address();
+      ep.local_translator = true;
     }
   }
   json planner_settings;
@@ -290,6 +298,7 @@ absl::StatusOr<EvalSummary> RunEval(const EvalOptions& o) {
         videogen, ServiceProcess::Start(bin, args, JoinPath(o.out_dir, "logs/vicx-videogen.log"),
                                         std::chrono::seconds(60)));
     ep.planner = "grpc://" + videogen->address();
+    ep.local_planner = true;
     planner_settings = {{"kind", "oracle"}, {"profile", ProfileJson(o.profile)}};
   } else if (o.planner == "oracle") {
     ep.planner = "oracle";

@@ -15,7 +15,8 @@ absl::StatusOr<std::unique_ptr<GrpcPlanner>> GrpcPlanner::Connect(const GrpcPlan
   std::unique_ptr<GrpcPlanner> p(new GrpcPlanner());
   p->o_ = o;
   grpc::ChannelArguments args;
-  args.SetMaxReceiveMessageSize(256 << 20);  // 512 full-scene PNG frames fit
+  args.SetLoadBalancingPolicyName("round_robin");  // see TranslatorClient
+  args.SetMaxReceiveMessageSize(256 << 20);        // 512 full-scene PNG frames fit
   args.SetMaxSendMessageSize(64 << 20);
   p->channel_ = grpc::CreateCustomChannel(o.address, grpc::InsecureChannelCredentials(), args);
   p->stub_ = vicx::v1::VideoPlanner::NewStub(p->channel_);
@@ -24,6 +25,7 @@ absl::StatusOr<std::unique_ptr<GrpcPlanner>> GrpcPlanner::Connect(const GrpcPlan
 
 absl::StatusOr<PlanVideo> GrpcPlanner::Plan(const PlanRequest& request) {
   VICX_ASSIGN_OR_RETURN(vicx::v1::GenerateRequest req, ToGenerateRequest(request));
+  if (o_.raw_frames) req.set_frame_encoding(vicx::v1::IMAGE_ENCODING_RAW_RGB8);
   auto backoff = std::chrono::milliseconds(200);
   for (int attempt = 1;; ++attempt) {
     grpc::ClientContext ctx;

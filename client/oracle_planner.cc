@@ -39,6 +39,11 @@ absl::StatusOr<PlanVideo> OraclePlanner::Plan(const PlanRequest& req) {
   }
   if (req.cycle < 1) return absl::InvalidArgumentError("cycle: must be >= 1");
   VICX_ASSIGN_OR_RETURN(RenderedSim * sim, SimFor(req.task, req.embodiment));
+  // The next plan may come on another thread (vicx-videogen's request threads).
+  struct Unbind {
+    sim::Renderer* r;
+    ~Unbind() { r->ReleaseContext(); }
+  } unbind{sim->renderer.get()};
   sim::Env& env = *sim->env;
   Rng rng(SeedFor(req.seed * 1000003ull + uint64_t(req.cycle), "oracle-plan"));
   const CycleDegradation cyc = DrawCycle(o_.profile, rng);

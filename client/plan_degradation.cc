@@ -2,6 +2,7 @@
 
 #include <cmath>
 #include <limits>
+#include <vector>
 
 #include <opencv2/imgproc.hpp>
 
@@ -15,6 +16,20 @@ constexpr double kUnset = std::numeric_limits<double>::quiet_NaN();
 double Gaussian(Rng& rng) {  // Box-Muller; our Rng is platform-independent, so is this
   const double u1 = 1.0 - rng.Uniform(), u2 = rng.Uniform();
   return std::sqrt(-2.0 * std::log(u1)) * std::cos(2.0 * M_PI * u2);
+}
+
+// 65536 Gaussian samples of `sigma` (rounded), drawn once from a fixed seed: per-pixel noise
+// indexes it with 16 random bits, a tenth of the cost of a Box-Muller draw per pixel.
+const std::vector<int16_t>& NoiseTable(double sigma) {
+  thread_local double cached_sigma = -1;
+  thread_local std::vector<int16_t> table;
+  if (sigma != cached_sigma) {
+    Rng rng(SeedFor(0, "noise-table"));
+    table.resize(65536);
+    for (int16_t& v : table) v = int16_t(std::lround(sigma * Gaussian(rng)));
+    cached_sigma = sigma;
+  }
+  return table;
 }
 
 absl::Status Range(double v, double lo, double hi, const char* flag) {
@@ -73,7 +88,7 @@ void DegradationFlags::Register(FlagSet& f) {
   set_.color_gain = set_.brightness = set_.jitter_px = kUnset;
   initialised_ = true;
   f.String("profile", &profile_, "oracle degradation profile: clean or generative");
-  const std::string d = " (default: the profile's)";
+  const std::string d = " (unset: the profile's)";
   f.Double("plan-error-prob", &set_.target_error_prob,
            "probability a cycle's plan is displaced" + d);
   f.Double("plan-error-min-m", &set_.target_error_min_m, "smallest plan displacement, m" + d);
@@ -151,9 +166,13 @@ void DegradeFrame(const DegradationProfile& p, const CycleDegradation& c, const 
   }
   if (c.blur_sigma > 0.05) cv::GaussianBlur(img, img, cv::Size(0, 0), c.blur_sigma);
   if (p.noise_sigma > 0) {
+    const std::vector<int16_t>& noise = NoiseTable(p.noise_sigma);
     Rng nr(noise_seed);
-    for (uint8_t& v : frame->pixels) {
-      v = cv::saturate_cast<uint8_t>(v + p.noise_sigma * Gaussian(nr));
+    uint64_t bits = 0;
+    for (size_t i = 0; i < frame->pixels.size(); ++i) {
+      if (i % 4 == 0) bits = nr.NextU64();
+      uint8_t& v = frame->pixels[i];
+      v = cv::saturate_cast<uint8_t>(int(v) + noise[(bits >> (16 * (i % 4))) & 0xFFFF]);
     }
   }
   if (jx != 0 || jy != 0) {

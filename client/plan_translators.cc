@@ -27,11 +27,12 @@ ColorKeySegmentation RobotColors(sim::Embodiment e) {
 
 // The mean of each frame's top-5 reference states, from the server's RetrieveRefs.
 absl::StatusOr<std::vector<RobotState>> RemoteKnn(TranslatorClient& client,
-                                                  const std::vector<Image>& frames) {
+                                                  const std::vector<Image>& frames,
+                                                  pb::ImageEncoding encoding) {
   pb::RetrieveRefsRequest req;
   req.set_k(5);
   for (size_t i = 0; i < frames.size(); ++i) {
-    auto f = EncodeFrame(frames[i], pb::IMAGE_ENCODING_PNG);
+    auto f = EncodeFrame(frames[i], encoding);
     if (!f.ok())
       return absl::InvalidArgumentError(absl::StrCat("frames[", i, "]: ", f.status().message()));
     *req.add_frames() = std::move(*f);
@@ -142,10 +143,12 @@ TranslateFn MakeTranslateFn(TranslatorKind kind, TranslationBackend b, SegmentMe
       return kind == TranslatorKind::kKnn ? t.knn_states : t.states;
     }
     if (b.remote == nullptr) return absl::InternalError("no translation backend");
-    if (kind == TranslatorKind::kKnn) return RemoteKnn(*b.remote, frames);
+    const pb::ImageEncoding enc =
+        b.raw_frames ? pb::IMAGE_ENCODING_RAW_RGB8 : pb::IMAGE_ENCODING_PNG;
+    if (kind == TranslatorKind::kKnn) return RemoteKnn(*b.remote, frames, enc);
     pb::TranslateOptions to;
     to.set_num_refs(uint32_t(n));
-    return b.remote->Translate(frames, to);
+    return b.remote->Translate(frames, to, enc);
   };
 }
 

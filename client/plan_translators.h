@@ -35,6 +35,7 @@ absl::StatusOr<std::vector<Image>> ArmOnlyFrames(const PlanVideo& plan, SegmentM
 struct TranslationBackend {
   const Translator* local = nullptr;
   TranslatorClient* remote = nullptr;
+  bool raw_frames = false;  // send frames to `remote` raw (loopback) instead of PNG
 };
 
 TranslateFn MakeTranslateFn(TranslatorKind kind, TranslationBackend backend, SegmentMethod segment,

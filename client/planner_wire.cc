@@ -62,11 +62,12 @@ absl::StatusOr<PlanRequest> FromGenerateRequest(const pb::GenerateRequest& q,
   return r;
 }
 
-absl::StatusOr<pb::GenerateResponse> ToGenerateResponse(const PlanVideo& plan) {
+absl::StatusOr<pb::GenerateResponse> ToGenerateResponse(const PlanVideo& plan,
+                                                        pb::ImageEncoding encoding) {
   pb::GenerateResponse resp;
   resp.set_kind(plan.arm_only ? pb::INPUT_KIND_ARM_ONLY : pb::INPUT_KIND_FULL_SCENE);
   for (const Image& f : plan.frames) {
-    VICX_ASSIGN_OR_RETURN(*resp.add_frames(), EncodeFrame(f, pb::IMAGE_ENCODING_PNG));
+    VICX_ASSIGN_OR_RETURN(*resp.add_frames(), EncodeFrame(f, encoding));
   }
   for (const RobotState& s : plan.true_states) {
     pb::RobotState* o = resp.add_oracle_states();

@@ -16,7 +16,9 @@ absl::StatusOr<vicx::v1::GenerateRequest> ToGenerateRequest(const PlanRequest& r
 absl::StatusOr<PlanRequest> FromGenerateRequest(const vicx::v1::GenerateRequest& request,
                                                 sim::Snapshot* snapshot);
 
-absl::StatusOr<vicx::v1::GenerateResponse> ToGenerateResponse(const PlanVideo& plan);
+// Frames in `encoding` (PNG or RAW_RGB8; masks are always gray PNG).
+absl::StatusOr<vicx::v1::GenerateResponse> ToGenerateResponse(
+    const PlanVideo& plan, vicx::v1::ImageEncoding encoding = vicx::v1::IMAGE_ENCODING_PNG);
 
 // Checks every frame (decoded with the limits of a 512-frame, 1024-pixel video), that states and
 // masks are one per frame when present, and that the kind is known.

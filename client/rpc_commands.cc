@@ -9,12 +9,15 @@
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_format.h"
 #include "client/cli.h"
+#include "client/closed_loop.h"
 #include "client/load_bench.h"
+#include "client/plan_translators.h"
 #include "client/translator_client.h"
 #include "core/file_util.h"
 #include "core/math_threads.h"
 #include "core/video.h"
 #include "proto/frame_codec.h"
+#include "sim/env.h"
 
 namespace vicx {
 namespace {
@@ -225,6 +228,67 @@ int BenchCommand(int argc, char** argv) {
   std::printf("vicx bench: TranslateVideo, %d frames %dx%d, N = %d, %.1f s per level\n", frames,
               o.video[0].width, o.video[0].height, num_refs, seconds);
   std::fputs(FormatLoadBench(*result, model.empty() ? nullptr : &base).c_str(), stdout);
+  return 0;
+}
+
+int ExecuteCommand(int argc, char** argv) {
+  ConnectFlags cf;
+  std::string task, embodiment = "canonical", translator = "v2t5";
+  int64_t seed = int64_t(100000);
+  int max_frames = 512;
+  bool full_scene = false;
+  FlagSet f("vicx execute",
+            "usage: vicx execute PLAN_VIDEO --task TASK --seed SEED [--flag value ...]\n"
+            "Open loop (Algorithm 2 with C = 0): translates one external plan video (an MP4 or a\n"
+            "frame directory, its first frame the scene after reset with SEED) on a vicx-server,\n"
+            "executes the states by PID tracking in the simulator and prints the outcome.");
+  cf.Register(f);
+  f.String("task", &task, "task the plan is for (required)");
+  f.Int("seed", &seed, "the episode's reset seed");
+  f.String("embodiment", &embodiment, "canonical or industrial");
+  f.String("translator", &translator, "v2t5, v2t0 or knn");
+  f.Bool("full-scene", &full_scene, "the video shows the full scene: segment it by colour key");
+  f.Int("max-frames", &max_frames, "refuse longer videos");
+  if (int rc = ParseOrExit(f, argc, argv, /*allow_positional=*/true); rc >= 0) return rc;
+  if (f.positional().size() != 1) {
+    return Fail(
+        absl::InvalidArgumentError("PLAN_VIDEO: exactly one video file or frame directory"));
+  }
+  if (absl::Status st = Required(task, "--task", "a task name"); !st.ok()) return Fail(st);
+  if (seed < 0) return Fail(absl::InvalidArgumentError("--seed: must be >= 0"));
+  if (max_frames < 2) return Fail(absl::InvalidArgumentError("--max-frames: must be >= 2"));
+  auto kind = ParseTranslator(translator);
+  if (!kind.ok())
+    return Fail(
+        absl::InvalidArgumentError(absl::StrCat("--translator: ", kind.status().message())));
+  if (*kind == TranslatorKind::kTrue) {
+    return Fail(absl::InvalidArgumentError("--translator: an external video has no true states"));
+  }
+  auto emb = sim::ParseEmbodiment(embodiment);
+  if (!emb.ok())
+    return Fail(absl::InvalidArgumentError(absl::StrCat("--embodiment: ", emb.status().message())));
+  sim::EnvOptions eo;
+  eo.task = task;
+  eo.embodiment = *emb;
+  auto env = sim::Env::Create(eo);
+  if (!env.ok())
+    return Fail(absl::InvalidArgumentError(absl::StrCat("--task: ", env.status().message())));
+  PlanVideo plan;
+  auto frames = ReadVideoFrames(f.positional()[0], max_frames);
+  if (!frames.ok()) return Fail(frames.status());
+  plan.frames = std::move(*frames);
+  plan.arm_only = !full_scene;
+  auto co = cf.Options(cf.server);
+  if (!co.ok()) return Fail(co.status());
+  auto client = TranslatorClient::Connect(*co);
+  if (!client.ok()) return Fail(client.status());
+  (*env)->Reset(uint64_t(seed));
+  const TranslateFn fn = MakeTranslateFn(*kind, TranslationBackend{nullptr, client->get()},
+                                         SegmentMethod::kColorKey, *emb);
+  auto r = RunOpenLoop(**env, plan, fn, sim::TrackerOptions());
+  if (!r.ok()) return Fail(r.status());
+  std::printf("open loop: %s, %d plan frames, %d env steps, %s\n", task.c_str(),
+              int(plan.frames.size()), r->steps, r->success ? "success" : "failure");
   return 0;
 }
 

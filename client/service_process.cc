@@ -3,7 +3,7 @@
 #include <fcntl.h>
 #include <poll.h>
 #include <signal.h>
-#include <spawn.h>
+#include <sys/prctl.h>
 #include <sys/wait.h>
 #include <unistd.h>
 
@@ -14,8 +14,6 @@
 #include "absl/strings/numbers.h"
 #include "absl/strings/str_cat.h"
 #include "core/file_util.h"
-
-extern char** environ;
 
 namespace vicx {
 
@@ -43,10 +41,6 @@ absl::StatusOr<std::unique_ptr<ServiceProcess>> ServiceProcess::Start(
     ::close(out[1]);
     return absl::UnavailableError(absl::StrCat(log_path, ": ", std::strerror(errno)));
   }
-  posix_spawn_file_actions_t fa;
-  posix_spawn_file_actions_init(&fa);
-  posix_spawn_file_actions_adddup2(&fa, out[1], STDOUT_FILENO);
-  posix_spawn_file_actions_adddup2(&fa, log, STDERR_FILENO);
   std::vector<std::string> argv_s = {binary};
   argv_s.insert(argv_s.end(), args.begin(), args.end());
   argv_s.push_back("--listen");
@@ -55,14 +49,23 @@ absl::StatusOr<std::unique_ptr<ServiceProcess>> ServiceProcess::Start(
   for (std::string& a : argv_s) argv.push_back(a.data());
   argv.push_back(nullptr);
   std::unique_ptr<ServiceProcess> p(new ServiceProcess());
-  const int rc = ::posix_spawn(&p->pid_, binary.c_str(), &fa, nullptr, argv.data(), environ);
-  posix_spawn_file_actions_destroy(&fa);
+  const pid_t parent = ::getpid();
+  p->pid_ = ::fork();
+  if (p->pid_ == 0) {
+    // The service never outlives us, even when we are killed without a chance to clean up.
+    ::prctl(PR_SET_PDEATHSIG, SIGTERM);
+    if (::getppid() != parent) ::_exit(1);
+    ::dup2(out[1], STDOUT_FILENO);
+    ::dup2(log, STDERR_FILENO);
+    ::execv(binary.c_str(), argv.data());
+    ::_exit(127);
+  }
   ::close(out[1]);
   ::close(log);
-  if (rc != 0) {
+  if (p->pid_ < 0) {
     ::close(out[0]);
     p->pid_ = -1;
-    return absl::UnavailableError(absl::StrCat("cannot start ", binary, ": ", std::strerror(rc)));
+    return absl::UnavailableError(absl::StrCat("cannot start ", binary, ": fork failed"));
   }
   // Read stdout until the ready line, the process exits, or the timeout.
   const auto until = std::chrono::steady_clock::now() + ready_timeout;

@@ -4,7 +4,8 @@
 // The binary is started with the given flags plus --listen 127.0.0.1:0; its stderr goes to a
 // log file, and its stdout is read until the "serving on port N" line every VICX service
 // prints once it is ready (vicx-server: after its model and store are loaded). Destroying the
-// handle sends SIGTERM and reaps the process (SIGKILL after a grace period).
+// handle sends SIGTERM and reaps the process (SIGKILL after a grace period); the process also
+// gets SIGTERM if we die first (PR_SET_PDEATHSIG), so a killed evaluation leaves no services.
 #pragma once
 
 #include <sys/types.h>

@@ -35,6 +35,9 @@ absl::StatusOr<std::unique_ptr<TranslatorClient>> TranslatorClient::Connect(Clie
   args.SetInt(GRPC_ARG_KEEPALIVE_TIME_MS, 30000);
   args.SetInt(GRPC_ARG_KEEPALIVE_TIMEOUT_MS, 10000);
   args.SetInt(GRPC_ARG_KEEPALIVE_PERMIT_WITHOUT_CALLS, 0);
+  // Per-call balancing over every address the name resolves to (a headless Kubernetes Service
+  // lists each server pod); with one address this is the same as the default pick_first.
+  args.SetLoadBalancingPolicyName("round_robin");
   args.SetMaxReceiveMessageSize(o.max_message_bytes);
   args.SetMaxSendMessageSize(o.max_message_bytes);
   if (!o.tls_server_name.empty()) args.SetSslTargetNameOverride(o.tls_server_name);
@@ -134,11 +137,12 @@ absl::StatusOr<pb::ReloadResponse> TranslatorClient::Reload() {
 }
 
 absl::StatusOr<std::vector<RobotState>> TranslatorClient::Translate(
-    const std::vector<Image>& frames, const pb::TranslateOptions& options) {
+    const std::vector<Image>& frames, const pb::TranslateOptions& options,
+    pb::ImageEncoding encoding) {
   pb::TranslateVideoRequest req;
   *req.mutable_options() = options;
   for (size_t i = 0; i < frames.size(); ++i) {
-    auto f = EncodeFrame(frames[i], pb::IMAGE_ENCODING_PNG);
+    auto f = EncodeFrame(frames[i], encoding);
     if (!f.ok())
       return absl::InvalidArgumentError(absl::StrCat("frames[", i, "]: ", f.status().message()));
     *req.add_frames() = std::move(*f);

@@ -46,9 +46,10 @@ class TranslatorClient {
   absl::StatusOr<vicx::v1::GetInfoResponse> GetInfo();
   absl::StatusOr<vicx::v1::ReloadResponse> Reload();
 
-  // Convenience: arm-only frames in (sent as PNG), one state per frame out.
-  absl::StatusOr<std::vector<RobotState>> Translate(const std::vector<Image>& frames,
-                                                    const vicx::v1::TranslateOptions& options);
+  // Convenience: arm-only frames in (sent as PNG, or raw on loopback), one state per frame out.
+  absl::StatusOr<std::vector<RobotState>> Translate(
+      const std::vector<Image>& frames, const vicx::v1::TranslateOptions& options,
+      vicx::v1::ImageEncoding encoding = vicx::v1::IMAGE_ENCODING_PNG);
 
   vicx::v1::Translator::Stub* stub() { return stub_.get(); }
   // A context with the deadline and credentials of one attempt.

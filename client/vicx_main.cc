@@ -40,6 +40,7 @@ verbs:
   eval             closed-loop VICX over tasks x seeds x embodiments x translators: the paper's tables
   eval merge       join the run logs of --shard runs into one log and its tables
   eval report      the tables and charts of a run log
+  execute          open loop (C = 0): translate one external plan video and execute it
   translate        send a video (MP4 or frame directory) to a vicx-server, print its trajectory
   bench            load benchmark of running vicx-servers (concurrency sweep, side by side)
 
@@ -365,6 +366,7 @@ int main(int argc, char** argv) {
   }
   if (verb == "eval-translation") return vicx::EvalTranslation(argc - 2, argv + 2);
   if (verb == "eval") return vicx::EvalCommand(argc - 2, argv + 2);
+  if (verb == "execute") return vicx::ExecuteCommand(argc - 2, argv + 2);
   if (verb == "translate") return vicx::TranslateCommand(argc - 2, argv + 2);
   if (verb == "bench") return vicx::BenchCommand(argc - 2, argv + 2);
   if (verb == "index" && argc >= 3) {

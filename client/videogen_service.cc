@@ -7,6 +7,8 @@
 namespace vicx {
 namespace {
 
+namespace pb = vicx::v1;
+
 grpc::Status ToGrpc(const absl::Status& s) {
   grpc::StatusCode code = grpc::StatusCode::INTERNAL;
   switch (s.code()) {
@@ -75,7 +77,10 @@ grpc::Status VideogenService::Generate(grpc::ServerContext*, const vicx::v1::Gen
                  plan.status().ToString());
     return ToGrpc(plan.status());
   }
-  auto out = ToGenerateResponse(*plan);
+  const pb::ImageEncoding enc = q->frame_encoding() == pb::IMAGE_ENCODING_RAW_RGB8
+                                    ? pb::IMAGE_ENCODING_RAW_RGB8
+                                    : pb::IMAGE_ENCODING_PNG;
+  auto out = ToGenerateResponse(*plan, enc);
   if (!out.ok()) return ToGrpc(out.status());
   *resp = std::move(*out);
   return grpc::Status::OK;

@@ -99,6 +99,7 @@ class OsmesaContext : public GlContext {
     }
     return absl::OkStatus();
   }
+  void Release() override { api_.make_current(nullptr, nullptr, 0, 0, 0); }
 
  private:
   OsmesaContext() = default;
@@ -171,6 +172,9 @@ class EglContext : public GlContext {
       return absl::UnavailableError("eglMakeCurrent (surfaceless) failed");
     }
     return absl::OkStatus();
+  }
+  void Release() override {
+    api_.make_current(display_, EGL_NO_SURFACE, EGL_NO_SURFACE, EGL_NO_CONTEXT);
   }
 
  private:

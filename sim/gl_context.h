@@ -21,6 +21,10 @@ class GlContext {
  public:
   virtual ~GlContext() = default;
   virtual absl::Status MakeCurrent() = 0;
+  // Unbinds the context from the calling thread. A context may be current on one thread only:
+  // code that hands a renderer to another thread (a server's request threads) releases it
+  // first, or the next MakeCurrent elsewhere is undefined behaviour (a crash in OSMesa).
+  virtual void Release() = 0;
   static absl::StatusOr<std::unique_ptr<GlContext>> Create(GlBackend backend, int width,
                                                            int height);
 };

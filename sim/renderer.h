@@ -52,6 +52,10 @@ class Renderer {
   // Only the RGB pass (cheaper, for videos of the full scene).
   absl::Status RenderRgb(const mjModel* m, mjData* d, Image* out);
 
+  // Unbinds the GL context from this thread, so another thread may render next (see
+  // GlContext::Release). Rendering again on any thread binds it again.
+  void ReleaseContext() { gl_->Release(); }
+
   const RenderOptions& options() const { return options_; }
   int robot_geom_count() const;
 

@@ -8,6 +8,9 @@
 
 #include <fcntl.h>
 
+#include <atomic>
+#include <thread>
+
 #include "client/expert_rollout.h"
 #include "client/grpc_planner.h"
 #include "client/oracle_planner.h"
@@ -65,7 +68,9 @@ TEST(EvalEndToEnd, ThreePartiesOverLoopback) {
   for (const RunRecord& r : c->records) {
     EXPECT_GE(r.cycles, 1);
     EXPECT_LE(r.cycles, 3);
-    if (r.run.translator == TranslatorKind::kTrue) EXPECT_TRUE(r.success) << r.run.Key();
+    if (r.run.translator == TranslatorKind::kTrue) {
+      EXPECT_TRUE(r.success) << r.run.Key();
+    }
   }
   // The settings name the served model and the oracle's profile (the default, generative).
   EXPECT_EQ(c->settings["model_id"].get<std::string>().size(), 16u);
@@ -80,7 +85,8 @@ TEST(EvalEndToEnd, ThreePartiesOverLoopback) {
 TEST(EvalEndToEnd, VideogenPlansWhatTheOraclePlansInProcess) {
   const std::string dir = testing::ScratchDir();
   auto videogen = ServiceProcess::Start(
-      VICX_VIDEOGEN, {"--profile", "generative", "--width", "64", "--height", "64"},
+      VICX_VIDEOGEN,
+      {"--profile", "generative", "--width", "64", "--height", "64", "--max-concurrent", "2"},
       JoinPath(dir, "videogen.log"), std::chrono::seconds(60));
   ASSERT_TRUE(videogen.ok()) << videogen.status();
   auto remote = GrpcPlanner::Connect({(*videogen)->address()});
@@ -121,6 +127,27 @@ TEST(EvalEndToEnd, VideogenPlansWhatTheOraclePlansInProcess) {
       EXPECT_EQ(a->frames[i].pixels, b->frames[i].pixels);
     EXPECT_TRUE(a->arm_only);
   }
+  // Concurrent requests from several threads: each oracle (its own GL context) moves between
+  // the server's request threads, one request at a time (a context left bound to the thread
+  // that used it last crashed OSMesa here once).
+  std::vector<std::thread> threads;
+  std::atomic<int> ok{0};
+  for (int t = 0; t < 4; ++t) {
+    threads.emplace_back([&, t] {
+      for (int k = 0; k < 3; ++k) {
+        PlanRequest req;
+        req.snapshot = &snap;
+        req.task = so.task;
+        req.embodiment = so.embodiment;
+        req.seed = 100007;
+        req.cycle = 1 + (t + k) % 3;
+        req.num_frames = 11;
+        ok += (*remote)->Plan(req).ok();
+      }
+    });
+  }
+  for (std::thread& th : threads) th.join();
+  EXPECT_EQ(ok.load(), 12);
   // Without a snapshot the endpoint says it is not a video model.
   PlanRequest bare;
   bare.task = "door-close";
@@ -133,6 +160,53 @@ TEST(EvalEndToEnd, VideogenPlansWhatTheOraclePlansInProcess) {
   st = (*remote)->Plan(bare).status();
   EXPECT_EQ(st.code(), absl::StatusCode::kInvalidArgument);
   EXPECT_NE(st.message().find("num_frames"), absl::string_view::npos) << st;
+}
+
+TEST(EvalEndToEnd, OpenLoopExecutesAnExternalPlanVideo) {
+  const std::string dir = testing::ScratchDir();
+  auto bundle = server::testing::MakeTinyBundle(JoinPath(dir, "bundle"));
+  ASSERT_TRUE(bundle.ok()) << bundle.status();
+  auto server = ServiceProcess::Start(VICX_SERVER,
+                                      {"--store", bundle->store_dir, "--model", bundle->model_dir},
+                                      JoinPath(dir, "server.log"), std::chrono::seconds(60));
+  ASSERT_TRUE(server.ok()) << server.status();
+  // The "external video": a clean oracle plan of reach from seed 100002, as PNG files.
+  OracleOptions oo;
+  oo.render.width = oo.render.height = 64;
+  auto oracle = OraclePlanner::Create(oo);
+  RenderedSimOptions so;
+  so.task = "reach";
+  so.render = oo.render;
+  auto sim = MakeRenderedSim(so);
+  ASSERT_TRUE(sim.ok() && oracle.ok());
+  sim->env->Reset(100002);
+  const sim::Snapshot snap = sim->env->Save();
+  PlanRequest req;
+  req.snapshot = &snap;
+  req.task = "reach";
+  req.num_frames = 40;
+  auto plan = (*oracle)->Plan(req);
+  ASSERT_TRUE(plan.ok());
+  const std::string video = JoinPath(dir, "plan");
+  ASSERT_TRUE(MakeDirs(video).ok());
+  for (size_t i = 0; i < plan->frames.size(); ++i) {
+    char name[32];
+    std::snprintf(name, sizeof(name), "%04zu.png", i);
+    ASSERT_TRUE(WritePngAtomic(JoinPath(video, name), plan->frames[i]).ok());
+  }
+  const std::string log = JoinPath(dir, "execute.log");
+  ASSERT_EQ(RunToEnd({VICX_BIN, "execute", video, "--task", "reach", "--seed", "100002", "--server",
+                      (*server)->address()},
+                     log),
+            0)
+      << *ReadFile(log);
+  EXPECT_NE(ReadFile(log)->find("open loop: reach, 40 plan frames"), std::string::npos)
+      << *ReadFile(log);
+  EXPECT_EQ(RunToEnd({VICX_BIN, "execute", video, "--task", "reach", "--translator", "true",
+                      "--server", (*server)->address()},
+                     log),
+            2);
+  EXPECT_NE(ReadFile(log)->find("no true states"), std::string::npos);
 }
 
 }  // namespace

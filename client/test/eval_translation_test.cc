@@ -15,7 +15,6 @@
 #include <nlohmann/json.hpp>
 
 #include "client/collect.h"
-#include "core/test/v2t_test_util.h"
 #include "core/dataset.h"
 #include "core/encoder.h"
 #include "core/file_util.h"
@@ -24,6 +23,7 @@
 #include "core/store.h"
 #include "core/store_builder.h"
 #include "core/test/test_tmp.h"
+#include "core/test/v2t_test_util.h"
 #include "core/v2t/model.h"
 
 namespace vicx {
