@@ -31,7 +31,7 @@ packages=(
   # service
   libgrpc++-dev protobuf-compiler-grpc libprotobuf-dev protobuf-compiler prometheus-cpp-dev openssl
   # tests and benchmarks
-  libgtest-dev libgmock-dev libbenchmark-dev python3-numpy
+  libgtest-dev libgmock-dev libbenchmark-dev python3-numpy python3-yaml
   # a gRPC implementation we did not write, for the wire-compatibility test
   python3-grpcio python3-protobuf
 )

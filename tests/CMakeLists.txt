@@ -9,11 +9,6 @@ target_link_libraries(expert_check PRIVATE vicx_sim vicx_core)
 add_executable(replay_bench bench/replay_bench.cc)
 target_link_libraries(replay_bench PRIVATE vicx_client vicx_sim vicx_core)
 
-# Benchmark program (not a test): closed-loop SR and PPC with the oracle planner,
-# `build/tests/closed_loop_bench --store STORE [--seeds 3]`.
-add_executable(closed_loop_bench bench/closed_loop_bench.cc)
-target_link_libraries(closed_loop_bench PRIVATE vicx_client vicx_sim vicx_core)
-
 # Benchmark program (not a test): `build/tests/sim_bench`.
 add_executable(sim_bench bench/sim_bench.cc)
 target_link_libraries(sim_bench PRIVATE vicx_client vicx_sim vicx_core)
@@ -34,6 +29,12 @@ if(SYSTEM_PYTHON3)
                    $<TARGET_FILE:vicx-server> $<TARGET_FILE:make_tiny_bundle>
                    $<TARGET_FILE:protobuf::protoc> ${PROJECT_SOURCE_DIR}/proto ${VICX_TEST_TMP})
   set_tests_properties(GrpcWireCompatibility PROPERTIES TIMEOUT 120)
+  # deploy/: Kubernetes manifests, systemd unit and Dockerfile checked offline against the
+  # binaries' flags (Debian's python3-yaml).
+  add_test(NAME DeployManifests
+           COMMAND ${SYSTEM_PYTHON3} ${CMAKE_CURRENT_SOURCE_DIR}/python/deploy_manifests_test.py
+                   ${PROJECT_SOURCE_DIR}/deploy $<TARGET_FILE:vicx-server>
+                   $<TARGET_FILE:vicx-videogen> $<TARGET_FILE:vicx>)
 endif()
 
 # Retrieval quality on held-out episodes (benchmark program, not a test).
@@ -58,6 +59,7 @@ add_executable(vicx_e2e_test eval_e2e_test.cc)
 target_link_libraries(vicx_e2e_test PRIVATE vicx_client vicx_server_testing GTest::gtest_main)
 target_compile_definitions(vicx_e2e_test PRIVATE VICX_BIN="$<TARGET_FILE:vicx>"
                            VICX_VIDEOGEN="$<TARGET_FILE:vicx-videogen>"
+                           VICX_SERVER="$<TARGET_FILE:vicx-server>"
                            VICX_PROMPTS="${PROJECT_SOURCE_DIR}/models/prompts")
 add_dependencies(vicx_e2e_test vicx vicx-server vicx-videogen)
 gtest_discover_tests(vicx_e2e_test PROPERTIES ENVIRONMENT "VICX_TEST_TMP=${VICX_TEST_TMP}"
