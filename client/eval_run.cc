@@ -168,7 +168,7 @@ class EvalWorker {
 
   absl::StatusOr<RunRecord> Run(const EvalRun& run) {
     const auto t0 = std::chrono::steady_clock::now();
-    VICX_ASSIGN_OR_RETURN(RenderedSim * sim, SimFor(run.task, run.embodiment));
+    VICX_ASSIGN_OR_RETURN(RenderedSim * sim, sims_.Get(run.task, run.embodiment));
     ClosedLoopOptions co;
     co.budget = o_.budget;
     co.horizon = o_.horizon;
@@ -191,29 +191,13 @@ class EvalWorker {
     return rec;
   }
 
-  const Backend& backend() const { return *backend_; }
-
  private:
-  explicit EvalWorker(const EvalOptions& o) : o_(o) {}
-  absl::StatusOr<RenderedSim*> SimFor(const std::string& task, sim::Embodiment e) {
-    auto key = std::make_pair(task, e);
-    auto it = sims_.find(key);
-    if (it == sims_.end()) {
-      RenderedSimOptions so;
-      so.task = task;
-      so.embodiment = e;
-      so.render = o_.render;
-      VICX_ASSIGN_OR_RETURN(RenderedSim s, MakeRenderedSim(so));
-      it = sims_.emplace(key, std::move(s)).first;
-    }
-    return &it->second;
-  }
-
+  explicit EvalWorker(const EvalOptions& o) : o_(o), sims_("", o.render) {}
   const EvalOptions& o_;
   std::unique_ptr<Backend> backend_;
   std::unique_ptr<VideoPlanner> planner_;
   bool raw_frames_ = false;
-  std::map<std::pair<std::string, sim::Embodiment>, RenderedSim> sims_;
+  RenderedSimCache sims_;
 };
 
 absl::Status Validate(const EvalOptions& o) {

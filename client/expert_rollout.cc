@@ -41,4 +41,20 @@ absl::StatusOr<RolloutResult> RunExpertRollout(sim::Env& env, sim::Renderer& ren
   return out;
 }
 
+absl::StatusOr<RenderedSim*> RenderedSimCache::Get(const std::string& task,
+                                                   sim::Embodiment embodiment) {
+  auto key = std::make_pair(task, embodiment);
+  auto it = sims_.find(key);
+  if (it == sims_.end()) {
+    RenderedSimOptions so;
+    so.task = task;
+    so.embodiment = embodiment;
+    so.scene_dir = scene_dir_;
+    so.render = render_;
+    VICX_ASSIGN_OR_RETURN(RenderedSim sim, MakeRenderedSim(so));
+    it = sims_.emplace(key, std::move(sim)).first;
+  }
+  return &it->second;
+}
+
 }  // namespace vicx

@@ -5,8 +5,10 @@
 #pragma once
 
 #include <functional>
+#include <map>
 #include <memory>
 #include <string>
+#include <utility>
 
 #include "absl/status/status.h"
 #include "core/dataset.h"
@@ -33,6 +35,20 @@ struct RenderedSim {
   std::unique_ptr<sim::Renderer> renderer;
 };
 absl::StatusOr<RenderedSim> MakeRenderedSim(const RenderedSimOptions& options);
+
+// One RenderedSim per (task, embodiment), made on first use with the shared scene and render
+// options: what a worker that runs many tasks keeps.
+class RenderedSimCache {
+ public:
+  RenderedSimCache(std::string scene_dir, sim::RenderOptions render)
+      : scene_dir_(std::move(scene_dir)), render_(render) {}
+  absl::StatusOr<RenderedSim*> Get(const std::string& task, sim::Embodiment embodiment);
+
+ private:
+  std::string scene_dir_;
+  sim::RenderOptions render_;
+  std::map<std::pair<std::string, sim::Embodiment>, RenderedSim> sims_;
+};
 
 // Calls `on_frame(frame, state)` for every recorded frame; stops at the first error.
 using FrameSink = std::function<absl::Status(const sim::Frame&, const RobotState&)>;

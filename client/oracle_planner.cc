@@ -13,22 +13,6 @@ absl::StatusOr<std::unique_ptr<OraclePlanner>> OraclePlanner::Create(const Oracl
   return std::unique_ptr<OraclePlanner>(new OraclePlanner(o));
 }
 
-absl::StatusOr<RenderedSim*> OraclePlanner::SimFor(const std::string& task,
-                                                   sim::Embodiment embodiment) {
-  auto key = std::make_pair(task, embodiment);
-  auto it = sims_.find(key);
-  if (it == sims_.end()) {
-    RenderedSimOptions so;
-    so.task = task;
-    so.embodiment = embodiment;
-    so.scene_dir = o_.scene_dir;
-    so.render = o_.render;
-    VICX_ASSIGN_OR_RETURN(RenderedSim sim, MakeRenderedSim(so));
-    it = sims_.emplace(key, std::move(sim)).first;
-  }
-  return &it->second;
-}
-
 absl::StatusOr<PlanVideo> OraclePlanner::Plan(const PlanRequest& req) {
   if (req.num_frames < 2 || req.num_frames > 512) {
     return absl::InvalidArgumentError(
@@ -38,7 +22,7 @@ absl::StatusOr<PlanVideo> OraclePlanner::Plan(const PlanRequest& req) {
     return absl::InvalidArgumentError("oracle planner: the request carries no simulator snapshot");
   }
   if (req.cycle < 1) return absl::InvalidArgumentError("cycle: must be >= 1");
-  VICX_ASSIGN_OR_RETURN(RenderedSim * sim, SimFor(req.task, req.embodiment));
+  VICX_ASSIGN_OR_RETURN(RenderedSim * sim, sims_.Get(req.task, req.embodiment));
   // The next plan may come on another thread (vicx-videogen's request threads).
   struct Unbind {
     sim::Renderer* r;

@@ -13,7 +13,6 @@
 // The true states are those of the replay, i.e. of what the (possibly wrong) video shows.
 #pragma once
 
-#include <map>
 #include <memory>
 #include <utility>
 
@@ -39,11 +38,10 @@ class OraclePlanner : public VideoPlanner {
   absl::StatusOr<PlanVideo> Plan(const PlanRequest& request) override;
 
  private:
-  explicit OraclePlanner(OracleOptions o) : o_(std::move(o)) {}
-  absl::StatusOr<RenderedSim*> SimFor(const std::string& task, sim::Embodiment embodiment);
+  explicit OraclePlanner(OracleOptions o) : o_(std::move(o)), sims_(o_.scene_dir, o_.render) {}
 
   OracleOptions o_;
-  std::map<std::pair<std::string, sim::Embodiment>, RenderedSim> sims_;
+  RenderedSimCache sims_;
 };
 
 }  // namespace vicx

@@ -17,50 +17,34 @@
 #include "client/run_log.h"
 #include "client/service_process.h"
 #include "core/file_util.h"
+#include "core/test/run_process.h"
 #include "core/test/test_tmp.h"
 #include "server/test/tiny_bundle.h"
 
 namespace vicx {
 namespace {
 
-int RunToEnd(const std::vector<std::string>& args, const std::string& log) {
-  const pid_t pid = ::fork();
-  if (pid == 0) {
-    const int fd = ::open(log.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
-    ::dup2(fd, 1);
-    ::dup2(fd, 2);
-    std::vector<char*> argv;
-    for (const auto& s : args) argv.push_back(const_cast<char*>(s.c_str()));
-    argv.push_back(nullptr);
-    ::execv(argv[0], argv.data());
-    ::_exit(127);
-  }
-  int status = 0;
-  ::waitpid(pid, &status, 0);
-  return WIFEXITED(status) ? WEXITSTATUS(status) : -1;
-}
-
 TEST(EvalEndToEnd, ThreePartiesOverLoopback) {
   const std::string dir = testing::ScratchDir();
   auto bundle = server::testing::MakeTinyBundle(JoinPath(dir, "bundle"));
   ASSERT_TRUE(bundle.ok()) << bundle.status();
   const std::string out = JoinPath(dir, "eval"), log = JoinPath(dir, "eval.log");
-  const int rc = RunToEnd({VICX_BIN,        "eval",
-                           "--out",         out,
-                           "--store",       bundle->store_dir,
-                           "--model",       bundle->model_dir,
-                           "--tasks",       "reach",
-                           "--seeds",       "2",
-                           "--embodiments", "canonical",
-                           "--translators", "true,v2t5,knn",
-                           "--width",       "64",
-                           "--height",      "64",
-                           "--horizon",     "30",
-                           "--budget",      "3",
-                           "--workers",     "2",
-                           "--quiet",       "--prompts",
-                           VICX_PROMPTS},
-                          log);
+  const int rc = testing::RunLogged({VICX_BIN,        "eval",
+                                     "--out",         out,
+                                     "--store",       bundle->store_dir,
+                                     "--model",       bundle->model_dir,
+                                     "--tasks",       "reach",
+                                     "--seeds",       "2",
+                                     "--embodiments", "canonical",
+                                     "--translators", "true,v2t5,knn",
+                                     "--width",       "64",
+                                     "--height",      "64",
+                                     "--horizon",     "30",
+                                     "--budget",      "3",
+                                     "--workers",     "2",
+                                     "--quiet",       "--prompts",
+                                     VICX_PROMPTS},
+                                    log);
   ASSERT_EQ(rc, 0) << *ReadFile(log);
   auto c = ReadRunLog(JoinPath(out, "runs.jsonl"));
   ASSERT_TRUE(c.ok()) << c.status();
@@ -195,16 +179,16 @@ TEST(EvalEndToEnd, OpenLoopExecutesAnExternalPlanVideo) {
     ASSERT_TRUE(WritePngAtomic(JoinPath(video, name), plan->frames[i]).ok());
   }
   const std::string log = JoinPath(dir, "execute.log");
-  ASSERT_EQ(RunToEnd({VICX_BIN, "execute", video, "--task", "reach", "--seed", "100002", "--server",
-                      (*server)->address()},
-                     log),
+  ASSERT_EQ(testing::RunLogged({VICX_BIN, "execute", video, "--task", "reach", "--seed", "100002",
+                                "--server", (*server)->address()},
+                               log),
             0)
       << *ReadFile(log);
   EXPECT_NE(ReadFile(log)->find("open loop: reach, 40 plan frames"), std::string::npos)
       << *ReadFile(log);
-  EXPECT_EQ(RunToEnd({VICX_BIN, "execute", video, "--task", "reach", "--translator", "true",
-                      "--server", (*server)->address()},
-                     log),
+  EXPECT_EQ(testing::RunLogged({VICX_BIN, "execute", video, "--task", "reach", "--translator",
+                                "true", "--server", (*server)->address()},
+                               log),
             2);
   EXPECT_NE(ReadFile(log)->find("no true states"), std::string::npos);
 }

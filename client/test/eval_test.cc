@@ -16,6 +16,7 @@
 #include "client/eval_report.h"
 #include "client/run_log.h"
 #include "core/file_util.h"
+#include "core/test/run_process.h"
 #include "core/test/test_tmp.h"
 
 namespace vicx {
@@ -164,27 +165,6 @@ std::vector<std::string> EvalArgs(const std::string& out, const std::vector<std:
   return a;
 }
 
-pid_t Spawn(const std::vector<std::string>& args, const std::string& log) {
-  const pid_t pid = ::fork();
-  if (pid == 0) {
-    const int fd = ::open(log.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
-    ::dup2(fd, 1);
-    ::dup2(fd, 2);
-    std::vector<char*> argv;
-    for (const auto& s : args) argv.push_back(const_cast<char*>(s.c_str()));
-    argv.push_back(nullptr);
-    ::execv(argv[0], argv.data());
-    ::_exit(127);
-  }
-  return pid;
-}
-
-int RunToEnd(const std::vector<std::string>& args, const std::string& log) {
-  int status = 0;
-  ::waitpid(Spawn(args, log), &status, 0);
-  return WIFEXITED(status) ? WEXITSTATUS(status) : -1;
-}
-
 // key -> (success, cycles, steps)
 std::map<std::string, std::tuple<bool, int, int>> Outcomes(const std::string& runs) {
   std::map<std::string, std::tuple<bool, int, int>> out;
@@ -198,7 +178,7 @@ std::map<std::string, std::tuple<bool, int, int>> Outcomes(const std::string& ru
 TEST(EvalCommand, KilledRunResumesAndShardsMergeToTheSingleRun) {
   const std::string dir = testing::ScratchDir();
   const std::string single = JoinPath(dir, "single");
-  ASSERT_EQ(RunToEnd(EvalArgs(single, {}), JoinPath(dir, "single.log")), 0)
+  ASSERT_EQ(testing::RunLogged(EvalArgs(single, {}), JoinPath(dir, "single.log")), 0)
       << *ReadFile(JoinPath(dir, "single.log"));
   const auto expected = Outcomes(JoinPath(single, "runs.jsonl"));
   ASSERT_EQ(expected.size(), 6u);
@@ -209,7 +189,7 @@ TEST(EvalCommand, KilledRunResumesAndShardsMergeToTheSingleRun) {
 
   // Killed after its first recorded run, then the same command again.
   const std::string killed = JoinPath(dir, "killed");
-  const pid_t pid = Spawn(EvalArgs(killed, {}), JoinPath(dir, "killed.log"));
+  const pid_t pid = testing::SpawnLogged(EvalArgs(killed, {}), JoinPath(dir, "killed.log"));
   const std::string runs = JoinPath(killed, "runs.jsonl");
   for (int i = 0; i < 1200; ++i) {
     auto text = ReadFile(runs);
@@ -221,7 +201,7 @@ TEST(EvalCommand, KilledRunResumesAndShardsMergeToTheSingleRun) {
   const size_t before = Outcomes(runs).size();
   EXPECT_GE(before, 1u);
   EXPECT_LT(before, 6u);
-  ASSERT_EQ(RunToEnd(EvalArgs(killed, {}), JoinPath(dir, "resume.log")), 0)
+  ASSERT_EQ(testing::RunLogged(EvalArgs(killed, {}), JoinPath(dir, "resume.log")), 0)
       << *ReadFile(JoinPath(dir, "resume.log"));
   EXPECT_NE(ReadFile(JoinPath(dir, "resume.log"))->find("done before"), std::string::npos);
   EXPECT_EQ(Outcomes(runs), expected);  // nothing lost, nothing twice, same outcomes
@@ -229,15 +209,17 @@ TEST(EvalCommand, KilledRunResumesAndShardsMergeToTheSingleRun) {
   // Two shards merged equal the single run.
   for (int i = 0; i < 2; ++i) {
     const std::string out = JoinPath(dir, "shard" + std::to_string(i));
-    ASSERT_EQ(RunToEnd(EvalArgs(out, {"--shard", std::to_string(i) + "/2"}), out + ".log"), 0)
+    ASSERT_EQ(
+        testing::RunLogged(EvalArgs(out, {"--shard", std::to_string(i) + "/2"}), out + ".log"), 0)
         << *ReadFile(out + ".log");
     EXPECT_EQ(Outcomes(JoinPath(out, "runs.jsonl")).size(), 3u);
   }
   const std::string merged = JoinPath(dir, "merged");
-  ASSERT_EQ(RunToEnd({VICX_BIN, "eval", "merge", "--inputs",
-                      JoinPath(dir, "shard0/runs.jsonl") + "," + JoinPath(dir, "shard1/runs.jsonl"),
-                      "--out", merged},
-                     JoinPath(dir, "merge.log")),
+  ASSERT_EQ(testing::RunLogged(
+                {VICX_BIN, "eval", "merge", "--inputs",
+                 JoinPath(dir, "shard0/runs.jsonl") + "," + JoinPath(dir, "shard1/runs.jsonl"),
+                 "--out", merged},
+                JoinPath(dir, "merge.log")),
             0)
       << *ReadFile(JoinPath(dir, "merge.log"));
   EXPECT_EQ(Outcomes(JoinPath(merged, "runs.jsonl")), expected);
@@ -245,12 +227,13 @@ TEST(EvalCommand, KilledRunResumesAndShardsMergeToTheSingleRun) {
             *ReadFile(JoinPath(single, "table1-sr.csv")));
 
   // Other settings into the same directory are refused.
-  EXPECT_NE(RunToEnd(EvalArgs(single, {"--budget", "3"}), JoinPath(dir, "mixed.log")), 0);
+  EXPECT_NE(testing::RunLogged(EvalArgs(single, {"--budget", "3"}), JoinPath(dir, "mixed.log")), 0);
   EXPECT_NE(ReadFile(JoinPath(dir, "mixed.log"))->find("other settings"), std::string::npos);
   // Bad flags name themselves.
-  EXPECT_EQ(RunToEnd(EvalArgs(single, {"--shard", "3/2"}), JoinPath(dir, "bad.log")), 2);
+  EXPECT_EQ(testing::RunLogged(EvalArgs(single, {"--shard", "3/2"}), JoinPath(dir, "bad.log")), 2);
   EXPECT_NE(ReadFile(JoinPath(dir, "bad.log"))->find("--shard"), std::string::npos);
-  EXPECT_EQ(RunToEnd(EvalArgs(single, {"--translators", "true,magic"}), JoinPath(dir, "bad.log")),
+  EXPECT_EQ(testing::RunLogged(EvalArgs(single, {"--translators", "true,magic"}),
+                               JoinPath(dir, "bad.log")),
             2);
   EXPECT_NE(ReadFile(JoinPath(dir, "bad.log"))->find("magic"), std::string::npos);
 }
