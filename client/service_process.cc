@@ -90,7 +90,8 @@ absl::StatusOr<std::unique_ptr<ServiceProcess>> ServiceProcess::Start(
       }
     }
   }
-  ::close(out[0]);  // the service keeps printing nothing else on stdout
+  // Kept open while the service runs: a later line on its stdout must not kill it (SIGPIPE).
+  p->stdout_fd_ = out[0];
   if (p->port_ == 0) {
     return absl::UnavailableError(absl::StrCat(binary, " did not become ready within ",
                                                ready_timeout.count(), " s; see ", log_path));
@@ -99,6 +100,7 @@ absl::StatusOr<std::unique_ptr<ServiceProcess>> ServiceProcess::Start(
 }
 
 ServiceProcess::~ServiceProcess() {
+  if (stdout_fd_ >= 0) ::close(stdout_fd_);
   if (pid_ <= 0) return;
   ::kill(pid_, SIGTERM);
   for (int i = 0; i < 100; ++i) {  // 10 s

@@ -34,6 +34,7 @@ class ServiceProcess {
   ServiceProcess() = default;
   pid_t pid_ = -1;
   int port_ = 0;
+  int stdout_fd_ = -1;
 };
 
 // A sibling program of the running one (same directory), e.g. "vicx-server" next to `vicx`.
