@@ -5,7 +5,7 @@
 # resumable), then runs `vicx eval`, which starts vicx-server and vicx-videogen locally and
 # talks to them over loopback gRPC. Results: out/eval/ (runs.jsonl, tables, charts).
 #   bash deploy/eval.sh --quick          a few minutes: 3 tasks, 2 seeds, canonical
-#   bash deploy/eval.sh                  the full default grid (see README: about 40 min)
+#   bash deploy/eval.sh                  the full default grid (1,600 runs: 21 min on 2 cores)
 # Extra flags go to `vicx eval` (e.g. --server HOST:PORT, --planner grpc://HOST:PORT).
 set -euo pipefail
 cd "$(dirname "$0")/.."
