@@ -34,6 +34,9 @@ namespace {
 
 using nlohmann::json;
 
+// Attempts per call to vicx-server and to a gRPC planner (backoff capped at 2 s: ~1 minute).
+constexpr int kEndpointAttempts = 30;
+
 json ProfileJson(const DegradationProfile& p) {
   return {{"name", p.name},
           {"plan_error_prob", p.target_error_prob},
@@ -107,6 +110,11 @@ absl::StatusOr<std::unique_ptr<Backend>> MakeBackend(const EvalOptions& o, const
     ClientOptions co;
     co.address = ep.translator;
     co.deadline = std::chrono::milliseconds(120000);
+    // An evaluation outlives a server restart: UNAVAILABLE (down, or loading again) is retried
+    // for about a minute before the run, and the evaluation, fail (it then resumes).
+    co.max_attempts = kEndpointAttempts;
+    co.max_backoff = std::chrono::milliseconds(2000);
+    co.retry_server_cancelled = true;  // translation is idempotent
     VICX_ASSIGN_OR_RETURN(b->remote, TranslatorClient::Connect(co));
     VICX_RETURN_IF_ERROR(b->remote->WaitForServing(std::chrono::seconds(300)));
     VICX_ASSIGN_OR_RETURN(vicx::v1::GetInfoResponse info, b->remote->GetInfo());
@@ -138,6 +146,7 @@ absl::StatusOr<std::unique_ptr<VideoPlanner>> MakePlanner(const EvalOptions& o,
     GrpcPlannerOptions go;
     go.address = spec.substr(7);
     go.raw_frames = raw_frames;
+    go.max_attempts = kEndpointAttempts;
     VICX_ASSIGN_OR_RETURN(std::unique_ptr<GrpcPlanner> p, GrpcPlanner::Connect(go));
     VICX_RETURN_IF_ERROR(p->WaitForServing(std::chrono::seconds(60)));
     return std::unique_ptr<VideoPlanner>(std::move(p));

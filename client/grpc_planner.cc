@@ -45,7 +45,7 @@ absl::StatusOr<PlanVideo> GrpcPlanner::Plan(const PlanRequest& request) {
       return absl::Status(s.code(), absl::StrCat("planner ", o_.address, ": ", s.message()));
     }
     std::this_thread::sleep_for(backoff);
-    backoff *= 2;
+    backoff = std::min(backoff * 2, o_.max_backoff);
   }
 }
 

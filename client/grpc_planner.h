@@ -21,6 +21,7 @@ struct GrpcPlannerOptions {
   std::string address;  // host:port
   std::chrono::milliseconds deadline{120000};
   int max_attempts = 3;
+  std::chrono::milliseconds max_backoff{2000};
   // Frames asked for raw (RAW_RGB8) instead of PNG: for an endpoint on loopback.
   bool raw_frames = false;
 };

@@ -32,7 +32,7 @@ absl::StatusOr<std::string> SiblingBinary(const std::string& name) {
 
 absl::StatusOr<std::unique_ptr<ServiceProcess>> ServiceProcess::Start(
     const std::string& binary, const std::vector<std::string>& args, const std::string& log_path,
-    std::chrono::seconds ready_timeout) {
+    std::chrono::seconds ready_timeout, const std::string& listen) {
   int out[2];
   if (::pipe2(out, O_CLOEXEC) != 0) return absl::ResourceExhaustedError("pipe() failed");
   const int log = ::open(log_path.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0644);
@@ -44,7 +44,7 @@ absl::StatusOr<std::unique_ptr<ServiceProcess>> ServiceProcess::Start(
   std::vector<std::string> argv_s = {binary};
   argv_s.insert(argv_s.end(), args.begin(), args.end());
   argv_s.push_back("--listen");
-  argv_s.push_back("127.0.0.1:0");
+  argv_s.push_back(listen);
   std::vector<char*> argv;
   for (std::string& a : argv_s) argv.push_back(a.data());
   argv.push_back(nullptr);

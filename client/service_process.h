@@ -1,7 +1,8 @@
 // A local service process (vicx-server, vicx-videogen) started for the duration of a job, as
 // `vicx eval` does when no running endpoint is given.
 //
-// The binary is started with the given flags plus --listen 127.0.0.1:0; its stderr goes to a
+// The binary is started with the given flags plus --listen (127.0.0.1:0 unless given: a free
+// port); its stderr goes to a
 // log file, and its stdout is read until the "serving on port N" line every VICX service
 // prints once it is ready (vicx-server: after its model and store are loaded). Destroying the
 // handle sends SIGTERM and reaps the process (SIGKILL after a grace period); the process also
@@ -21,10 +22,9 @@ namespace vicx {
 
 class ServiceProcess {
  public:
-  static absl::StatusOr<std::unique_ptr<ServiceProcess>> Start(const std::string& binary,
-                                                               const std::vector<std::string>& args,
-                                                               const std::string& log_path,
-                                                               std::chrono::seconds ready_timeout);
+  static absl::StatusOr<std::unique_ptr<ServiceProcess>> Start(
+      const std::string& binary, const std::vector<std::string>& args, const std::string& log_path,
+      std::chrono::seconds ready_timeout, const std::string& listen = "127.0.0.1:0");
   ~ServiceProcess();
 
   int port() const { return port_; }

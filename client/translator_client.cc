@@ -66,7 +66,10 @@ absl::StatusOr<Resp> TranslatorClient::Call(const Req& request, Fn&& fn) {
     Resp resp;
     const grpc::Status st = fn(ctx.get(), request, &resp);
     if (st.ok()) return resp;
-    if (st.error_code() != grpc::StatusCode::UNAVAILABLE || attempt >= options_.max_attempts) {
+    const bool retryable =
+        st.error_code() == grpc::StatusCode::UNAVAILABLE ||
+        (options_.retry_server_cancelled && st.error_code() == grpc::StatusCode::CANCELLED);
+    if (!retryable || attempt >= options_.max_attempts) {
       return FromGrpc(st);
     }
     // Full jitter: clients that failed together do not retry together.

@@ -3,7 +3,8 @@
 // One channel with keepalive; every call gets a deadline; UNAVAILABLE (server restarting,
 // connection refused, draining) is retried with exponential backoff and jitter, nothing else is
 // (a retried INVALID_ARGUMENT would fail again, a retried DEADLINE_EXCEEDED would double the
-// load on a slow server). WaitForServing polls grpc.health.v1 until the server reports SERVING.
+// load on a slow server), except CANCELLED from a server shutting down when the caller opts in.
+// WaitForServing polls grpc.health.v1 until the server reports SERVING.
 #pragma once
 
 #include <chrono>
@@ -28,6 +29,9 @@ struct ClientOptions {
   std::string auth_token;                     // sent as "authorization: Bearer ..." when set
   std::chrono::milliseconds deadline{10000};  // per attempt
   int max_attempts = 4;                       // 1: no retries
+  // Also retry CANCELLED that this client did not ask for: what a call in flight gets from a
+  // server that is shutting down. For callers whose calls are idempotent (vicx eval).
+  bool retry_server_cancelled = false;
   std::chrono::milliseconds initial_backoff{100}, max_backoff{2000};
   int max_message_bytes = 64 << 20;
 };

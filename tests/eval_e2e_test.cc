@@ -7,6 +7,8 @@
 #include <gtest/gtest.h>
 
 #include <fcntl.h>
+#include <netinet/in.h>
+#include <sys/socket.h>
 
 #include <atomic>
 #include <thread>
@@ -191,6 +193,60 @@ TEST(EvalEndToEnd, OpenLoopExecutesAnExternalPlanVideo) {
                                log),
             2);
   EXPECT_NE(ReadFile(log)->find("no true states"), std::string::npos);
+}
+
+// A port nobody listens on now (bind to 0, read it back, release it).
+int FreePort() {
+  const int fd = ::socket(AF_INET, SOCK_STREAM, 0);
+  sockaddr_in a{};
+  a.sin_family = AF_INET;
+  a.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
+  ::bind(fd, reinterpret_cast<sockaddr*>(&a), sizeof(a));
+  socklen_t len = sizeof(a);
+  ::getsockname(fd, reinterpret_cast<sockaddr*>(&a), &len);
+  ::close(fd);
+  return ntohs(a.sin_port);
+}
+
+// The server restarted in the middle of an evaluation: the client retries UNAVAILABLE (down,
+// then loading) until it is back, the evaluation finishes, no run is lost or counted twice.
+TEST(EvalEndToEnd, AServerRestartMidEvaluationLosesNothing) {
+  const std::string dir = testing::ScratchDir();
+  auto bundle = server::testing::MakeTinyBundle(JoinPath(dir, "bundle"));
+  ASSERT_TRUE(bundle.ok()) << bundle.status();
+  const std::string listen = "127.0.0.1:" + std::to_string(FreePort());
+  const std::vector<std::string> server_args = {"--store",         bundle->store_dir, "--model",
+                                                bundle->model_dir, "--grace-ms",      "1000"};
+  auto server = ServiceProcess::Start(VICX_SERVER, server_args, JoinPath(dir, "server1.log"),
+                                      std::chrono::seconds(60), listen);
+  ASSERT_TRUE(server.ok()) << server.status();
+  const std::string out = JoinPath(dir, "eval"), log = JoinPath(dir, "eval.log");
+  const pid_t eval = testing::SpawnLogged(
+      {VICX_BIN,        "eval",      "--out",         out,         "--server",  listen,
+       "--planner",     "oracle",    "--tasks",       "reach",     "--seeds",   "12",
+       "--embodiments", "canonical", "--translators", "v2t5",      "--width",   "64",
+       "--height",      "64",        "--horizon",     "20",        "--budget",  "2",
+       "--workers",     "1",         "--quiet",       "--prompts", VICX_PROMPTS},
+      log);
+  const std::string runs = JoinPath(out, "runs.jsonl");
+  for (int i = 0; i < 2400; ++i) {
+    auto text = ReadFile(runs);
+    if (text.ok() && std::count(text->begin(), text->end(), '\n') >= 2) break;
+    std::this_thread::sleep_for(std::chrono::milliseconds(25));
+  }
+  server->reset();  // SIGTERM: stops taking calls, finishes the one in flight, exits
+  std::this_thread::sleep_for(std::chrono::milliseconds(500));
+  auto again = ServiceProcess::Start(VICX_SERVER, server_args, JoinPath(dir, "server2.log"),
+                                     std::chrono::seconds(60), listen);
+  ASSERT_TRUE(again.ok()) << again.status();
+  int status = 0;
+  ::waitpid(eval, &status, 0);
+  ASSERT_TRUE(WIFEXITED(status) && WEXITSTATUS(status) == 0) << *ReadFile(log);
+  auto c = ReadRunLog(runs);
+  ASSERT_TRUE(c.ok()) << c.status();
+  EXPECT_EQ(c->records.size(), 12u);  // ReadRunLog refuses a run recorded twice
+  EXPECT_NE(ReadFile(JoinPath(dir, "server2.log"))->find("TranslateVideo"), std::string::npos)
+      << "the restarted server answered part of the evaluation";
 }
 
 }  // namespace
