@@ -30,6 +30,11 @@ void WriteLine(int fd, const std::string& line) { (void)WriteAll(fd, line, "work
 std::string OneLine(absl::string_view s) { return absl::StrReplaceAll(s, {{"\n", " "}}); }
 
 [[noreturn]] void ChildMain(int fd, int w, int n, size_t num_jobs, const RunnerFactory& make) {
+  // Drop every descriptor inherited from the parent but the pipe: a worker must not keep the
+  // parent's directory lock (flock) alive after the parent is killed, or a resumed run finds
+  // the directory still locked while the orphaned workers wind down.
+  if (fd > 3) ::close_range(3, unsigned(fd) - 1, 0);
+  ::close_range(unsigned(fd) + 1, ~0U, 0);
   auto runner = make();
   if (!runner.ok()) {
     WriteLine(fd, absl::StrCat("E ", w, " ", OneLine(runner.status().ToString()), "\n"));

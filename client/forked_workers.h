@@ -6,9 +6,10 @@
 // result (one line of text) comes back over a pipe, and only the parent writes files, so
 // results are committed in one place. A job error stops every worker and is returned.
 //
-// The caller must not have started threads that libraries rely on after fork (OSMesa's
-// rasteriser threads, gRPC's): create renderers and channels inside the workers (`make_runner`
-// runs in each child).
+// Workers inherit only stdin/stdout/stderr and their pipe (every other descriptor is closed, so
+// a killed parent's locks die with it). The caller must not have started threads that libraries
+// rely on after fork (OSMesa's rasteriser threads, gRPC's): create renderers and channels inside
+// the workers (`make_runner` runs in each child).
 #pragma once
 
 #include <functional>
