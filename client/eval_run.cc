@@ -50,35 +50,6 @@ json ProfileJson(const DegradationProfile& p) {
           {"jitter_px", p.jitter_px}};
 }
 
-// The same flags vicx-videogen registers through DegradationFlags.
-std::vector<std::string> ProfileFlags(const DegradationProfile& p) {
-  auto d = [](double v) { return absl::StrCat(v); };
-  return {"--profile",
-          p.name,
-          "--plan-error-prob",
-          d(p.target_error_prob),
-          "--plan-error-min-m",
-          d(p.target_error_min_m),
-          "--plan-error-max-m",
-          d(p.target_error_max_m),
-          "--plan-error-ramp-steps",
-          absl::StrCat(p.target_error_ramp_steps),
-          "--speed-min",
-          d(p.speed_min),
-          "--speed-max",
-          d(p.speed_max),
-          "--blur-sigma",
-          d(p.blur_sigma_max_px),
-          "--noise-sigma",
-          d(p.noise_sigma),
-          "--color-gain",
-          d(p.color_gain),
-          "--brightness",
-          d(p.brightness),
-          "--jitter-px",
-          d(p.jitter_px)};
-}
-
 bool NeedsTranslation(const EvalGrid& g) {
   for (TranslatorKind k : g.translators) {
     if (k != TranslatorKind::kTrue) return true;
@@ -282,7 +253,7 @@ absl::StatusOr<EvalSummary> RunEval(const EvalOptions& o) {
   json planner_settings;
   if (o.planner == "videogen") {
     VICX_ASSIGN_OR_RETURN(std::string bin, SiblingBinary("vicx-videogen"));
-    std::vector<std::string> args = ProfileFlags(o.profile);
+    std::vector<std::string> args = DegradationFlags::ToArgs(o.profile);
     args.insert(args.end(),
                 {"--width", absl::StrCat(o.render.width), "--height", absl::StrCat(o.render.height),
                  "--camera", o.render.camera, "--max-concurrent", absl::StrCat(o.workers)});

@@ -95,9 +95,7 @@ absl::StatusOr<std::vector<LoadLevel>> RunLoadBench(const LoadBenchOptions& o) {
   }
   pb::TranslateVideoRequest req;
   *req.mutable_options() = o.request_options;
-  for (size_t i = 0; i < o.video.size(); ++i) {
-    VICX_ASSIGN_OR_RETURN(*req.add_frames(), EncodeFrame(o.video[i], pb::IMAGE_ENCODING_PNG));
-  }
+  VICX_RETURN_IF_ERROR(EncodeFrames(o.video, pb::IMAGE_ENCODING_PNG, req.mutable_frames()));
   std::vector<std::unique_ptr<TranslatorClient>> clients;
   for (const LoadBenchTarget& t : o.targets) {
     VICX_ASSIGN_OR_RETURN(auto c, TranslatorClient::Connect(t.client));

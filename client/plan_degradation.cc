@@ -125,6 +125,34 @@ absl::StatusOr<DegradationProfile> DegradationFlags::Resolve() const {
   return p;
 }
 
+std::vector<std::string> DegradationFlags::ToArgs(const DegradationProfile& p) {
+  auto d = [](double v) { return absl::StrCat(v); };
+  return {"--profile",
+          p.name,
+          "--plan-error-prob",
+          d(p.target_error_prob),
+          "--plan-error-min-m",
+          d(p.target_error_min_m),
+          "--plan-error-max-m",
+          d(p.target_error_max_m),
+          "--plan-error-ramp-steps",
+          absl::StrCat(p.target_error_ramp_steps),
+          "--speed-min",
+          d(p.speed_min),
+          "--speed-max",
+          d(p.speed_max),
+          "--blur-sigma",
+          d(p.blur_sigma_max_px),
+          "--noise-sigma",
+          d(p.noise_sigma),
+          "--color-gain",
+          d(p.color_gain),
+          "--brightness",
+          d(p.brightness),
+          "--jitter-px",
+          d(p.jitter_px)};
+}
+
 CycleDegradation DrawCycle(const DegradationProfile& p, Rng& rng) {
   // Every draw is made whatever the profile, so one knob changed leaves the others' streams be.
   CycleDegradation c;

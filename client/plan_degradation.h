@@ -15,6 +15,7 @@
 #pragma once
 
 #include <string>
+#include <vector>
 
 #include "absl/status/statusor.h"
 #include "core/flags.h"
@@ -48,6 +49,8 @@ class DegradationFlags {
  public:
   void Register(FlagSet& f);
   absl::StatusOr<DegradationProfile> Resolve() const;
+  // The command line that makes another program (vicx-videogen) resolve to `p`.
+  static std::vector<std::string> ToArgs(const DegradationProfile& p);
 
  private:
   std::string profile_ = "generative";

@@ -31,12 +31,7 @@ absl::StatusOr<std::vector<RobotState>> RemoteKnn(TranslatorClient& client,
                                                   pb::ImageEncoding encoding) {
   pb::RetrieveRefsRequest req;
   req.set_k(5);
-  for (size_t i = 0; i < frames.size(); ++i) {
-    auto f = EncodeFrame(frames[i], encoding);
-    if (!f.ok())
-      return absl::InvalidArgumentError(absl::StrCat("frames[", i, "]: ", f.status().message()));
-    *req.add_frames() = std::move(*f);
-  }
+  VICX_RETURN_IF_ERROR(EncodeFrames(frames, encoding, req.mutable_frames()));
   VICX_ASSIGN_OR_RETURN(pb::RetrieveRefsResponse resp, client.RetrieveRefs(req));
   if (resp.results_size() != int(frames.size())) {
     return absl::InternalError("RetrieveRefs: one result per frame expected");

@@ -131,11 +131,9 @@ int TranslateCommand(int argc, char** argv) {
   if (!client.ok()) return Fail(client.status());
   pb::TranslateVideoRequest req;
   *req.mutable_options() = *opts;
-  for (const Image& img : *frames) {
-    auto fr = EncodeFrame(img, pb::IMAGE_ENCODING_PNG);
-    if (!fr.ok()) return Fail(fr.status());
-    *req.add_frames() = std::move(*fr);
-  }
+  if (absl::Status st = EncodeFrames(*frames, pb::IMAGE_ENCODING_PNG, req.mutable_frames());
+      !st.ok())
+    return Fail(st);
   auto resp = (*client)->TranslateVideo(req);
   if (!resp.ok()) return Fail(resp.status());
   const std::string text = format == "json" ? TrajectoryJson(*resp) : TrajectoryCsv(*resp);

@@ -144,12 +144,7 @@ absl::StatusOr<std::vector<RobotState>> TranslatorClient::Translate(
     pb::ImageEncoding encoding) {
   pb::TranslateVideoRequest req;
   *req.mutable_options() = options;
-  for (size_t i = 0; i < frames.size(); ++i) {
-    auto f = EncodeFrame(frames[i], encoding);
-    if (!f.ok())
-      return absl::InvalidArgumentError(absl::StrCat("frames[", i, "]: ", f.status().message()));
-    *req.add_frames() = std::move(*f);
-  }
+  if (absl::Status st = EncodeFrames(frames, encoding, req.mutable_frames()); !st.ok()) return st;
   auto resp = TranslateVideo(req);
   if (!resp.ok()) return resp.status();
   std::vector<RobotState> out;

@@ -127,4 +127,16 @@ absl::StatusOr<vicx::v1::Frame> EncodeFrame(const Image& image, vicx::v1::ImageE
   }
 }
 
+absl::Status EncodeFrames(const std::vector<Image>& images, vicx::v1::ImageEncoding encoding,
+                          google::protobuf::RepeatedPtrField<vicx::v1::Frame>* out) {
+  for (size_t i = 0; i < images.size(); ++i) {
+    auto f = EncodeFrame(images[i], encoding);
+    if (!f.ok()) {
+      return absl::InvalidArgumentError(absl::StrCat("frames[", i, "]: ", f.status().message()));
+    }
+    *out->Add() = std::move(*f);
+  }
+  return absl::OkStatus();
+}
+
 }  // namespace vicx

@@ -34,4 +34,8 @@ absl::StatusOr<Image> DecodeFrame(const vicx::v1::Frame& frame, int max_side,
 // PNG encoder error.
 absl::StatusOr<vicx::v1::Frame> EncodeFrame(const Image& image, vicx::v1::ImageEncoding encoding);
 
+// Appends every image to `out` (a request's frames); errors name the frame ("frames[3]: ...").
+absl::Status EncodeFrames(const std::vector<Image>& images, vicx::v1::ImageEncoding encoding,
+                          google::protobuf::RepeatedPtrField<vicx::v1::Frame>* out);
+
 }  // namespace vicx

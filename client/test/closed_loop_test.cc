@@ -185,3 +185,29 @@ TEST(ClosedLoop, OpenLoopExecutesOneExternalPlan) {
 
 }  // namespace
 }  // namespace vicx
+
+namespace vicx {
+namespace {
+
+// vicx eval starts vicx-videogen with DegradationFlags::ToArgs: the flags must resolve back to
+// the same profile.
+TEST(DegradationFlags, ToArgsResolvesToTheSameProfile) {
+  DegradationProfile p = *NamedProfile("generative");
+  p.speed_max = 1.5;
+  p.target_error_ramp_steps = 7;
+  std::vector<std::string> args = DegradationFlags::ToArgs(p);
+  std::vector<char*> argv;
+  for (std::string& a : args) argv.push_back(a.data());
+  FlagSet f("test", "");
+  DegradationFlags flags;
+  flags.Register(f);
+  ASSERT_TRUE(f.Parse(int(argv.size()), argv.data()).ok());
+  auto q = flags.Resolve();
+  ASSERT_TRUE(q.ok()) << q.status();
+  EXPECT_EQ(DegradationFlags::ToArgs(*q), DegradationFlags::ToArgs(p));
+  EXPECT_EQ(q->speed_max, 1.5);
+  EXPECT_EQ(q->target_error_ramp_steps, 7);
+}
+
+}  // namespace
+}  // namespace vicx
