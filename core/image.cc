@@ -21,7 +21,60 @@ auto CatchCv(absl::string_view what, F&& f) -> decltype(f()) {
   }
 }
 
+uint32_t BigEndian(absl::string_view b, size_t at, int bytes) {
+  uint32_t v = 0;
+  for (int i = 0; i < bytes; ++i) v = (v << 8) | static_cast<unsigned char>(b[at + size_t(i)]);
+  return v;
+}
+
+// JPEG: markers from SOI to the first start-of-frame; every segment but the standalone markers
+// carries a 2-byte length that includes itself.
+absl::StatusOr<ImageSize> PeekJpegSize(absl::string_view b) {
+  size_t at = 2;
+  while (at + 1 < b.size()) {
+    if (static_cast<unsigned char>(b[at]) != 0xFF) {
+      return absl::InvalidArgumentError("JPEG: a marker was expected");
+    }
+    const unsigned char m = static_cast<unsigned char>(b[at + 1]);
+    at += 2;
+    if (m == 0xFF) {  // fill byte
+      --at;
+      continue;
+    }
+    if (m == 0x01 || (m >= 0xD0 && m <= 0xD8)) continue;  // standalone markers
+    if (m == 0xD9 || m == 0xDA) break;                    // end of image / scan before a frame
+    if (at + 2 > b.size()) break;
+    const uint32_t len = BigEndian(b, at, 2);
+    if (len < 2) return absl::InvalidArgumentError("JPEG: a segment length is below 2");
+    const bool sof = m >= 0xC0 && m <= 0xCF && m != 0xC4 && m != 0xC8 && m != 0xCC;
+    if (sof) {
+      if (len < 7 || at + 7 > b.size()) break;
+      return ImageSize{int(BigEndian(b, at + 5, 2)), int(BigEndian(b, at + 3, 2))};
+    }
+    at += len;
+  }
+  return absl::InvalidArgumentError("JPEG: no frame header (SOFn) found");
+}
+
 }  // namespace
+
+absl::StatusOr<ImageSize> PeekImageSize(absl::string_view b) {
+  if (b.size() >= 8 && b.substr(0, 8) == absl::string_view("\x89PNG\r\n\x1a\n", 8)) {
+    if (b.size() < 24 || b.substr(12, 4) != "IHDR") {
+      return absl::InvalidArgumentError("PNG: no IHDR header");
+    }
+    const uint32_t w = BigEndian(b, 16, 4), h = BigEndian(b, 20, 4);
+    if (w == 0 || h == 0 || w > (1u << 30) || h > (1u << 30)) {
+      return absl::InvalidArgumentError(absl::StrCat("PNG: header says ", w, "x", h));
+    }
+    return ImageSize{int(w), int(h)};
+  }
+  if (b.size() >= 3 && static_cast<unsigned char>(b[0]) == 0xFF &&
+      static_cast<unsigned char>(b[1]) == 0xD8 && static_cast<unsigned char>(b[2]) == 0xFF) {
+    return PeekJpegSize(b);
+  }
+  return absl::InvalidArgumentError("image bytes are neither PNG nor JPEG");
+}
 
 absl::StatusOr<std::string> EncodePng(const Image& img, int compression) {
   if (img.width <= 0 || img.height <= 0 || (img.channels != 1 && img.channels != 3) ||
@@ -45,16 +98,22 @@ absl::StatusOr<std::string> EncodePng(const Image& img, int compression) {
   });
 }
 
-absl::StatusOr<Image> DecodePng(absl::string_view bytes) {
+absl::StatusOr<Image> DecodePng(absl::string_view bytes, int max_side) {
   if (bytes.empty()) return absl::InvalidArgumentError("image bytes are empty");
+  auto size = PeekImageSize(bytes);
+  if (!size.ok()) return size.status();
+  if (size->width > max_side || size->height > max_side) {
+    return absl::InvalidArgumentError(absl::StrCat("image is ", size->width, "x", size->height,
+                                                   ", larger than ", max_side, " a side"));
+  }
   return CatchCv("image decode", [&]() -> absl::StatusOr<Image> {
     cv::Mat raw(1, static_cast<int>(bytes.size()), CV_8UC1, const_cast<char*>(bytes.data()));
     cv::Mat m = cv::imdecode(raw, cv::IMREAD_UNCHANGED);
     if (m.empty()) return absl::InvalidArgumentError("image bytes are not a decodable PNG or JPEG");
     if (m.depth() != CV_8U) return absl::InvalidArgumentError("image is not 8-bit");
-    if (m.cols > kMaxImageSide || m.rows > kMaxImageSide) {
+    if (m.cols > max_side || m.rows > max_side) {
       return absl::InvalidArgumentError(
-          absl::StrCat("image is ", m.cols, "x", m.rows, ", larger than ", kMaxImageSide));
+          absl::StrCat("image is ", m.cols, "x", m.rows, ", larger than ", max_side, " a side"));
     }
     cv::Mat rgb;
     int channels = 3;
@@ -106,7 +165,8 @@ absl::StatusOr<Image> MorphArm(const Image& img, int radius) {
                      const_cast<uint8_t*>(img.pixels.data()));
     cv::Mat dst(img.height, img.width, in.type(), out.pixels.data());
     const int r = radius > 0 ? radius : -radius;
-    const cv::Mat kernel = cv::getStructuringElement(cv::MORPH_ELLIPSE, cv::Size(2 * r + 1, 2 * r + 1));
+    const cv::Mat kernel =
+        cv::getStructuringElement(cv::MORPH_ELLIPSE, cv::Size(2 * r + 1, 2 * r + 1));
     if (radius > 0) {
       cv::dilate(in, dst, kernel);
     } else {

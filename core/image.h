@@ -31,7 +31,17 @@ struct Image {
 inline constexpr int kMaxImageSide = 8192;
 
 absl::StatusOr<std::string> EncodePng(const Image& img, int compression = 3);
-absl::StatusOr<Image> DecodePng(absl::string_view bytes);  // also accepts JPEG
+
+// PNG or JPEG. The size in the file's header is checked against `max_side` before anything is
+// decoded: a few kilobytes of compressed zeros can otherwise claim gigabytes of pixels.
+absl::StatusOr<Image> DecodePng(absl::string_view bytes, int max_side = kMaxImageSide);
+
+// Width and height from a PNG (IHDR) or JPEG (first SOFn) header, without decoding pixels.
+struct ImageSize {
+  int width = 0;
+  int height = 0;
+};
+absl::StatusOr<ImageSize> PeekImageSize(absl::string_view bytes);
 absl::StatusOr<Image> ReadPng(const std::string& path);
 absl::Status WritePngAtomic(const std::string& path, const Image& img, int compression = 3);
 

@@ -40,7 +40,15 @@ absl::StatusOr<Image> DecodeFrame(const Frame& frame, int max_side, const std::s
         return Invalid(field + ".data", png ? "not a PNG file (encoding says PNG)"
                                             : "not a JPEG file (encoding says JPEG)");
       }
-      auto decoded = DecodePng(data);
+      // The header's size is checked before decoding: the pixels of a small file can be huge.
+      auto size = PeekImageSize(data);
+      if (!size.ok()) return Invalid(field + ".data", size.status().message());
+      if (size->width > max_side || size->height > max_side) {
+        return Invalid(field, absl::StrCat(size->width, "x", size->height,
+                                           " is larger than the server's limit of ", max_side,
+                                           " pixels a side"));
+      }
+      auto decoded = DecodePng(data, max_side);
       if (!decoded.ok()) return Invalid(field + ".data", decoded.status().message());
       img = std::move(*decoded);
       if (img.width > max_side || img.height > max_side) {

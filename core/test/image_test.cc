@@ -40,6 +40,35 @@ TEST(Image, DecodeRejectsGarbage) {
   EXPECT_FALSE(DecodePng(png->substr(0, png->size() / 2)).ok());
 }
 
+TEST(Image, TheHeaderSizeIsCheckedBeforeDecoding) {
+  auto png = EncodePng(Gradient(37, 21));
+  ASSERT_TRUE(png.ok());
+  auto size = PeekImageSize(*png);
+  ASSERT_TRUE(size.ok()) << size.status();
+  EXPECT_EQ(size->width, 37);
+  EXPECT_EQ(size->height, 21);
+  // A PNG whose header claims 30000 x 30000 (2.7 GB of RGB, under OpenCV's own pixel limit) is
+  // refused before anything is allocated.
+  std::string bomb = *png;
+  const char big[8] = {0, 0, 0x75, 0x30, 0, 0, 0x75, 0x30};
+  bomb.replace(16, 8, big, 8);
+  auto refused = DecodePng(bomb);
+  EXPECT_EQ(refused.status().code(), absl::StatusCode::kInvalidArgument);
+  EXPECT_NE(refused.status().message().find("30000x30000, larger than 8192"),
+            absl::string_view::npos)
+      << refused.status();
+  EXPECT_NE(DecodePng(*png, 32).status().message().find("larger than 32"), absl::string_view::npos);
+  // JPEG: SOI, an APP0 segment, then SOF0 with height 300 and width 500.
+  const std::string jpeg("\xFF\xD8\xFF\xE0\x00\x06JFIF\xFF\xC0\x00\x11\x08\x01\x2C\x01\xF4\x03",
+                         20);
+  size = PeekImageSize(jpeg);
+  ASSERT_TRUE(size.ok()) << size.status();
+  EXPECT_EQ(size->width, 500);
+  EXPECT_EQ(size->height, 300);
+  EXPECT_FALSE(PeekImageSize(jpeg.substr(0, 12)).ok());  // cut before the frame header
+  EXPECT_FALSE(PeekImageSize("GIF89a").ok());
+}
+
 TEST(Image, EncodeRejectsInconsistentImage) {
   Image img(4, 4, 3);
   img.pixels.resize(5);
