@@ -1,11 +1,19 @@
 # client: the gRPC client library (TranslatorClient) and the command-line tools over sim + core.
+# TranslatorClient on its own: what the server's tests need, without the simulator.
+add_library(vicx_translator_client translator_client.cc)
+target_link_libraries(vicx_translator_client PUBLIC vicx_proto vicx_wire vicx_core gRPC::grpc++)
+
 add_library(vicx_rpc_client
   grpc_planner.cc
   load_bench.cc
   planner_wire.cc
-  translator_client.cc
 )
-target_link_libraries(vicx_rpc_client PUBLIC vicx_proto vicx_wire vicx_core vicx_sim vicx_ann gRPC::grpc++)
+target_link_libraries(vicx_rpc_client
+  PUBLIC vicx_translator_client vicx_proto vicx_wire vicx_core vicx_sim vicx_ann gRPC::grpc++)
+
+# The HTTP planner's wire format, apart from the sockets (the fuzzers link only this).
+add_library(vicx_http_wire http_wire.cc)
+target_link_libraries(vicx_http_wire PUBLIC vicx_core PRIVATE nlohmann_json::nlohmann_json)
 
 add_library(vicx_client
   cli.cc
@@ -29,7 +37,7 @@ add_library(vicx_client
   service_process.cc
 )
 target_link_libraries(vicx_client
-  PUBLIC vicx_sim vicx_core vicx_ann vicx_rpc_client
+  PUBLIC vicx_sim vicx_core vicx_ann vicx_rpc_client vicx_http_wire
   PUBLIC nlohmann_json::nlohmann_json
   PRIVATE opencv_core opencv_imgproc spdlog::spdlog absl::str_format)
 

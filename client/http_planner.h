@@ -20,6 +20,7 @@
 #include <string>
 
 #include "absl/status/statusor.h"
+#include "client/http_wire.h"
 #include "client/video_planner.h"
 
 namespace vicx {
@@ -42,10 +43,6 @@ class HttpPlanner : public VideoPlanner {
 };
 
 // One HTTP/1.1 POST; returns the status code and body. Exposed for tests.
-struct HttpResponse {
-  int status = 0;
-  std::string body;
-};
 absl::StatusOr<HttpResponse> HttpPost(const std::string& host, const std::string& port,
                                       const std::string& path, const std::string& content_type,
                                       const std::string& body, std::chrono::milliseconds deadline,
