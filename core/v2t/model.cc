@@ -274,8 +274,7 @@ absl::Status ValidateModelMeta(const ModelMeta& m) {
   return absl::OkStatus();
 }
 
-absl::StatusOr<ModelMeta> ReadModelJson(const std::string& path) {
-  VICX_ASSIGN_OR_RETURN(const std::string text, ReadFile(path));
+absl::StatusOr<ModelMeta> DecodeModelJson(absl::string_view text, const std::string& path) {
   const json j = json::parse(text, nullptr, false);
   if (j.is_discarded() || !j.is_object()) {
     return absl::DataLossError(absl::StrCat("'", path, "' is not a valid JSON object"));
@@ -286,6 +285,11 @@ absl::StatusOr<ModelMeta> ReadModelJson(const std::string& path) {
   } catch (const json::exception& e) {
     return absl::DataLossError(absl::StrCat(path, ": malformed model.json (", e.what(), ")"));
   }
+}
+
+absl::StatusOr<ModelMeta> ReadModelJson(const std::string& path) {
+  VICX_ASSIGN_OR_RETURN(const std::string text, ReadFile(path));
+  return DecodeModelJson(text, path);
 }
 
 absl::Status WriteModelJson(const std::string& path, const ModelMeta& m) {

@@ -76,6 +76,8 @@ absl::Status ValidateModelMeta(const ModelMeta& meta);
 
 // Reads and validates DIR/model.json (pass the file's path). Errors name the file and field.
 absl::StatusOr<ModelMeta> ReadModelJson(const std::string& path);
+// The same from the file's text (`path` names it in errors).
+absl::StatusOr<ModelMeta> DecodeModelJson(absl::string_view text, const std::string& path);
 
 // Validates `meta` (weights record included) and writes it to `path` atomically.
 absl::Status WriteModelJson(const std::string& path, const ModelMeta& meta);
