@@ -28,6 +28,17 @@ if(VICX_SANITIZE)
   add_compile_options(-fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=undefined)
   add_link_options(-fsanitize=address,undefined)
 endif()
+# libFuzzer builds (deploy/fuzz.sh): clang, every object instrumented for coverage and ASan +
+# UBSan; only the fuzz targets (`fuzzers`) are meant to be built in such a tree.
+option(VICX_FUZZ "Build the fuzz targets with libFuzzer (needs clang)" OFF)
+if(VICX_FUZZ)
+  if(NOT CMAKE_CXX_COMPILER_ID STREQUAL "Clang")
+    message(FATAL_ERROR "VICX_FUZZ needs clang: CC=clang CXX=clang++ cmake ...")
+  endif()
+  add_compile_options(-fsanitize=fuzzer-no-link,address,undefined -fno-omit-frame-pointer
+                      -fno-sanitize-recover=undefined -O1)
+  add_link_options(-fsanitize=address,undefined)
+endif()
 
 # The LibTorch trainer is optional so that everything else builds without LibTorch.
 find_package(Torch QUIET)

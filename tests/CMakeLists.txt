@@ -1,5 +1,7 @@
 # Integration tests, developer tools and benchmark programs.
 
+add_subdirectory(fuzz)
+
 # Developer tool: one task's expert over seeds, with an optional PNG strip of the rollout.
 add_executable(expert_check bench/expert_check.cc)
 target_link_libraries(expert_check PRIVATE vicx_sim vicx_core)

@@ -1,0 +1,21 @@
+// Fuzz target: what a client sends the server as video frames. An input starting with 'I' is
+// bare image bytes (PNG/JPEG decode, header size check); anything else is a serialized
+// TranslateVideoRequest whose frames are decoded and validated as the server does.
+#include "proto/frame_codec.h"
+#include "tests/fuzz/fuzz_input.h"
+#include "vicx/v1/translator.pb.h"
+
+extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
+  const absl::string_view in = vicx::fuzz::Bytes(data, size);
+  if (!in.empty() && in[0] == 'I') {
+    (void)vicx::DecodePng(in.substr(1), 256);
+    return 0;
+  }
+  vicx::v1::TranslateVideoRequest req;
+  if (!req.ParseFromArray(data, int(size))) return 0;
+  vicx::FrameLimits limits;
+  limits.max_frames = 32;
+  limits.max_side = 256;
+  (void)vicx::DecodeFrames(req.frames(), limits);
+  return 0;
+}

@@ -1,0 +1,178 @@
+// `make_fuzz_seeds DIR`: writes the fuzzers' seed corpus, DIR/<target>/seed-*, with our own
+// writers (frame codec, safetensors, model.json, store), so that every seed is an input the
+// loaders accept and the fuzzer starts from deep inside each format. Run once; the output is
+// committed under tests/fuzz/corpus/, next to the regression inputs (regress-*) found since.
+#include <cstdio>
+#include <filesystem>
+#include <string>
+
+#include <nlohmann/json.hpp>
+#include <opencv2/imgcodecs.hpp>
+
+#include "absl/strings/escaping.h"
+#include "absl/strings/str_cat.h"
+#include "core/file_util.h"
+#include "core/safetensors.h"
+#include "core/status_macros.h"
+#include "core/store.h"
+#include "core/test/v2t_test_util.h"
+#include "core/v2t/model.h"
+#include "proto/frame_codec.h"
+#include "tests/fuzz/fuzz_input.h"
+#include "vicx/v1/translator.pb.h"
+
+namespace vicx {
+namespace {
+
+Image Gradient(int w, int h) {
+  Image img(w, h, 3);
+  for (int y = 0; y < h; ++y) {
+    for (int x = 0; x < w; ++x) {
+      uint8_t* p = img.row(y) + 3 * x;
+      p[0] = uint8_t(x * 255 / w);
+      p[1] = uint8_t(y * 255 / h);
+      p[2] = uint8_t((x + y) % 2 ? 200 : 20);
+    }
+  }
+  return img;
+}
+
+std::string Jpeg(const Image& img) {
+  cv::Mat m(img.height, img.width, CV_8UC3, const_cast<uint8_t*>(img.pixels.data()));
+  std::vector<uchar> buf;
+  cv::imencode(".jpg", m, buf);
+  return std::string(buf.begin(), buf.end());
+}
+
+absl::Status Frames(const std::string& dir) {
+  v1::TranslateVideoRequest png;
+  for (int f = 0; f < 2; ++f)
+    *png.add_frames() = *EncodeFrame(Gradient(16, 16), v1::IMAGE_ENCODING_PNG);
+  png.mutable_options()->set_num_refs(5);
+  v1::TranslateVideoRequest raw;
+  *raw.add_frames() = *EncodeFrame(Gradient(8, 8), v1::IMAGE_ENCODING_RAW_RGB8);
+  v1::TranslateVideoRequest jpeg;
+  v1::Frame* j = jpeg.add_frames();
+  j->set_encoding(v1::IMAGE_ENCODING_JPEG);
+  j->set_data(Jpeg(Gradient(16, 16)));
+  VICX_RETURN_IF_ERROR(WriteFileAtomic(JoinPath(dir, "seed-request-png"), png.SerializeAsString()));
+  VICX_RETURN_IF_ERROR(WriteFileAtomic(JoinPath(dir, "seed-request-raw"), raw.SerializeAsString()));
+  VICX_RETURN_IF_ERROR(
+      WriteFileAtomic(JoinPath(dir, "seed-request-jpeg"), jpeg.SerializeAsString()));
+  VICX_RETURN_IF_ERROR(
+      WriteFileAtomic(JoinPath(dir, "seed-image-png"), "I" + *EncodePng(Gradient(16, 16))));
+  VICX_RETURN_IF_ERROR(
+      WriteFileAtomic(JoinPath(dir, "seed-image-jpeg"), "I" + Jpeg(Gradient(16, 16))));
+  // Found by hand before the fuzzers ran: a PNG whose header claims 30000 x 30000 made OpenCV
+  // allocate 2.7 GB before our size check (the header is now checked first).
+  std::string bomb = *EncodePng(Gradient(16, 16));
+  bomb.replace(16, 8, std::string("\0\0\x75\x30\0\0\x75\x30", 8));
+  v1::TranslateVideoRequest bomb_req;
+  v1::Frame* b = bomb_req.add_frames();
+  b->set_encoding(v1::IMAGE_ENCODING_PNG);
+  b->set_data(bomb);
+  VICX_RETURN_IF_ERROR(
+      WriteFileAtomic(JoinPath(dir, "regress-png-claims-30000x30000"), "I" + bomb));
+  return WriteFileAtomic(JoinPath(dir, "regress-request-png-claims-30000x30000"),
+                         bomb_req.SerializeAsString());
+}
+
+absl::Status Model(const std::string& dir, const std::string& scratch) {
+  v2t::Architecture a = testing::TinyArch(12);
+  a.window = 8;
+  v2t::ModelMeta m;
+  m.arch = a;
+  m.encoder_id = "silhouette/v1[grid=2]{}";
+  m.layout = {2, 2, 2, a.image_dim - 8};
+  m.bounds.lo = {-0.5f, -0.25f, 0.0f, 0.0f};
+  m.bounds.hi = {0.5f, 0.75f, 1.5f, 1.0f};
+  const std::string model_dir = JoinPath(scratch, "model");
+  VICX_RETURN_IF_ERROR(testing::WriteModelDir(model_dir, m, testing::RandomTensors(a, 1)));
+  VICX_ASSIGN_OR_RETURN(std::string json, ReadFile(JoinPath(model_dir, v2t::kModelJson)));
+  VICX_ASSIGN_OR_RETURN(std::string weights, ReadFile(JoinPath(model_dir, m.weights_file)));
+  return WriteFileAtomic(JoinPath(dir, "seed-tiny-model"), json + '\0' + weights);
+}
+
+absl::Status Store(const std::string& dir, const std::string& scratch) {
+  std::vector<StoreEpisode> episodes = {{"ep0", "reach", "canonical"},
+                                        {"ep1", "door-close", "industrial"}};
+  ShardData d;
+  d.dim = 4;
+  d.patch_dim = 3;
+  for (int r = 0; r < 6; ++r) {
+    const float c = 0.5f;  // a unit vector
+    d.features.insert(d.features.end(), {c, c, c, r % 2 ? -c : c});
+    d.patches.insert(d.patches.end(), {float(r), 0.5f, 0.25f});
+    d.states.insert(d.states.end(), {0.1f * r, 0.6f, 0.2f, r % 2 ? 1.0f : 0.0f});
+    d.episode.push_back(uint32_t(r / 3));
+    d.frame.push_back(uint32_t(r % 3));
+  }
+  const std::string store_dir = JoinPath(scratch, "store");
+  VICX_RETURN_IF_ERROR(WriteStore(store_dir, "silhouette/v1[grid=2]{}", episodes, {d}, {}));
+  VICX_ASSIGN_OR_RETURN(std::string manifest, ReadFile(JoinPath(store_dir, "manifest.json")));
+  VICX_ASSIGN_OR_RETURN(std::string shard, ReadFile(JoinPath(store_dir, "shard-00000.bin")));
+  return WriteFileAtomic(JoinPath(dir, "seed-tiny-store"), manifest + '\0' + shard);
+}
+
+std::string Http(const std::string& status, const std::string& body) {
+  return absl::StrCat("HTTP/1.1 ", status,
+                      "\r\nContent-Type: application/json\r\nContent-Length: ", body.size(),
+                      "\r\n\r\n", body);
+}
+
+absl::Status HttpPlan(const std::string& dir) {
+  const std::string png = absl::Base64Escape(*EncodePng(Gradient(8, 8)));
+  const nlohmann::json frames = {{"kind", "arm_only"},
+                                 {"frames", {{{"png_base64", png}}, {{"png_base64", png}}}}};
+  const std::string body = frames.dump();
+  VICX_RETURN_IF_ERROR(WriteFileAtomic(JoinPath(dir, "seed-frames"), Http("200 OK", body)));
+  const size_t half = body.size() / 2;
+  const std::string chunked =
+      absl::StrCat("HTTP/1.1 200 OK\r\nTransfer-Encoding: chunked\r\n\r\n", absl::Hex(half), "\r\n",
+                   body.substr(0, half), "\r\n", absl::Hex(body.size() - half), ";ext=1\r\n",
+                   body.substr(half), "\r\n0\r\n\r\n");
+  VICX_RETURN_IF_ERROR(WriteFileAtomic(JoinPath(dir, "seed-chunked"), chunked));
+  VICX_RETURN_IF_ERROR(WriteFileAtomic(JoinPath(dir, "seed-mp4-not-a-video"),
+                                       Http("200 OK", R"({"mp4_base64": "AAAAGGZ0eXBtcDQy"})")));
+  VICX_RETURN_IF_ERROR(
+      WriteFileAtomic(JoinPath(dir, "seed-error"),
+                      Http("503 Service Unavailable", R"({"error": "model overloaded"})")));
+  // Found by hand before the fuzzers ran (each ended the process): a chunk size near 2^64
+  // wrapped the bounds check, and a non-string "kind" threw from nlohmann::json.
+  VICX_RETURN_IF_ERROR(WriteFileAtomic(
+      JoinPath(dir, "regress-chunk-size-wraps"),
+      "HTTP/1.1 200 OK\r\nTransfer-Encoding: chunked\r\n\r\nffffffffffffffff\r\nab\r\n0\r\n\r\n"));
+  return WriteFileAtomic(JoinPath(dir, "regress-kind-not-a-string"),
+                         Http("200 OK", R"({"kind": 3, "frames": []})"));
+}
+
+absl::Status WriteAllSeeds(const std::string& root) {
+  const std::string scratch = JoinPath(root, ".scratch");
+  for (const char* t : {"frames", "model", "store", "http_plan"}) {
+    VICX_RETURN_IF_ERROR(MakeDirs(JoinPath(root, t)));
+  }
+  VICX_RETURN_IF_ERROR(MakeDirs(scratch));
+  VICX_RETURN_IF_ERROR(Frames(JoinPath(root, "frames")));
+  VICX_RETURN_IF_ERROR(Model(JoinPath(root, "model"), scratch));
+  VICX_RETURN_IF_ERROR(Store(JoinPath(root, "store"), scratch));
+  VICX_RETURN_IF_ERROR(HttpPlan(JoinPath(root, "http_plan")));
+  std::error_code ec;
+  std::filesystem::remove_all(scratch, ec);
+  return absl::OkStatus();
+}
+
+}  // namespace
+}  // namespace vicx
+
+int main(int argc, char** argv) {
+  if (argc != 2) {
+    std::fprintf(stderr, "usage: make_fuzz_seeds DIR\n");
+    return 2;
+  }
+  const absl::Status st = vicx::WriteAllSeeds(argv[1]);
+  if (!st.ok()) {
+    std::fprintf(stderr, "make_fuzz_seeds: %s\n", std::string(st.message()).c_str());
+    return 1;
+  }
+  return 0;
+}
