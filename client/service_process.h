@@ -28,6 +28,7 @@ class ServiceProcess {
   ~ServiceProcess();
 
   int port() const { return port_; }
+  pid_t pid() const { return pid_; }
   std::string address() const { return "127.0.0.1:" + std::to_string(port_); }
 
  private:

@@ -1,6 +1,7 @@
 // End to end over real sockets: `vicx eval` starts vicx-server (a tiny model and store written
 // to disk) and vicx-videogen, and runs closed-loop VICX for one task and two seeds; and the
 // oracle over gRPC plans exactly what it plans in process (determinism per seed and cycle).
+#include <signal.h>
 #include <sys/wait.h>
 #include <unistd.h>
 
@@ -210,7 +211,10 @@ int FreePort() {
 
 // The server restarted in the middle of an evaluation: the client retries UNAVAILABLE (down,
 // then loading) until it is back, the evaluation finishes, no run is lost or counted twice.
-TEST(EvalEndToEnd, AServerRestartMidEvaluationLosesNothing) {
+// `vicx eval` against a server that goes away mid-evaluation, by `signal` (SIGTERM: a rolling
+// restart that finishes the call in flight; SIGKILL: a crash that drops it), and comes back on
+// the same address: the client's retries carry every run through, none lost or run twice.
+void RestartTheServerMidEvaluation(int signal) {
   const std::string dir = testing::ScratchDir();
   auto bundle = server::testing::MakeTinyBundle(JoinPath(dir, "bundle"));
   ASSERT_TRUE(bundle.ok()) << bundle.status();
@@ -234,7 +238,8 @@ TEST(EvalEndToEnd, AServerRestartMidEvaluationLosesNothing) {
     if (text.ok() && std::count(text->begin(), text->end(), '\n') >= 2) break;
     std::this_thread::sleep_for(std::chrono::milliseconds(25));
   }
-  server->reset();  // SIGTERM: stops taking calls, finishes the one in flight, exits
+  ::kill((*server)->pid(), signal);
+  server->reset();  // reaps it (SIGTERM: it finishes the call in flight, then exits)
   std::this_thread::sleep_for(std::chrono::milliseconds(500));
   auto again = ServiceProcess::Start(VICX_SERVER, server_args, JoinPath(dir, "server2.log"),
                                      std::chrono::seconds(60), listen);
@@ -247,6 +252,14 @@ TEST(EvalEndToEnd, AServerRestartMidEvaluationLosesNothing) {
   EXPECT_EQ(c->records.size(), 12u);  // ReadRunLog refuses a run recorded twice
   EXPECT_NE(ReadFile(JoinPath(dir, "server2.log"))->find("TranslateVideo"), std::string::npos)
       << "the restarted server answered part of the evaluation";
+}
+
+TEST(EvalEndToEnd, AServerRestartMidEvaluationLosesNothing) {
+  RestartTheServerMidEvaluation(SIGTERM);
+}
+
+TEST(EvalEndToEnd, AServerKilledMidEvaluationLosesNothing) {
+  RestartTheServerMidEvaluation(SIGKILL);
 }
 
 }  // namespace

@@ -11,6 +11,7 @@
 
 #include "core/dataset.h"
 #include "core/file_util.h"
+#include "core/test/run_process.h"
 #include "core/test/test_tmp.h"
 #include "sim/env.h"
 
@@ -181,6 +182,35 @@ TEST(Collect, UnwritableOutputIsAClearErrorWithNoPartialFiles) {
   EXPECT_NE(st.message().find("blocker"), absl::string_view::npos);
   EXPECT_EQ(*ListDir(dir), std::vector<std::string>{"blocker"});  // nothing else was created
   EXPECT_EQ(*ReadFile(JoinPath(dir, "blocker")), "a file where a directory should be");
+}
+
+// A full disk (a write past 512 bytes of a file fails, see SpawnLogged) stops `vicx collect` with
+// an error naming the file; no episode is half there, and the same command with room finishes.
+TEST(Collect, AFullDiskIsAClearErrorAndTheSameCommandFinishes) {
+  const std::string dir = testing::ScratchDir();
+  const std::string out = JoinPath(dir, "ds");
+  const std::vector<std::string> args = {VICX_BIN,   "collect", "--out",   out,
+                                         "--tasks",  "reach:3", "--width", "48",
+                                         "--height", "48",      "--quiet"};
+  const std::string log = JoinPath(dir, "full.log");
+  const int rc = testing::RunLogged(args, log, /*file_size_limit=*/512);
+  const std::string text = *ReadFile(log);
+  EXPECT_GT(rc, 0) << "exit " << rc << " (-1: a signal)\n" << text;
+  EXPECT_NE(text.find("File too large"), std::string::npos) << text;
+  EXPECT_FALSE(PathExists(JoinPath(out, "manifest.json")));
+  auto names = ListDir(JoinPath(out, "episodes"));
+  if (names.ok()) {
+    for (const std::string& n : *names) {
+      EXPECT_EQ(n.find(".tmp"), std::string::npos) << n;  // partial episodes are removed
+      EXPECT_TRUE(ReadEpisode(JoinPath(JoinPath(out, "episodes"), n), Verify::kChecksums).ok())
+          << n;
+    }
+  }
+  ASSERT_EQ(testing::RunLogged(args, JoinPath(dir, "resume.log")), 0)
+      << *ReadFile(JoinPath(dir, "resume.log"));
+  auto man = ReadManifest(out);
+  ASSERT_TRUE(man.ok()) << man.status();
+  EXPECT_EQ(man->episodes.size(), 3u);
 }
 
 // Kills a real `vicx collect` process mid-run, then resumes it with the same command.

@@ -238,5 +238,45 @@ TEST(EvalCommand, KilledRunResumesAndShardsMergeToTheSingleRun) {
   EXPECT_NE(ReadFile(JoinPath(dir, "bad.log"))->find("magic"), std::string::npos);
 }
 
+// A full disk (a write past 1 KiB of a file fails, see SpawnLogged) stops vicx eval with an error
+// that names the file; no temporary file is left, and the same command with room again
+// finishes with nothing lost or counted twice.
+TEST(EvalCommand, AFullDiskIsAClearErrorAndTheSameCommandFinishes) {
+  const std::string dir = testing::ScratchDir();
+  const std::string out = JoinPath(dir, "eval");
+  const std::string log = JoinPath(dir, "full.log");
+  const int rc = testing::RunLogged(EvalArgs(out, {}), log, /*file_size_limit=*/1024);
+  const std::string text = *ReadFile(log);
+  EXPECT_GT(rc, 0) << "exit " << rc << " (-1: a signal)\n" << text;
+  EXPECT_NE(text.find("File too large"), std::string::npos) << text;
+  EXPECT_NE(text.find(out), std::string::npos) << text;  // names the file it could not write
+  auto names = ListDir(out);
+  ASSERT_TRUE(names.ok()) << names.status();
+  for (const std::string& name : *names) {
+    EXPECT_EQ(name.find(".tmp"), std::string::npos) << name;
+  }
+  const size_t recorded = Outcomes(JoinPath(out, "runs.jsonl")).size();
+  EXPECT_LT(recorded, 6u);
+
+  ASSERT_EQ(testing::RunLogged(EvalArgs(out, {}), JoinPath(dir, "resume.log")), 0)
+      << *ReadFile(JoinPath(dir, "resume.log"));
+  const auto outcomes = Outcomes(JoinPath(out, "runs.jsonl"));
+  EXPECT_EQ(outcomes.size(), 6u);
+  for (const auto& [key, o] : outcomes) EXPECT_TRUE(std::get<0>(o)) << key;
+  EXPECT_TRUE(PathExists(JoinPath(out, "table1-sr.md")));
+}
+
+// An output path that cannot be a directory (a file is in the way) is refused before anything
+// is written.
+TEST(EvalCommand, AnUnusableOutputDirectoryIsAClearErrorWithNoFiles) {
+  const std::string dir = testing::ScratchDir();
+  ASSERT_TRUE(WriteFileAtomic(JoinPath(dir, "blocker"), "a file").ok());
+  const std::string log = JoinPath(dir, "eval.log");
+  EXPECT_GT(testing::RunLogged(EvalArgs(JoinPath(dir, "blocker/eval"), {}), log), 0);
+  EXPECT_NE(ReadFile(log)->find("blocker"), std::string::npos) << *ReadFile(log);
+  EXPECT_EQ(*ListDir(dir), (std::vector<std::string>{"blocker", "eval.log"}));
+  EXPECT_EQ(*ReadFile(JoinPath(dir, "blocker")), "a file");
+}
+
 }  // namespace
 }  // namespace vicx

@@ -17,12 +17,12 @@
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_split.h"
 #include "client/translator_client.h"
-#include "proto/frame_codec.h"
 #include "core/encoder.h"
 #include "core/file_util.h"
 #include "core/segment.h"
 #include "core/test/test_tmp.h"
 #include "core/translator.h"
+#include "proto/frame_codec.h"
 #include "server/test/tiny_bundle.h"
 
 namespace vicx::server {
@@ -517,6 +517,10 @@ TEST_F(ServerTest, MessagesOverTheSizeLimitAreRefused) {
     *req.add_frames() = *EncodeFrame(bundle_.videos[0][size_t(i)], pb::IMAGE_ENCODING_RAW_RGB8);
   }
   EXPECT_EQ(Client()->TranslateVideo(req).status().code(), absl::StatusCode::kResourceExhausted);
+  // Refused by gRPC before it was parsed: our handler never saw it, nothing was decoded.
+  const std::string m = Metrics();
+  EXPECT_LE(Metric(m, R"(vicx_stage_seconds_count{stage="decode"})"), 0);
+  EXPECT_LE(Metric(m, R"(vicx_requests_total{code="OK",method="TranslateVideo"})"), 0);
 }
 
 TEST_F(ServerTest, BearerTokenIsRequiredWhenConfigured) {
@@ -726,6 +730,51 @@ TEST_F(ServerTest, HotReloadSwapsTheModelWithoutDroppingRequests) {
   const std::string m = Metrics();
   EXPECT_EQ(Metric(m, R"(vicx_reloads_total{result="failed"})"), 1);
   EXPECT_EQ(Metric(m, R"(vicx_reloads_total{result="ok"})"), 2);  // the initial load, then one
+}
+
+// A store that went bad on disk (a flipped byte, a shard cut short; each a new file renamed over
+// the old one, as a copy tool leaves it) is refused on reload while the loaded store keeps
+// serving, and a server started on it never reports SERVING.
+TEST_F(ServerTest, ACorruptOrTruncatedStoreIsRefusedAndTheOldOneKeepsServing) {
+  Start();
+  auto client = Client();
+  const auto req = VideoRequest(bundle_.videos[0]);
+  auto before = client->TranslateVideo(req);
+  ASSERT_TRUE(before.ok()) << before.status();
+  const std::string shard = JoinPath(bundle_.store_dir, "shard-00000.bin");
+  const std::string good = *ReadFile(shard);
+  std::string corrupt = good;
+  corrupt[corrupt.size() / 2] ^= 0x5A;
+  const std::vector<std::pair<std::string, std::string>> bad = {
+      {"corrupt", corrupt}, {"truncated", good.substr(0, good.size() - 7)}};
+  for (const auto& [what, bytes] : bad) {
+    ASSERT_TRUE(WriteFileAtomic(shard, bytes).ok());
+    auto failed = client->Reload();
+    ASSERT_FALSE(failed.ok()) << what;
+    EXPECT_NE(failed.status().message().find("still serving"), absl::string_view::npos)
+        << what << ": " << failed.status();
+    EXPECT_NE(failed.status().message().find("shard-00000.bin"), absl::string_view::npos)
+        << what << ": " << failed.status();
+    auto still = client->TranslateVideo(req);
+    ASSERT_TRUE(still.ok()) << what << ": " << still.status();
+    EXPECT_EQ(still->store_id(), before->store_id()) << what;
+    EXPECT_EQ(still->states(0).x(), before->states(0).x()) << what;
+
+    auto fresh = VicxServer::Start(Options());
+    ASSERT_TRUE(fresh.ok()) << fresh.status();
+    const absl::Status loaded = (*fresh)->WaitLoaded();
+    EXPECT_FALSE(loaded.ok()) << what;
+    EXPECT_NE(loaded.message().find("shard-00000.bin"), absl::string_view::npos) << loaded;
+    ClientOptions co;
+    co.address = absl::StrCat("127.0.0.1:", (*fresh)->port());
+    co.max_attempts = 1;
+    auto probe = TranslatorClient::Connect(co);
+    ASSERT_TRUE(probe.ok());
+    EXPECT_EQ((*probe)->WaitForServing(std::chrono::milliseconds(200)).code(),
+              absl::StatusCode::kUnavailable)
+        << what;
+  }
+  EXPECT_EQ(Metric(Metrics(), R"(vicx_reloads_total{result="failed"})"), 2);
 }
 
 TEST_F(ServerTest, ShutdownLetsInFlightRequestsFinish) {
