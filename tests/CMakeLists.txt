@@ -56,8 +56,9 @@ if(VICX_WITH_TRAINER)
   target_link_libraries(engine_speed_bench PRIVATE vicx_train vicx_core ${OPENBLAS_LIBRARY})
 endif()
 
-# End to end: vicx eval with vicx-server and vicx-videogen as separate processes on loopback.
-add_executable(vicx_e2e_test eval_e2e_test.cc)
+# End to end: vicx eval with vicx-server and vicx-videogen as separate processes on loopback;
+# the server under load at its limits.
+add_executable(vicx_e2e_test eval_e2e_test.cc server_load_test.cc)
 target_link_libraries(vicx_e2e_test PRIVATE vicx_client vicx_server_testing GTest::gtest_main)
 target_compile_definitions(vicx_e2e_test PRIVATE VICX_BIN="$<TARGET_FILE:vicx>"
                            VICX_VIDEOGEN="$<TARGET_FILE:vicx-videogen>"

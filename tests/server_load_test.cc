@@ -1,0 +1,135 @@
+// Load over loopback: a real vicx-server process held at its admission and queue limits by more
+// client threads than it admits, for a fixed number of requests. Every request must be answered
+// OK or RESOURCE_EXHAUSTED (nothing else, nothing hangs), the server must live through it, and
+// its resident memory must not grow once warm (a leak per request would show in 1,200 of them).
+#include <signal.h>
+
+#include <gtest/gtest.h>
+
+#include <cstdlib>
+#include <fstream>
+#include <map>
+#include <mutex>
+#include <thread>
+
+#include "absl/strings/numbers.h"
+#include "client/service_process.h"
+#include "client/translator_client.h"
+#include "core/file_util.h"
+#include "core/test/test_tmp.h"
+#include "proto/frame_codec.h"
+#include "server/test/tiny_bundle.h"
+
+namespace vicx {
+namespace {
+
+// VmRSS of a process, KiB (-1 if unreadable).
+int64_t RssKiB(pid_t pid) {
+  std::ifstream in("/proc/" + std::to_string(pid) + "/status");
+  std::string line;
+  while (std::getline(in, line)) {
+    if (line.rfind("VmRSS:", 0) == 0) {
+      int64_t kib = -1;
+      std::string digits;
+      for (char c : line) {
+        if (c >= '0' && c <= '9') digits += c;
+      }
+      return absl::SimpleAtoi(digits, &kib) ? kib : -1;
+    }
+  }
+  return -1;
+}
+
+#if defined(__SANITIZE_ADDRESS__)
+constexpr bool kAddressSanitizer = true;  // its quarantine holds freed memory: RSS grows
+#else
+constexpr bool kAddressSanitizer = false;
+#endif
+
+TEST(ServerLoad, AtItsLimitsEveryRequestIsAnsweredAndMemoryStaysFlat) {
+  const std::string dir = testing::ScratchDir();
+  auto bundle = server::testing::MakeTinyBundle(JoinPath(dir, "bundle"));
+  ASSERT_TRUE(bundle.ok()) << bundle.status();
+  // glibc's default of up to 8 malloc arenas per core spreads 16 threads' allocations over
+  // many heaps that each keep their high-water mark, so RSS creeps for thousands of requests
+  // without a leak; two arenas (a common production setting) make RSS a usable leak signal.
+  ::setenv("MALLOC_ARENA_MAX", "2", 1);
+  auto server = ServiceProcess::Start(
+      VICX_SERVER,
+      {"--store", bundle->store_dir, "--model", bundle->model_dir, "--max-in-flight", "6",
+       "--max-queue-windows", "4", "--max-batch-windows", "4", "--model-threads", "1", "--drain-ms",
+       "0", "--grace-ms", "2000"},
+      JoinPath(dir, "server.log"), std::chrono::seconds(60));
+  ASSERT_TRUE(server.ok()) << server.status();
+
+  v1::TranslateVideoRequest req;
+  ASSERT_TRUE(EncodeFrames(bundle->videos[0], v1::IMAGE_ENCODING_PNG, req.mutable_frames()).ok());
+  ClientOptions co;
+  co.address = (*server)->address();
+  co.max_attempts = 1;  // each refusal is counted, not retried away
+  co.deadline = std::chrono::seconds(120);
+
+  // One channel per client thread, kept for the whole test as a long-lived caller keeps it.
+  constexpr int kThreads = 16, kRounds = 8, kPerThread = 15;  // 1,920 requests
+  std::vector<std::unique_ptr<TranslatorClient>> clients;
+  for (int t = 0; t < kThreads; ++t) {
+    auto c = TranslatorClient::Connect(co);
+    ASSERT_TRUE(c.ok()) << c.status();
+    clients.push_back(std::move(*c));
+  }
+  std::mutex mu;
+  std::map<absl::StatusCode, int> codes;
+  std::vector<int64_t> rss;
+  for (int round = 0; round < kRounds; ++round) {
+    std::vector<std::thread> threads;
+    for (int t = 0; t < kThreads; ++t) {
+      threads.emplace_back([&, t] {
+        for (int i = 0; i < kPerThread; ++i) {
+          const absl::StatusCode c = clients[size_t(t)]->TranslateVideo(req).status().code();
+          std::lock_guard<std::mutex> lock(mu);
+          ++codes[c];
+        }
+      });
+    }
+    for (auto& t : threads) t.join();
+    rss.push_back(RssKiB((*server)->pid()));
+  }
+  int total = 0;
+  for (const auto& [code, n] : codes) {
+    total += n;
+    EXPECT_TRUE(code == absl::StatusCode::kOk || code == absl::StatusCode::kResourceExhausted)
+        << n << " answered " << absl::StatusCodeToString(code);
+  }
+  EXPECT_EQ(total, kThreads * kRounds * kPerThread);
+  EXPECT_GT(codes[absl::StatusCode::kOk], 0);
+  EXPECT_GT(codes[absl::StatusCode::kResourceExhausted], 0) << "the limits were never reached";
+  std::printf(
+      "ServerLoad: %d requests, %d OK, %d RESOURCE_EXHAUSTED; server RSS after each "
+      "round (KiB):",
+      total, codes[absl::StatusCode::kOk], codes[absl::StatusCode::kResourceExhausted]);
+  for (int64_t r : rss) std::printf(" %lld", static_cast<long long>(r));
+  std::printf("\n");
+
+  EXPECT_EQ(::kill((*server)->pid(), 0), 0) << "the server died under load";
+  auto client = TranslatorClient::Connect(co);
+  ASSERT_TRUE(client.ok());
+  EXPECT_TRUE((*client)->TranslateVideo(req).ok()) << "the server does not answer after the load";
+  // Stopped the way Kubernetes stops it (SIGTERM); in the ASan build LeakSanitizer then checks
+  // the whole process at exit and writes any leak to the server's log.
+  const pid_t pid = (*server)->pid();
+  server->reset();
+  const std::string log = *ReadFile(JoinPath(dir, "server.log"));
+  EXPECT_EQ(log.find("LeakSanitizer"), std::string::npos) << log;
+  EXPECT_EQ(::kill(pid, 0), -1);  // reaped
+
+  // Warm after four rounds (thread pools, arenas, channel buffers grown); a leak of a request's
+  // decoded frames (368 KB), or of 10 KB per request, would pass 8 MiB in the 960 after that.
+  ASSERT_GT(rss[3], 0);
+  if (!kAddressSanitizer) {
+    EXPECT_LT(rss.back() - rss[3], 8 * 1024)
+        << "RSS grew from " << rss[3] << " to " << rss.back() << " KiB";
+  }
+}
+
+}  // namespace
+}  // namespace vicx
