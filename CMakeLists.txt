@@ -28,6 +28,16 @@ if(VICX_SANITIZE)
   add_compile_options(-fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=undefined)
   add_link_options(-fsanitize=address,undefined)
 endif()
+# ThreadSanitizer builds (deploy/test.sh --tsan) run the server's concurrency tests only.
+option(VICX_TSAN "Build with ThreadSanitizer" OFF)
+if(VICX_TSAN)
+  if(VICX_SANITIZE)
+    message(FATAL_ERROR "VICX_TSAN and VICX_SANITIZE cannot be combined")
+  endif()
+  add_compile_options(-fsanitize=thread -fno-omit-frame-pointer -O1)
+  add_link_options(-fsanitize=thread)
+endif()
+
 # libFuzzer builds (deploy/fuzz.sh): clang, every object instrumented for coverage and ASan +
 # UBSan; only the fuzz targets (`fuzzers`) are meant to be built in such a tree.
 option(VICX_FUZZ "Build the fuzz targets with libFuzzer (needs clang)" OFF)

@@ -12,7 +12,7 @@ add_executable(vicx_server_test
   server_test.cc
   window_batcher_test.cc
 )
-target_link_libraries(vicx_server_test PRIVATE vicx_server vicx_server_testing vicx_rpc_client
+target_link_libraries(vicx_server_test PRIVATE vicx_server vicx_server_testing vicx_translator_client
                       GTest::gtest_main)
 target_compile_definitions(vicx_server_test PRIVATE OPENSSL_BIN="/usr/bin/openssl")
 gtest_discover_tests(vicx_server_test PROPERTIES ENVIRONMENT "VICX_TEST_TMP=${VICX_TEST_TMP}"
