@@ -209,8 +209,6 @@ int FreePort() {
   return ntohs(a.sin_port);
 }
 
-// The server restarted in the middle of an evaluation: the client retries UNAVAILABLE (down,
-// then loading) until it is back, the evaluation finishes, no run is lost or counted twice.
 // `vicx eval` against a server that goes away mid-evaluation, by `signal` (SIGTERM: a rolling
 // restart that finishes the call in flight; SIGKILL: a crash that drops it), and comes back on
 // the same address: the client's retries carry every run through, none lost or run twice.
@@ -219,8 +217,10 @@ void RestartTheServerMidEvaluation(int signal) {
   auto bundle = server::testing::MakeTinyBundle(JoinPath(dir, "bundle"));
   ASSERT_TRUE(bundle.ok()) << bundle.status();
   const std::string listen = "127.0.0.1:" + std::to_string(FreePort());
-  const std::vector<std::string> server_args = {"--store",         bundle->store_dir, "--model",
-                                                bundle->model_dir, "--grace-ms",      "1000"};
+  // No /metrics: its default port would collide with the other tests' servers.
+  const std::vector<std::string> server_args = {
+      "--store", bundle->store_dir,  "--model", bundle->model_dir, "--grace-ms",
+      "1000",    "--metrics-listen", ""};
   auto server = ServiceProcess::Start(VICX_SERVER, server_args, JoinPath(dir, "server1.log"),
                                       std::chrono::seconds(60), listen);
   ASSERT_TRUE(server.ok()) << server.status();

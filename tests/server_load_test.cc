@@ -58,7 +58,7 @@ TEST(ServerLoad, AtItsLimitsEveryRequestIsAnsweredAndMemoryStaysFlat) {
       VICX_SERVER,
       {"--store", bundle->store_dir, "--model", bundle->model_dir, "--max-in-flight", "6",
        "--max-queue-windows", "4", "--max-batch-windows", "4", "--model-threads", "1", "--drain-ms",
-       "0", "--grace-ms", "2000"},
+       "0", "--grace-ms", "2000", "--metrics-listen", ""},  // no /metrics: no port to collide
       JoinPath(dir, "server.log"), std::chrono::seconds(60));
   ASSERT_TRUE(server.ok()) << server.status();
 
