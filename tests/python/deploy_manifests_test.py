@@ -1,7 +1,10 @@
 #!/usr/bin/env python3
 """Offline validation of deploy/: every Kubernetes document parses and carries the fields the
 setup relies on; every flag the manifests, the systemd unit and the container pass exists in
-the binaries' --help; the Dockerfile is multi-stage and runs as a non-root user.
+the binaries' --help; the Dockerfile is multi-stage and runs as a non-root user, and its runtime
+stage installs every shared library the three binaries load (no container runtime here: each
+library `ldd` resolves is traced to its Debian package, which must be among the runtime
+packages or what they depend on).
 
 usage: deploy_manifests_test.py DEPLOY_DIR VICX_SERVER VICX_VIDEOGEN VICX
 """
@@ -146,7 +149,48 @@ cmd = re.search(r"^CMD \[(.*?)\]", dockerfile, re.M | re.S).group(1)
 for f in re.findall(r'"--([a-z0-9-]+)"', cmd):
     check(f in server_flags, f"Dockerfile CMD flag --{f} exists")
 
+# The runtime stage's packages and everything they pull in (Depends and PreDepends, recursively).
+runtime = re.search(r"^FROM debian:bookworm-slim AS runtime$(.*?)^COPY", dockerfile, re.M | re.S)
+check(runtime is not None, "the Dockerfile has a bookworm-slim runtime stage")
+install = re.search(r"apt-get install -y --no-install-recommends(.*?)(&&|$)",
+                    runtime.group(1) if runtime else "", re.S)
+packages = re.findall(r"[a-z0-9][a-z0-9.+-]+", install.group(1).replace("\\", " ")) if install else []
+closure = set()
+if packages:
+    out = subprocess.run(["apt-cache", "depends", "--recurse", "--no-recommends", "--no-suggests",
+                          "--no-conflicts", "--no-breaks", "--no-replaces", "--no-enhances",
+                          *packages], capture_output=True, text=True)
+    check(out.returncode == 0, "apt-cache knows every runtime package: " + out.stderr.strip()[:300])
+    for line in out.stdout.splitlines():
+        if line and not line.startswith(" "):
+            closure.add(line.split(":")[0])
+        m = re.match(r"\s+(?:Pre)?Depends: (?:<)?([^\s>:]+)", line)
+        if m:
+            closure.add(m.group(1))
+# What the base image already holds (Essential packages and apt's own dependencies).
+closure |= {"libc6", "libgcc-s1", "libstdc++6", "zlib1g", "libzstd1", "liblzma5", "libbz2-1.0",
+            "libcrypt1", "libselinux1", "libpcre2-8-0", "libgmp10", "libudev1", "libsystemd0"}
+traced = 0
+for binary in (server_bin, videogen_bin, vicx_bin):
+    ldd = subprocess.run(["ldd", binary], capture_output=True, text=True).stdout
+    for lib in re.findall(r"=> (/\S+)", ldd):
+        if re.search(r"/lib(a|ub|l|t)san\.so", lib):
+            continue  # a sanitizer build: not what the image ships
+        owner = None
+        for path in {lib, os.path.realpath(lib), lib.replace("/lib/", "/usr/lib/", 1)}:
+            r = subprocess.run(["dpkg", "-S", path], capture_output=True, text=True)
+            if r.returncode == 0:
+                owner = r.stdout.split(":")[0].strip()
+                break
+        check(owner is not None, f"{lib} ({os.path.basename(binary)}) belongs to a Debian package")
+        if owner is not None:
+            traced += 1
+            check(owner in closure,
+                  f"{lib} ({os.path.basename(binary)}) comes from {owner}, which the container's "
+                  "runtime stage does not install")
+
 if failures:
     print("FAILED:\n  " + "\n  ".join(failures))
     sys.exit(1)
-print("deploy manifests: %d Kubernetes documents, systemd unit and Dockerfile checked" % len(docs))
+print("deploy manifests: %d Kubernetes documents, systemd unit and Dockerfile checked; %d libraries "
+      "traced to %d runtime packages (with dependencies)" % (len(docs), traced, len(closure)))
