@@ -170,24 +170,31 @@ if packages:
 # What the base image already holds (Essential packages and apt's own dependencies).
 closure |= {"libc6", "libgcc-s1", "libstdc++6", "zlib1g", "libzstd1", "liblzma5", "libbz2-1.0",
             "libcrypt1", "libselinux1", "libpcre2-8-0", "libgmp10", "libudev1", "libsystemd0"}
-traced = 0
+# Each distinct library once, and one dpkg -S call for all of them (it is slow per call). Debian
+# bookworm merges /lib into /usr/lib, so a path may be registered under either name.
+libs = {}  # library path -> the binaries that load it
 for binary in (server_bin, videogen_bin, vicx_bin):
     ldd = subprocess.run(["ldd", binary], capture_output=True, text=True).stdout
     for lib in re.findall(r"=> (/\S+)", ldd):
-        if re.search(r"/lib(a|ub|l|t)san\.so", lib):
-            continue  # a sanitizer build: not what the image ships
-        owner = None
-        for path in {lib, os.path.realpath(lib), lib.replace("/lib/", "/usr/lib/", 1)}:
-            r = subprocess.run(["dpkg", "-S", path], capture_output=True, text=True)
-            if r.returncode == 0:
-                owner = r.stdout.split(":")[0].strip()
-                break
-        check(owner is not None, f"{lib} ({os.path.basename(binary)}) belongs to a Debian package")
-        if owner is not None:
-            traced += 1
-            check(owner in closure,
-                  f"{lib} ({os.path.basename(binary)}) comes from {owner}, which the container's "
-                  "runtime stage does not install")
+        if not re.search(r"/lib(a|ub|l|t)san\.so", lib):  # a sanitizer build: not in the image
+            libs.setdefault(lib, []).append(os.path.basename(binary))
+candidates = {lib: [lib, os.path.realpath(lib), lib.replace("/lib/", "/usr/lib/", 1)] for lib in libs}
+owners = {}
+out = subprocess.run(["dpkg", "-S", *sorted({c for cs in candidates.values() for c in cs})],
+                     capture_output=True, text=True).stdout
+for line in out.splitlines():
+    if ": " in line and not line.startswith("diversion"):
+        pkgs, path = line.split(": ", 1)
+        owners[path.strip()] = pkgs.split(",")[0].split(":")[0].strip()
+traced = 0
+for lib, users in sorted(libs.items()):
+    owner = next((owners[c] for c in candidates[lib] if c in owners), None)
+    where = f"{lib} ({', '.join(users)})"
+    check(owner is not None, f"{where} belongs to a Debian package")
+    if owner is not None:
+        traced += 1
+        check(owner in closure,
+              f"{where} comes from {owner}, which the container's runtime stage does not install")
 
 if failures:
     print("FAILED:\n  " + "\n  ".join(failures))
