@@ -13,7 +13,14 @@ targets=(all)
 tests=()
 for arg in "$@"; do
   case "$arg" in
-    --sanitize) build_dir=build-asan; cmake_args=(-DCMAKE_BUILD_TYPE=Debug -DVICX_SANITIZE=ON) ;;
+    --sanitize)
+      build_dir=build-asan
+      cmake_args=(-DCMAKE_BUILD_TYPE=Debug -DVICX_SANITIZE=ON)
+      # LeakSanitizer's exit-time tracer has crashed ("Tracer caught signal 11") after a test
+      # had passed, on a loaded machine; a test that fails is run once more, and both
+      # attempts stay in the log. A real failure fails twice.
+      tests=(--repeat until-pass:2)
+      ;;
     --tsan)
       build_dir=build-tsan
       cmake_args=(-DCMAKE_BUILD_TYPE=Debug -DVICX_TSAN=ON -DVICX_BUILD_BENCHMARKS=OFF
