@@ -2,45 +2,40 @@
 // target once on every file named or found in the directories named, so that the seed corpus
 // and every crash ever found stay regression tests in ctest. An empty run fails: a corpus that
 // went missing must not pass.
+#include <algorithm>
 #include <cstdio>
-#include <filesystem>
-#include <fstream>
-#include <iterator>
 #include <string>
 #include <vector>
 
+#include "core/file_util.h"
 #include "tests/fuzz/fuzz_input.h"
 
-namespace fs = std::filesystem;
-
 int main(int argc, char** argv) {
-  std::vector<fs::path> files;
+  std::vector<std::string> files;
   for (int i = 1; i < argc; ++i) {
-    std::error_code ec;
-    if (fs::is_directory(argv[i], ec)) {
-      for (const auto& e : fs::recursive_directory_iterator(argv[i], ec)) {
-        if (e.is_regular_file()) files.push_back(e.path());
-      }
-    } else if (fs::is_regular_file(argv[i], ec)) {
-      files.emplace_back(argv[i]);
-    } else {
-      std::fprintf(stderr, "%s: '%s' is neither a file nor a directory\n", argv[0], argv[i]);
+    if (!vicx::IsDirectory(argv[i])) {
+      files.emplace_back(argv[i]);  // a file; ReadFile below says if it is not one
+      continue;
+    }
+    auto names = vicx::ListDir(argv[i]);
+    if (!names.ok()) {
+      std::fprintf(stderr, "%s: %s\n", argv[0], std::string(names.status().message()).c_str());
       return 2;
     }
+    for (const std::string& n : *names) files.push_back(vicx::JoinPath(argv[i], n));
   }
   if (files.empty()) {
     std::fprintf(stderr, "usage: %s CORPUS_DIR|FILE...  (no inputs found)\n", argv[0]);
     return 2;
   }
   std::sort(files.begin(), files.end());
-  for (const fs::path& f : files) {
-    std::ifstream in(f, std::ios::binary);
-    const std::string bytes((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
-    if (!in.good() && !in.eof()) {
-      std::fprintf(stderr, "%s: cannot read '%s'\n", argv[0], f.c_str());
+  for (const std::string& f : files) {
+    auto bytes = vicx::ReadFile(f);
+    if (!bytes.ok()) {
+      std::fprintf(stderr, "%s: %s\n", argv[0], std::string(bytes.status().message()).c_str());
       return 2;
     }
-    LLVMFuzzerTestOneInput(reinterpret_cast<const uint8_t*>(bytes.data()), bytes.size());
+    LLVMFuzzerTestOneInput(reinterpret_cast<const uint8_t*>(bytes->data()), bytes->size());
   }
   std::printf("%s: %zu inputs ran\n", argv[0], files.size());
   return 0;

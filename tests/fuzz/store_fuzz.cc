@@ -23,10 +23,7 @@ const std::string& ScratchDir() {
     std::string tmpl = (std::filesystem::temp_directory_path() / "vicx-store-fuzz-XXXXXX").string();
     if (::mkdtemp(tmpl.data()) == nullptr) ::abort();
     scratch_dir = new std::string(tmpl);
-    std::atexit([] {
-      std::error_code ec;
-      std::filesystem::remove_all(*scratch_dir, ec);
-    });
+    std::atexit([] { (void)vicx::RemoveAll(*scratch_dir); });
   }
   return *scratch_dir;
 }
