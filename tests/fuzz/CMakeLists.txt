@@ -1,4 +1,4 @@
-# Fuzz targets for every parser of outside input (docs/testing.md has how to run them).
+# Fuzz targets for every parser of outside input (README, "Reliability and security suite").
 # With -DVICX_FUZZ=ON (clang) each links libFuzzer; otherwise each links fuzz_driver.cc, which
 # replays the committed corpus, and the replay is a ctest in every build.
 set(VICX_FUZZ_CORPUS ${CMAKE_CURRENT_SOURCE_DIR}/corpus)
