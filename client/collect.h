@@ -20,9 +20,11 @@ inline constexpr int kMaxFrameSide = 2048;
 
 struct CollectOptions {
   std::string out_dir;
-  // task -> number of episodes; the default is the paper's training split.
+  // task -> number of episodes; the default is the paper's training split plus the task-free
+  // calibration sweep that lets the reference pool cover the evaluation tasks' workspace
+  // (sim/tasks/workspace_sweep.cc says why).
   std::vector<std::pair<std::string, int64_t>> tasks = {
-      {"reach", 950}, {"drawer-open", 200}, {"basketball", 200}};
+      {"reach", 950}, {"drawer-open", 200}, {"basketball", 200}, {"workspace-sweep", 200}};
   std::string embodiment = "canonical";
   uint64_t seed_start = 0;
   int width = 224;

@@ -10,6 +10,7 @@
 #include <spdlog/spdlog.h>
 
 #include "absl/strings/str_cat.h"
+#include "absl/strings/str_join.h"
 #include "absl/strings/str_split.h"
 #include "client/cli.h"
 #include "client/collect.h"
@@ -57,7 +58,9 @@ absl::Status CheckSize(int64_t width, int64_t height) {
 
 int Collect(int argc, char** argv) {
   CollectOptions o;
-  std::string tasks = "reach:950,drawer-open:200,basketball:200";
+  std::vector<std::string> default_tasks;
+  for (const auto& [task, n] : o.tasks) default_tasks.push_back(absl::StrCat(task, ":", n));
+  std::string tasks = absl::StrJoin(default_tasks, ",");
   int64_t episodes = 20, seed = 0, width = o.width, height = o.height, workers = 1, max_new = -1;
   bool quiet = false;
   FlagSet f("vicx collect",
@@ -65,7 +68,8 @@ int Collect(int argc, char** argv) {
             "Re-running the same command resumes an interrupted collection.");
   f.String("out", &o.out_dir, "output dataset directory (required)");
   f.String("tasks", &tasks,
-           "comma-separated TASK or TASK:EPISODES (default: the paper's training split)");
+           "comma-separated TASK or TASK:EPISODES (default: the paper's training split and the "
+           "workspace-sweep calibration)");
   f.Int("episodes", &episodes, "episodes for tasks given without :EPISODES");
   f.String("embodiment", &o.embodiment, "canonical or industrial");
   f.Int("seed-start", &seed, "seed of each task's first episode; episode i uses seed-start + i");

@@ -26,6 +26,7 @@ constexpr Entry kTasks[] = {
     {"faucet-open", &MakeFaucetOpen, true},
     {"handle-press", &MakeHandlePress, true},
     {"sweep-soccer-into-hole", &MakeSweepSoccerIntoHole, false},
+    {"workspace-sweep", &MakeWorkspaceSweep, false},
 };
 
 }  // namespace

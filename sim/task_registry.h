@@ -11,7 +11,7 @@
 namespace vicx::sim {
 
 // All task names, training tasks first, then the paper's 9 evaluation tasks (drawer-open is
-// both), then our own stress scene.
+// both), then our own stress scene, then the task-free calibration motion (workspace-sweep).
 std::vector<std::string> AllTaskNames();
 std::vector<std::string> TrainingTaskNames();    // reach, drawer-open, basketball
 std::vector<std::string> EvaluationTaskNames();  // the paper's Table 1

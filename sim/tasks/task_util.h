@@ -37,5 +37,6 @@ std::unique_ptr<Task> MakeFaucetOpen();
 std::unique_ptr<Task> MakeFaucetClose();
 std::unique_ptr<Task> MakeHandlePress();
 std::unique_ptr<Task> MakeSweepSoccerIntoHole();
+std::unique_ptr<Task> MakeWorkspaceSweep();
 
 }  // namespace vicx::sim

@@ -37,7 +37,8 @@ TEST(Tasks, RegistryMatchesThePaper) {
             (std::vector<std::string>{"drawer-open", "button-press", "button-press-topdown",
                                       "coffee-button", "door-close", "drawer-close", "faucet-close",
                                       "faucet-open", "handle-press"}));
-  EXPECT_EQ(AllTaskNames().size(), 12u);
+  EXPECT_EQ(AllTaskNames().size(), 13u);
+  EXPECT_EQ(AllTaskNames().back(), "workspace-sweep");
   for (const std::string& name : AllTaskNames()) EXPECT_EQ((*MakeTask(name))->info().name, name);
 }
 
@@ -92,6 +93,34 @@ TEST(Tasks, SeparationConstraintsHold) {
     const double* h = basketball->model()->body_pos + 3 * basket;
     EXPECT_GE(std::hypot(b[0] - h[0], b[1] - h[1]), 0.15 - 1e-6);
   }
+}
+
+// The calibration sweep must reach the evaluation tasks' start poses the paper's split never
+// visits (hand y 0.4 for the buttons and faucets, x -0.5 for door-close), from one seed to
+// the next, and finish in a fixed number of steps.
+TEST(Tasks, WorkspaceSweepCoversTheEvaluationWorkspace) {
+  auto env = MakeEnv("workspace-sweep");
+  Vec3 lo{1e9, 1e9, 1e9}, hi{-1e9, -1e9, -1e9};
+  for (uint64_t seed = 0; seed < 12; ++seed) {
+    env->Reset(seed);
+    StepResult r;
+    do {
+      r = env->Step(env->ExpertAction());
+      const Vec3 h = env->Hand();
+      for (int k = 0; k < 3; ++k) {
+        lo[k] = std::min(lo[k], h[k]);
+        hi[k] = std::max(hi[k], h[k]);
+      }
+    } while (!r.success && !r.truncated);
+    EXPECT_TRUE(r.success) << "seed " << seed;
+    EXPECT_EQ(r.step, 160) << "seed " << seed;
+  }
+  EXPECT_LT(lo[0], -0.35);
+  EXPECT_GT(hi[0], 0.2);
+  EXPECT_LT(lo[1], 0.48);
+  EXPECT_GT(hi[1], 0.85);
+  EXPECT_LT(lo[2], 0.12);
+  EXPECT_GT(hi[2], 0.38);
 }
 
 // The full 20-seed x 2-embodiment table is the benchmark's job (tests/bench/sim_bench); CI runs

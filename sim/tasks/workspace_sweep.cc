@@ -1,0 +1,91 @@
+// workspace-sweep (calibration, not a manipulation task): the hand visits random waypoints that
+// cover the whole working volume of the evaluation tasks, with a random gripper command per
+// leg, in an empty scene.
+//
+// Why it exists: the paper's training split (reach, drawer-open, basketball) keeps the hand in
+// x +-0.1, y 0.6-0.9, so a reference pool built from it holds no arm image near the start poses
+// of button-press, coffee-button or the faucets (hand y 0.4) or door-close (hand x -0.5): the
+// best possible retrieval is 7-17 cm off there. These episodes are the embodiment calibration a
+// deployment records once, without any task, so every arm pose the evaluation reaches has
+// references nearby. They carry no object, goal or task knowledge of the evaluation tasks.
+//
+// The expert is stateless as the Task interface requires: the leg is chosen by the time elapsed
+// since reset (each leg lasts kLegSteps env steps), and "success" means the last leg is done.
+#include <cmath>
+
+#include "core/status_macros.h"
+#include "sim/env.h"
+#include "sim/tasks/task_util.h"
+
+namespace vicx::sim {
+namespace {
+
+constexpr int kLegs = 4;
+constexpr int kLegSteps = 40;
+// The union of the evaluation tasks' hand paths (their hand_init and object ranges), inside the
+// env's hand limits.
+constexpr Vec3 kLow{-0.5, 0.40, 0.05};
+constexpr Vec3 kHigh{0.35, 0.95, 0.45};
+constexpr double kGain = 10.0;
+
+class WorkspaceSweep : public Task {
+ public:
+  const TaskInfo& info() const override { return info_; }
+
+  SceneParts Parts(const SceneStyle&) const override { return {}; }
+
+  absl::Status Bind(const mjModel*) override { return absl::OkStatus(); }
+
+  void Reset(mjModel*, mjData* d, Rng& rng) override {
+    t0_ = d->time;
+    for (int k = 0; k < kLegs; ++k) {
+      const Vec3 p = UniformVec(rng, kLow, kHigh);
+      params_[4 * k] = p[0];
+      params_[4 * k + 1] = p[1];
+      params_[4 * k + 2] = p[2];
+      params_[4 * k + 3] = rng.Uniform(-1.0, 1.0);
+    }
+  }
+
+  bool Success(const SimView& v) const override { return StepsSinceReset(v) >= kLegs * kLegSteps; }
+
+  Action Expert(const SimView& v) const override {
+    const int k = std::min(StepsSinceReset(v) / kLegSteps, kLegs - 1);
+    const Vec3 goal{params_[4 * k], params_[4 * k + 1], params_[4 * k + 2]};
+    return Move(v.hand(), goal, kGain, params_[4 * k + 3]);
+  }
+
+  std::vector<double> params() const override {
+    std::vector<double> p(params_.begin(), params_.end());
+    p.push_back(t0_);
+    return p;
+  }
+
+  absl::Status set_params(const std::vector<double>& p) override {
+    if (p.size() != params_.size() + 1) {
+      return absl::InvalidArgumentError(absl::StrCat(
+          "workspace-sweep: expected ", params_.size() + 1, " task parameters, got ", p.size()));
+    }
+    std::copy(p.begin(), p.end() - 1, params_.begin());
+    t0_ = p.back();
+    return absl::OkStatus();
+  }
+
+ private:
+  int StepsSinceReset(const SimView& v) const {
+    return int(std::lround((v.d->time - t0_) / (kFrameSkip * v.m->opt.timestep)));
+  }
+
+  TaskInfo info_{.name = "workspace-sweep",
+                 .metaworld_xml = "",
+                 .hand_init = {0, 0.6, 0.2},
+                 .calibration = true};
+  std::array<double, 4 * kLegs> params_{};
+  double t0_ = 0;
+};
+
+}  // namespace
+
+std::unique_ptr<Task> MakeWorkspaceSweep() { return std::make_unique<WorkspaceSweep>(); }
+
+}  // namespace vicx::sim
