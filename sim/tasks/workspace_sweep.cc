@@ -1,6 +1,5 @@
 // workspace-sweep (calibration, not a manipulation task): the hand visits random waypoints that
-// cover the whole working volume of the evaluation tasks, with a random gripper command per
-// leg, in an empty scene.
+// cover the whole working volume of the evaluation tasks, gripper open, in an empty scene.
 //
 // Why it exists: the paper's training split (reach, drawer-open, basketball) keeps the hand in
 // x +-0.1, y 0.6-0.9, so a reference pool built from it holds no arm image near the start poses
@@ -8,6 +7,10 @@
 // best possible retrieval is 7-17 cm off there. These episodes are the embodiment calibration a
 // deployment records once, without any task, so every arm pose the evaluation reaches has
 // references nearby. They carry no object, goal or task knowledge of the evaluation tasks.
+//
+// The gripper stays open: at 224 px the fingers' opening barely shows in an arm image, so a
+// random gripper command here made the opening unpredictable from the frames (held-out sweep
+// frames: 0.28 mean abs error, kNN 0.28) and its loss drowned the position loss in training.
 //
 // The expert is stateless as the Task interface requires: the leg is chosen by the time elapsed
 // since reset (each leg lasts kLegSteps env steps), and "success" means the last leg is done.
@@ -40,10 +43,7 @@ class WorkspaceSweep : public Task {
     t0_ = d->time;
     for (int k = 0; k < kLegs; ++k) {
       const Vec3 p = UniformVec(rng, kLow, kHigh);
-      params_[4 * k] = p[0];
-      params_[4 * k + 1] = p[1];
-      params_[4 * k + 2] = p[2];
-      params_[4 * k + 3] = rng.Uniform(-1.0, 1.0);
+      std::copy(p.begin(), p.end(), params_.begin() + 3 * k);
     }
   }
 
@@ -51,8 +51,8 @@ class WorkspaceSweep : public Task {
 
   Action Expert(const SimView& v) const override {
     const int k = std::min(StepsSinceReset(v) / kLegSteps, kLegs - 1);
-    const Vec3 goal{params_[4 * k], params_[4 * k + 1], params_[4 * k + 2]};
-    return Move(v.hand(), goal, kGain, params_[4 * k + 3]);
+    const Vec3 goal{params_[3 * k], params_[3 * k + 1], params_[3 * k + 2]};
+    return Move(v.hand(), goal, kGain, -1.0);
   }
 
   std::vector<double> params() const override {
@@ -80,7 +80,7 @@ class WorkspaceSweep : public Task {
                  .metaworld_xml = "",
                  .hand_init = {0, 0.6, 0.2},
                  .calibration = true};
-  std::array<double, 4 * kLegs> params_{};
+  std::array<double, 3 * kLegs> params_{};  // the waypoints
   double t0_ = 0;
 };
 
