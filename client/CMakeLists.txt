@@ -34,6 +34,7 @@ add_library(vicx_client
   plan_translators.cc
   rpc_commands.cc
   run_log.cc
+  run_video.cc
   service_process.cc
 )
 target_link_libraries(vicx_client

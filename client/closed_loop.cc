@@ -6,15 +6,20 @@
 namespace vicx {
 namespace {
 
-absl::StatusOr<CycleRecord> Execute(sim::Env& env, const PlanVideo& plan,
+absl::StatusOr<CycleRecord> Execute(sim::Env& env, int cycle, const PlanVideo& plan,
                                     const TranslateFn& translate,
-                                    const sim::TrackerOptions& tracker) {
+                                    const sim::TrackerOptions& tracker, RunObserver* observer) {
   VICX_ASSIGN_OR_RETURN(std::vector<RobotState> states, translate(plan));
   if (states.size() != plan.frames.size()) {
     return absl::InternalError(absl::StrCat("translator returned ", states.size(), " states for ",
                                             plan.frames.size(), " frames"));
   }
-  const sim::TrackResult t = sim::TrackStates(env, states, tracker);
+  sim::StepObserver on_step;
+  if (observer) {
+    observer->OnPlan(cycle, plan, states);
+    on_step = [observer](size_t waypoint) { observer->OnStep(waypoint); };
+  }
+  const sim::TrackResult t = sim::TrackStates(env, states, tracker, on_step);
   return CycleRecord{int(plan.frames.size()), t.steps, t.success || env.succeeded()};
 }
 
@@ -45,7 +50,7 @@ absl::StatusOr<ClosedLoopResult> RunClosedLoop(sim::Env& env, sim::Renderer& ren
       return absl::InternalError(absl::StrCat("cycle ", c, ": the planner returned ",
                                               plan.frames.size(), " frames (needs 2 or more)"));
     }
-    VICX_ASSIGN_OR_RETURN(CycleRecord rec, Execute(env, plan, translate, o.tracker));
+    VICX_ASSIGN_OR_RETURN(CycleRecord rec, Execute(env, c, plan, translate, o.tracker, o.observer));
     r.steps += rec.steps;
     r.per_cycle.push_back(rec);
     if (rec.success) {
@@ -59,12 +64,13 @@ absl::StatusOr<ClosedLoopResult> RunClosedLoop(sim::Env& env, sim::Renderer& ren
 
 absl::StatusOr<ClosedLoopResult> RunOpenLoop(sim::Env& env, const PlanVideo& plan,
                                              const TranslateFn& translate,
-                                             const sim::TrackerOptions& tracker) {
+                                             const sim::TrackerOptions& tracker,
+                                             RunObserver* observer) {
   if (plan.frames.size() < 2) {
     return absl::InvalidArgumentError("plan video: needs 2 or more frames");
   }
   ClosedLoopResult r;
-  VICX_ASSIGN_OR_RETURN(CycleRecord rec, Execute(env, plan, translate, tracker));
+  VICX_ASSIGN_OR_RETURN(CycleRecord rec, Execute(env, 0, plan, translate, tracker, observer));
   r.steps = rec.steps;
   r.success = rec.success;
   r.per_cycle.push_back(rec);

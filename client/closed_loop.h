@@ -19,12 +19,22 @@ namespace vicx {
 // A plan video -> one robot state per frame (V2T-ICON, kNN, or the plan's true states).
 using TranslateFn = std::function<absl::StatusOr<std::vector<RobotState>>(const PlanVideo&)>;
 
+// Sees a run as it happens (the per-run MP4 of `vicx eval --videos`): each plan with its
+// translation, then every env step executing it.
+class RunObserver {
+ public:
+  virtual ~RunObserver() = default;
+  virtual void OnPlan(int cycle, const PlanVideo& plan, const std::vector<RobotState>& states) = 0;
+  virtual void OnStep(size_t waypoint) = 0;
+};
+
 struct ClosedLoopOptions {
   int budget = 10;   // C: planning cycles at most
   int horizon = 50;  // frames per plan after the first
   std::string prompt;
   uint64_t seed = 0;  // the run's seed: with the cycle, it seeds the planner's degradation
   sim::TrackerOptions tracker;
+  RunObserver* observer = nullptr;  // not owned; may be null
 };
 
 struct CycleRecord {
@@ -50,6 +60,7 @@ absl::StatusOr<ClosedLoopResult> RunClosedLoop(sim::Env& env, sim::Renderer& ren
 // and executes it once.
 absl::StatusOr<ClosedLoopResult> RunOpenLoop(sim::Env& env, const PlanVideo& plan,
                                              const TranslateFn& translate,
-                                             const sim::TrackerOptions& tracker);
+                                             const sim::TrackerOptions& tracker,
+                                             RunObserver* observer = nullptr);
 
 }  // namespace vicx

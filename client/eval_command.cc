@@ -136,6 +136,9 @@ int EvalCommand(int argc, char** argv) {
   f.Int("height", &o.render.height, "render height");
   f.String("camera", &o.render.camera, "camera name");
   f.String("gl", &gl, "offscreen GL backend: osmesa or egl");
+  f.Bool("videos", &o.videos,
+         "also write OUT/videos/<run>.mp4: each plan beside its execution, with the translated "
+         "and the executed hand paths drawn (one extra render a step)");
   f.Bool("quiet", &quiet, "no progress bar");
   deg.Register(f);
   if (int rc = ParseOrExit(f, argc, argv); rc >= 0) return rc;

@@ -18,6 +18,7 @@
 #include "client/http_planner.h"
 #include "client/oracle_planner.h"
 #include "client/run_log.h"
+#include "client/run_video.h"
 #include "client/service_process.h"
 #include "client/translator_client.h"
 #include "core/file_util.h"
@@ -133,6 +134,12 @@ absl::StatusOr<std::unique_ptr<VideoPlanner>> MakePlanner(const EvalOptions& o,
                    "' is not videogen, oracle, grpc://HOST:PORT or http://HOST:PORT/PATH"));
 }
 
+// OUT/videos/TASK_EMBODIMENT_TRANSLATOR_SEED.mp4 (the run key with '/' as '_').
+std::string VideoPath(const std::string& out_dir, const EvalRun& run) {
+  return JoinPath(out_dir,
+                  absl::StrCat("videos/", absl::StrReplaceAll(run.Key(), {{"/", "_"}}), ".mp4"));
+}
+
 // Everything one worker process holds: its scenes, planner and translation backend.
 class EvalWorker {
  public:
@@ -159,8 +166,15 @@ class EvalWorker {
         TranslationBackend{backend_->local.get(), backend_->remote.get(), raw_frames_}, o_.segment,
         run.embodiment);
     sim->env->Reset(run.seed);
+    std::unique_ptr<RunVideo> video;
+    if (o_.videos) {
+      VICX_ASSIGN_OR_RETURN(
+          video, RunVideo::Open(VideoPath(o_.out_dir, run), *sim->env, *sim->renderer, run.Key()));
+      co.observer = video.get();
+    }
     VICX_ASSIGN_OR_RETURN(ClosedLoopResult r,
                           RunClosedLoop(*sim->env, *sim->renderer, *planner_, fn, co));
+    if (video) VICX_RETURN_IF_ERROR(video->Finish());
     RunRecord rec;
     rec.run = run;
     rec.success = r.success;
@@ -228,6 +242,7 @@ absl::StatusOr<EvalSummary> RunEval(const EvalOptions& o) {
     VICX_RETURN_IF_ERROR(LoadPrompt(o.prompts_dir, r.task, r.embodiment).status());
   }
   VICX_RETURN_IF_ERROR(MakeDirs(JoinPath(o.out_dir, "logs")));
+  if (o.videos) VICX_RETURN_IF_ERROR(MakeDirs(JoinPath(o.out_dir, "videos")));
   VICX_ASSIGN_OR_RETURN(FileLock lock, FileLock::Acquire(JoinPath(o.out_dir, ".lock")));
 
   // Local services first (they are separate programs, so forking workers after is safe).

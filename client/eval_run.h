@@ -7,7 +7,8 @@
 // http:// endpoint. Runs are spread over --workers forked processes; each finished run is
 // appended to OUT/runs.jsonl and fsynced (client/run_log.h), so re-running the same command
 // after a kill skips finished runs; --shard i/n splits a grid across machines and `vicx eval
-// merge` joins the logs. The tables and charts (client/eval_report.h) are written to OUT.
+// merge` joins the logs. The tables and charts (client/eval_report.h) are written to OUT;
+// --videos adds one MP4 per run (client/run_video.h).
 #pragma once
 
 #include <string>
@@ -40,6 +41,7 @@ struct EvalOptions {
   SegmentMethod segment = SegmentMethod::kMask;
   std::string prompts_dir = "models/prompts";
   sim::RenderOptions render;
+  bool videos = false;  // OUT/videos/<run>.mp4 per run (client/run_video.h)
 };
 
 struct EvalSummary {

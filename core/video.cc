@@ -41,7 +41,8 @@ absl::StatusOr<std::unique_ptr<Mp4Writer>> Mp4Writer::Open(const std::string& pa
   im.width = width;
   im.height = height;
   try {
-    im.writer.open(im.tmp, cv::VideoWriter::fourcc('m', 'p', '4', 'v'), fps,
+    // FFmpeg named outright: left to choose, OpenCV tries GStreamer first and logs its failure.
+    im.writer.open(im.tmp, cv::CAP_FFMPEG, cv::VideoWriter::fourcc('m', 'p', '4', 'v'), fps,
                    cv::Size(width, height));
   } catch (const cv::Exception& e) {
     std::remove(im.tmp.c_str());

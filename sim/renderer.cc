@@ -1,5 +1,6 @@
 #include "sim/renderer.h"
 
+#include <cmath>
 #include <cstring>
 
 #include "absl/strings/str_cat.h"
@@ -54,6 +55,22 @@ Renderer::~Renderer() {
   if (gl_) (void)gl_->MakeCurrent();
   if (context_made_) mjr_freeContext(&con_);
   if (scene_made_) mjv_freeScene(&scn_);
+}
+
+std::array<double, 2> Renderer::Project(const mjModel* m, const mjData* d,
+                                        const std::array<double, 3>& p) const {
+  const int cam = cam_.fixedcamid;
+  const double* pos = d->cam_xpos + 3 * cam;
+  const double* R = d->cam_xmat + 9 * cam;  // columns: the camera's right, up and back axes
+  double c[3];
+  for (int k = 0; k < 3; ++k) {
+    c[k] = R[k] * (p[0] - pos[0]) + R[3 + k] * (p[1] - pos[1]) + R[6 + k] * (p[2] - pos[2]);
+  }
+  if (c[2] >= 0) return {std::nan(""), std::nan("")};
+  constexpr double kPi = 3.14159265358979323846;
+  const double f = 0.5 * options_.height / std::tan(0.5 * m->cam_fovy[cam] * kPi / 180.0);
+  // GL's buffer is bottom-up and our rows keep its order, so "up" in the view is +row.
+  return {0.5 * options_.width + f * c[0] / -c[2], 0.5 * options_.height + f * c[1] / -c[2]};
 }
 
 int Renderer::robot_geom_count() const {

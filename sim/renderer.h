@@ -10,6 +10,7 @@
 // upright, mirrored left-right.
 #pragma once
 
+#include <array>
 #include <memory>
 #include <string>
 #include <vector>
@@ -58,6 +59,12 @@ class Renderer {
 
   const RenderOptions& options() const { return options_; }
   int robot_geom_count() const;
+
+  // Where the world point `p` appears in this renderer's frames, as (column, row) in pixels
+  // with the frames' top-down row order (for drawing paths over renders); `d` must be past
+  // mj_kinematics or mj_camlight for the camera pose. Points behind the camera give NaN.
+  std::array<double, 2> Project(const mjModel* m, const mjData* d,
+                                const std::array<double, 3>& p) const;
 
  private:
   Renderer() = default;

@@ -5,7 +5,8 @@
 
 namespace vicx::sim {
 
-TrackResult TrackStates(Env& env, const std::vector<RobotState>& plan, const TrackerOptions& o) {
+TrackResult TrackStates(Env& env, const std::vector<RobotState>& plan, const TrackerOptions& o,
+                        const StepObserver& on_step) {
   TrackResult r;
   if (plan.size() < 2) return r;
   Vec3 integral{0, 0, 0}, prev{0, 0, 0};
@@ -38,6 +39,7 @@ TrackResult TrackStates(Env& env, const std::vector<RobotState>& plan, const Tra
       a[3] = grip;
       const StepResult s = env.Step(a);
       ++r.steps;
+      if (on_step) on_step(i);
       if (s.success || env.succeeded()) {
         r.success = true;
         r.waypoints = int(i);

@@ -12,6 +12,7 @@
 // command was given. Tracking stops at the task's success or at the episode's step cap.
 #pragma once
 
+#include <functional>
 #include <vector>
 
 #include "core/dataset.h"
@@ -43,9 +44,13 @@ struct TrackResult {
   double mean_error_m = 0;  // hand-to-waypoint distance when leaving each waypoint
 };
 
+// Called after every env step with the index of the waypoint being tracked (for recording).
+using StepObserver = std::function<void(size_t waypoint)>;
+
 // Tracks plan[1..] from the env's current state (plan[0] is where the plan starts, normally the
 // current state). Returns at success, at the step cap, or after the last waypoint.
-TrackResult TrackStates(Env& env, const std::vector<RobotState>& plan, const TrackerOptions& o);
+TrackResult TrackStates(Env& env, const std::vector<RobotState>& plan, const TrackerOptions& o,
+                        const StepObserver& on_step = nullptr);
 
 // The scripted expert's rollout from the env's current state as robot states, one per env step
 // as plan videos have one frame per step (the first is the current state), until success or the

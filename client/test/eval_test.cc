@@ -11,6 +11,7 @@
 #include <set>
 #include <thread>
 
+#include "absl/strings/match.h"
 #include "absl/strings/str_split.h"
 #include "client/eval_grid.h"
 #include "client/eval_report.h"
@@ -18,6 +19,7 @@
 #include "core/file_util.h"
 #include "core/test/run_process.h"
 #include "core/test/test_tmp.h"
+#include "core/video.h"
 
 namespace vicx {
 namespace {
@@ -206,14 +208,25 @@ TEST(EvalCommand, KilledRunResumesAndShardsMergeToTheSingleRun) {
   EXPECT_NE(ReadFile(JoinPath(dir, "resume.log"))->find("done before"), std::string::npos);
   EXPECT_EQ(Outcomes(runs), expected);  // nothing lost, nothing twice, same outcomes
 
-  // Two shards merged equal the single run.
+  // Two shards merged equal the single run; the second also writes its per-run videos, which
+  // change nothing recorded.
   for (int i = 0; i < 2; ++i) {
     const std::string out = JoinPath(dir, "shard" + std::to_string(i));
-    ASSERT_EQ(
-        testing::RunLogged(EvalArgs(out, {"--shard", std::to_string(i) + "/2"}), out + ".log"), 0)
-        << *ReadFile(out + ".log");
+    std::vector<std::string> extra = {"--shard", std::to_string(i) + "/2"};
+    if (i == 1) extra.push_back("--videos");
+    ASSERT_EQ(testing::RunLogged(EvalArgs(out, extra), out + ".log"), 0) << *ReadFile(out + ".log");
     EXPECT_EQ(Outcomes(JoinPath(out, "runs.jsonl")).size(), 3u);
   }
+  auto videos = ListDir(JoinPath(dir, "shard1/videos"));
+  ASSERT_TRUE(videos.ok()) << videos.status();
+  ASSERT_EQ(videos->size(), 3u);
+  for (const std::string& v : *videos) {
+    EXPECT_TRUE(absl::EndsWith(v, ".mp4") && v.find(".tmp.") == std::string::npos) << v;
+    auto frames = ReadVideoFrames(JoinPath(dir, "shard1/videos/" + v), 1000);
+    ASSERT_TRUE(frames.ok()) << v << ": " << frames.status();
+    EXPECT_GT(frames->size(), 10u) << v;
+  }
+  EXPECT_FALSE(PathExists(JoinPath(dir, "shard0/videos")));
   const std::string merged = JoinPath(dir, "merged");
   ASSERT_EQ(testing::RunLogged(
                 {VICX_BIN, "eval", "merge", "--inputs",

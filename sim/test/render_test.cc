@@ -1,5 +1,7 @@
 #include "sim/renderer.h"
 
+#include <cmath>
+
 #include <gtest/gtest.h>
 
 #include "sim/env.h"
@@ -39,6 +41,37 @@ class RenderTest : public ::testing::Test {
   std::unique_ptr<Env> env_;
   std::unique_ptr<Renderer> renderer_;
 };
+
+// Project() must agree with the renderer: wherever the expert moves the hand, its projection
+// lands on robot pixels, and the projections follow the hand across the frame.
+TEST_F(RenderTest, ProjectedHandLandsOnTheRenderedArm) {
+  double min_col = 1e9, max_col = -1e9;
+  for (int n = 0; n < 40; ++n) {
+    if (n % 8 == 0) env_->Reset(uint64_t(n));
+    for (int k = 0; k < 6; ++k) env_->Step(env_->ExpertAction());
+    const Frame f = Render();
+    const auto [col, row] = renderer_->Project(env_->model(), env_->data(), env_->Hand());
+    ASSERT_TRUE(std::isfinite(col) && std::isfinite(row));
+    int robot = 0;
+    for (int y = int(row) - 2; y <= int(row) + 2; ++y) {
+      for (int x = int(col) - 2; x <= int(col) + 2; ++x) {
+        if (x >= 0 && y >= 0 && x < 96 && y < 96) robot += f.mask.pixels[size_t(y) * 96 + x] != 0;
+      }
+    }
+    EXPECT_GT(robot, 0) << "hand projected at (" << col << ", " << row << "), step " << n;
+    min_col = std::min(min_col, col);
+    max_col = std::max(max_col, col);
+  }
+  EXPECT_GT(max_col - min_col, 5.0);
+  // A point far behind the camera has no image.
+  const double* cam = env_->data()->cam_xpos;
+  const double* R = env_->data()->cam_xmat;
+  const int id = mj_name2id(env_->model(), mjOBJ_CAMERA, "corner4");
+  const double* c = cam + 3 * id;
+  const double* r = R + 9 * id;
+  const std::array<double, 3> behind{c[0] + r[2], c[1] + r[5], c[2] + r[8]};
+  EXPECT_TRUE(std::isnan(renderer_->Project(env_->model(), env_->data(), behind)[0]));
+}
 
 TEST_F(RenderTest, ArmOnlyFrameIsRgbInsideTheMaskAndBlackOutside) {
   const Frame f = Render();
