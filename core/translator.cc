@@ -1,8 +1,13 @@
 #include "core/translator.h"
 
 #include <chrono>
+#include <set>
+
+#include <spdlog/spdlog.h>
+#include <nlohmann/json.hpp>
 
 #include "absl/strings/str_cat.h"
+#include "absl/strings/str_join.h"
 #include "core/status_macros.h"
 
 namespace vicx {
@@ -32,6 +37,21 @@ std::vector<float> ImageVector(const ImageFeatures& f) {
   return v;
 }
 
+std::vector<std::string> TrainingTasksMissingFromStore(const ReferenceStore& store,
+                                                       const v2t::ModelMeta& meta) {
+  const nlohmann::json training = nlohmann::json::parse(meta.training_json, nullptr, false);
+  if (training.is_discarded() || !training.is_object()) return {};
+  const auto it = training.find("tasks");
+  if (it == training.end() || !it->is_array()) return {};
+  std::set<std::string> have;
+  for (const StoreEpisode& e : store.episodes()) have.insert(e.task);
+  std::vector<std::string> missing;
+  for (const nlohmann::json& task : *it) {
+    if (task.is_string() && !have.count(task.get<std::string>())) missing.push_back(task);
+  }
+  return missing;
+}
+
 absl::StatusOr<std::unique_ptr<Translator>> Translator::Create(const ReferenceStore* store,
                                                                const v2t::Engine* engine,
                                                                SearchFn search) {
@@ -45,6 +65,15 @@ absl::StatusOr<std::unique_ptr<Translator>> Translator::Create(const ReferenceSt
     return absl::FailedPreconditionError(
         absl::StrCat("the model reads ", m.arch.image_dim, "-D image vectors, the store holds ",
                      store->image_dim(), "-D (patch_dim ", store->patch_dim(), ")"));
+  }
+  if (const std::vector<std::string> missing = TrainingTasksMissingFromStore(*store, m);
+      !missing.empty()) {
+    // Served anyway (a smaller pool is a legitimate experiment), but a pool without the tasks the
+    // model learned its references from translates their workspace far worse.
+    spdlog::warn(
+        "the reference store has no episodes of {} that the model's training pool had; "
+        "rebuild it from the default `vicx collect` dataset to get the model's accuracy",
+        absl::StrJoin(missing, ", "));
   }
   std::unique_ptr<Translator> t(new Translator());
   t->store_ = store;

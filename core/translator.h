@@ -56,6 +56,11 @@ using SearchFn =
     std::function<absl::Status(const float* queries, int nq, int k, const SearchFilter& filter,
                                std::vector<std::vector<Hit>>* out, int threads)>;
 
+// Tasks in the model's training summary ("training.tasks" of model.json) of which `store` holds
+// no episode (empty when the model does not say). Translator::Create warns about them.
+std::vector<std::string> TrainingTasksMissingFromStore(const ReferenceStore& store,
+                                                       const v2t::ModelMeta& meta);
+
 class Translator {
  public:
   // Both must outlive the translator. Fails unless the model was trained on the store's encoder

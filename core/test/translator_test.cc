@@ -218,6 +218,23 @@ TEST_F(TranslatorTest, CreateRefusesAModelOfAnotherEncoder) {
   EXPECT_EQ(tr_->encoder().id().ToString(), encoder_id_);
 }
 
+TEST_F(TranslatorTest, TrainingTasksMissingFromTheStoreAreNamed) {
+  v2t::ModelMeta m = Meta();
+  EXPECT_TRUE(TrainingTasksMissingFromStore(*store_, m).empty()) << "no tasks in the summary";
+  m.training_json = R"({"tasks":["drawer-open","reach"]})";
+  EXPECT_TRUE(TrainingTasksMissingFromStore(*store_, m).empty());
+  m.training_json = R"({"tasks":["reach","workspace-sweep","basketball"]})";
+  EXPECT_EQ(TrainingTasksMissingFromStore(*store_, m),
+            (std::vector<std::string>{"workspace-sweep", "basketball"}));
+  m.training_json = R"({"tasks":"reach"})";  // not a list: nothing to compare
+  EXPECT_TRUE(TrainingTasksMissingFromStore(*store_, m).empty());
+  // A store lacking them is still served (with a warning).
+  m.training_json = R"({"tasks":["workspace-sweep"]})";
+  auto engine = v2t::Engine::FromTensors(m, RandomTensors(m.arch, 3));
+  ASSERT_TRUE(engine.ok()) << engine.status();
+  EXPECT_TRUE(Translator::Create(store_.get(), engine->get()).ok());
+}
+
 TEST_F(TranslatorTest, CreateRefusesAModelOfAnotherImageLayout) {
   v2t::ModelMeta m = Meta();
   m.arch.image_dim = 1280 - 1;
