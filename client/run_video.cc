@@ -11,8 +11,7 @@ namespace {
 
 constexpr int kScale = 2;        // panels are enlarged so that paths and text stay legible
 constexpr int kHeaderRows = 24;  // a text line above the panels
-// Colours in the frames' RGB order.
-// Magenta and green: colours neither scene uses.
+// In the frames' RGB order; magenta and green are colours neither scene uses.
 const cv::Scalar kPlanned(235, 40, 235), kExecuted(40, 220, 60), kText(235, 235, 235);
 
 cv::Mat Wrap(Image& im) { return cv::Mat(im.height, im.width, CV_8UC3, im.pixels.data()); }
@@ -71,9 +70,9 @@ absl::Status RunVideo::WriteFrame(size_t waypoint) {
   cv::Mat canvas = Wrap(frame);
   const cv::Size panel(pw * kScale, ph * kScale);
   if (!plan_frames_.empty()) {
-    Image plan = plan_frames_[std::min(waypoint, plan_frames_.size() - 1)];
-    cv::Mat src(plan.height, plan.width, plan.channels == 1 ? CV_8UC1 : CV_8UC3,
-                plan.pixels.data());
+    const Image& plan = plan_frames_[std::min(waypoint, plan_frames_.size() - 1)];
+    const cv::Mat src(plan.height, plan.width, plan.channels == 1 ? CV_8UC1 : CV_8UC3,
+                      const_cast<uint8_t*>(plan.pixels.data()));  // only read
     cv::Mat rgb;
     if (plan.channels == 1) {
       cv::cvtColor(src, rgb, cv::COLOR_GRAY2RGB);

@@ -14,8 +14,11 @@
 //
 // The expert is stateless as the Task interface requires: the leg is chosen by the time elapsed
 // since reset (each leg lasts kLegSteps env steps), and "success" means the last leg is done.
+#include <algorithm>
+#include <array>
 #include <cmath>
 
+#include "absl/strings/str_cat.h"
 #include "core/status_macros.h"
 #include "sim/env.h"
 #include "sim/tasks/task_util.h"
