@@ -449,18 +449,28 @@ TEST_F(ServerTest, DeadlineExceededStopsTheWork) {
   Start();
   auto client = Client();
   const pb::TranslateVideoRequest req = SlowRequest();
-  grpc::ClientContext ctx;
-  ctx.set_deadline(std::chrono::system_clock::now() + std::chrono::milliseconds(30));
-  pb::TranslateVideoResponse resp;
-  EXPECT_EQ(client->stub()->TranslateVideo(&ctx, req, &resp).error_code(),
-            grpc::StatusCode::DEADLINE_EXCEEDED);
-  // The server gives up at its next check and never reaches the model.
+  // A deadline can run out before the call even reaches the handler (sending 500 frames under
+  // ASan takes a while): then nothing is recorded, and a longer deadline is tried, each still far
+  // shorter than the work.
   std::string m;
-  for (int i = 0; i < 500; ++i) {
-    m = Metrics();
+  for (int ms : {30, 100, 300}) {
+    grpc::ClientContext ctx;
+    ctx.set_deadline(std::chrono::system_clock::now() + std::chrono::milliseconds(ms));
+    pb::TranslateVideoResponse resp;
+    EXPECT_EQ(client->stub()->TranslateVideo(&ctx, req, &resp).error_code(),
+              grpc::StatusCode::DEADLINE_EXCEEDED);
+    // The server gives up at its next check and never reaches the model.
+    for (int i = 0; i < 250; ++i) {
+      m = Metrics();
+      if (Metric(m, R"(vicx_requests_total{code="DEADLINE_EXCEEDED",method="TranslateVideo"})") ==
+              1 ||
+          (i > 25 && Metric(m, "vicx_requests_in_flight") == 0)) {
+        break;
+      }
+      std::this_thread::sleep_for(std::chrono::milliseconds(20));
+    }
     if (Metric(m, R"(vicx_requests_total{code="DEADLINE_EXCEEDED",method="TranslateVideo"})") == 1)
       break;
-    std::this_thread::sleep_for(std::chrono::milliseconds(20));
   }
   EXPECT_EQ(Metric(m, R"(vicx_requests_total{code="DEADLINE_EXCEEDED",method="TranslateVideo"})"),
             1)
