@@ -47,7 +47,8 @@ std::vector<std::string> TrainingTasksMissingFromStore(const ReferenceStore& sto
   for (const StoreEpisode& e : store.episodes()) have.insert(e.task);
   std::vector<std::string> missing;
   for (const nlohmann::json& task : *it) {
-    if (task.is_string() && !have.count(task.get<std::string>())) missing.push_back(task);
+    if (task.is_string() && !have.count(task.get<std::string>()))
+      missing.push_back(task.get<std::string>());
   }
   return missing;
 }
