@@ -1,4 +1,5 @@
-# sim: our MuJoCo scenes, the 12 tasks and the calibration sweep with their scripted experts, and offscreen rendering.
+# sim: our MuJoCo scenes, the 12 tasks and the calibration sweep with their scripted experts,
+# and offscreen rendering.
 # No gRPC here.
 file(GLOB VICX_TASK_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/tasks/*.cc)
 add_library(vicx_sim

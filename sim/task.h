@@ -27,8 +27,6 @@ struct TaskInfo {
   Vec3 hand_low{-0.5, 0.40, 0.05};
   Vec3 hand_high{0.5, 1.0, 0.5};
   bool training = false;  // one of the paper's V2T-ICON training tasks
-  // Task-free arm motion recorded only to calibrate the reference pool (workspace-sweep).
-  bool calibration = false;
 };
 
 // Read access the task needs to the running simulation.

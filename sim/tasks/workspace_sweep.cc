@@ -79,10 +79,7 @@ class WorkspaceSweep : public Task {
     return int(std::lround((v.d->time - t0_) / (kFrameSkip * v.m->opt.timestep)));
   }
 
-  TaskInfo info_{.name = "workspace-sweep",
-                 .metaworld_xml = "",
-                 .hand_init = {0, 0.6, 0.2},
-                 .calibration = true};
+  TaskInfo info_{.name = "workspace-sweep", .metaworld_xml = "", .hand_init = {0, 0.6, 0.2}};
   std::array<double, 3 * kLegs> params_{};  // the waypoints
   double t0_ = 0;
 };
