@@ -97,7 +97,7 @@ absl::StatusOr<std::unique_ptr<Backend>> MakeBackend(const EvalOptions& o, const
   VICX_ASSIGN_OR_RETURN(b->store, ReferenceStore::Open(o.store_dir));
   VICX_ASSIGN_OR_RETURN(b->engine, v2t::Engine::Load(o.model_dir, b->store->encoder_id()));
   VICX_ASSIGN_OR_RETURN(b->local, Translator::Create(b->store.get(), b->engine.get()));
-  b->model_id = b->engine->meta().weights_sha256.substr(0, 16);
+  b->model_id = v2t::ModelId(b->engine->meta());
   VICX_ASSIGN_OR_RETURN(std::string manifest, ReadFile(JoinPath(o.store_dir, "manifest.json")));
   b->store_id = Sha256Hex(manifest).substr(0, 16);
   return b;

@@ -23,15 +23,29 @@
 namespace vicx {
 namespace {
 
-// The three predictors compared, in report order.
-constexpr int kMethods = 3;
-constexpr const char* kMethodNames[kMethods] = {"V2T-ICON N=%d", "V2T-ICON N=0", "kNN top-%d"};
+// The predictors compared, in report order. The second is the first without the model's
+// context gate, reported only for a model that has one (otherwise the two are the same).
+constexpr int kMethods = 4;
+constexpr int kUngated = 1;
+constexpr const char* kMethodNames[kMethods] = {"V2T-ICON N=%d", "V2T-ICON N=%d, no context gate",
+                                                "V2T-ICON N=0", "kNN top-%d"};
 
 struct Errors {
   std::vector<double> xyz_mm, gripper;
   void Add(const Errors& o) {
     xyz_mm.insert(xyz_mm.end(), o.xyz_mm.begin(), o.xyz_mm.end());
     gripper.insert(gripper.end(), o.gripper.begin(), o.gripper.end());
+  }
+};
+
+// Per frame, how far the query is from the pool and how far V2T-ICON moves away from its
+// references: what tells an embodiment the model extrapolates on from one it knows.
+struct Context {
+  // Mean cosine similarity of the frame's references; |V2T-ICON N - kNN| xyz.
+  std::vector<double> ref_similarity, correction_mm;
+  void Add(const Context& o) {
+    ref_similarity.insert(ref_similarity.end(), o.ref_similarity.begin(), o.ref_similarity.end());
+    correction_mm.insert(correction_mm.end(), o.correction_mm.begin(), o.correction_mm.end());
   }
 };
 
@@ -57,15 +71,19 @@ Summary Summarize(const Errors& e) {
           Quantile(e.xyz_mm, 0.95), Mean(e.gripper)};
 }
 
-// Per (embodiment, task): errors of each method.
-using Results = std::map<std::pair<std::string, std::string>, std::array<Errors, kMethods>>;
+// Per (embodiment, task): errors of each method, and the context figures.
+struct TaskResult {
+  std::array<Errors, kMethods> errors;
+  Context context;
+};
+using Results = std::map<std::pair<std::string, std::string>, TaskResult>;
 
 struct Job {
   std::string dataset, episode, task, embodiment;
 };
 
 absl::Status EvalEpisode(const Job& job, const Translator& tr, const EvalTranslationOptions& o,
-                         std::array<Errors, kMethods>* out) {
+                         TaskResult* out) {
   VICX_ASSIGN_OR_RETURN(Episode ep,
                         ReadEpisode(JoinPath(JoinPath(job.dataset, "episodes"), job.episode)));
   std::vector<ImageFeatures> feats(size_t(ep.meta.num_frames));
@@ -78,19 +96,40 @@ absl::Status EvalEpisode(const Job& job, const Translator& tr, const EvalTransla
   with_refs.overlap = o.overlap;
   // Held-out episodes are not in the store; should one be, it must not retrieve itself.
   with_refs.filter.exclude_episodes = {job.episode};
+  with_refs.keep_refs = true;
   TranslateOptions no_refs = with_refs;
   no_refs.num_refs = 0;
+  no_refs.keep_refs = false;
+  TranslateOptions ungated = no_refs;
+  ungated.num_refs = o.num_refs;
+  ungated.context_gate = false;
   VICX_ASSIGN_OR_RETURN(Translation a, tr.TranslateFeatures(feats, with_refs));
   VICX_ASSIGN_OR_RETURN(Translation b, tr.TranslateFeatures(feats, no_refs));
-  const std::vector<RobotState>* preds[kMethods] = {&a.states, &b.states, &a.knn_states};
+  Translation u;
+  if (tr.engine().meta().gate.enabled) {
+    VICX_ASSIGN_OR_RETURN(u, tr.TranslateFeatures(feats, ungated));
+  } else {
+    u.states = a.states;
+  }
+  const std::vector<RobotState>* preds[kMethods] = {&a.states, &u.states, &b.states, &a.knn_states};
   for (int m = 0; m < kMethods; ++m) {
     for (int i = 0; i < ep.meta.num_frames; ++i) {
       const RobotState& p = (*preds[m])[size_t(i)];
       const RobotState& t = ep.states[size_t(i)];
       const double dx = p[0] - t[0], dy = p[1] - t[1], dz = p[2] - t[2];
-      (*out)[size_t(m)].xyz_mm.push_back(1000.0 * std::sqrt(dx * dx + dy * dy + dz * dz));
-      (*out)[size_t(m)].gripper.push_back(std::fabs(double(p[3]) - double(t[3])));
+      out->errors[size_t(m)].xyz_mm.push_back(1000.0 * std::sqrt(dx * dx + dy * dy + dz * dz));
+      out->errors[size_t(m)].gripper.push_back(std::fabs(double(p[3]) - double(t[3])));
     }
+  }
+  for (int i = 0; i < ep.meta.num_frames; ++i) {
+    const RobotState& p = u.states[size_t(i)];
+    const RobotState& k = a.knn_states[size_t(i)];
+    const double dx = p[0] - k[0], dy = p[1] - k[1], dz = p[2] - k[2];
+    out->context.correction_mm.push_back(1000.0 * std::sqrt(dx * dx + dy * dy + dz * dz));
+    double sim = 0;
+    for (const Hit& h : a.refs[size_t(i)])
+      sim += double(h.score) / double(a.refs[size_t(i)].size());
+    out->context.ref_similarity.push_back(sim);
   }
   return absl::OkStatus();
 }
@@ -100,6 +139,39 @@ std::string MethodName(int m, int n) { return absl::StrFormat(kMethodNames[m], n
 std::string Row(const std::string& label, const Summary& s) {
   return absl::StrFormat("| %s | %lld | %.1f | %.1f | %.1f | %.3f |\n", label, (long long)s.frames,
                          s.mean, s.median, s.p95, s.gripper);
+}
+
+// How similar the queries are to their references, and how far V2T-ICON's prediction lies
+// from the references' mean, per task and group of one embodiment.
+std::string ContextTable(const std::string& emb, const Results& results,
+                         const std::set<std::string>& training, int num_refs,
+                         nlohmann::json* report) {
+  std::string md = absl::StrFormat(
+      "| task | reference similarity median | reference similarity p5 | |network N=%d - kNN| "
+      "median (mm) | "
+      "|network N=%d - kNN| p95 (mm) |\n|---|---|---|---|---|\n",
+      num_refs, num_refs);
+  auto row = [&](const std::string& label, const Context& c) {
+    const double sim50 = Quantile(c.ref_similarity, 0.5), sim5 = Quantile(c.ref_similarity, 0.05);
+    const double c50 = Quantile(c.correction_mm, 0.5), c95 = Quantile(c.correction_mm, 0.95);
+    absl::StrAppend(
+        &md, absl::StrFormat("| %s | %.4f | %.4f | %.1f | %.1f |\n", label, sim50, sim5, c50, c95));
+    (*report)["context"].push_back({{"embodiment", emb},
+                                    {"group", label},
+                                    {"ref_similarity_median", sim50},
+                                    {"ref_similarity_p5", sim5},
+                                    {"correction_median_mm", c50},
+                                    {"correction_p95_mm", c95}});
+  };
+  Context unseen, trained;
+  for (const auto& [key, res] : results) {
+    if (key.first != emb) continue;
+    row(key.second, res.context);
+    (training.count(key.second) ? trained : unseen).Add(res.context);
+  }
+  if (!unseen.correction_mm.empty()) row("*unseen tasks*", unseen);
+  if (!trained.correction_mm.empty()) row("*training tasks (new seeds)*", trained);
+  return md + "\n";
 }
 
 }  // namespace
@@ -141,17 +213,18 @@ absl::StatusOr<std::string> RunEvalTranslation(const EvalTranslationOptions& o) 
   if (o.progress) progress = std::make_unique<Progress>("eval", int64_t(jobs.size()), 0);
   auto work = [&] {
     for (size_t i; (i = next++) < jobs.size();) {
-      std::array<Errors, kMethods> errs;
-      absl::Status st = EvalEpisode(jobs[i], *tr, o, &errs);
+      TaskResult res;
+      absl::Status st = EvalEpisode(jobs[i], *tr, o, &res);
       std::lock_guard<std::mutex> lock(mu);
       if (!st.ok()) {
         if (error.ok())
           error = absl::Status(st.code(), absl::StrCat(jobs[i].episode, ": ", st.message()));
         return;
       }
-      auto& dst = results[{jobs[i].embodiment, jobs[i].task}];
-      for (int m = 0; m < kMethods; ++m) dst[size_t(m)].Add(errs[size_t(m)]);
-      if (progress) progress->Advance(1, int64_t(errs[0].xyz_mm.size()));
+      TaskResult& dst = results[{jobs[i].embodiment, jobs[i].task}];
+      for (int m = 0; m < kMethods; ++m) dst.errors[size_t(m)].Add(res.errors[size_t(m)]);
+      dst.context.Add(res.context);
+      if (progress) progress->Advance(1, int64_t(res.errors[0].xyz_mm.size()));
     }
   };
   std::vector<std::thread> pool;
@@ -168,7 +241,8 @@ absl::StatusOr<std::string> RunEvalTranslation(const EvalTranslationOptions& o) 
                            {"store", o.store_dir},
                            {"refs", o.num_refs},
                            {"overlap", o.overlap},
-                           {"groups", nlohmann::json::array()}};
+                           {"groups", nlohmann::json::array()},
+                           {"context", nlohmann::json::array()}};
   std::set<std::string> embodiments;
   for (const auto& [key, _] : results) embodiments.insert(key.first);
   for (const std::string& emb : embodiments) {
@@ -176,15 +250,17 @@ absl::StatusOr<std::string> RunEvalTranslation(const EvalTranslationOptions& o) 
                     "| task | frames | xyz mean (mm) | xyz median | xyz p95 | gripper mean abs |\n",
                     "|---|---|---|---|---|---|\n");
     for (int m = 0; m < kMethods; ++m) {
+      if (m == kUngated && !engine->meta().gate.enabled) continue;
       Errors unseen, trained, all;
       absl::StrAppend(&md, "| **", MethodName(m, o.num_refs), "** | | | | | |\n");
-      for (const auto& [key, errs] : results) {
+      for (const auto& [key, res] : results) {
         if (key.first != emb) continue;
+        const Errors& errs = res.errors[size_t(m)];
         const bool is_training = training.count(key.second) > 0;
         const std::string label = key.second + (is_training ? " (training task)" : "");
-        absl::StrAppend(&md, Row(label, Summarize(errs[size_t(m)])));
-        (is_training ? trained : unseen).Add(errs[size_t(m)]);
-        all.Add(errs[size_t(m)]);
+        absl::StrAppend(&md, Row(label, Summarize(errs)));
+        (is_training ? trained : unseen).Add(errs);
+        all.Add(errs);
       }
       const std::pair<const char*, const Errors*> groups[] = {
           {"unseen tasks", &unseen}, {"training tasks (new seeds)", &trained}, {"all", &all}};
@@ -201,9 +277,9 @@ absl::StatusOr<std::string> RunEvalTranslation(const EvalTranslationOptions& o) 
                                     {"xyz_p95_mm", s.p95},
                                     {"gripper_mean_abs", s.gripper}});
       }
-      for (const auto& [key, errs] : results) {
+      for (const auto& [key, res] : results) {
         if (key.first != emb) continue;
-        const Summary s = Summarize(errs[size_t(m)]);
+        const Summary s = Summarize(res.errors[size_t(m)]);
         report["groups"].push_back({{"embodiment", emb},
                                     {"method", MethodName(m, o.num_refs)},
                                     {"task", key.second},
@@ -214,7 +290,7 @@ absl::StatusOr<std::string> RunEvalTranslation(const EvalTranslationOptions& o) 
                                     {"gripper_mean_abs", s.gripper}});
       }
     }
-    absl::StrAppend(&md, "\n");
+    absl::StrAppend(&md, "\n", ContextTable(emb, results, training, o.num_refs, &report));
   }
   if (!o.report_json.empty()) {
     VICX_RETURN_IF_ERROR(WriteFileAtomic(o.report_json, report.dump(1)));

@@ -5,6 +5,7 @@
 #include <chrono>
 #include <cstdio>
 #include <string>
+#include <tuple>
 
 #include <spdlog/sinks/stdout_color_sinks.h>
 #include <spdlog/spdlog.h>
@@ -12,6 +13,7 @@
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_join.h"
 #include "absl/strings/str_split.h"
+#include "client/calibrate_gate.h"
 #include "client/cli.h"
 #include "client/collect.h"
 #include "client/demo.h"
@@ -38,6 +40,7 @@ verbs:
   index info       a store's encoder, size and shards (verifies every shard's sha256)
   index ann        build an approximate-search (HNSW) index over a store for vicx-server
   eval-translation translation accuracy of a model on held-out expert videos (V2T-ICON, N=0, kNN)
+  calibrate-gate   set a model's context gate from validation videos of its training embodiment
   eval             closed-loop VICX over tasks x seeds x embodiments x translators: the paper's tables
   eval merge       join the run logs of --shard runs into one log and its tables
   eval report      the tables and charts of a run log
@@ -352,6 +355,47 @@ int EvalTranslation(int argc, char** argv) {
   return 0;
 }
 
+int CalibrateGateCommand(int argc, char** argv) {
+  CalibrateGateOptions o;
+  std::string datasets;
+  bool dry_run = false, quiet = false;
+  FlagSet f("vicx calibrate-gate",
+            "Measures how similar validation frames of the model's training embodiment are to\n"
+            "their references, and writes the model's context gate (model.json) from two\n"
+            "percentiles of it: see docs/v2t-icon-model.md.");
+  f.String("model", &o.model_dir, "model directory whose model.json gets the gate (required)");
+  f.String("store", &o.store_dir, "reference store the model is served with (required)");
+  f.String("datasets", &datasets,
+           "comma-separated validation datasets: held-out episodes of the training tasks and "
+           "embodiment (required)");
+  f.Int("refs", &o.num_refs, "references per frame (N)");
+  f.Double("full-percentile", &o.full_percentile,
+           "similarity percentile at and above which the network's output is kept whole");
+  f.Double("zero-percentile", &o.zero_percentile,
+           "similarity percentile at and below which the references' mean state is used");
+  f.Int("threads", &o.threads, "search threads");
+  f.Bool("dry-run", &dry_run, "print the thresholds, leave model.json as it is");
+  f.Bool("quiet", &quiet, "no progress bar");
+  if (int rc = ParseOrExit(f, argc, argv); rc >= 0) return rc;
+  for (const auto& [value, flag, what] : {std::tuple{&o.model_dir, "--model", "a model directory"},
+                                          {&o.store_dir, "--store", "a store directory"},
+                                          {&datasets, "--datasets", "a dataset directory"}}) {
+    if (absl::Status st = Required(*value, flag, what); !st.ok()) return Fail(st);
+  }
+  o.datasets = SplitList(datasets);
+  o.write = !dry_run;
+  o.progress = !quiet;
+  auto c = CalibrateGate(o);
+  if (!c.ok()) return Fail(c.status());
+  std::printf(
+      "context gate: zero_similarity %.5f (p%g), full_similarity %.5f (p%g); median %.5f over "
+      "%lld frames%s\n",
+      c->gate.zero_similarity, o.zero_percentile, c->gate.full_similarity, o.full_percentile,
+      c->median_similarity, (long long)c->frames,
+      dry_run ? " (dry run: model.json unchanged)" : "; model.json written");
+  return 0;
+}
+
 }  // namespace
 }  // namespace vicx
 
@@ -369,6 +413,7 @@ int main(int argc, char** argv) {
     return vicx::DatasetVerify(argc - 3, argv + 3);
   }
   if (verb == "eval-translation") return vicx::EvalTranslation(argc - 2, argv + 2);
+  if (verb == "calibrate-gate") return vicx::CalibrateGateCommand(argc - 2, argv + 2);
   if (verb == "eval") return vicx::EvalCommand(argc - 2, argv + 2);
   if (verb == "execute") return vicx::ExecuteCommand(argc - 2, argv + 2);
   if (verb == "translate") return vicx::TranslateCommand(argc - 2, argv + 2);

@@ -1,5 +1,6 @@
 #include "core/translator.h"
 
+#include <algorithm>
 #include <chrono>
 #include <set>
 
@@ -35,6 +36,10 @@ std::vector<float> ImageVector(const ImageFeatures& f) {
   std::vector<float> v(f.patches);
   v.insert(v.end(), f.global.begin(), f.global.end());
   return v;
+}
+
+absl::Span<const Hit> ModelRefs(const std::vector<Hit>& hits, int num_refs) {
+  return absl::MakeConstSpan(hits).first(std::min(hits.size(), size_t(std::max(num_refs, 0))));
 }
 
 std::vector<std::string> TrainingTasksMissingFromStore(const ReferenceStore& store,
@@ -185,6 +190,8 @@ absl::StatusOr<PreparedVideo> Translator::Prepare(const std::vector<ImageFeature
   const v2t::Architecture& arch = engine_->meta().arch;
   PreparedVideo p;
   p.num_frames = int(frames.size());
+  p.num_refs = o.num_refs;
+  p.context_gate = o.context_gate;
   // N = 0 needs no search, unless the caller wants references back (then max_refs of them).
   const int k = o.num_refs > 0 ? o.num_refs : (o.keep_refs ? arch.max_refs : 0);
   const auto t0 = std::chrono::steady_clock::now();
@@ -197,11 +204,29 @@ absl::StatusOr<PreparedVideo> Translator::Prepare(const std::vector<ImageFeature
   return p;
 }
 
-RobotState Translator::OutputState(const std::vector<float>& blended, int row) const {
+RobotState Translator::OutputState(const std::vector<float>& blended, int row,
+                                   absl::Span<const Hit> refs) const {
   std::array<float, kStateDim> s;
   std::copy(blended.begin() + ptrdiff_t(row) * kStateDim,
             blended.begin() + ptrdiff_t(row + 1) * kStateDim, s.begin());
-  return v2t::DenormalizeState(engine_->meta().bounds, s);
+  RobotState x = v2t::DenormalizeState(engine_->meta().bounds, s);
+  const v2t::ContextGate& gate = engine_->meta().gate;
+  if (!gate.enabled || refs.empty()) return x;
+  double similarity = 0;
+  for (const Hit& h : refs) similarity += double(h.score) / double(refs.size());
+  const float w = float(v2t::ContextGateWeight(gate, similarity));
+  const RobotState knn = MeanState(refs);
+  for (int d = 0; d < kStateDim; ++d) x[d] = knn[d] + w * (x[d] - knn[d]);
+  return x;
+}
+
+RobotState Translator::MeanState(absl::Span<const Hit> hits) const {
+  RobotState mean{};
+  for (const Hit& h : hits) {
+    const RobotState r = store_->state(h);
+    for (int d = 0; d < kStateDim; ++d) mean[d] += r[d] / float(hits.size());
+  }
+  return mean;
 }
 
 Translation Translator::Finish(PreparedVideo p, const std::vector<std::vector<float>>& outputs,
@@ -213,14 +238,9 @@ Translation Translator::Finish(PreparedVideo p, const std::vector<std::vector<fl
   out.states.resize(size_t(n));
   out.knn_states.resize(size_t(n));
   for (int i = 0; i < n; ++i) {
-    out.states[size_t(i)] = OutputState(blended, i);
-    RobotState mean{};
-    const auto& fh = p.hits[size_t(i)];
-    for (const Hit& h : fh) {
-      const RobotState r = store_->state(h);
-      for (int d = 0; d < kStateDim; ++d) mean[d] += r[d] / float(fh.size());
-    }
-    out.knn_states[size_t(i)] = mean;
+    out.states[size_t(i)] =
+        OutputState(blended, i, ModelRefs(p.hits[size_t(i)], p.context_gate ? p.num_refs : 0));
+    out.knn_states[size_t(i)] = MeanState(p.hits[size_t(i)]);
   }
   if (keep_refs) out.refs = std::move(p.hits);
   return out;

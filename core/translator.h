@@ -14,6 +14,7 @@
 #include <vector>
 
 #include "absl/status/statusor.h"
+#include "absl/types/span.h"
 #include "core/encoder.h"
 #include "core/store.h"
 #include "core/v2t/engine.h"
@@ -21,11 +22,12 @@
 namespace vicx {
 
 struct TranslateOptions {
-  int num_refs = 5;        // references per frame; 0 runs the model without context
-  int overlap = 5;         // frames shared by consecutive windows
-  SearchFilter filter;     // e.g. leave-one-episode-out
-  int search_threads = 1;  // a server runs many requests at once: one thread each by default
-  bool keep_refs = false;  // return the retrieved references per frame
+  int num_refs = 5;          // references per frame; 0 runs the model without context
+  int overlap = 5;           // frames shared by consecutive windows
+  SearchFilter filter;       // e.g. leave-one-episode-out
+  int search_threads = 1;    // a server runs many requests at once: one thread each by default
+  bool keep_refs = false;    // return the retrieved references per frame
+  bool context_gate = true;  // apply the model's context gate, if it has one (v2t::ContextGate)
 };
 
 struct TranslateTimings {
@@ -39,6 +41,8 @@ struct PreparedVideo {
   std::vector<std::pair<int, int>> spans;  // (start, length) per window, as WindowSpans gives
   std::vector<v2t::Window> windows;
   std::vector<std::vector<Hit>> hits;  // per frame
+  int num_refs = 0;                    // of each frame's hits, how many the model reads
+  bool context_gate = true;            // TranslateOptions::context_gate
   TranslateTimings timings;            // retrieve_ms (and what the caller adds)
 };
 
@@ -98,8 +102,14 @@ class Translator {
   v2t::Window MakeWindow(const std::vector<ImageFeatures>& frames,
                          const std::vector<std::vector<Hit>>& hits, int start, int length,
                          int num_refs) const;
-  // Denormalised model state of blended normalised output row `row` of `blended`.
-  RobotState OutputState(const std::vector<float>& blended, int row) const;
+  // The state of frame `row`: blended normalised output row `row` of `blended`, denormalised,
+  // and moved toward the mean state of `refs` (the references the model read for that frame;
+  // empty for N = 0) as far as the model's context gate says for their similarity (see
+  // v2t::ContextGate; unchanged without a gate).
+  RobotState OutputState(const std::vector<float>& blended, int row,
+                         absl::Span<const Hit> refs) const;
+  // The mean state of `hits` (the kNN baseline's prediction); zeros for no hits.
+  RobotState MeanState(absl::Span<const Hit> hits) const;
 
   const v2t::Engine& engine() const { return *engine_; }
   const ReferenceStore& store() const { return *store_; }
@@ -111,6 +121,10 @@ class Translator {
   std::unique_ptr<ImageEncoder> encoder_;
   SearchFn search_;
 };
+
+// The references the model reads of a frame's `hits`: the first `num_refs` (none for N = 0,
+// even when more were retrieved for the caller).
+absl::Span<const Hit> ModelRefs(const std::vector<Hit>& hits, int num_refs);
 
 // The model image vector of an encoded frame: patches, then the global feature.
 std::vector<float> ImageVector(const ImageFeatures& f);

@@ -45,7 +45,7 @@ absl::StatusOr<std::shared_ptr<const ServingBundle>> LoadServingBundle(const Bun
                                                          store_dir, ": ", tr.status().message()));
   }
   b->translator = std::move(*tr);
-  b->model_id = b->engine->meta().weights_sha256.substr(0, 16);
+  b->model_id = v2t::ModelId(b->engine->meta());
   auto manifest = ReadFile(JoinPath(store_dir, "manifest.json"));
   if (!manifest.ok()) return manifest.status();
   b->store_id = Sha256Hex(*manifest).substr(0, 16);

@@ -24,7 +24,7 @@ struct ServingBundle {
   std::unique_ptr<const ReferenceStore> store;
   std::unique_ptr<const AnnIndex> ann;  // null: exact search
   std::unique_ptr<const Translator> translator;
-  std::string model_id;  // first 16 hex digits of the weights' sha256
+  std::string model_id;  // v2t::ModelId: the weights' (and the context gate's) identity
   std::string store_id;  // first 16 hex digits of the store manifest's sha256
   int64_t loaded_unix_ms = 0;
 };

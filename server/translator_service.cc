@@ -361,7 +361,8 @@ grpc::Status TranslatorService::TranslateStream(
       out.set_first_frame(uint32_t(emitted));
       out.set_model_id(b.model_id);
       for (int f = emitted; f < upto; ++f)
-        SetState(b.translator->OutputState(blended, f), out.add_states());
+        SetState(b.translator->OutputState(blended, f, ModelRefs(hits[size_t(f)], opts->num_refs)),
+                 out.add_states());
       if (!stream->Write(out)) return absl::CancelledError("TranslateStream: the caller went away");
       emitted = upto;
       return absl::OkStatus();

@@ -160,6 +160,15 @@ TEST(EvalTranslation, ReportsEveryMethodPerTaskAndGroup) {
   EXPECT_EQ(groups, 3 * 3);
   EXPECT_EQ(tasks, 3 * 2);
   EXPECT_EQ(methods, (std::set<std::string>{"V2T-ICON N=5", "V2T-ICON N=0", "kNN top-5"}));
+  // No gate in the model: no ungated row; the context figures are there per task and group.
+  EXPECT_FALSE(Has(*md, "no context gate")) << *md;
+  EXPECT_TRUE(Has(*md, "reference similarity median")) << *md;
+  EXPECT_EQ(report["context"].size(), 2u + 2u);
+  for (const json& c : report["context"]) {
+    EXPECT_GT(c["ref_similarity_median"].get<double>(), 0.0) << c.dump();
+    EXPECT_LE(c["ref_similarity_median"].get<double>(), 1.0 + 1e-6) << c.dump();
+    EXPECT_GE(c["correction_p95_mm"].get<double>(), c["correction_median_mm"].get<double>());
+  }
 
   // Fewer references and one task: the names follow N, the other task and its group go.
   o.num_refs = 2;
@@ -272,6 +281,63 @@ TEST(EvalTranslation, CommandLine) {
   auto text = ReadFile(report);
   ASSERT_TRUE(text.ok());
   EXPECT_EQ(json::parse(*text)["refs"], 3);
+}
+
+TEST(EvalTranslation, CalibrateGateWritesTheGateAndTheReportShowsBothOutputs) {
+  const World& w = SharedWorld();
+  ASSERT_FALSE(::testing::Test::HasFailure());
+  const std::string dir = testing::ScratchDir();
+  const std::string model = JoinPath(dir, "model");
+  ASSERT_TRUE(MakeDirs(model).ok());
+  for (const char* f : {"model.json", "model.safetensors"}) {
+    auto bytes = ReadFile(JoinPath(w.model, f));
+    ASSERT_TRUE(bytes.ok()) << bytes.status();
+    ASSERT_TRUE(WriteFileAtomic(JoinPath(model, f), *bytes).ok());
+  }
+  const std::string json_path = JoinPath(model, "model.json");
+  const std::string before = *ReadFile(json_path);
+  std::string out, err;
+  const std::vector<std::string> base = {"calibrate-gate", "--model",    model,     "--store",
+                                         w.store,          "--datasets", w.dataset, "--quiet"};
+  auto with = [&](std::vector<std::string> extra) {
+    std::vector<std::string> a = base;
+    a.insert(a.end(), extra.begin(), extra.end());
+    return a;
+  };
+  ASSERT_EQ(RunVicx(with({"--dry-run"}), dir, &out, &err), 0) << err;
+  EXPECT_TRUE(Has(out, "dry run")) << out;
+  EXPECT_EQ(*ReadFile(json_path), before);
+  EXPECT_EQ(RunVicx(with({"--zero-percentile", "10", "--full-percentile", "5"}), dir, &out, &err),
+            2);
+  EXPECT_TRUE(Has(err, "--zero-percentile")) << err;
+  EXPECT_EQ(RunVicx(with({"--refs", "6"}), dir, &out, &err), 2);
+  EXPECT_TRUE(Has(err, "--refs")) << err;
+  EXPECT_EQ(RunVicx({"calibrate-gate", "--model", model, "--store", w.store}, dir, &out, &err), 2);
+  EXPECT_TRUE(Has(err, "--datasets")) << err;
+  EXPECT_EQ(*ReadFile(json_path), before);  // nothing written by a refused call
+
+  ASSERT_EQ(RunVicx(base, dir, &out, &err), 0) << err;
+  EXPECT_TRUE(Has(out, "model.json written")) << out;
+  auto meta = v2t::ReadModelJson(json_path);
+  ASSERT_TRUE(meta.ok()) << meta.status();
+  ASSERT_TRUE(meta->gate.enabled);
+  EXPECT_LT(meta->gate.zero_similarity, meta->gate.full_similarity);
+  EXPECT_LE(meta->gate.full_similarity, 1.0);
+  EXPECT_TRUE(Has(meta->gate.calibration, w.dataset)) << meta->gate.calibration;
+  // Everything else of the model is as it was.
+  auto old_meta = v2t::ReadModelJson(JoinPath(w.model, "model.json"));
+  ASSERT_TRUE(old_meta.ok());
+  EXPECT_EQ(meta->weights_sha256, old_meta->weights_sha256);
+  EXPECT_EQ(meta->training_json, old_meta->training_json);
+  EXPECT_EQ(meta->arch.hidden, old_meta->arch.hidden);
+
+  // The gated model's report has the network's own output beside the gated one.
+  EvalTranslationOptions o = Options(w);
+  o.model_dir = model;
+  auto md = RunEvalTranslation(o);
+  ASSERT_TRUE(md.ok()) << md.status();
+  EXPECT_TRUE(Has(*md, "V2T-ICON N=5, no context gate")) << *md;
+  EXPECT_TRUE(Has(*md, "| **V2T-ICON N=5** |")) << *md;
 }
 
 TEST(EvalTranslation, IndexBuildWithArmMorph) {

@@ -347,6 +347,65 @@ TEST_F(TranslatorTest, KnnIsTheMeanOfTheKeptReferencesAndTheModelReadsThem) {
   ExpectStatesNear(z->states, Expected(frames, 0, none.overlap, {}));
 }
 
+TEST_F(TranslatorTest, ContextGateMovesFramesTowardTheirReferencesBySimilarity) {
+  const auto frames = EpisodeFrames(2);  // stored frames: similarities up to 1
+  TranslateOptions o;
+  o.num_refs = 5;
+  o.keep_refs = true;
+  o.filter.exclude_episodes = {"ep2"};
+  auto plain = tr_->TranslateFeatures(frames, o);
+  ASSERT_TRUE(plain.ok()) << plain.status();
+  std::vector<double> sim;
+  for (const auto& fh : plain->refs) {
+    double s = 0;
+    for (const Hit& h : fh) s += double(h.score) / double(fh.size());
+    sim.push_back(s);
+  }
+  std::vector<double> sorted = sim;
+  std::sort(sorted.begin(), sorted.end());
+  // A gate whose ramp puts a quarter of the frames below it and a quarter above it.
+  v2t::ModelMeta m = engine_->meta();
+  m.gate = {true, sorted[sorted.size() / 4], sorted[3 * sorted.size() / 4], "test"};
+  ASSERT_LT(m.gate.zero_similarity, m.gate.full_similarity);
+  auto gated_engine = v2t::Engine::FromTensors(m, RandomTensors(m.arch, 3));  // the same weights
+  ASSERT_TRUE(gated_engine.ok()) << gated_engine.status();
+  auto gated_tr = Translator::Create(store_.get(), gated_engine->get());
+  ASSERT_TRUE(gated_tr.ok()) << gated_tr.status();
+  auto gated = (*gated_tr)->TranslateFeatures(frames, o);
+  ASSERT_TRUE(gated.ok()) << gated.status();
+  int none = 0, full = 0, between = 0;
+  for (size_t i = 0; i < frames.size(); ++i) {
+    const double w = std::clamp(
+        (sim[i] - m.gate.zero_similarity) / (m.gate.full_similarity - m.gate.zero_similarity), 0.0,
+        1.0);
+    none += w == 0.0;
+    full += w == 1.0;
+    between += w > 0.0 && w < 1.0;
+    for (int k = 0; k < kStateDim; ++k) {
+      const float knn = plain->knn_states[i][k], net = plain->states[i][k];
+      EXPECT_NEAR(gated->states[i][k], knn + float(w) * (net - knn), 1e-5f)
+          << "frame " << i << " dim " << k << " w " << w;
+    }
+    EXPECT_EQ(gated->knn_states[i], plain->knn_states[i]);  // the baseline is not gated
+  }
+  EXPECT_GT(none, 0);
+  EXPECT_GT(full, 0);
+  EXPECT_GT(between, 0);
+  // Without the gate, and with N = 0 (no references read, even when retrieved), the network's
+  // output is what comes back.
+  o.context_gate = false;
+  auto off = (*gated_tr)->TranslateFeatures(frames, o);
+  ASSERT_TRUE(off.ok()) << off.status();
+  ExpectStatesNear(off->states, plain->states);
+  TranslateOptions zero = o;
+  zero.num_refs = 0;
+  zero.context_gate = true;
+  auto z = (*gated_tr)->TranslateFeatures(frames, zero);
+  ASSERT_TRUE(z.ok()) << z.status();
+  ASSERT_FALSE(z->refs.empty());
+  ExpectStatesNear(z->states, Expected(frames, 0, zero.overlap, {}));
+}
+
 TEST_F(TranslatorTest, FilterIsHonoured) {
   const auto frames = EpisodeFrames(1);
   ASSERT_EQ(frames.size(), size_t(kFramesPerEpisode));

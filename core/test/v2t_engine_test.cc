@@ -571,6 +571,18 @@ TEST(V2tModel, JsonRoundTrip) {
   EXPECT_EQ(ReadModelJson(path)->arch.decoder_anchor, DecoderAnchor::kNone);
   m.arch.decoder_anchor = DecoderAnchor::kNone;
 
+  // No gate: no "context_gate" in the file, and it reads back off. A gate round-trips.
+  EXPECT_FALSE(json::parse(*ReadFile(path)).contains("context_gate"));
+  EXPECT_FALSE(ReadModelJson(path)->gate.enabled);
+  m.gate = {true, 0.8125, 0.9375, "by hand"};
+  ASSERT_TRUE(WriteModelJson(path, m).ok());
+  const ContextGate g = ReadModelJson(path)->gate;
+  EXPECT_TRUE(g.enabled);
+  EXPECT_EQ(g.zero_similarity, 0.8125);
+  EXPECT_EQ(g.full_similarity, 0.9375);
+  EXPECT_EQ(g.calibration, "by hand");
+  m.gate = {};
+
   // Empty training text is written as {}.
   m.training_json = "";
   ASSERT_TRUE(WriteModelJson(path, m).ok());
@@ -594,7 +606,34 @@ TEST(V2tModel, WriteRejectsInvalidMeta) {
   m = TinyMeta();
   m.bounds.hi[2] = m.bounds.lo[2];
   EXPECT_FALSE(WriteModelJson(path, m).ok());
+  m = TinyMeta();
+  m.gate = {true, 0.9, 0.9, ""};
+  EXPECT_FALSE(WriteModelJson(path, m).ok());
   EXPECT_FALSE(PathExists(path));
+}
+
+TEST(V2tModel, ContextGateWeightRampsFromZeroToFull) {
+  EXPECT_EQ(ContextGateWeight({}, -1.0), 1.0);  // no gate: the network's output
+  const ContextGate g{true, 0.5, 0.75, ""};
+  EXPECT_EQ(ContextGateWeight(g, 0.2), 0.0);
+  EXPECT_EQ(ContextGateWeight(g, 0.5), 0.0);
+  EXPECT_DOUBLE_EQ(ContextGateWeight(g, 0.5625), 0.25);
+  EXPECT_DOUBLE_EQ(ContextGateWeight(g, 0.625), 0.5);
+  EXPECT_EQ(ContextGateWeight(g, 0.75), 1.0);
+  EXPECT_EQ(ContextGateWeight(g, 1.0), 1.0);
+}
+
+TEST(V2tModel, ModelIdIsTheWeightsOrTheWeightsAndTheGate) {
+  ModelMeta m = TinyMeta();
+  EXPECT_EQ(ModelId(m), m.weights_sha256.substr(0, 16));
+  m.gate = {true, 0.5, 0.75, "a"};
+  const std::string gated = ModelId(m);
+  EXPECT_EQ(gated.size(), 16u);
+  EXPECT_NE(gated, m.weights_sha256.substr(0, 16));
+  m.gate.calibration = "b";  // a note, not a change of outputs
+  EXPECT_EQ(ModelId(m), gated);
+  m.gate.full_similarity = 0.8;
+  EXPECT_NE(ModelId(m), gated);
 }
 
 TEST(V2tModel, ReadRejectsBadFields) {
@@ -626,6 +665,22 @@ TEST(V2tModel, ReadRejectsBadFields) {
       {[](json* j) { (*j)["architecture"]["decoder_anchor"] = "ref_median"; }, "decoder_anchor"},
       {[](json* j) { (*j)["architecture"]["decoder_anchor"] = 1; }, "decoder_anchor"},
       {[](json* j) { (*j)["architecture"]["hidden"] = 1e30; }, "hidden"},
+      {[](json* j) { (*j)["context_gate"] = 0.5; }, "'context_gate' is not an object"},
+      {[](json* j) { (*j)["context_gate"] = json::parse(R"({"zero_similarity": 0.5})"); },
+       "'context_gate.full_similarity' is missing"},
+      {[](json* j) {
+         (*j)["context_gate"] = json::parse(R"({"zero_similarity": 0.9, "full_similarity": 0.8})");
+       },
+       "zero_similarity < full_similarity"},
+      {[](json* j) {
+         (*j)["context_gate"] = json::parse(R"({"zero_similarity": -2, "full_similarity": 0.8})");
+       },
+       "-1 <= zero_similarity"},
+      {[](json* j) {
+         (*j)["context_gate"] =
+             json::parse(R"({"zero_similarity": 0.1, "full_similarity": 0.8, "calibration": 3})");
+       },
+       "'context_gate.calibration' is not a string"},
       {[](json* j) { (*j)["encoder"] = ""; }, "'encoder'"},
       {[](json* j) { (*j)["encoder"] = 5; }, "'encoder'"},
       {[](json* j) { (*j)["image_layout"]["global_dim"] = 5; }, "disagrees with architecture"},

@@ -7,7 +7,9 @@
 
 #include "absl/strings/ascii.h"
 #include "absl/strings/str_cat.h"
+#include "absl/strings/str_format.h"
 #include "core/file_util.h"
+#include "core/sha256.h"
 #include "core/status_macros.h"
 
 namespace vicx::v2t {
@@ -219,6 +221,20 @@ absl::StatusOr<ModelMeta> ParseModelJson(const json& j, const std::string& path)
   VICX_ASSIGN_OR_RETURN(m.weights_sha256, w.String("sha256"));
   if (!IsSha256Hex(m.weights_sha256)) return w.Bad("sha256", "is not 64 lower-case hex digits");
 
+  if (j.contains("context_gate")) {  // optional: absent in models without a calibrated gate
+    VICX_ASSIGN_OR_RETURN(const json* gate_json, top.Object("context_gate"));
+    const Fields g(*gate_json, path, "context_gate.");
+    m.gate.enabled = true;
+    VICX_ASSIGN_OR_RETURN(m.gate.zero_similarity, g.Number("zero_similarity"));
+    VICX_ASSIGN_OR_RETURN(m.gate.full_similarity, g.Number("full_similarity"));
+    if (gate_json->contains("calibration")) {
+      VICX_ASSIGN_OR_RETURN(m.gate.calibration, g.String("calibration"));
+    }
+    if (absl::Status st = ValidateContextGate(m.gate); !st.ok()) {
+      return absl::DataLossError(absl::StrCat(path, ": ", st.message()));
+    }
+  }
+
   VICX_ASSIGN_OR_RETURN(const json* training, top.Object("training"));
   m.training_json = training->dump();
   VICX_ASSIGN_OR_RETURN(m.git_revision, top.String("git_revision"));
@@ -261,8 +277,34 @@ absl::Status ValidateArchitecture(const Architecture& a) {
   return absl::OkStatus();
 }
 
+absl::Status ValidateContextGate(const ContextGate& g) {
+  if (!g.enabled) return absl::OkStatus();
+  if (!std::isfinite(g.zero_similarity) || !std::isfinite(g.full_similarity) ||
+      !(g.zero_similarity >= -1.0) || !(g.full_similarity <= 1.0) ||
+      !(g.zero_similarity < g.full_similarity)) {
+    return absl::InvalidArgumentError(
+        absl::StrCat("context_gate: zero_similarity ", g.zero_similarity, ", full_similarity ",
+                     g.full_similarity, " (need -1 <= zero_similarity < full_similarity <= 1)"));
+  }
+  return absl::OkStatus();
+}
+
+double ContextGateWeight(const ContextGate& g, double similarity) {
+  if (!g.enabled) return 1.0;
+  const double w = (similarity - g.zero_similarity) / (g.full_similarity - g.zero_similarity);
+  return std::clamp(w, 0.0, 1.0);
+}
+
+std::string ModelId(const ModelMeta& m) {
+  if (!m.gate.enabled) return m.weights_sha256.substr(0, 16);
+  return Sha256Hex(absl::StrFormat("%s gate %.17g %.17g", m.weights_sha256, m.gate.zero_similarity,
+                                   m.gate.full_similarity))
+      .substr(0, 16);
+}
+
 absl::Status ValidateModelMeta(const ModelMeta& m) {
   VICX_RETURN_IF_ERROR(ValidateArchitecture(m.arch));
+  VICX_RETURN_IF_ERROR(ValidateContextGate(m.gate));
   if (m.encoder_id.empty()) return absl::InvalidArgumentError("model: encoder id is empty");
   VICX_RETURN_IF_ERROR(ValidateLayout(m.layout, m.arch.image_dim));
   VICX_RETURN_IF_ERROR(ValidateBounds(m.bounds));
@@ -339,6 +381,11 @@ absl::Status WriteModelJson(const std::string& path, const ModelMeta& m) {
       {"training", ojson::parse(m.training_json.empty() ? "{}" : m.training_json, nullptr, false)},
       {"git_revision", m.git_revision},
   };
+  if (m.gate.enabled) {
+    j["context_gate"] = {{"zero_similarity", m.gate.zero_similarity},
+                         {"full_similarity", m.gate.full_similarity},
+                         {"calibration", m.gate.calibration}};
+  }
   return WriteFileAtomic(path, j.dump(2, ' ', false, ojson::error_handler_t::replace) + "\n");
 }
 

@@ -57,6 +57,26 @@ struct ImageLayout {
   int grid_h = 0, grid_w = 0, patch_dim = 0, global_dim = 0;
 };
 
+// How far the network's output is trusted over its references' mean state, by how similar a
+// frame's references are to it (model.json "context_gate", optional; absent: always trusted).
+// The network learned its corrections on the training embodiment, where every query has close
+// references; a frame whose references are far less similar than that is outside what it
+// learned (another arm, another camera), and there its corrections are extrapolation. The gate
+// blends the two per frame: state = kNN + w (network - kNN), with w rising linearly from 0 at
+// `zero_similarity` to 1 at `full_similarity` of the frame's mean reference similarity (cosine).
+// `vicx calibrate-gate` sets both from percentiles of a training-embodiment validation set.
+struct ContextGate {
+  bool enabled = false;
+  double zero_similarity = 0;  // at or below: the references' mean state
+  double full_similarity = 1;  // at or above: the network's output
+  std::string calibration;     // how the two were chosen, for people (free text)
+};
+
+// -1 <= zero_similarity < full_similarity <= 1 when enabled.
+absl::Status ValidateContextGate(const ContextGate& gate);
+// w in [0, 1] for a frame's mean reference similarity; 1 when the gate is off.
+double ContextGateWeight(const ContextGate& gate, double similarity);
+
 struct ModelMeta {
   Architecture arch;
   std::string encoder_id;  // EncoderId::ToString() of the encoder the model was trained on
@@ -67,7 +87,13 @@ struct ModelMeta {
   std::string weights_file = "model.safetensors";  // relative to the model directory
   uint64_t weights_size = 0;
   std::string weights_sha256;  // lower-case hex
+  ContextGate gate;
 };
+
+// The model's short identity in server info, metrics and run logs: the first 16 hex digits of
+// the weights' sha256, or, for a model with a context gate (which changes its outputs), of the
+// sha256 of the weights' sha256 and the gate's thresholds.
+std::string ModelId(const ModelMeta& meta);
 
 // What ReadModelJson checks of a ModelMeta built in memory, except the weights record
 // (file, size, sha256), which only a written model.json needs: architecture, a non-empty

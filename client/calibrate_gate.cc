@@ -1,0 +1,108 @@
+#include "client/calibrate_gate.h"
+
+#include <algorithm>
+#include <cmath>
+
+#include "absl/strings/str_cat.h"
+#include "absl/strings/str_format.h"
+#include "absl/strings/str_join.h"
+#include "core/dataset.h"
+#include "core/file_util.h"
+#include "core/progress.h"
+#include "core/status_macros.h"
+#include "core/translator.h"
+
+namespace vicx {
+namespace {
+
+double Percentile(const std::vector<double>& sorted, double pct) {
+  const double pos = pct / 100.0 * double(sorted.size() - 1);
+  const size_t lo = size_t(std::floor(pos)), hi = std::min(lo + 1, sorted.size() - 1);
+  return sorted[lo] + (pos - double(lo)) * (sorted[hi] - sorted[lo]);
+}
+
+}  // namespace
+
+absl::StatusOr<GateCalibration> CalibrateGate(const CalibrateGateOptions& o) {
+  if (o.datasets.empty()) return absl::InvalidArgumentError("--datasets: at least one is needed");
+  if (!(o.zero_percentile >= 0 && o.zero_percentile < o.full_percentile &&
+        o.full_percentile <= 100)) {
+    return absl::InvalidArgumentError(absl::StrCat("--zero-percentile ", o.zero_percentile,
+                                                   ", --full-percentile ", o.full_percentile,
+                                                   ": need 0 <= zero < full <= 100"));
+  }
+  if (o.threads < 1 || o.threads > 64)
+    return absl::InvalidArgumentError("--threads: must be within 1..64");
+  VICX_ASSIGN_OR_RETURN(auto store, ReferenceStore::Open(o.store_dir, /*verify_checksums=*/true));
+  VICX_ASSIGN_OR_RETURN(auto engine, v2t::Engine::Load(o.model_dir, store->encoder_id()));
+  VICX_ASSIGN_OR_RETURN(auto tr, Translator::Create(store.get(), engine.get()));
+  if (o.num_refs < 1 || o.num_refs > engine->meta().arch.max_refs) {
+    return absl::InvalidArgumentError(
+        absl::StrCat("--refs: must be within 1..", engine->meta().arch.max_refs));
+  }
+
+  struct Job {
+    std::string dataset, episode;
+  };
+  std::vector<Job> jobs;
+  for (const std::string& d : o.datasets) {
+    VICX_ASSIGN_OR_RETURN(DatasetManifest man, ReadManifest(d));
+    for (const EpisodeMeta& e : man.episodes) jobs.push_back({d, e.id});
+  }
+  if (jobs.empty()) return absl::InvalidArgumentError("--datasets: no episodes");
+
+  std::unique_ptr<Progress> progress;
+  if (o.progress) progress = std::make_unique<Progress>("calibrate", int64_t(jobs.size()), 0);
+  std::vector<double> similarity;
+  for (const Job& job : jobs) {
+    VICX_ASSIGN_OR_RETURN(Episode ep,
+                          ReadEpisode(JoinPath(JoinPath(job.dataset, "episodes"), job.episode)));
+    std::vector<Image> frames;
+    for (int i = 0; i < ep.meta.num_frames; ++i) {
+      VICX_ASSIGN_OR_RETURN(Image img, ReadPng(ep.ArmFramePath(i)));
+      frames.push_back(std::move(img));
+    }
+    VICX_ASSIGN_OR_RETURN(std::vector<ImageFeatures> feats, tr->Encode(frames));
+    SearchFilter filter;
+    filter.exclude_episodes = {job.episode};  // should the episode be in the store
+    std::vector<std::vector<Hit>> hits;
+    VICX_RETURN_IF_ERROR(tr->Retrieve(feats, o.num_refs, filter, o.threads, &hits));
+    for (const std::vector<Hit>& fh : hits) {
+      if (fh.empty()) continue;
+      double s = 0;
+      for (const Hit& h : fh) s += double(h.score) / double(fh.size());
+      similarity.push_back(s);
+    }
+    if (progress) progress->Advance(1, ep.meta.num_frames);
+  }
+  if (progress) progress->Finish();
+  if (similarity.empty())
+    return absl::InvalidArgumentError("--datasets: no frame found references");
+  std::sort(similarity.begin(), similarity.end());
+
+  GateCalibration c;
+  c.frames = int64_t(similarity.size());
+  c.median_similarity = Percentile(similarity, 50);
+  c.gate.enabled = true;
+  c.gate.zero_similarity = Percentile(similarity, o.zero_percentile);
+  c.gate.full_similarity = Percentile(similarity, o.full_percentile);
+  c.gate.calibration = absl::StrFormat(
+      "vicx calibrate-gate: percentiles %g / %g of the mean similarity of %d references over %lld "
+      "frames of %s against %s",
+      o.zero_percentile, o.full_percentile, o.num_refs, (long long)c.frames,
+      absl::StrJoin(o.datasets, ","), o.store_dir);
+  if (!(c.gate.zero_similarity < c.gate.full_similarity)) {
+    return absl::FailedPreconditionError(
+        absl::StrCat("the validation frames' similarities at percentiles ", o.zero_percentile,
+                     " and ", o.full_percentile, " are equal (", c.gate.zero_similarity,
+                     "): use more or more varied validation episodes"));
+  }
+  if (o.write) {
+    v2t::ModelMeta meta = engine->meta();
+    meta.gate = c.gate;
+    VICX_RETURN_IF_ERROR(v2t::WriteModelJson(JoinPath(o.model_dir, v2t::kModelJson), meta));
+  }
+  return c;
+}
+
+}  // namespace vicx

@@ -1,0 +1,39 @@
+// `vicx calibrate-gate`: sets a model's context gate from a validation set of its own embodiment.
+//
+// The gate (v2t::ContextGate) decides, per frame, how far V2T-ICON's output is trusted over the
+// mean state of the frame's references, by how similar those references are to the frame. Its
+// two thresholds are percentiles of that similarity over held-out episodes of the embodiment
+// and tasks the model was trained on: frames as familiar as most training frames keep the
+// network's output, frames stranger than nearly all of them fall back to their references.
+// Only the model's model.json changes (atomically); the weights are not touched.
+#pragma once
+
+#include <string>
+#include <vector>
+
+#include "absl/status/statusor.h"
+#include "core/v2t/model.h"
+
+namespace vicx {
+
+struct CalibrateGateOptions {
+  std::string model_dir;
+  std::string store_dir;
+  std::vector<std::string> datasets;  // validation episodes (not in the store)
+  int num_refs = 5;
+  double full_percentile = 5.0;  // frames below it get less than the full network output
+  double zero_percentile = 0.1;  // frames at or below it get the references' mean state
+  int threads = 2;
+  bool write = true;  // false: report only
+  bool progress = true;
+};
+
+struct GateCalibration {
+  v2t::ContextGate gate;
+  int64_t frames = 0;
+  double median_similarity = 0;
+};
+
+absl::StatusOr<GateCalibration> CalibrateGate(const CalibrateGateOptions& options);
+
+}  // namespace vicx
