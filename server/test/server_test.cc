@@ -8,6 +8,7 @@
 #include <sys/socket.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstdlib>
 #include <thread>
@@ -22,6 +23,7 @@
 #include "core/segment.h"
 #include "core/test/test_tmp.h"
 #include "core/translator.h"
+#include "core/v2t/model.h"
 #include "proto/frame_codec.h"
 #include "server/test/tiny_bundle.h"
 
@@ -276,15 +278,12 @@ TEST_F(ServerTest, ConcurrentRequestsAreBatchedAndEachGetsItsOwnAnswer) {
   EXPECT_LT(calls, 24);
 }
 
-TEST_F(ServerTest, StreamingEqualsTheWholeVideoAndArrivesWindowByWindow) {
-  Start();
-  auto client = Client();
-  const std::vector<Image> video = LongVideo(80, 64);
-  auto whole = client->TranslateVideo(VideoRequest(video));
-  ASSERT_TRUE(whole.ok()) << whole.status();
-
-  auto ctx = client->NewContext();
-  auto stream = client->stub()->TranslateStream(ctx.get());
+// Streams `video` 7 frames a message with N = 5; the states in arrival order, and how many
+// response messages carried them.
+void StreamVideo(TranslatorClient& client, const std::vector<Image>& video,
+                 google::protobuf::RepeatedPtrField<pb::RobotState>* states, int* messages) {
+  auto ctx = client.NewContext();
+  auto stream = client.stub()->TranslateStream(ctx.get());
   for (size_t i = 0; i < video.size(); i += 7) {
     pb::TranslateStreamRequest msg;
     if (i == 0) msg.mutable_options()->set_num_refs(5);
@@ -295,14 +294,24 @@ TEST_F(ServerTest, StreamingEqualsTheWholeVideoAndArrivesWindowByWindow) {
   }
   ASSERT_TRUE(stream->WritesDone());
   pb::TranslateStreamResponse resp;
-  google::protobuf::RepeatedPtrField<pb::RobotState> states;
-  int messages = 0;
+  *messages = 0;
   while (stream->Read(&resp)) {
-    EXPECT_EQ(int(resp.first_frame()), states.size());
-    for (const auto& s : resp.states()) *states.Add() = s;
-    ++messages;
+    EXPECT_EQ(int(resp.first_frame()), states->size());
+    for (const auto& s : resp.states()) *states->Add() = s;
+    ++*messages;
   }
   ASSERT_TRUE(stream->Finish().ok());
+}
+
+TEST_F(ServerTest, StreamingEqualsTheWholeVideoAndArrivesWindowByWindow) {
+  Start();
+  auto client = Client();
+  const std::vector<Image> video = LongVideo(80, 64);
+  auto whole = client->TranslateVideo(VideoRequest(video));
+  ASSERT_TRUE(whole.ok()) << whole.status();
+  google::protobuf::RepeatedPtrField<pb::RobotState> states;
+  int messages = 0;
+  StreamVideo(*client, video, &states, &messages);
   EXPECT_GT(messages, 2);  // 80 frames = 4 windows of 25 overlapping by 5
   ASSERT_EQ(states.size(), 80);
   for (int i = 0; i < 80; ++i) {
@@ -310,6 +319,43 @@ TEST_F(ServerTest, StreamingEqualsTheWholeVideoAndArrivesWindowByWindow) {
     EXPECT_NEAR(states[i].z(), whole->states(i).z(), 1e-5) << i;
     EXPECT_NEAR(states[i].gripper(), whole->states(i).gripper(), 1e-5) << i;
   }
+}
+
+TEST_F(ServerTest, AGatedModelIsGatedInBothCallsAndHasItsOwnId) {
+  const std::vector<Image> video = LongVideo(80, 64);
+  TranslateOptions o;
+  o.keep_refs = true;
+  const Translation plain = InProcess(video, o);
+  std::vector<double> sim;
+  for (const auto& fh : plain.refs) {
+    double s = 0;
+    for (const Hit& h : fh) s += double(h.score) / double(fh.size());
+    sim.push_back(s);
+  }
+  std::sort(sim.begin(), sim.end());
+  const std::string json_path = JoinPath(bundle_.model_dir, "model.json");
+  auto meta = v2t::ReadModelJson(json_path);
+  ASSERT_TRUE(meta.ok()) << meta.status();
+  meta->gate = {true, sim[sim.size() / 4], sim[3 * sim.size() / 4], "test"};
+  ASSERT_LT(meta->gate.zero_similarity, meta->gate.full_similarity);
+  ASSERT_TRUE(v2t::WriteModelJson(json_path, *meta).ok());
+
+  Start();
+  auto client = Client();
+  auto whole = client->TranslateVideo(VideoRequest(video));
+  ASSERT_TRUE(whole.ok()) << whole.status();
+  const Translation gated = InProcess(video, TranslateOptions());  // the model on disk, gated
+  ExpectStatesNear(whole->states(), gated.states);
+  int moved = 0;
+  for (size_t i = 0; i < video.size(); ++i) moved += gated.states[i] != plain.states[i];
+  EXPECT_GT(moved, 20);
+  google::protobuf::RepeatedPtrField<pb::RobotState> states;
+  int messages = 0;
+  StreamVideo(*client, video, &states, &messages);
+  ExpectStatesNear(states, gated.states);
+
+  EXPECT_EQ(whole->model_id(), v2t::ModelId(*meta));
+  EXPECT_NE(whole->model_id(), meta->weights_sha256.substr(0, 16));
 }
 
 TEST_F(ServerTest, RetrieveRefsByFramesAndByEmbeddings) {
