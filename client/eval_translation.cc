@@ -89,6 +89,9 @@ absl::Status EvalEpisode(const Job& job, const Translator& tr, const EvalTransla
   std::vector<ImageFeatures> feats(size_t(ep.meta.num_frames));
   for (int i = 0; i < ep.meta.num_frames; ++i) {
     VICX_ASSIGN_OR_RETURN(Image img, ReadPng(ep.ArmFramePath(i)));
+    if (o.query_morph != 0) {
+      VICX_ASSIGN_OR_RETURN(img, MorphArm(img, o.query_morph));
+    }
     VICX_RETURN_IF_ERROR(tr.encoder().Encode(img, &feats[size_t(i)]));
   }
   TranslateOptions with_refs;

@@ -23,6 +23,9 @@ struct EvalTranslationOptions {
   int num_refs = 5;
   int overlap = 5;
   int threads = 2;
+  // Grows (> 0) or shrinks (< 0) the arm in every query frame by this many pixels before
+  // encoding (MorphArm), to measure how much of an embodiment gap is link thickness.
+  int query_morph = 0;
   std::string report_json;  // written atomically when non-empty
   bool progress = true;
 };

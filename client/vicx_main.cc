@@ -330,6 +330,9 @@ int EvalTranslation(int argc, char** argv) {
   f.Int("refs", &o.num_refs, "references per frame (N)");
   f.Int("overlap", &o.overlap, "frames shared by consecutive model windows");
   f.Int("threads", &o.threads, "episodes evaluated in parallel");
+  f.Int("query-morph", &o.query_morph,
+        "grow (> 0) or shrink (< 0) the arm in the query frames by this many pixels before "
+        "encoding (a diagnostic of the embodiment gap)");
   f.String("report", &report, "also write the figures as JSON to this file");
   f.Bool("quiet", &quiet, "no progress bar");
   if (int rc = ParseOrExit(f, argc, argv); rc >= 0) return rc;
@@ -345,6 +348,8 @@ int EvalTranslation(int argc, char** argv) {
     return Fail(absl::InvalidArgumentError("--overlap: must be within 0..1000"));
   if (o.threads < 1 || o.threads > 64)
     return Fail(absl::InvalidArgumentError("--threads: must be within 1..64"));
+  if (o.query_morph < -16 || o.query_morph > 16)
+    return Fail(absl::InvalidArgumentError("--query-morph: must be within -16..16"));
   o.datasets = SplitList(datasets);
   o.tasks = SplitList(tasks);
   o.report_json = report;

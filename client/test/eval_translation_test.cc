@@ -273,6 +273,15 @@ TEST(EvalTranslation, CommandLine) {
   EXPECT_TRUE(Has(err, "--refs")) << err;
   EXPECT_EQ(RunVicx({"eval-translation", "--store", w.store}, dir, &out, &err), 2);
   EXPECT_TRUE(Has(err, "--model")) << err;
+  EXPECT_EQ(RunVicx(with({"--query-morph", "17"}), dir, &out, &err), 2);
+  EXPECT_TRUE(Has(err, "--query-morph")) << err;
+  // Thinner query arms are further from the pool's frames (which are the queries themselves).
+  const std::string plain = JoinPath(dir, "plain.json"), thin = JoinPath(dir, "thin.json");
+  ASSERT_EQ(RunVicx(with({"--report", plain}), dir, &out, &err), 0) << err;
+  ASSERT_EQ(RunVicx(with({"--report", thin, "--query-morph", "-2"}), dir, &out, &err), 0) << err;
+  const json a = json::parse(*ReadFile(plain)), b = json::parse(*ReadFile(thin));
+  EXPECT_GT(a["context"][0]["ref_similarity_median"].get<double>(),
+            b["context"][0]["ref_similarity_median"].get<double>());
 
   const std::string report = JoinPath(dir, "report.json");
   ASSERT_EQ(RunVicx(with({"--refs", "3", "--report", report}), dir, &out, &err), 0) << err;
