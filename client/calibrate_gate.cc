@@ -33,13 +33,11 @@ absl::StatusOr<GateCalibration> CalibrateGate(const CalibrateGateOptions& o) {
   }
   if (o.threads < 1 || o.threads > 64)
     return absl::InvalidArgumentError("--threads: must be within 1..64");
-  VICX_ASSIGN_OR_RETURN(auto store, ReferenceStore::Open(o.store_dir, /*verify_checksums=*/true));
-  VICX_ASSIGN_OR_RETURN(auto engine, v2t::Engine::Load(o.model_dir, store->encoder_id()));
-  VICX_ASSIGN_OR_RETURN(auto tr, Translator::Create(store.get(), engine.get()));
-  if (o.num_refs < 1 || o.num_refs > engine->meta().arch.max_refs) {
-    return absl::InvalidArgumentError(
-        absl::StrCat("--refs: must be within 1..", engine->meta().arch.max_refs));
-  }
+  VICX_ASSIGN_OR_RETURN(LoadedTranslator loaded, LoadTranslator(o.model_dir, o.store_dir));
+  const Translator& tr = *loaded.translator;
+  const int max_refs = tr.engine().meta().arch.max_refs;
+  if (o.num_refs < 1 || o.num_refs > max_refs)
+    return absl::InvalidArgumentError(absl::StrCat("--refs: must be within 1..", max_refs));
 
   struct Job {
     std::string dataset, episode;
@@ -62,11 +60,11 @@ absl::StatusOr<GateCalibration> CalibrateGate(const CalibrateGateOptions& o) {
       VICX_ASSIGN_OR_RETURN(Image img, ReadPng(ep.ArmFramePath(i)));
       frames.push_back(std::move(img));
     }
-    VICX_ASSIGN_OR_RETURN(std::vector<ImageFeatures> feats, tr->Encode(frames));
+    VICX_ASSIGN_OR_RETURN(std::vector<ImageFeatures> feats, tr.Encode(frames));
     SearchFilter filter;
     filter.exclude_episodes = {job.episode};  // should the episode be in the store
     std::vector<std::vector<Hit>> hits;
-    VICX_RETURN_IF_ERROR(tr->Retrieve(feats, o.num_refs, filter, o.threads, &hits));
+    VICX_RETURN_IF_ERROR(tr.Retrieve(feats, o.num_refs, filter, o.threads, &hits));
     for (const std::vector<Hit>& fh : hits) {
       if (fh.empty()) continue;
       double s = 0;
@@ -98,7 +96,7 @@ absl::StatusOr<GateCalibration> CalibrateGate(const CalibrateGateOptions& o) {
                      "): use more or more varied validation episodes"));
   }
   if (o.write) {
-    v2t::ModelMeta meta = engine->meta();
+    v2t::ModelMeta meta = tr.engine().meta();
     meta.gate = c.gate;
     VICX_RETURN_IF_ERROR(v2t::WriteModelJson(JoinPath(o.model_dir, v2t::kModelJson), meta));
   }

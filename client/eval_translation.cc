@@ -183,13 +183,13 @@ absl::StatusOr<std::string> RunEvalTranslation(const EvalTranslationOptions& o) 
   if (o.datasets.empty()) return absl::InvalidArgumentError("--datasets: at least one is needed");
   if (o.threads < 1 || o.threads > 64)
     return absl::InvalidArgumentError("--threads: must be within 1..64");
-  VICX_ASSIGN_OR_RETURN(auto store, ReferenceStore::Open(o.store_dir, /*verify_checksums=*/true));
-  VICX_ASSIGN_OR_RETURN(auto engine, v2t::Engine::Load(o.model_dir, store->encoder_id()));
-  VICX_ASSIGN_OR_RETURN(auto tr, Translator::Create(store.get(), engine.get()));
-  if (o.num_refs < 1 || o.num_refs > engine->meta().arch.max_refs) {
+  VICX_ASSIGN_OR_RETURN(LoadedTranslator loaded, LoadTranslator(o.model_dir, o.store_dir));
+  const Translator& tr = *loaded.translator;
+  const ReferenceStore& store = *loaded.store;
+  const v2t::ModelMeta& meta = tr.engine().meta();
+  if (o.num_refs < 1 || o.num_refs > meta.arch.max_refs)
     return absl::InvalidArgumentError(
-        absl::StrCat("--refs: must be within 1..", engine->meta().arch.max_refs));
-  }
+        absl::StrCat("--refs: must be within 1..", meta.arch.max_refs));
 
   const std::set<std::string> only(o.tasks.begin(), o.tasks.end());
   std::vector<Job> jobs;
@@ -217,7 +217,7 @@ absl::StatusOr<std::string> RunEvalTranslation(const EvalTranslationOptions& o) 
   auto work = [&] {
     for (size_t i; (i = next++) < jobs.size();) {
       TaskResult res;
-      absl::Status st = EvalEpisode(jobs[i], *tr, o, &res);
+      absl::Status st = EvalEpisode(jobs[i], tr, o, &res);
       std::lock_guard<std::mutex> lock(mu);
       if (!st.ok()) {
         if (error.ok())
@@ -239,7 +239,7 @@ absl::StatusOr<std::string> RunEvalTranslation(const EvalTranslationOptions& o) 
   const std::vector<std::string> train_list = sim::TrainingTaskNames();
   const std::set<std::string> training(train_list.begin(), train_list.end());
   std::string md = absl::StrCat("## Translation accuracy: model ", o.model_dir, ", store ",
-                                o.store_dir, " (", store->size(), " entries)\n\n");
+                                o.store_dir, " (", store.size(), " entries)\n\n");
   nlohmann::json report = {{"model", o.model_dir},
                            {"store", o.store_dir},
                            {"refs", o.num_refs},
@@ -253,7 +253,7 @@ absl::StatusOr<std::string> RunEvalTranslation(const EvalTranslationOptions& o) 
                     "| task | frames | xyz mean (mm) | xyz median | xyz p95 | gripper mean abs |\n",
                     "|---|---|---|---|---|---|\n");
     for (int m = 0; m < kMethods; ++m) {
-      if (m == kUngated && !engine->meta().gate.enabled) continue;
+      if (m == kUngated && !meta.gate.enabled) continue;
       Errors unseen, trained, all;
       absl::StrAppend(&md, "| **", MethodName(m, o.num_refs), "** | | | | | |\n");
       for (const auto& [key, res] : results) {

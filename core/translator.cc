@@ -89,6 +89,15 @@ absl::StatusOr<std::unique_ptr<Translator>> Translator::Create(const ReferenceSt
   return t;
 }
 
+absl::StatusOr<LoadedTranslator> LoadTranslator(const std::string& model_dir,
+                                                const std::string& store_dir) {
+  LoadedTranslator t;
+  VICX_ASSIGN_OR_RETURN(t.store, ReferenceStore::Open(store_dir, /*verify_checksums=*/true));
+  VICX_ASSIGN_OR_RETURN(t.engine, v2t::Engine::Load(model_dir, t.store->encoder_id()));
+  VICX_ASSIGN_OR_RETURN(t.translator, Translator::Create(t.store.get(), t.engine.get()));
+  return t;
+}
+
 absl::StatusOr<std::vector<ImageFeatures>> Translator::Encode(
     const std::vector<Image>& arm_frames) const {
   VICX_RETURN_IF_ERROR(CheckFrameCount(arm_frames.size()));

@@ -122,6 +122,17 @@ class Translator {
   SearchFn search_;
 };
 
+// A translator together with the store and engine it reads, as the offline tools open them.
+struct LoadedTranslator {
+  std::unique_ptr<ReferenceStore> store;
+  std::unique_ptr<v2t::Engine> engine;
+  std::unique_ptr<Translator> translator;
+};
+// Opens the store (every shard's checksum verified), the model for the store's encoder, and the
+// translator over both.
+absl::StatusOr<LoadedTranslator> LoadTranslator(const std::string& model_dir,
+                                                const std::string& store_dir);
+
 // The references the model reads of a frame's `hits`: the first `num_refs` (none for N = 0,
 // even when more were retrieved for the caller).
 absl::Span<const Hit> ModelRefs(const std::vector<Hit>& hits, int num_refs);
