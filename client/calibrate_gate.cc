@@ -66,10 +66,7 @@ absl::StatusOr<GateCalibration> CalibrateGate(const CalibrateGateOptions& o) {
     std::vector<std::vector<Hit>> hits;
     VICX_RETURN_IF_ERROR(tr.Retrieve(feats, o.num_refs, filter, o.threads, &hits));
     for (const std::vector<Hit>& fh : hits) {
-      if (fh.empty()) continue;
-      double s = 0;
-      for (const Hit& h : fh) s += double(h.score) / double(fh.size());
-      similarity.push_back(s);
+      if (!fh.empty()) similarity.push_back(MeanSimilarity(fh));
     }
     if (progress) progress->Advance(1, ep.meta.num_frames);
   }

@@ -103,8 +103,8 @@ absl::Status EvalEpisode(const Job& job, const Translator& tr, const EvalTransla
   TranslateOptions no_refs = with_refs;
   no_refs.num_refs = 0;
   no_refs.keep_refs = false;
-  TranslateOptions ungated = no_refs;
-  ungated.num_refs = o.num_refs;
+  TranslateOptions ungated = with_refs;
+  ungated.keep_refs = false;
   ungated.context_gate = false;
   VICX_ASSIGN_OR_RETURN(Translation a, tr.TranslateFeatures(feats, with_refs));
   VICX_ASSIGN_OR_RETURN(Translation b, tr.TranslateFeatures(feats, no_refs));
@@ -129,10 +129,7 @@ absl::Status EvalEpisode(const Job& job, const Translator& tr, const EvalTransla
     const RobotState& k = a.knn_states[size_t(i)];
     const double dx = p[0] - k[0], dy = p[1] - k[1], dz = p[2] - k[2];
     out->context.correction_mm.push_back(1000.0 * std::sqrt(dx * dx + dy * dy + dz * dz));
-    double sim = 0;
-    for (const Hit& h : a.refs[size_t(i)])
-      sim += double(h.score) / double(a.refs[size_t(i)].size());
-    out->context.ref_similarity.push_back(sim);
+    out->context.ref_similarity.push_back(MeanSimilarity(a.refs[size_t(i)]));
   }
   return absl::OkStatus();
 }
@@ -150,9 +147,9 @@ std::string ContextTable(const std::string& emb, const Results& results,
                          const std::set<std::string>& training, int num_refs,
                          nlohmann::json* report) {
   std::string md = absl::StrFormat(
-      "| task | reference similarity median | reference similarity p5 | |network N=%d - kNN| "
-      "median (mm) | "
-      "|network N=%d - kNN| p95 (mm) |\n|---|---|---|---|---|\n",
+      "| task | reference similarity median | reference similarity p5 "
+      "| |network N=%d - kNN| median (mm) | |network N=%d - kNN| p95 (mm) |\n"
+      "|---|---|---|---|---|\n",
       num_refs, num_refs);
   auto row = [&](const std::string& label, const Context& c) {
     const double sim50 = Quantile(c.ref_similarity, 0.5), sim5 = Quantile(c.ref_similarity, 0.05);

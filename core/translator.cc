@@ -38,6 +38,12 @@ std::vector<float> ImageVector(const ImageFeatures& f) {
   return v;
 }
 
+double MeanSimilarity(absl::Span<const Hit> refs) {
+  double s = 0;
+  for (const Hit& h : refs) s += double(h.score);
+  return refs.empty() ? 0.0 : s / double(refs.size());
+}
+
 absl::Span<const Hit> ModelRefs(const std::vector<Hit>& hits, int num_refs) {
   return absl::MakeConstSpan(hits).first(std::min(hits.size(), size_t(std::max(num_refs, 0))));
 }
@@ -221,9 +227,7 @@ RobotState Translator::OutputState(const std::vector<float>& blended, int row,
   RobotState x = v2t::DenormalizeState(engine_->meta().bounds, s);
   const v2t::ContextGate& gate = engine_->meta().gate;
   if (!gate.enabled || refs.empty()) return x;
-  double similarity = 0;
-  for (const Hit& h : refs) similarity += double(h.score) / double(refs.size());
-  const float w = float(v2t::ContextGateWeight(gate, similarity));
+  const float w = float(v2t::ContextGateWeight(gate, MeanSimilarity(refs)));
   const RobotState knn = MeanState(refs);
   for (int d = 0; d < kStateDim; ++d) x[d] = knn[d] + w * (x[d] - knn[d]);
   return x;

@@ -133,6 +133,10 @@ struct LoadedTranslator {
 absl::StatusOr<LoadedTranslator> LoadTranslator(const std::string& model_dir,
                                                 const std::string& store_dir);
 
+// The mean cosine similarity of a frame's references to it (what the context gate reads); 0 for
+// none.
+double MeanSimilarity(absl::Span<const Hit> refs);
+
 // The references the model reads of a frame's `hits`: the first `num_refs` (none for N = 0,
 // even when more were retrieved for the caller).
 absl::Span<const Hit> ModelRefs(const std::vector<Hit>& hits, int num_refs);

@@ -347,6 +347,16 @@ TEST_F(TranslatorTest, KnnIsTheMeanOfTheKeptReferencesAndTheModelReadsThem) {
   ExpectStatesNear(z->states, Expected(frames, 0, none.overlap, {}));
 }
 
+TEST(MeanSimilarity, IsTheMeanScoreOfTheReferences) {
+  EXPECT_EQ(MeanSimilarity({}), 0.0);
+  const std::vector<Hit> hits = {{0, 1, 0.5f}, {1, 2, 1.0f}, {0, 3, 0.75f}};
+  EXPECT_DOUBLE_EQ(MeanSimilarity(hits), 0.75);
+  EXPECT_DOUBLE_EQ(MeanSimilarity(ModelRefs(hits, 2)), 0.75);
+  EXPECT_EQ(ModelRefs(hits, 2).size(), 2u);
+  EXPECT_EQ(ModelRefs(hits, 0).size(), 0u);
+  EXPECT_EQ(ModelRefs(hits, 9).size(), 3u);
+}
+
 TEST_F(TranslatorTest, ContextGateMovesFramesTowardTheirReferencesBySimilarity) {
   const auto frames = EpisodeFrames(2);  // stored frames: similarities up to 1
   TranslateOptions o;
@@ -356,11 +366,7 @@ TEST_F(TranslatorTest, ContextGateMovesFramesTowardTheirReferencesBySimilarity) 
   auto plain = tr_->TranslateFeatures(frames, o);
   ASSERT_TRUE(plain.ok()) << plain.status();
   std::vector<double> sim;
-  for (const auto& fh : plain->refs) {
-    double s = 0;
-    for (const Hit& h : fh) s += double(h.score) / double(fh.size());
-    sim.push_back(s);
-  }
+  for (const auto& fh : plain->refs) sim.push_back(MeanSimilarity(fh));
   std::vector<double> sorted = sim;
   std::sort(sorted.begin(), sorted.end());
   // A gate whose ramp puts a quarter of the frames below it and a quarter above it.

@@ -327,11 +327,7 @@ TEST_F(ServerTest, AGatedModelIsGatedInBothCallsAndHasItsOwnId) {
   o.keep_refs = true;
   const Translation plain = InProcess(video, o);
   std::vector<double> sim;
-  for (const auto& fh : plain.refs) {
-    double s = 0;
-    for (const Hit& h : fh) s += double(h.score) / double(fh.size());
-    sim.push_back(s);
-  }
+  for (const auto& fh : plain.refs) sim.push_back(MeanSimilarity(fh));
   std::sort(sim.begin(), sim.end());
   const std::string json_path = JoinPath(bundle_.model_dir, "model.json");
   auto meta = v2t::ReadModelJson(json_path);
