@@ -1,7 +1,6 @@
 #include "client/calibrate_gate.h"
 
 #include <algorithm>
-#include <cmath>
 
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_format.h"
@@ -9,19 +8,11 @@
 #include "core/dataset.h"
 #include "core/file_util.h"
 #include "core/progress.h"
+#include "core/stats.h"
 #include "core/status_macros.h"
 #include "core/translator.h"
 
 namespace vicx {
-namespace {
-
-double Percentile(const std::vector<double>& sorted, double pct) {
-  const double pos = pct / 100.0 * double(sorted.size() - 1);
-  const size_t lo = size_t(std::floor(pos)), hi = std::min(lo + 1, sorted.size() - 1);
-  return sorted[lo] + (pos - double(lo)) * (sorted[hi] - sorted[lo]);
-}
-
-}  // namespace
 
 absl::StatusOr<GateCalibration> CalibrateGate(const CalibrateGateOptions& o) {
   if (o.datasets.empty()) return absl::InvalidArgumentError("--datasets: at least one is needed");
@@ -77,10 +68,10 @@ absl::StatusOr<GateCalibration> CalibrateGate(const CalibrateGateOptions& o) {
 
   GateCalibration c;
   c.frames = int64_t(similarity.size());
-  c.median_similarity = Percentile(similarity, 50);
+  c.median_similarity = SortedLinearQuantile(similarity, 0.5);
   c.gate.enabled = true;
-  c.gate.zero_similarity = Percentile(similarity, o.zero_percentile);
-  c.gate.full_similarity = Percentile(similarity, o.full_percentile);
+  c.gate.zero_similarity = SortedLinearQuantile(similarity, o.zero_percentile / 100.0);
+  c.gate.full_similarity = SortedLinearQuantile(similarity, o.full_percentile / 100.0);
   c.gate.calibration = absl::StrFormat(
       "vicx calibrate-gate: percentiles %g / %g of the mean similarity of %d references over %lld "
       "frames of %s against %s",

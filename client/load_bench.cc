@@ -9,6 +9,7 @@
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_format.h"
 #include "core/ann/ann_index.h"
+#include "core/stats.h"
 #include "core/status_macros.h"
 #include "core/store.h"
 #include "core/translator.h"
@@ -20,15 +21,6 @@ namespace {
 
 namespace pb = vicx::v1;
 using SteadyClock = std::chrono::steady_clock;
-
-double Percentile(std::vector<double> v, double p) {
-  if (v.empty()) return 0;
-  std::sort(v.begin(), v.end());
-  const double pos = p * double(v.size() - 1);
-  const size_t lo = size_t(pos);
-  const size_t hi = std::min(lo + 1, v.size() - 1);
-  return v[lo] + (v[hi] - v[lo]) * (pos - double(lo));
-}
 
 double Ms(SteadyClock::duration d) { return std::chrono::duration<double, std::milli>(d).count(); }
 
@@ -75,11 +67,11 @@ absl::StatusOr<LoadLevel> RunLevel(TranslatorClient& client, const pb::Translate
   lv.seconds = Ms(SteadyClock::now() - start) / 1000.0;
   lv.ok = int64_t(lat.size());
   lv.throughput = double(lv.ok) / lv.seconds;
-  lv.p50_ms = Percentile(lat, 0.50);
-  lv.p95_ms = Percentile(lat, 0.95);
-  lv.p99_ms = Percentile(lat, 0.99);
-  lv.server_model_ms = Percentile(model_ms, 0.5);
-  lv.server_queue_ms = Percentile(queue_ms, 0.5);
+  lv.p50_ms = LinearQuantile(lat, 0.50);
+  lv.p95_ms = LinearQuantile(lat, 0.95);
+  lv.p99_ms = LinearQuantile(lat, 0.99);
+  lv.server_model_ms = LinearQuantile(model_ms, 0.5);
+  lv.server_queue_ms = LinearQuantile(queue_ms, 0.5);
   return lv;
 }
 
@@ -154,8 +146,8 @@ absl::StatusOr<InProcessBaseline> MeasureInProcess(const std::string& model_dir,
   }
   InProcessBaseline b;
   b.runs = runs;
-  b.median_ms = Percentile(total, 0.5);
-  b.median_model_ms = Percentile(model, 0.5);
+  b.median_ms = LinearQuantile(total, 0.5);
+  b.median_model_ms = LinearQuantile(model, 0.5);
   return b;
 }
 

@@ -17,6 +17,7 @@ add_library(vicx_core
   safetensors.cc
   segment.cc
   sha256.cc
+  stats.cc
   store.cc
   store_builder.cc
   translator.cc

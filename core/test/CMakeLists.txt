@@ -8,6 +8,7 @@ add_executable(vicx_core_test
   safetensors_test.cc
   segment_test.cc
   sha256_test.cc
+  stats_test.cc
   store_test.cc
   translator_test.cc
   v2t_engine_test.cc
