@@ -27,6 +27,7 @@ constexpr Entry kTasks[] = {
     {"handle-press", &MakeHandlePress, true},
     {"sweep-soccer-into-hole", &MakeSweepSoccerIntoHole, false},
     {"workspace-sweep", &MakeWorkspaceSweep, false},
+    {"gripper-sweep", &MakeGripperSweep, false},
 };
 
 }  // namespace

@@ -38,5 +38,6 @@ std::unique_ptr<Task> MakeFaucetClose();
 std::unique_ptr<Task> MakeHandlePress();
 std::unique_ptr<Task> MakeSweepSoccerIntoHole();
 std::unique_ptr<Task> MakeWorkspaceSweep();
+std::unique_ptr<Task> MakeGripperSweep();
 
 }  // namespace vicx::sim

@@ -37,8 +37,8 @@ TEST(Tasks, RegistryMatchesThePaper) {
             (std::vector<std::string>{"drawer-open", "button-press", "button-press-topdown",
                                       "coffee-button", "door-close", "drawer-close", "faucet-close",
                                       "faucet-open", "handle-press"}));
-  EXPECT_EQ(AllTaskNames().size(), 13u);
-  EXPECT_EQ(AllTaskNames().back(), "workspace-sweep");
+  EXPECT_EQ(AllTaskNames().size(), 14u);
+  EXPECT_EQ(AllTaskNames().back(), "gripper-sweep");
   for (const std::string& name : AllTaskNames()) EXPECT_EQ((*MakeTask(name))->info().name, name);
 }
 
@@ -121,6 +121,39 @@ TEST(Tasks, WorkspaceSweepCoversTheEvaluationWorkspace) {
   EXPECT_GT(hi[1], 0.85);
   EXPECT_LT(lo[2], 0.12);
   EXPECT_GT(hi[2], 0.38);
+}
+
+// gripper-sweep is workspace-sweep's motion with the fingers closed on some legs: the gripper
+// head's data needs both openings at every pose.
+TEST(Tasks, GripperSweepOpensAndClosesAlongTheSweepsPath) {
+  auto sweep = MakeEnv("workspace-sweep");
+  auto grip = MakeEnv("gripper-sweep");
+  float min_open = 1, max_open = 0;
+  for (uint64_t seed = 0; seed < 6; ++seed) {
+    sweep->Reset(seed);
+    grip->Reset(seed);
+    const std::vector<double> a = sweep->task().params(), b = grip->task().params();
+    ASSERT_EQ(b.size(), a.size() + 4);  // a gripper command per leg
+    StepResult r;
+    do {
+      r = grip->Step(grip->ExpertAction());
+      min_open = std::min(min_open, grip->State()[3]);
+      max_open = std::max(max_open, grip->State()[3]);
+    } while (!r.success && !r.truncated);
+    EXPECT_TRUE(r.success) << "seed " << seed;
+    EXPECT_EQ(r.step, 160) << "seed " << seed;
+    auto task = MakeTask("gripper-sweep");
+    ASSERT_TRUE(task.ok());
+    EXPECT_TRUE((*task)->set_params(b).ok());
+    EXPECT_EQ((*task)->params(), b);
+    std::vector<double> bad = b;
+    bad[12] = 0.5;  // a gripper command is +-1
+    EXPECT_FALSE((*task)->set_params(bad).ok());
+    bad.pop_back();
+    EXPECT_FALSE((*task)->set_params(bad).ok());
+  }
+  EXPECT_LT(min_open, 0.4);
+  EXPECT_GT(max_open, 0.95);
 }
 
 // The full 20-seed x 2-embodiment table is the benchmark's job (tests/bench/sim_bench); CI runs
