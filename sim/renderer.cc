@@ -57,20 +57,35 @@ Renderer::~Renderer() {
   if (scene_made_) mjv_freeScene(&scn_);
 }
 
-std::array<double, 2> Renderer::Project(const mjModel* m, const mjData* d,
-                                        const std::array<double, 3>& p) const {
+vicx::CameraMatrix Renderer::CameraMatrix(const mjModel* m, const mjData* d) const {
   const int cam = cam_.fixedcamid;
   const double* pos = d->cam_xpos + 3 * cam;
   const double* R = d->cam_xmat + 9 * cam;  // columns: the camera's right, up and back axes
-  double c[3];
+  // Row k of the camera-frame coordinates c = R^T (p - pos), as a row over (x, y, z, 1).
+  double a[3][4];
   for (int k = 0; k < 3; ++k) {
-    c[k] = R[k] * (p[0] - pos[0]) + R[3 + k] * (p[1] - pos[1]) + R[6 + k] * (p[2] - pos[2]);
+    a[k][3] = 0;
+    for (int i = 0; i < 3; ++i) {
+      a[k][i] = R[3 * i + k];
+      a[k][3] -= R[3 * i + k] * pos[i];
+    }
   }
-  if (c[2] >= 0) return {std::nan(""), std::nan("")};
   constexpr double kPi = 3.14159265358979323846;
   const double f = 0.5 * options_.height / std::tan(0.5 * m->cam_fovy[cam] * kPi / 180.0);
-  // GL's buffer is bottom-up and our rows keep its order, so "up" in the view is +row.
-  return {0.5 * options_.width + f * c[0] / -c[2], 0.5 * options_.height + f * c[1] / -c[2]};
+  // The camera looks along -c2, so w = -c2. GL's buffer is bottom-up and our rows keep its
+  // order, so "up" in the view is +row.
+  vicx::CameraMatrix P;
+  for (int i = 0; i < 4; ++i) {
+    P[i] = f * a[0][i] - 0.5 * options_.width * a[2][i];
+    P[4 + i] = f * a[1][i] - 0.5 * options_.height * a[2][i];
+    P[8 + i] = -a[2][i];
+  }
+  return P;
+}
+
+std::array<double, 2> Renderer::Project(const mjModel* m, const mjData* d,
+                                        const std::array<double, 3>& p) const {
+  return ProjectPoint(CameraMatrix(m, d), p);
 }
 
 int Renderer::robot_geom_count() const {
