@@ -18,6 +18,7 @@ target_link_libraries(vicx_http_wire PUBLIC vicx_core PRIVATE nlohmann_json::nlo
 add_library(vicx_client
   cli.cc
   calibrate_gate.cc
+  fit_gripper.cc
   closed_loop.cc
   collect.cc
   demo.cc

@@ -87,8 +87,10 @@ absl::Status EvalEpisode(const Job& job, const Translator& tr, const EvalTransla
   VICX_ASSIGN_OR_RETURN(Episode ep,
                         ReadEpisode(JoinPath(JoinPath(job.dataset, "episodes"), job.episode)));
   std::vector<ImageFeatures> feats(size_t(ep.meta.num_frames));
+  std::vector<Image> frames(size_t(ep.meta.num_frames));
   for (int i = 0; i < ep.meta.num_frames; ++i) {
-    VICX_ASSIGN_OR_RETURN(Image img, ReadPng(ep.ArmFramePath(i)));
+    Image& img = frames[size_t(i)];
+    VICX_ASSIGN_OR_RETURN(img, ReadPng(ep.ArmFramePath(i)));
     if (o.query_morph != 0) {
       VICX_ASSIGN_OR_RETURN(img, MorphArm(img, o.query_morph));
     }
@@ -113,6 +115,12 @@ absl::Status EvalEpisode(const Job& job, const Translator& tr, const EvalTransla
     VICX_ASSIGN_OR_RETURN(u, tr.TranslateFeatures(feats, ungated));
   } else {
     u.states = a.states;
+  }
+  // TranslateFeatures has no frames to read openings from; the kNN baseline keeps its own.
+  for (std::vector<RobotState>* states : {&a.states, &u.states, &b.states}) {
+    for (int i = 0; i < ep.meta.num_frames; ++i) {
+      tr.ApplyGripperHead(frames[size_t(i)], &(*states)[size_t(i)]);
+    }
   }
   const std::vector<RobotState>* preds[kMethods] = {&a.states, &u.states, &b.states, &a.knn_states};
   for (int m = 0; m < kMethods; ++m) {

@@ -18,6 +18,7 @@
 #include "client/collect.h"
 #include "client/demo.h"
 #include "client/eval_translation.h"
+#include "client/fit_gripper.h"
 #include "core/ann/ann_index.h"
 #include "core/dataset.h"
 #include "core/file_util.h"
@@ -41,6 +42,7 @@ verbs:
   index ann        build an approximate-search (HNSW) index over a store for vicx-server
   eval-translation translation accuracy of a model on held-out expert videos (V2T-ICON, N=0, kNN)
   calibrate-gate   set a model's context gate from validation videos of its training embodiment
+  fit-gripper      fit a model's gripper head (opening read from a crop at the hand) on episodes
   eval             closed-loop VICX over tasks x seeds x embodiments x translators: the paper's tables
   eval merge       join the run logs of --shard runs into one log and its tables
   eval report      the tables and charts of a run log
@@ -401,6 +403,58 @@ int CalibrateGateCommand(int argc, char** argv) {
   return 0;
 }
 
+void PrintGripperScore(const char* what, const GripperScore& s) {
+  std::printf(
+      "%s %s: %lld frames (%lld without a hand found), mean abs %.4f, open/closed "
+      "agreement %.2f%%\n",
+      what, s.datasets.c_str(), (long long)s.frames, (long long)s.skipped, s.mean_abs,
+      100.0 * s.decision_agreement);
+}
+
+int FitGripperCommand(int argc, char** argv) {
+  FitGripperOptions o;
+  std::string datasets, val;
+  int64_t seed = 0;
+  double jitter_mm = o.jitter_m * 1000;
+  bool dry_run = false, quiet = false;
+  FlagSet f("vicx fit-gripper",
+            "Fits the model's gripper head, which reads the gripper opening from the arm mask\n"
+            "around the translated hand, on recorded episodes of the model's camera, and writes\n"
+            "it into model.json: see docs/v2t-icon-model.md.");
+  f.String("model", &o.model_dir, "model directory whose model.json gets the head (required)");
+  f.String("datasets", &datasets,
+           "comma-separated datasets to fit on, e.g. the training dataset and gripper-sweep "
+           "episodes (required)");
+  f.String("val", &val, "comma-separated datasets to report the head's accuracy on");
+  f.Int("stride", &o.stride, "use every stride-th frame of each episode");
+  f.Double("jitter-mm", &jitter_mm,
+           "crop centres are the true hand moved by up to this much per axis (mm)");
+  f.Double("ridge", &o.ridge, "L2 penalty of the ridge regression");
+  f.Int("seed", &seed, "seed of the jitter");
+  f.Bool("dry-run", &dry_run, "print the fit, leave model.json as it is");
+  f.Bool("quiet", &quiet, "no progress bar");
+  if (int rc = ParseOrExit(f, argc, argv); rc >= 0) return rc;
+  for (const auto& [value, flag, what] : {std::tuple{&o.model_dir, "--model", "a model directory"},
+                                          {&datasets, "--datasets", "a dataset directory"}}) {
+    if (absl::Status st = Required(*value, flag, what); !st.ok()) return Fail(st);
+  }
+  if (seed < 0) return Fail(absl::InvalidArgumentError("--seed: must be >= 0"));
+  o.datasets = SplitList(datasets);
+  o.val_datasets = SplitList(val);
+  o.jitter_m = jitter_mm / 1000;
+  o.seed = uint64_t(seed);
+  o.write = !dry_run;
+  o.progress = !quiet;
+  auto fit = FitGripper(o);
+  if (!fit.ok()) return Fail(fit.status());
+  PrintGripperScore("fit", fit->fit);
+  for (const GripperScore& s : fit->val) PrintGripperScore("val", s);
+  std::printf("gripper head: %dx%d crop, bias %.4f; %s\n", fit->head.crop_width,
+              fit->head.crop_height, fit->head.bias,
+              dry_run ? "dry run: model.json unchanged" : "model.json written");
+  return 0;
+}
+
 }  // namespace
 }  // namespace vicx
 
@@ -419,6 +473,7 @@ int main(int argc, char** argv) {
   }
   if (verb == "eval-translation") return vicx::EvalTranslation(argc - 2, argv + 2);
   if (verb == "calibrate-gate") return vicx::CalibrateGateCommand(argc - 2, argv + 2);
+  if (verb == "fit-gripper") return vicx::FitGripperCommand(argc - 2, argv + 2);
   if (verb == "eval") return vicx::EvalCommand(argc - 2, argv + 2);
   if (verb == "execute") return vicx::ExecuteCommand(argc - 2, argv + 2);
   if (verb == "translate") return vicx::TranslateCommand(argc - 2, argv + 2);

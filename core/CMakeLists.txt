@@ -24,6 +24,7 @@ add_library(vicx_core
   translator.cc
   video.cc
   v2t/engine.cc
+  v2t/gripper_head.cc
   v2t/model.cc
 )
 target_include_directories(vicx_core PUBLIC ${PROJECT_SOURCE_DIR})

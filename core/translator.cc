@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <chrono>
+#include <optional>
 #include <set>
 
 #include <spdlog/spdlog.h>
@@ -123,6 +124,9 @@ absl::StatusOr<Translation> Translator::Translate(const std::vector<Image>& arm_
   const double encode_ms = MsSince(t0);
   VICX_ASSIGN_OR_RETURN(Translation out, TranslateFeatures(feats, options));
   out.timings.encode_ms = encode_ms;
+  if (options.gripper_head) {
+    for (size_t i = 0; i < out.states.size(); ++i) ApplyGripperHead(arm_frames[i], &out.states[i]);
+  }
   return out;
 }
 
@@ -231,6 +235,14 @@ RobotState Translator::OutputState(const std::vector<float>& blended, int row,
   const RobotState knn = MeanState(refs);
   for (int d = 0; d < kStateDim; ++d) x[d] = knn[d] + w * (x[d] - knn[d]);
   return x;
+}
+
+void Translator::ApplyGripperHead(const Image& arm_frame, RobotState* state) const {
+  const v2t::GripperHead& head = engine_->meta().gripper;
+  if (!head.enabled) return;
+  const std::optional<double> opening =
+      v2t::ReadGripperOpening(head, arm_frame, {(*state)[0], (*state)[1], (*state)[2]});
+  if (opening) (*state)[3] = float(*opening);
 }
 
 RobotState Translator::MeanState(absl::Span<const Hit> hits) const {

@@ -28,6 +28,8 @@ struct TranslateOptions {
   int search_threads = 1;    // a server runs many requests at once: one thread each by default
   bool keep_refs = false;    // return the retrieved references per frame
   bool context_gate = true;  // apply the model's context gate, if it has one (v2t::ContextGate)
+  bool gripper_head = true;  // read openings with the model's gripper head, if it has one
+                             // (v2t::GripperHead; Translate only: it needs the frames)
 };
 
 struct TranslateTimings {
@@ -108,6 +110,12 @@ class Translator {
   // v2t::ContextGate; unchanged without a gate).
   RobotState OutputState(const std::vector<float>& blended, int row,
                          absl::Span<const Hit> refs) const;
+  // Writes into state[3] the opening the model's gripper head reads in `arm_frame` (the frame
+  // `state` was translated from) for a hand at the state's xyz; unchanged without a head, or
+  // where the head finds no hand near that point. Translate does it when options.gripper_head;
+  // callers of the other stages call it per frame.
+  void ApplyGripperHead(const Image& arm_frame, RobotState* state) const;
+  bool has_gripper_head() const { return engine_->meta().gripper.enabled; }
   // The mean state of `hits` (the kNN baseline's prediction); zeros for no hits.
   RobotState MeanState(absl::Span<const Hit> hits) const;
 

@@ -286,6 +286,9 @@ grpc::Status TranslatorService::TranslateVideo(grpc::ServerContext* ctx,
     }
     const double retrieve_ms = prepared->timings.retrieve_ms;
     Translation tr = b.translator->Finish(std::move(*prepared), batch.outputs, opts->keep_refs);
+    for (size_t i = 0; i < tr.states.size(); ++i) {
+      b.translator->ApplyGripperHead((*images)[i], &tr.states[i]);
+    }
 
     for (const RobotState& s : tr.states) SetState(s, resp->add_states());
     for (const auto& hits : tr.refs) SetRefs(*b.store, hits, resp->add_refs());
@@ -333,6 +336,8 @@ grpc::Status TranslatorService::TranslateStream(
 
     std::vector<ImageFeatures> feats;
     std::vector<std::vector<Hit>> hits;
+    // Arm-only frames not yet emitted (emitted ones are released): the gripper head reads them.
+    std::vector<Image> arm_frames;
     std::vector<std::pair<int, int>> spans;  // windows run so far
     std::vector<std::vector<float>> outputs;
     int emitted = 0, width = 0, height = 0;
@@ -360,9 +365,13 @@ grpc::Status TranslatorService::TranslateStream(
       pb::TranslateStreamResponse out;
       out.set_first_frame(uint32_t(emitted));
       out.set_model_id(b.model_id);
-      for (int f = emitted; f < upto; ++f)
-        SetState(b.translator->OutputState(blended, f, ModelRefs(hits[size_t(f)], opts->num_refs)),
-                 out.add_states());
+      for (int f = emitted; f < upto; ++f) {
+        RobotState state =
+            b.translator->OutputState(blended, f, ModelRefs(hits[size_t(f)], opts->num_refs));
+        b.translator->ApplyGripperHead(arm_frames[size_t(f)], &state);
+        arm_frames[size_t(f)] = Image();
+        SetState(state, out.add_states());
+      }
       if (!stream->Write(out)) return absl::CancelledError("TranslateStream: the caller went away");
       emitted = upto;
       return absl::OkStatus();
@@ -406,6 +415,11 @@ grpc::Status TranslatorService::TranslateStream(
         return st;
       }
       std::move(enc->begin(), enc->end(), std::back_inserter(feats));
+      if (b.translator->has_gripper_head()) {
+        std::move(images.begin(), images.end(), std::back_inserter(arm_frames));
+      } else {
+        arm_frames.resize(feats.size());  // empty images: nothing to keep
+      }
       std::move(new_hits.begin(), new_hits.end(), std::back_inserter(hits));
       // A window starting at s is one of WindowSpans' full windows once frames beyond s + window
       // have arrived; run those, then emit what they made final.

@@ -24,6 +24,7 @@
 #include "core/store_builder.h"
 #include "core/test/test_tmp.h"
 #include "core/test/v2t_test_util.h"
+#include "core/translator.h"
 #include "core/v2t/model.h"
 
 namespace vicx {
@@ -292,17 +293,24 @@ TEST(EvalTranslation, CommandLine) {
   EXPECT_EQ(json::parse(*text)["refs"], 3);
 }
 
+// A copy of the shared model under `dir`, for tools that rewrite model.json.
+std::string CopyModel(const World& w, const std::string& dir) {
+  const std::string model = JoinPath(dir, "model");
+  EXPECT_TRUE(MakeDirs(model).ok());
+  for (const char* f : {"model.json", "model.safetensors"}) {
+    auto bytes = ReadFile(JoinPath(w.model, f));
+    EXPECT_TRUE(bytes.ok()) << bytes.status();
+    EXPECT_TRUE(WriteFileAtomic(JoinPath(model, f), bytes.value_or("")).ok());
+  }
+  return model;
+}
+
 TEST(EvalTranslation, CalibrateGateWritesTheGateAndTheReportShowsBothOutputs) {
   const World& w = SharedWorld();
   ASSERT_FALSE(::testing::Test::HasFailure());
   const std::string dir = testing::ScratchDir();
-  const std::string model = JoinPath(dir, "model");
-  ASSERT_TRUE(MakeDirs(model).ok());
-  for (const char* f : {"model.json", "model.safetensors"}) {
-    auto bytes = ReadFile(JoinPath(w.model, f));
-    ASSERT_TRUE(bytes.ok()) << bytes.status();
-    ASSERT_TRUE(WriteFileAtomic(JoinPath(model, f), *bytes).ok());
-  }
+  const std::string model = CopyModel(w, dir);
+  ASSERT_FALSE(::testing::Test::HasFailure());
   const std::string json_path = JoinPath(model, "model.json");
   const std::string before = *ReadFile(json_path);
   std::string out, err;
@@ -347,6 +355,79 @@ TEST(EvalTranslation, CalibrateGateWritesTheGateAndTheReportShowsBothOutputs) {
   ASSERT_TRUE(md.ok()) << md.status();
   EXPECT_TRUE(Has(*md, "V2T-ICON N=5, no context gate")) << *md;
   EXPECT_TRUE(Has(*md, "| **V2T-ICON N=5** |")) << *md;
+}
+
+// fit-gripper on real renders (reach keeps the gripper open, drawer-close closes it): the
+// head it writes reads the recorded opening back from the frames at the recorded hand.
+TEST(EvalTranslation, FitGripperWritesAHeadThatReadsTheOpening) {
+  const World& w = SharedWorld();
+  ASSERT_FALSE(::testing::Test::HasFailure());
+  const std::string dir = testing::ScratchDir();
+  const std::string model = CopyModel(w, dir);
+  ASSERT_FALSE(::testing::Test::HasFailure());
+  const std::string json_path = JoinPath(model, "model.json");
+  const std::string before = *ReadFile(json_path);
+  std::string out, err;
+  const std::vector<std::string> base = {"fit-gripper", "--model",     model, "--datasets",
+                                         w.dataset,     "--jitter-mm", "1",   "--quiet"};
+  auto with = [&](std::vector<std::string> extra) {
+    std::vector<std::string> a = base;
+    a.insert(a.end(), extra.begin(), extra.end());
+    return a;
+  };
+  for (const auto& [flag, value] :
+       {std::pair{"--stride", "0"}, {"--ridge", "0"}, {"--jitter-mm", "500"}, {"--seed", "-1"}}) {
+    EXPECT_EQ(RunVicx(with({flag, value}), dir, &out, &err), 2) << flag;
+    EXPECT_TRUE(Has(err, flag)) << flag << ": " << err;
+  }
+  EXPECT_NE(RunVicx(with({"--val", "/nonexistent/dataset"}), dir, &out, &err), 0);
+  EXPECT_TRUE(Has(err, "/nonexistent/dataset")) << err;
+  EXPECT_EQ(RunVicx({"fit-gripper", "--model", model}, dir, &out, &err), 2);
+  EXPECT_TRUE(Has(err, "--datasets")) << err;
+  ASSERT_EQ(RunVicx(with({"--dry-run"}), dir, &out, &err), 0) << err;
+  EXPECT_TRUE(Has(out, "dry run")) << out;
+  EXPECT_EQ(*ReadFile(json_path), before);  // nothing written by a refused or dry call
+
+  ASSERT_EQ(RunVicx(with({"--val", w.dataset}), dir, &out, &err), 0) << err;
+  EXPECT_TRUE(Has(out, "model.json written")) << out;
+  EXPECT_TRUE(Has(out, "val " + w.dataset)) << out;
+  auto meta = v2t::ReadModelJson(json_path);
+  ASSERT_TRUE(meta.ok()) << meta.status();
+  ASSERT_TRUE(meta->gripper.enabled);
+  EXPECT_EQ(meta->gripper.image_width, 64);
+  EXPECT_EQ(meta->gripper.crop_width, 6);  // the 224 px geometry scaled to 64 px
+  EXPECT_TRUE(Has(meta->gripper.calibration, w.dataset)) << meta->gripper.calibration;
+  auto old_meta = v2t::ReadModelJson(JoinPath(w.model, "model.json"));
+  ASSERT_TRUE(old_meta.ok());
+  EXPECT_EQ(meta->weights_sha256, old_meta->weights_sha256);
+  EXPECT_NE(v2t::ModelId(*meta), v2t::ModelId(*old_meta));
+
+  // Through the translator, frame by frame, from a wrong opening.
+  auto loaded = LoadTranslator(model, w.store);
+  ASSERT_TRUE(loaded.ok()) << loaded.status();
+  const Translator& tr = *loaded->translator;
+  ASSERT_TRUE(tr.has_gripper_head());
+  int frames = 0, agree = 0, closed = 0;
+  double abs_sum = 0;
+  for (const EpisodeMeta& e : w.manifest.episodes) {
+    auto ep = ReadEpisode(JoinPath(JoinPath(w.dataset, "episodes"), e.id));
+    ASSERT_TRUE(ep.ok()) << ep.status();
+    for (int i = 0; i < ep->meta.num_frames; ++i) {
+      auto img = ReadPng(ep->ArmFramePath(i));
+      ASSERT_TRUE(img.ok());
+      const RobotState truth = ep->states[size_t(i)];
+      RobotState s = truth;
+      s[3] = 0.5f;
+      tr.ApplyGripperHead(*img, &s);
+      ++frames;
+      abs_sum += std::fabs(s[3] - truth[3]);
+      agree += (s[3] < 0.8f) == (truth[3] < 0.8f);
+      closed += truth[3] < 0.8f;
+    }
+  }
+  EXPECT_GT(closed, frames / 4);  // both openings are there to be read
+  EXPECT_LT(abs_sum / frames, 0.15) << frames << " frames";
+  EXPECT_GT(double(agree) / frames, 0.9) << frames << " frames";
 }
 
 TEST(EvalTranslation, IndexBuildWithArmMorph) {

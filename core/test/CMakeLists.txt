@@ -3,6 +3,7 @@ add_executable(vicx_core_test
   dataset_test.cc
   file_util_test.cc
   flags_test.cc
+  gripper_head_test.cc
   image_test.cc
   npy_test.cc
   safetensors_test.cc

@@ -49,6 +49,30 @@ ModelMeta TinyMeta(const Architecture& a = TinyArch()) {
   return m;
 }
 
+// A valid gripper head with a 3 x 2 crop, and its model.json object.
+GripperHead TinyHead() {
+  GripperHead h;
+  h.enabled = true;
+  h.image_width = 64;
+  h.image_height = 48;
+  h.camera = {1.5, 0.25, -3, 32, 0, 2, 0.125, 24, 0, 0, 0.001, 1};
+  h.search_half_width = 4;
+  h.search_above = 0;
+  h.search_below = 9;
+  h.crop_width = 3;
+  h.crop_height = 2;
+  h.weights = {0.1f, -0.2f, 0.3f, 1e-7f, -0.123456789f, 2.0f};
+  h.bias = 0.75;
+  h.calibration = "drawn";
+  return h;
+}
+nlohmann::json HeadJson() {
+  return nlohmann::json::parse(R"({"image_width": 64, "image_height": 48,
+      "camera": [1, 0, 0, 0, 0, 1, 0, 0, 0, 0, 0, 1], "search_half_width": 4, "search_above": 1,
+      "search_below": 9, "crop_width": 3, "crop_height": 2, "foreground_threshold": 24,
+      "weights": [0, 0, 0, 0, 0, 0], "bias": 1})");
+}
+
 // Random weights of the right shapes: LayerNorm gains near 1, the rest small and uniform.
 // A window with random inputs; slots past num_valid hold large garbage the model must ignore.
 Window RandomWindow(const Architecture& a, int frames, int slots, const std::vector<int>& valid,
@@ -583,6 +607,24 @@ TEST(V2tModel, JsonRoundTrip) {
   EXPECT_EQ(g.calibration, "by hand");
   m.gate = {};
 
+  // No head: no "gripper_head". A head round-trips, weights bit for bit.
+  EXPECT_FALSE(json::parse(*ReadFile(path)).contains("gripper_head"));
+  EXPECT_FALSE(ReadModelJson(path)->gripper.enabled);
+  m.gripper = TinyHead();
+  ASSERT_TRUE(WriteModelJson(path, m).ok());
+  const GripperHead h = ReadModelJson(path)->gripper;
+  EXPECT_TRUE(h.enabled);
+  EXPECT_EQ(h.image_width, 64);
+  EXPECT_EQ(h.image_height, 48);
+  EXPECT_EQ(h.camera, m.gripper.camera);
+  EXPECT_EQ(h.crop_width, 3);
+  EXPECT_EQ(h.crop_height, 2);
+  EXPECT_EQ(h.search_above, 0);
+  EXPECT_EQ(h.weights, m.gripper.weights);
+  EXPECT_EQ(h.bias, m.gripper.bias);
+  EXPECT_EQ(h.calibration, "drawn");
+  m.gripper = {};
+
   // Empty training text is written as {}.
   m.training_json = "";
   ASSERT_TRUE(WriteModelJson(path, m).ok());
@@ -636,6 +678,23 @@ TEST(V2tModel, ModelIdIsTheWeightsOrTheWeightsAndTheGate) {
   EXPECT_NE(ModelId(m), gated);
 }
 
+TEST(V2tModel, ModelIdCoversTheGripperHead) {
+  ModelMeta m = TinyMeta();
+  m.gate = {true, 0.5, 0.75, "a"};
+  const std::string gated = ModelId(m);
+  // A gated model keeps the id it had before heads existed.
+  EXPECT_EQ(gated, Sha256Hex(m.weights_sha256 + " gate 0.5 0.75").substr(0, 16));
+  m.gripper = TinyHead();
+  const std::string headed = ModelId(m);
+  EXPECT_NE(headed, gated);
+  m.gripper.calibration = "other";  // a note
+  EXPECT_EQ(ModelId(m), headed);
+  m.gripper.weights[5] += 0.25f;
+  EXPECT_NE(ModelId(m), headed);
+  m.gate = {};
+  EXPECT_NE(ModelId(m), m.weights_sha256.substr(0, 16));
+}
+
 TEST(V2tModel, ReadRejectsBadFields) {
   const std::string dir = testing::ScratchDir();
   const std::string good_path = JoinPath(dir, "good.json");
@@ -666,6 +725,37 @@ TEST(V2tModel, ReadRejectsBadFields) {
       {[](json* j) { (*j)["architecture"]["decoder_anchor"] = 1; }, "decoder_anchor"},
       {[](json* j) { (*j)["architecture"]["hidden"] = 1e30; }, "hidden"},
       {[](json* j) { (*j)["context_gate"] = 0.5; }, "'context_gate' is not an object"},
+      {[](json* j) { (*j)["gripper_head"] = "yes"; }, "'gripper_head' is not an object"},
+      {[](json* j) {
+         (*j)["gripper_head"] = HeadJson();
+         (*j)["gripper_head"].erase("camera");
+       },
+       "'gripper_head.camera' is missing"},
+      {[](json* j) {
+         (*j)["gripper_head"] = HeadJson();
+         (*j)["gripper_head"]["weights"].push_back(1.0);
+       },
+       "'gripper_head.weights' is not a list of 6"},
+      {[](json* j) {
+         (*j)["gripper_head"] = HeadJson();
+         (*j)["gripper_head"]["crop_width"] = 0;
+       },
+       "'gripper_head.crop_width' = 0 is outside"},
+      {[](json* j) {
+         (*j)["gripper_head"] = HeadJson();
+         (*j)["gripper_head"]["search_below"] = 300;
+       },
+       "search_below = 300 is outside"},
+      {[](json* j) {
+         (*j)["gripper_head"] = HeadJson();
+         (*j)["gripper_head"]["foreground_threshold"] = 255;
+       },
+       "'gripper_head.foreground_threshold' is outside 0..254"},
+      {[](json* j) {
+         (*j)["gripper_head"] = HeadJson();
+         (*j)["gripper_head"]["bias"] = "1";
+       },
+       "'gripper_head.bias' is not a number"},
       {[](json* j) { (*j)["context_gate"] = json::parse(R"({"zero_similarity": 0.5})"); },
        "'context_gate.full_similarity' is missing"},
       {[](json* j) {
@@ -705,6 +795,15 @@ TEST(V2tModel, ReadRejectsBadFields) {
     ASSERT_FALSE(r.ok()) << "case " << i << " (" << cases[i].needle << ") accepted";
     EXPECT_TRUE(Contains(r.status(), cases[i].needle)) << "case " << i << ": " << r.status();
     EXPECT_TRUE(Contains(r.status(), path)) << r.status();
+  }
+  {  // The cases' head is valid as it stands.
+    json j = good;
+    j["gripper_head"] = HeadJson();
+    const std::string path = JoinPath(dir, "head.json");
+    ASSERT_TRUE(WriteFileAtomic(path, j.dump()).ok());
+    auto r = ReadModelJson(path);
+    ASSERT_TRUE(r.ok()) << r.status();
+    EXPECT_TRUE(r->gripper.enabled);
   }
   const std::string junk = JoinPath(dir, "junk.json");
   ASSERT_TRUE(WriteFileAtomic(junk, "{not json").ok());

@@ -133,6 +133,56 @@ class Fields {
   std::string path_, prefix_;
 };
 
+// model.json's "gripper_head"; without the free-text calibration, what ModelId hashes.
+nlohmann::ordered_json GripperHeadJson(const GripperHead& h, bool with_calibration) {
+  nlohmann::ordered_json j = {
+      {"image_width", h.image_width},
+      {"image_height", h.image_height},
+      {"camera", std::vector<double>(h.camera.begin(), h.camera.end())},
+      {"search_half_width", h.search_half_width},
+      {"search_above", h.search_above},
+      {"search_below", h.search_below},
+      {"crop_width", h.crop_width},
+      {"crop_height", h.crop_height},
+      {"foreground_threshold", h.foreground_threshold},
+      {"weights", h.weights},
+      {"bias", h.bias},
+  };
+  if (with_calibration) j["calibration"] = h.calibration;
+  return j;
+}
+
+absl::StatusOr<GripperHead> ParseGripperHead(const json& j, const std::string& path) {
+  const Fields f(j, path, "gripper_head.");
+  GripperHead h;
+  h.enabled = true;
+  for (const auto& [name, dst, lo, hi] :
+       {std::tuple{"image_width", &h.image_width, 1, kMaxImageSide},
+        {"image_height", &h.image_height, 1, kMaxImageSide},
+        {"search_half_width", &h.search_half_width, 1, kMaxImageSide},
+        {"search_above", &h.search_above, 0, kMaxImageSide},
+        {"search_below", &h.search_below, 1, kMaxImageSide},
+        {"crop_width", &h.crop_width, 1, kMaxImageSide},
+        {"crop_height", &h.crop_height, 1, kMaxImageSide},
+        {"foreground_threshold", &h.foreground_threshold, 0, 254}}) {
+    VICX_ASSIGN_OR_RETURN(const int64_t v, f.Int(name, lo, hi));
+    *dst = int(v);
+  }
+  VICX_ASSIGN_OR_RETURN(const std::vector<double> camera, f.Numbers("camera", h.camera.size()));
+  std::copy(camera.begin(), camera.end(), h.camera.begin());
+  VICX_ASSIGN_OR_RETURN(const std::vector<double> weights,
+                        f.Numbers("weights", size_t(h.crop_width) * h.crop_height));
+  h.weights.assign(weights.begin(), weights.end());
+  VICX_ASSIGN_OR_RETURN(h.bias, f.Number("bias"));
+  if (j.contains("calibration")) {
+    VICX_ASSIGN_OR_RETURN(h.calibration, f.String("calibration"));
+  }
+  if (absl::Status st = ValidateGripperHead(h); !st.ok()) {
+    return absl::DataLossError(absl::StrCat(path, ": ", st.message()));
+  }
+  return h;
+}
+
 absl::StatusOr<ModelMeta> ParseModelJson(const json& j, const std::string& path) {
   ModelMeta m;
   const Fields top(j, path, "");
@@ -235,6 +285,11 @@ absl::StatusOr<ModelMeta> ParseModelJson(const json& j, const std::string& path)
     }
   }
 
+  if (j.contains("gripper_head")) {  // optional: absent in models without a fitted head
+    VICX_ASSIGN_OR_RETURN(const json* head_json, top.Object("gripper_head"));
+    VICX_ASSIGN_OR_RETURN(m.gripper, ParseGripperHead(*head_json, path));
+  }
+
   VICX_ASSIGN_OR_RETURN(const json* training, top.Object("training"));
   m.training_json = training->dump();
   VICX_ASSIGN_OR_RETURN(m.git_revision, top.String("git_revision"));
@@ -296,15 +351,22 @@ double ContextGateWeight(const ContextGate& g, double similarity) {
 }
 
 std::string ModelId(const ModelMeta& m) {
-  if (!m.gate.enabled) return m.weights_sha256.substr(0, 16);
-  return Sha256Hex(absl::StrFormat("%s gate %.17g %.17g", m.weights_sha256, m.gate.zero_similarity,
-                                   m.gate.full_similarity))
-      .substr(0, 16);
+  if (!m.gate.enabled && !m.gripper.enabled) return m.weights_sha256.substr(0, 16);
+  // Written so that a gated model without a head keeps the id it had before heads existed.
+  std::string key = m.weights_sha256;
+  if (m.gate.enabled) {
+    absl::StrAppendFormat(&key, " gate %.17g %.17g", m.gate.zero_similarity,
+                          m.gate.full_similarity);
+  }
+  if (m.gripper.enabled)
+    absl::StrAppend(&key, " gripper ", GripperHeadJson(m.gripper, false).dump());
+  return Sha256Hex(key).substr(0, 16);
 }
 
 absl::Status ValidateModelMeta(const ModelMeta& m) {
   VICX_RETURN_IF_ERROR(ValidateArchitecture(m.arch));
   VICX_RETURN_IF_ERROR(ValidateContextGate(m.gate));
+  VICX_RETURN_IF_ERROR(ValidateGripperHead(m.gripper));
   if (m.encoder_id.empty()) return absl::InvalidArgumentError("model: encoder id is empty");
   VICX_RETURN_IF_ERROR(ValidateLayout(m.layout, m.arch.image_dim));
   VICX_RETURN_IF_ERROR(ValidateBounds(m.bounds));
@@ -386,6 +448,7 @@ absl::Status WriteModelJson(const std::string& path, const ModelMeta& m) {
                          {"full_similarity", m.gate.full_similarity},
                          {"calibration", m.gate.calibration}};
   }
+  if (m.gripper.enabled) j["gripper_head"] = GripperHeadJson(m.gripper, true);
   return WriteFileAtomic(path, j.dump(2, ' ', false, ojson::error_handler_t::replace) + "\n");
 }
 

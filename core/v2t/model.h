@@ -18,6 +18,7 @@
 #include "absl/status/statusor.h"
 #include "core/dataset.h"
 #include "core/store.h"
+#include "core/v2t/gripper_head.h"
 
 namespace vicx::v2t {
 
@@ -88,11 +89,12 @@ struct ModelMeta {
   uint64_t weights_size = 0;
   std::string weights_sha256;  // lower-case hex
   ContextGate gate;
+  GripperHead gripper;  // model.json "gripper_head", optional (see v2t/gripper_head.h)
 };
 
 // The model's short identity in server info, metrics and run logs: the first 16 hex digits of
-// the weights' sha256, or, for a model with a context gate (which changes its outputs), of the
-// sha256 of the weights' sha256 and the gate's thresholds.
+// the weights' sha256, or, for a model with a context gate or a gripper head (which change its
+// outputs), of the sha256 of the weights' sha256, the gate's thresholds and the head's values.
 std::string ModelId(const ModelMeta& meta);
 
 // What ReadModelJson checks of a ModelMeta built in memory, except the weights record

@@ -11,6 +11,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdlib>
+#include <set>
 #include <thread>
 
 #include "absl/strings/match.h"
@@ -352,6 +353,49 @@ TEST_F(ServerTest, AGatedModelIsGatedInBothCallsAndHasItsOwnId) {
 
   EXPECT_EQ(whole->model_id(), v2t::ModelId(*meta));
   EXPECT_NE(whole->model_id(), meta->weights_sha256.substr(0, 16));
+}
+
+// The head reads each frame's own pixels, in the whole-video call and in the stream (which must
+// keep every frame until its state goes out). This head finds the lowest arm pixels anywhere in
+// the frame and reads the opening from how many arm pixels the crop above them holds.
+TEST_F(ServerTest, AModelsGripperHeadReadsEveryFrameInBothCalls) {
+  const std::vector<Image> video = LongVideo(80, 64);
+  const Translation plain = InProcess(video, TranslateOptions());
+  const std::string json_path = JoinPath(bundle_.model_dir, "model.json");
+  auto meta = v2t::ReadModelJson(json_path);
+  ASSERT_TRUE(meta.ok()) << meta.status();
+  const std::string plain_id = v2t::ModelId(*meta);
+  v2t::GripperHead& h = meta->gripper;
+  h.enabled = true;
+  h.image_width = h.image_height = 64;
+  h.camera = {0, 0, 0, 32, 0, 0, 0, 32, 0, 0, 0, 1};  // every point: the frame's centre
+  h.search_half_width = h.search_above = 32;
+  h.search_below = 31;
+  h.weights.assign(size_t(h.crop_width) * h.crop_height, 0.002f);
+  h.bias = 0.1;
+  ASSERT_TRUE(v2t::WriteModelJson(json_path, *meta).ok());
+
+  Start();
+  auto client = Client();
+  auto whole = client->TranslateVideo(VideoRequest(video));
+  ASSERT_TRUE(whole.ok()) << whole.status();
+  const Translation headed = InProcess(video, TranslateOptions());
+  ExpectStatesNear(whole->states(), headed.states);
+  std::set<float> openings;
+  for (size_t i = 0; i < video.size(); ++i) {
+    for (int d = 0; d < 3; ++d) EXPECT_EQ(headed.states[i][d], plain.states[i][d]) << i;
+    EXPECT_GT(headed.states[i][3], 0.1f) << i;  // arm found, and some in the crop
+    openings.insert(headed.states[i][3]);
+  }
+  EXPECT_GE(openings.size(), 3u);  // read from each frame, not one value for all
+  google::protobuf::RepeatedPtrField<pb::RobotState> states;
+  int messages = 0;
+  StreamVideo(*client, video, &states, &messages);
+  EXPECT_GT(messages, 1);
+  ExpectStatesNear(states, headed.states);
+
+  EXPECT_EQ(whole->model_id(), v2t::ModelId(*meta));
+  EXPECT_NE(whole->model_id(), plain_id);
 }
 
 TEST_F(ServerTest, RetrieveRefsByFramesAndByEmbeddings) {
