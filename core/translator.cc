@@ -124,9 +124,7 @@ absl::StatusOr<Translation> Translator::Translate(const std::vector<Image>& arm_
   const double encode_ms = MsSince(t0);
   VICX_ASSIGN_OR_RETURN(Translation out, TranslateFeatures(feats, options));
   out.timings.encode_ms = encode_ms;
-  if (options.gripper_head) {
-    for (size_t i = 0; i < out.states.size(); ++i) ApplyGripperHead(arm_frames[i], &out.states[i]);
-  }
+  for (size_t i = 0; i < out.states.size(); ++i) ApplyGripperHead(arm_frames[i], &out.states[i]);
   return out;
 }
 

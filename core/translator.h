@@ -4,8 +4,9 @@
 // evaluation measures: every arm-only frame is encoded, its top-N references are retrieved
 // from the store (cosine on global features, the request's filter applied), the video is cut
 // into model windows, each window runs through the engine with its frames' references, and the
-// window outputs are blended and denormalised into one state per frame. The kNN baseline (the
-// mean state of the retrieved references) comes out of the same retrieval.
+// window outputs are blended and denormalised into one state per frame (and, for a model with a
+// gripper head, each opening is then read from the frame around the translated hand). The kNN
+// baseline (the mean state of the retrieved references) comes out of the same retrieval.
 #pragma once
 
 #include <functional>
@@ -28,8 +29,6 @@ struct TranslateOptions {
   int search_threads = 1;    // a server runs many requests at once: one thread each by default
   bool keep_refs = false;    // return the retrieved references per frame
   bool context_gate = true;  // apply the model's context gate, if it has one (v2t::ContextGate)
-  bool gripper_head = true;  // read openings with the model's gripper head, if it has one
-                             // (v2t::GripperHead; Translate only: it needs the frames)
 };
 
 struct TranslateTimings {
@@ -112,8 +111,8 @@ class Translator {
                          absl::Span<const Hit> refs) const;
   // Writes into state[3] the opening the model's gripper head reads in `arm_frame` (the frame
   // `state` was translated from) for a hand at the state's xyz; unchanged without a head, or
-  // where the head finds no hand near that point. Translate does it when options.gripper_head;
-  // callers of the other stages call it per frame.
+  // where the head finds no hand near that point. Translate does it for every frame; callers
+  // of the other stages (which see features, not frames) call it per frame.
   void ApplyGripperHead(const Image& arm_frame, RobotState* state) const;
   bool has_gripper_head() const { return engine_->meta().gripper.enabled; }
   // The mean state of `hits` (the kNN baseline's prediction); zeros for no hits.

@@ -90,7 +90,21 @@ absl::Status Model(const std::string& dir, const std::string& scratch) {
   VICX_RETURN_IF_ERROR(testing::WriteModelDir(model_dir, m, testing::RandomTensors(a, 1)));
   VICX_ASSIGN_OR_RETURN(std::string json, ReadFile(JoinPath(model_dir, v2t::kModelJson)));
   VICX_ASSIGN_OR_RETURN(std::string weights, ReadFile(JoinPath(model_dir, m.weights_file)));
-  return WriteFileAtomic(JoinPath(dir, "seed-tiny-model"), json + '\0' + weights);
+  VICX_RETURN_IF_ERROR(WriteFileAtomic(JoinPath(dir, "seed-tiny-model"), json + '\0' + weights));
+  // The same with a gripper head (a camera that maps the workspace onto a 16 x 16 frame).
+  v2t::GripperHead& h = m.gripper;
+  h.enabled = true;
+  h.image_width = h.image_height = 16;
+  h.camera = {16, 0, 0, 8, 0, 16, 0, 8, 0, 0, 0, 1};
+  h.search_half_width = 4;
+  h.search_above = 2;
+  h.search_below = 8;
+  h.crop_width = h.crop_height = 3;
+  h.weights.assign(9, -0.1f);
+  h.bias = 1;
+  VICX_RETURN_IF_ERROR(testing::WriteModelDir(model_dir, m, testing::RandomTensors(a, 1)));
+  VICX_ASSIGN_OR_RETURN(json, ReadFile(JoinPath(model_dir, v2t::kModelJson)));
+  return WriteFileAtomic(JoinPath(dir, "seed-tiny-model-gripper-head"), json + '\0' + weights);
 }
 
 absl::Status Store(const std::string& dir, const std::string& scratch) {
