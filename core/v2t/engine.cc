@@ -6,6 +6,7 @@
 
 #include <spdlog/spdlog.h>
 #include <Eigen/Core>
+#include <unsupported/Eigen/SpecialFunctions>
 
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_format.h"
@@ -88,18 +89,20 @@ Mat LayerNorm(const Norm& n, const Mat& x, float eps) {
   const float inv_cols = 1.0f / float(x.cols());
   for (Eigen::Index r = 0; r < x.rows(); ++r) {
     const float mean = x.row(r).sum() * inv_cols;
-    const Vec c = x.row(r).array() - mean;
-    const float inv_std = 1.0f / std::sqrt(c.squaredNorm() * inv_cols + eps);
-    y.row(r) = (c.array() * inv_std) * n.w.array() + n.b.array();
+    auto c = y.row(r).array();  // the centred row, then the result, in place: no temporary
+    c = x.row(r).array() - mean;
+    const float inv_std = 1.0f / std::sqrt(c.square().sum() * inv_cols + eps);
+    c = (c * inv_std) * n.w.array() + n.b.array();
   }
   return y;
 }
 
-// Exact GELU, x * Phi(x), as PyTorch's default (not the tanh approximation).
+// Exact GELU, x * Phi(x), as PyTorch's default (not the tanh approximation). Eigen's erf is a
+// vectorised rational approximation, accurate to a few ulp: the scalar std::erf took a quarter
+// of a batch-1 forward (tests/bench/engine_speed_bench under perf).
 void GeluInPlace(Mat* x) {
   constexpr float kInvSqrt2 = 0.70710678118654752440f;
-  x->array() =
-      x->array().unaryExpr([](float v) { return 0.5f * v * (1.0f + std::erf(v * kInvSqrt2)); });
+  x->array() = 0.5f * x->array() * (1.0f + (x->array() * kInvSqrt2).erf());
 }
 
 // Softmax over the first `n` entries of `s`, in place (max subtracted for range).
