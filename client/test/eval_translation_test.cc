@@ -232,6 +232,13 @@ TEST(EvalTranslation, Errors) {
 }
 
 // Runs the real `vicx` binary; returns its exit code, with stdout and stderr in the strings.
+// `base` followed by `extra`: a command line with a few more flags.
+std::vector<std::string> Concat(std::vector<std::string> base,
+                                const std::vector<std::string>& extra) {
+  base.insert(base.end(), extra.begin(), extra.end());
+  return base;
+}
+
 int RunVicx(const std::vector<std::string>& args, const std::string& dir, std::string* out,
             std::string* err) {
   const std::string out_path = JoinPath(dir, "stdout"), err_path = JoinPath(dir, "stderr");
@@ -263,11 +270,7 @@ TEST(EvalTranslation, CommandLine) {
   const std::vector<std::string> base = {"eval-translation", "--model", w.model,
                                          "--store",          w.store,   "--datasets",
                                          w.dataset,          "--quiet"};
-  auto with = [&](std::vector<std::string> extra) {
-    std::vector<std::string> a = base;
-    a.insert(a.end(), extra.begin(), extra.end());
-    return a;
-  };
+  auto with = [&](const std::vector<std::string>& extra) { return Concat(base, extra); };
   EXPECT_EQ(RunVicx(with({"--refs", "99"}), dir, &out, &err), 2) << err;
   EXPECT_TRUE(Has(err, "--refs")) << err;
   EXPECT_EQ(RunVicx(with({"--refs", "6"}), dir, &out, &err), 2) << err;  // above max_refs
@@ -316,11 +319,7 @@ TEST(EvalTranslation, CalibrateGateWritesTheGateAndTheReportShowsBothOutputs) {
   std::string out, err;
   const std::vector<std::string> base = {"calibrate-gate", "--model",    model,     "--store",
                                          w.store,          "--datasets", w.dataset, "--quiet"};
-  auto with = [&](std::vector<std::string> extra) {
-    std::vector<std::string> a = base;
-    a.insert(a.end(), extra.begin(), extra.end());
-    return a;
-  };
+  auto with = [&](const std::vector<std::string>& extra) { return Concat(base, extra); };
   ASSERT_EQ(RunVicx(with({"--dry-run"}), dir, &out, &err), 0) << err;
   EXPECT_TRUE(Has(out, "dry run")) << out;
   EXPECT_EQ(*ReadFile(json_path), before);
@@ -370,11 +369,7 @@ TEST(EvalTranslation, FitGripperWritesAHeadThatReadsTheOpening) {
   std::string out, err;
   const std::vector<std::string> base = {"fit-gripper", "--model",     model, "--datasets",
                                          w.dataset,     "--jitter-mm", "1",   "--quiet"};
-  auto with = [&](std::vector<std::string> extra) {
-    std::vector<std::string> a = base;
-    a.insert(a.end(), extra.begin(), extra.end());
-    return a;
-  };
+  auto with = [&](const std::vector<std::string>& extra) { return Concat(base, extra); };
   for (const auto& [flag, value] :
        {std::pair{"--stride", "0"}, {"--ridge", "0"}, {"--jitter-mm", "500"}, {"--seed", "-1"}}) {
     EXPECT_EQ(RunVicx(with({flag, value}), dir, &out, &err), 2) << flag;
