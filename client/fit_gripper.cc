@@ -20,10 +20,10 @@
 namespace vicx {
 namespace {
 
-// Crops (row-major, one per frame) and the openings recorded with them.
+// Crops and the openings recorded with them.
 struct Samples {
   int dim = 0;
-  std::vector<float> crops;
+  std::vector<std::vector<float>> crops;
   std::vector<float> openings;
   int64_t skipped = 0;
   int64_t size() const { return int64_t(openings.size()); }
@@ -70,12 +70,12 @@ absl::Status Gather(const std::vector<Dataset>& datasets, const v2t::GripperHead
         const RobotState& s = ep.states[size_t(i)];
         std::array<double, 3> hand;
         for (int k = 0; k < 3; ++k) hand[k] = s[k] + rng.Uniform(-o.jitter_m, o.jitter_m);
-        const std::optional<std::vector<float>> crop = v2t::GripperCrop(head, img, hand);
+        std::optional<std::vector<float>> crop = v2t::GripperCrop(head, img, hand);
         if (!crop) {
           ++out->skipped;
           continue;
         }
-        out->crops.insert(out->crops.end(), crop->begin(), crop->end());
+        out->crops.push_back(std::move(*crop));
         out->openings.push_back(s[3]);
         ++read;
       }
@@ -96,7 +96,7 @@ void FitRidge(const Samples& s, double ridge, v2t::GripperHead* head) {
     const int64_t n = std::min(kBlock, s.size() - r0);
     Eigen::MatrixXd x(n, d + 1);
     for (int64_t r = 0; r < n; ++r) {
-      for (int c = 0; c < d; ++c) x(r, c) = s.crops[size_t((r0 + r) * d + c)];
+      for (int c = 0; c < d; ++c) x(r, c) = s.crops[size_t(r0 + r)][size_t(c)];
       x(r, d) = 1.0;
     }
     const Eigen::Map<const Eigen::VectorXf> y(s.openings.data() + r0, n);
@@ -119,10 +119,7 @@ GripperScore Score(const v2t::GripperHead& head, const Samples& s, std::string n
   double abs_sum = 0;
   int64_t agree = 0;
   for (int64_t r = 0; r < s.size(); ++r) {
-    double y = head.bias;
-    for (int c = 0; c < s.dim; ++c)
-      y += double(head.weights[size_t(c)]) * s.crops[size_t(r * s.dim + c)];
-    y = std::clamp(y, 0.0, 1.0);
+    const double y = v2t::GripperOpeningOfCrop(head, s.crops[size_t(r)]);
     abs_sum += std::abs(y - s.openings[size_t(r)]);
     agree += (y < close_below) == (s.openings[size_t(r)] < close_below);
   }

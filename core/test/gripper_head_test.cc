@@ -112,6 +112,10 @@ TEST(GripperHead, NoReadingWithoutAHandNearTheProjection) {
   Fill(&noisy, 60, 60, 100, 100);
   EXPECT_EQ(*GripperCrop(h, noisy, {0.1, 0.1, 0.3}),
             *GripperCrop(h, Gripper(false), {0.1, 0.1, 0.3}));
+  // A head built in memory whose weights do not fit its crop reads nothing (never past them).
+  GripperHead short_weights = h;
+  short_weights.weights.resize(10);
+  EXPECT_FALSE(ReadGripperOpening(short_weights, Gripper(false), {0.1, 0.1, 0.3}));
   // Dim pixels (at or under the threshold) are background.
   Image dim(120, 120, 3);
   for (uint8_t& p : dim.pixels) p = uint8_t(h.foreground_threshold);

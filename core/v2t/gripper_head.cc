@@ -119,13 +119,19 @@ std::optional<std::vector<float>> GripperCrop(const GripperHead& h, const Image&
   return crop;
 }
 
+double GripperOpeningOfCrop(const GripperHead& h, const std::vector<float>& crop) {
+  double y = h.bias;
+  const size_t n = std::min(crop.size(), h.weights.size());
+  for (size_t i = 0; i < n; ++i) y += double(h.weights[i]) * crop[i];
+  return std::clamp(y, 0.0, 1.0);
+}
+
 std::optional<double> ReadGripperOpening(const GripperHead& h, const Image& arm_only,
                                          const std::array<double, 3>& hand) {
+  if (h.weights.size() != size_t(h.crop_width) * h.crop_height) return std::nullopt;
   const std::optional<std::vector<float>> crop = GripperCrop(h, arm_only, hand);
   if (!crop) return std::nullopt;
-  double y = h.bias;
-  for (size_t i = 0; i < crop->size(); ++i) y += double(h.weights[i]) * (*crop)[i];
-  return std::clamp(y, 0.0, 1.0);
+  return GripperOpeningOfCrop(h, *crop);
 }
 
 }  // namespace vicx::v2t

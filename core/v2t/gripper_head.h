@@ -51,7 +51,12 @@ absl::Status ValidateGripperHead(const GripperHead& head);
 std::optional<std::vector<float>> GripperCrop(const GripperHead& head, const Image& arm_only,
                                               const std::array<double, 3>& hand);
 
-// The opening (0 closed .. 1 open, clamped) the head reads from that crop; nullopt as above.
+// The opening (0 closed .. 1 open) a crop of the head's size reads: bias + weights . crop,
+// clamped.
+double GripperOpeningOfCrop(const GripperHead& head, const std::vector<float>& crop);
+
+// GripperCrop, then GripperOpeningOfCrop; nullopt as GripperCrop (or for a head whose weights do
+// not fit its crop, which ValidateGripperHead refuses).
 std::optional<double> ReadGripperOpening(const GripperHead& head, const Image& arm_only,
                                          const std::array<double, 3>& hand);
 
