@@ -195,6 +195,12 @@ absl::StatusOr<GlBackend> ParseGlBackend(const std::string& name) {
 
 const char* GlBackendName(GlBackend b) { return b == GlBackend::kOsmesa ? "osmesa" : "egl"; }
 
+std::unique_lock<std::mutex> LockGl(GlBackend backend) {
+  static std::mutex* const osmesa = new std::mutex;  // never destroyed: renderers may outlive main
+  if (backend == GlBackend::kOsmesa) return std::unique_lock<std::mutex>(*osmesa);
+  return std::unique_lock<std::mutex>();
+}
+
 absl::StatusOr<std::unique_ptr<GlContext>> GlContext::Create(GlBackend backend, int width,
                                                              int height) {
   if (backend == GlBackend::kOsmesa) return OsmesaContext::Make(width, height);

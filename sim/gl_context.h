@@ -6,6 +6,7 @@
 #pragma once
 
 #include <memory>
+#include <mutex>
 #include <string>
 
 #include "absl/status/statusor.h"
@@ -28,5 +29,11 @@ class GlContext {
   static absl::StatusOr<std::unique_ptr<GlContext>> Create(GlBackend backend, int width,
                                                            int height);
 };
+
+// Held around every GL call of a backend that is not thread-safe: OSMesa, whose contexts on
+// different threads of one process may not render at the same time (vicx-videogen's request
+// threads did, and OSMesa crashed once in several full grids). A process-wide lock for OSMesa;
+// an empty one for EGL. Renderer takes it; code that calls GL itself must too.
+std::unique_lock<std::mutex> LockGl(GlBackend backend);
 
 }  // namespace vicx::sim

@@ -31,6 +31,7 @@ absl::StatusOr<std::unique_ptr<Renderer>> Renderer::Create(const mjModel* m,
   for (int g = 0; g < m->ngeom; ++g) {
     r->is_robot_geom_[g] = m->body_rootid[m->geom_bodyid[g]] == robot_root;
   }
+  const std::unique_lock<std::mutex> gl_lock = LockGl(o.backend);
   VICX_ASSIGN_OR_RETURN(r->gl_, GlContext::Create(o.backend, o.width, o.height));
   mjv_defaultCamera(&r->cam_);
   r->cam_.type = mjCAMERA_FIXED;
@@ -52,9 +53,15 @@ absl::StatusOr<std::unique_ptr<Renderer>> Renderer::Create(const mjModel* m,
 }
 
 Renderer::~Renderer() {
+  const std::unique_lock<std::mutex> gl_lock = LockGl(options_.backend);
   if (gl_) (void)gl_->MakeCurrent();
   if (context_made_) mjr_freeContext(&con_);
   if (scene_made_) mjv_freeScene(&scn_);
+}
+
+void Renderer::ReleaseContext() {
+  const std::unique_lock<std::mutex> gl_lock = LockGl(options_.backend);
+  gl_->Release();
 }
 
 vicx::CameraMatrix Renderer::CameraMatrix(const mjModel* m, const mjData* d) const {
@@ -104,6 +111,7 @@ absl::Status Renderer::Pass(bool segment, uint8_t* dst) {
 }
 
 absl::Status Renderer::RenderRgb(const mjModel* m, mjData* d, Image* out) {
+  const std::unique_lock<std::mutex> gl_lock = LockGl(options_.backend);
   VICX_RETURN_IF_ERROR(gl_->MakeCurrent());
   mjv_updateScene(m, d, &opt_, nullptr, &cam_, mjCAT_ALL, &scn_);
   *out = Image(options_.width, options_.height, 3);
@@ -111,12 +119,15 @@ absl::Status Renderer::RenderRgb(const mjModel* m, mjData* d, Image* out) {
 }
 
 absl::Status Renderer::Render(const mjModel* m, mjData* d, Frame* out) {
-  VICX_RETURN_IF_ERROR(gl_->MakeCurrent());
-  mjv_updateScene(m, d, &opt_, nullptr, &cam_, mjCAT_ALL, &scn_);
   const int w = options_.width, h = options_.height;
   out->rgb = Image(w, h, 3);
-  VICX_RETURN_IF_ERROR(Pass(false, out->rgb.pixels.data()));
-  VICX_RETURN_IF_ERROR(Pass(true, seg_.data()));
+  {
+    const std::unique_lock<std::mutex> gl_lock = LockGl(options_.backend);
+    VICX_RETURN_IF_ERROR(gl_->MakeCurrent());
+    mjv_updateScene(m, d, &opt_, nullptr, &cam_, mjCAT_ALL, &scn_);
+    VICX_RETURN_IF_ERROR(Pass(false, out->rgb.pixels.data()));
+    VICX_RETURN_IF_ERROR(Pass(true, seg_.data()));
+  }
   scn_.flags[mjRND_SEGMENT] = scn_.flags[mjRND_IDCOLOR] = 0;
   out->arm_only = Image(w, h, 3);
   out->mask = Image(w, h, 1);

@@ -55,8 +55,9 @@ class Renderer {
   absl::Status RenderRgb(const mjModel* m, mjData* d, Image* out);
 
   // Unbinds the GL context from this thread, so another thread may render next (see
-  // GlContext::Release). Rendering again on any thread binds it again.
-  void ReleaseContext() { gl_->Release(); }
+  // GlContext::Release). Rendering again on any thread binds it again. Every GL call of a
+  // renderer holds LockGl, so renderers on different threads are safe with any backend.
+  void ReleaseContext();
 
   const RenderOptions& options() const { return options_; }
   int robot_geom_count() const;

@@ -1,6 +1,8 @@
 #include "sim/renderer.h"
 
 #include <cmath>
+#include <thread>
+#include <vector>
 
 #include <gtest/gtest.h>
 
@@ -71,6 +73,59 @@ TEST_F(RenderTest, ProjectedHandLandsOnTheRenderedArm) {
   const double* r = R + 9 * id;
   const std::array<double, 3> behind{c[0] + r[2], c[1] + r[5], c[2] + r[8]};
   EXPECT_TRUE(std::isnan(renderer_->Project(env_->model(), env_->data(), behind)[0]));
+}
+
+// Renderers on different threads (vicx-videogen's request threads, each with its own oracle and
+// contexts, handing them on between requests) render what one thread alone renders. The OSMesa
+// crash LockGl prevents came once in several full grids (thousands of plans): too rare for a
+// test to reproduce; this checks that serialised, migrating contexts keep rendering the same
+// frames.
+TEST(RenderThreads, RenderersOnManyThreadsRenderWhatOneThreadRenders) {
+  constexpr int kThreads = 3, kFrames = 12;
+  struct Worker {
+    std::unique_ptr<Env> env;
+    std::unique_ptr<Renderer> renderer;
+    std::vector<std::vector<uint8_t>> masks;
+  };
+  auto run = [&](Worker* w, uint64_t seed) {
+    w->masks.clear();
+    w->env->Reset(seed);
+    for (int k = 0; k < kFrames; ++k) {
+      for (int s = 0; s < 4; ++s) w->env->Step(w->env->ExpertAction());
+      Frame f;
+      EXPECT_TRUE(w->renderer->Render(w->env->model(), w->env->data(), &f).ok());
+      w->masks.push_back(f.arm_only.pixels);
+    }
+    w->renderer->ReleaseContext();  // the next round may run on another thread
+  };
+  std::vector<Worker> workers(kThreads);
+  for (Worker& w : workers) {
+    EnvOptions o;
+    o.task = "reach";
+    auto env = Env::Create(o);
+    ASSERT_TRUE(env.ok()) << env.status();
+    w.env = std::move(env).value();
+    RenderOptions ro;
+    ro.width = ro.height = 64;
+    auto r = Renderer::Create(w.env->model(), ro);
+    ASSERT_TRUE(r.ok()) << r.status();
+    w.renderer = std::move(r).value();
+    w.renderer->ReleaseContext();
+  }
+  std::vector<std::vector<std::vector<uint8_t>>> alone(kThreads);
+  for (int i = 0; i < kThreads; ++i) {
+    run(&workers[size_t(i)], uint64_t(i));
+    alone[size_t(i)] = workers[size_t(i)].masks;
+  }
+  for (int round = 0; round < 3; ++round) {  // each worker on a new thread every round
+    std::vector<std::thread> threads;
+    for (int i = 0; i < kThreads; ++i) threads.emplace_back(run, &workers[size_t(i)], uint64_t(i));
+    for (std::thread& t : threads) t.join();
+    for (int i = 0; i < kThreads; ++i) {
+      EXPECT_TRUE(workers[size_t(i)].masks == alone[size_t(i)])
+          << "worker " << i << " round " << round;
+    }
+  }
 }
 
 TEST_F(RenderTest, ArmOnlyFrameIsRgbInsideTheMaskAndBlackOutside) {
