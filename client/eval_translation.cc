@@ -110,17 +110,15 @@ absl::Status EvalEpisode(const Job& job, const Translator& tr, const EvalTransla
   ungated.context_gate = false;
   VICX_ASSIGN_OR_RETURN(Translation a, tr.TranslateFeatures(feats, with_refs));
   VICX_ASSIGN_OR_RETURN(Translation b, tr.TranslateFeatures(feats, no_refs));
+  // TranslateFeatures has no frames to read openings from; the kNN baseline keeps its own.
+  tr.ApplyGripperHead(frames, &a.states);
+  tr.ApplyGripperHead(frames, &b.states);
   Translation u;
   if (tr.engine().meta().gate.enabled) {
     VICX_ASSIGN_OR_RETURN(u, tr.TranslateFeatures(feats, ungated));
+    tr.ApplyGripperHead(frames, &u.states);
   } else {
-    u.states = a.states;
-  }
-  // TranslateFeatures has no frames to read openings from; the kNN baseline keeps its own.
-  for (std::vector<RobotState>* states : {&a.states, &u.states, &b.states}) {
-    for (int i = 0; i < ep.meta.num_frames; ++i) {
-      tr.ApplyGripperHead(frames[size_t(i)], &(*states)[size_t(i)]);
-    }
+    u.states = a.states;  // the same output: no second read of every frame
   }
   const std::vector<RobotState>* preds[kMethods] = {&a.states, &u.states, &b.states, &a.knn_states};
   for (int m = 0; m < kMethods; ++m) {

@@ -15,6 +15,7 @@
 #include "core/rng.h"
 #include "core/status_macros.h"
 #include "core/v2t/model.h"
+#include "sim/renderer.h"
 #include "sim/state_tracker.h"
 
 namespace vicx {
@@ -154,9 +155,9 @@ absl::StatusOr<GripperFit> FitGripper(const FitGripperOptions& o) {
   head.enabled = true;
   head.image_width = first.width;
   head.image_height = first.height;
-  // GripperHead's default geometry is for 224 px frames (sim's default render size); the hand
-  // covers proportionally fewer pixels in smaller frames.
-  const double scale = double(first.height) / 224.0;
+  // GripperHead's default geometry is for frames of sim's default render size; the hand covers
+  // proportionally fewer pixels in smaller frames.
+  const double scale = double(first.height) / double(sim::kDefaultRenderSize);
   for (int* g : {&head.search_half_width, &head.search_above, &head.search_below, &head.crop_width,
                  &head.crop_height}) {
     *g = std::max(2, int(std::lround(*g * scale)));

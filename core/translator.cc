@@ -124,7 +124,7 @@ absl::StatusOr<Translation> Translator::Translate(const std::vector<Image>& arm_
   const double encode_ms = MsSince(t0);
   VICX_ASSIGN_OR_RETURN(Translation out, TranslateFeatures(feats, options));
   out.timings.encode_ms = encode_ms;
-  for (size_t i = 0; i < out.states.size(); ++i) ApplyGripperHead(arm_frames[i], &out.states[i]);
+  ApplyGripperHead(arm_frames, &out.states);
   return out;
 }
 
@@ -241,6 +241,13 @@ void Translator::ApplyGripperHead(const Image& arm_frame, RobotState* state) con
   const std::optional<double> opening =
       v2t::ReadGripperOpening(head, arm_frame, {(*state)[0], (*state)[1], (*state)[2]});
   if (opening) (*state)[3] = float(*opening);
+}
+
+void Translator::ApplyGripperHead(const std::vector<Image>& arm_frames,
+                                  std::vector<RobotState>* states) const {
+  if (!has_gripper_head()) return;
+  const size_t n = std::min(arm_frames.size(), states->size());
+  for (size_t i = 0; i < n; ++i) ApplyGripperHead(arm_frames[i], &(*states)[i]);
 }
 
 RobotState Translator::MeanState(absl::Span<const Hit> hits) const {

@@ -114,6 +114,9 @@ class Translator {
   // where the head finds no hand near that point. Translate does it for every frame; callers
   // of the other stages (which see features, not frames) call it per frame.
   void ApplyGripperHead(const Image& arm_frame, RobotState* state) const;
+  // The same for a whole video: `states[i]` was translated from `arm_frames[i]`.
+  void ApplyGripperHead(const std::vector<Image>& arm_frames,
+                        std::vector<RobotState>* states) const;
   bool has_gripper_head() const { return engine_->meta().gripper.enabled; }
   // The mean state of `hits` (the kNN baseline's prediction); zeros for no hits.
   RobotState MeanState(absl::Span<const Hit> hits) const;

@@ -286,9 +286,7 @@ grpc::Status TranslatorService::TranslateVideo(grpc::ServerContext* ctx,
     }
     const double retrieve_ms = prepared->timings.retrieve_ms;
     Translation tr = b.translator->Finish(std::move(*prepared), batch.outputs, opts->keep_refs);
-    for (size_t i = 0; i < tr.states.size(); ++i) {
-      b.translator->ApplyGripperHead((*images)[i], &tr.states[i]);
-    }
+    b.translator->ApplyGripperHead(*images, &tr.states);
 
     for (const RobotState& s : tr.states) SetState(s, resp->add_states());
     for (const auto& hits : tr.refs) SetRefs(*b.store, hits, resp->add_refs());
