@@ -14,6 +14,7 @@
 #include "core/file_util.h"
 #include "core/sha256.h"
 #include "core/status_macros.h"
+#include "core/v2t/linear_kernel.h"
 
 namespace vicx::v2t {
 namespace {
@@ -22,19 +23,13 @@ namespace {
 using Mat = Eigen::Matrix<float, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>;
 using Vec = Eigen::Matrix<float, 1, Eigen::Dynamic>;
 
-// y = x W^T + b, W stored [out, in] (PyTorch's convention, as in the file).
-struct Linear {
-  Mat w;
-  Vec b;
-};
-
 struct Norm {
   Vec w, b;
 };
 
 struct Block {
   Norm ln1, ln2;
-  Linear qkv, out, fc1, fc2;
+  PackedLinear qkv, out, fc1, fc2;
 };
 
 // A run of consecutive rows that attend to one another: one frame's references, one window.
@@ -55,13 +50,13 @@ double RopeAngle(int pos, int i, int head_dim, double base) {
 namespace internal {
 
 struct EngineWeights {
-  Linear query_proj, ref_proj, state_proj;
+  PackedLinear query_proj, ref_proj, state_proj;
   std::vector<Block> ref_blocks, temp_blocks;
   Norm ref_norm, temp_norm;
-  // fuse.weight [d, 2d] split at column d, so the e_q half is applied once per window.
-  Mat fuse_e, fuse_z;
-  Vec fuse_b;
-  Linear decoder;
+  // fuse.weight [d, 2d] split at column d, so the e_q half (with the bias) is applied once per
+  // window and the z half (no bias) every round.
+  PackedLinear fuse_e, fuse_z;
+  PackedLinear decoder;
   // cos / sin of theta_i for every position a window can use: [max_pos + 1, head_dim / 2].
   Mat rope_cos, rope_sin;
   int heads = 0, head_dim = 0;
@@ -77,11 +72,17 @@ using Weights = internal::EngineWeights;
 // ---------------------------------------------------------------------------------------------
 // Layers
 
-Mat Apply(const Linear& l, const Mat& x) {
-  Mat y(x.rows(), l.w.rows());
-  y.noalias() = x * l.w.transpose();
-  y.rowwise() += l.b;
+Mat Apply(const PackedLinear& l, const Mat& x) {
+  Mat y(x.rows(), l.out);
+  ApplyLinear(l, x.data(), int(x.rows()), int(x.cols()), y.data(), int(y.cols()),
+              LinearMode::kStore);
   return y;
+}
+
+// *y += l(x): the residual connections and the per-round half of fuse.
+void ApplyAdd(const PackedLinear& l, const Mat& x, Mat* y) {
+  ApplyLinear(l, x.data(), int(x.rows()), int(x.cols()), y->data(), int(y->cols()),
+              LinearMode::kAccumulate);
 }
 
 Mat LayerNorm(const Norm& n, const Mat& x, float eps) {
@@ -163,8 +164,7 @@ Mat GroupAttention(const Weights& w, const Mat& qkv, const std::vector<Group>& g
 void MlpResidual(const Block& b, float eps, Mat* x) {
   Mat hidden = Apply(b.fc1, LayerNorm(b.ln2, *x, eps));
   GeluInPlace(&hidden);
-  x->noalias() += hidden * b.fc2.w.transpose();
-  x->rowwise() += b.fc2.b;
+  ApplyAdd(b.fc2, hidden, x);
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -193,8 +193,7 @@ RefCache RunReferenceStream(const Weights& w, Mat x, const std::vector<int>& pos
     if (l + 1 == layers) break;
     RopeInPlace(w, pos, 0, &qkv);  // Q
     const Mat attn = GroupAttention(w, qkv, frames);
-    x.noalias() += attn * b.out.w.transpose();
-    x.rowwise() += b.out.b;
+    ApplyAdd(b.out, attn, &x);
     MlpResidual(b, w.ln_eps, &x);
   }
   return cache;
@@ -230,8 +229,7 @@ void QueryRefBlock(const Weights& w, const Block& b, const Mat& ref_k, const Mat
       }
     }
   }
-  x->noalias() += attn * b.out.w.transpose();
-  x->rowwise() += b.out.b;
+  ApplyAdd(b.out, attn, x);
   MlpResidual(b, w.ln_eps, x);
 }
 
@@ -243,8 +241,7 @@ void TemporalBlock(const Weights& w, const Block& b, const std::vector<int>& pos
   RopeInPlace(w, pos, 0, &qkv);
   RopeInPlace(w, pos, d, &qkv);
   const Mat attn = GroupAttention(w, qkv, windows);
-  x->noalias() += attn * b.out.w.transpose();
-  x->rowwise() += b.out.b;
+  ApplyAdd(b.out, attn, x);
   MlpResidual(b, w.ln_eps, x);
 }
 
@@ -283,11 +280,6 @@ absl::Status ValidateWindow(const Architecture& a, const Window& win, size_t ind
     }
   }
   return absl::OkStatus();
-}
-
-Mat ToMat(const NamedTensor& t) {
-  const Eigen::Index rows = Eigen::Index(t.shape[0]), cols = Eigen::Index(t.shape[1]);
-  return Eigen::Map<const Mat>(t.data.data(), rows, cols);
 }
 
 Vec ToVec(const NamedTensor& t) {
@@ -346,9 +338,12 @@ absl::StatusOr<std::unique_ptr<Engine>> Engine::FromTensors(
   }
 
   auto w = std::make_unique<Weights>();
-  auto mat = [&](const std::string& n) { return ToMat(*by_name.at(n)); };
   auto vec = [&](const std::string& n) { return ToVec(*by_name.at(n)); };
-  auto linear = [&](const std::string& n) { return Linear{mat(n + ".weight"), vec(n + ".bias")}; };
+  auto linear = [&](const std::string& n) {
+    const NamedTensor& w = *by_name.at(n + ".weight");
+    const int out = int(w.shape[0]), in = int(w.shape[1]);
+    return PackLinear(w.data.data(), in, by_name.at(n + ".bias")->data.data(), out, in);
+  };
   auto norm = [&](const std::string& n) { return Norm{vec(n + ".weight"), vec(n + ".bias")}; };
   auto block = [&](const std::string& p) {
     return Block{norm(p + "ln1"),        norm(p + "ln2"),       linear(p + "attn.qkv"),
@@ -364,10 +359,10 @@ absl::StatusOr<std::unique_ptr<Engine>> Engine::FromTensors(
   }
   w->ref_norm = norm("ref_norm");
   w->temp_norm = norm("temp_norm");
-  const Mat fuse = mat("fuse.weight");
-  w->fuse_e = fuse.leftCols(a.hidden);
-  w->fuse_z = fuse.rightCols(a.hidden);
-  w->fuse_b = vec("fuse.bias");
+  const NamedTensor& fuse = *by_name.at("fuse.weight");  // [d, 2d]
+  w->fuse_e = PackLinear(fuse.data.data(), 2 * a.hidden, by_name.at("fuse.bias")->data.data(),
+                         a.hidden, a.hidden);
+  w->fuse_z = PackLinear(fuse.data.data() + a.hidden, 2 * a.hidden, nullptr, a.hidden, a.hidden);
   w->decoder = linear("decoder");
 
   w->heads = a.heads;
@@ -477,7 +472,7 @@ absl::Status Engine::Forward(const std::vector<Window>& batch,
   RefCache refs;
   if (num_refs > 0) {
     Mat e_r = Apply(w.ref_proj, ref_img);
-    e_r += Apply(w.state_proj, ref_state);
+    ApplyAdd(w.state_proj, ref_state, &e_r);
     refs = RunReferenceStream(w, std::move(e_r), ref_pos, frame_refs);
   } else {
     refs.k.assign(w.ref_blocks.size(), Mat(0, a.hidden));
@@ -485,9 +480,7 @@ absl::Status Engine::Forward(const std::vector<Window>& batch,
   }
 
   const Mat e_q = Apply(w.query_proj, query_img);
-  Mat fuse_eq(num_frames, a.hidden);  // fuse's e_q half and bias, the same every round
-  fuse_eq.noalias() = e_q * w.fuse_e.transpose();
-  fuse_eq.rowwise() += w.fuse_b;
+  const Mat fuse_eq = Apply(w.fuse_e, e_q);  // fuse's e_q half and bias, the same every round
 
   Mat q = e_q, z;
   for (int k = 0; k < a.rounds; ++k) {
@@ -500,7 +493,7 @@ absl::Status Engine::Forward(const std::vector<Window>& batch,
     z = LayerNorm(w.temp_norm, y, w.ln_eps);
     if (k + 1 < a.rounds) {
       q = fuse_eq;
-      q.noalias() += z * w.fuse_z.transpose();
+      ApplyAdd(w.fuse_z, z, &q);
     }
   }
   Mat states = Apply(w.decoder, z);

@@ -3,25 +3,30 @@
 //   engine_speed_bench [--model DIR] [--reps 30] [--threads 1]
 //
 // One window of `window` frames with `max_refs` references per frame, at batch 1 and batch 8,
-// timed for the Eigen engine (core/v2t) and the LibTorch module (core/train) in the same run,
-// with the same BLAS thread count. Without --model a freshly initialised model of the shipped
-// architecture's shape is used (speed does not depend on the weights' values). Also reported:
-// the achieved GFLOP/s (multiply-adds counted as 2 flops, from the architecture) against this
-// machine's GEMM peak measured here (OpenBLAS sgemm 1024^3, the engine's kernel). The
-// literal LibTorch column is the doc computed as written (the full [query, refs] sequence with
-// its mask, every round): what a direct port of the paper's forward pass costs.
+// timed for the engine (core/v2t) with the linear kernel it picks on this CPU and with the
+// Eigen/OpenBLAS products it falls back to, and for the LibTorch module (core/train), with the
+// same BLAS thread count. The configurations take turns (InterleavedMedianMs), so that a shared
+// machine's drifting speed falls on all of them alike; medians are reported.
+// Without --model a freshly initialised model of the shipped architecture's shape is used
+// (speed does not depend on the weights' values). Also reported: the achieved GFLOP/s
+// (multiply-adds counted as 2 flops, from the architecture) against this machine's GEMM peak
+// measured here (OpenBLAS sgemm 1024^3). The literal LibTorch column is the doc computed as
+// written (the full [query, refs] sequence with its mask, every round): what a direct port of
+// the paper's forward pass costs.
 #include <torch/torch.h>
 
 #include <Eigen/Core>
 #include <algorithm>
 #include <chrono>
 #include <cstdio>
+#include <functional>
 #include <vector>
 
 #include "core/flags.h"
 #include "core/rng.h"
 #include "core/train/model.h"
 #include "core/v2t/engine.h"
+#include "core/v2t/linear_kernel.h"
 
 extern "C" void openblas_set_num_threads(int);
 // OpenBLAS's sgemm, the kernel the engine's products run on (vicx_core routes Eigen's large
@@ -50,6 +55,29 @@ double MedianMs(int reps, F&& f) {
         std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count());
   }
   return Median(ms);
+}
+
+// Median ms of each of `fns` over `reps` timed calls. The functions take turns in rounds (one
+// untimed warm-up call, then 3 timed ones each, so each is timed with its own data in cache),
+// so that a shared machine's drifting speed falls on all of them alike.
+std::vector<double> InterleavedMedianMs(int reps, const std::vector<std::function<void()>>& fns) {
+  constexpr int kPerTurn = 3;
+  std::vector<std::vector<double>> ms(fns.size());
+  for (int done = 0; done < reps; done += kPerTurn) {
+    for (size_t j = 0; j < fns.size(); ++j) {
+      fns[j]();
+      for (int i = 0; i < kPerTurn && done + i < reps; ++i) {
+        const auto t0 = std::chrono::steady_clock::now();
+        fns[j]();
+        ms[j].push_back(
+            std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0)
+                .count());
+      }
+    }
+  }
+  std::vector<double> med;
+  for (auto& v : ms) med.push_back(Median(v));
+  return med;
 }
 
 // Flops (a multiply-add is 2) of one window's forward as the engine computes it: the reference
@@ -140,10 +168,14 @@ int main(int argc, char** argv) {
       "rounds), %lld thread(s)\n\n",
       T, N, a.hidden, a.ref_layers, a.temp_layers, a.heads, a.rounds, (long long)threads);
   std::printf("GEMM peak (OpenBLAS sgemm 1024^3, median): %.1f GFLOP/s\n\n", peak);
+  const std::string kernel = v2t::ActiveLinearKernel();
+  std::printf("Engine linear kernel on this CPU: %s\n\n", kernel.c_str());
   std::printf(
-      "| batch | Eigen engine ms | LibTorch ms (same algorithm) | LibTorch / Eigen | "
-      "LibTorch literal ms (full sequence, every round) | literal / Eigen | engine "
-      "GFLOP/s | engine %% of GEMM peak |\n|---|---|---|---|---|---|---|---|\n");
+      "| batch | engine ms (%s) | engine ms (eigen products) | LibTorch ms (same algorithm) | "
+      "LibTorch / engine | LibTorch / engine (eigen) | LibTorch literal ms (full sequence, every "
+      "round) | literal / engine | engine GFLOP/s | engine %% of GEMM peak |\n"
+      "|---|---|---|---|---|---|---|---|---|---|\n",
+      kernel.c_str());
   for (int batch : {1, 8}) {
     std::vector<v2t::Window> windows(static_cast<size_t>(batch));
     torch::Tensor q = torch::rand({batch, T, D}), ri = torch::rand({batch, T, N, D});
@@ -163,15 +195,23 @@ int main(int argc, char** argv) {
       w.num_valid.assign(size_t(T), N);
     }
     std::vector<std::vector<float>> out;
-    const double eigen_ms = MedianMs(int(reps), [&] { (void)(*engine)->Forward(windows, &out); });
     torch::NoGradGuard no_grad;
-    const double torch_ms = MedianMs(int(reps), [&] { (void)net->forward(q, ri, rs, nv); });
-    const double literal_ms =
-        MedianMs(int(reps), [&] { (void)net->ForwardFullSequence(q, ri, rs, nv); });
-    const double gflops = batch * WindowFlops(a, T, N) / (eigen_ms * 1e6);
-    std::printf("| %d | %.2f | %.2f | %.2fx | %.2f | %.2fx | %.1f | %.0f%% |\n", batch, eigen_ms,
-                torch_ms, torch_ms / eigen_ms, literal_ms, literal_ms / eigen_ms, gflops,
-                100.0 * gflops / peak);
+    auto engine_with = [&](v2t::LinearKernel k) {
+      return [&, k] {
+        v2t::SetLinearKernel(k);
+        (void)(*engine)->Forward(windows, &out);
+        v2t::SetLinearKernel(v2t::LinearKernel::kAuto);
+      };
+    };
+    const std::vector<double> ms = InterleavedMedianMs(
+        int(reps), {engine_with(v2t::LinearKernel::kAuto), engine_with(v2t::LinearKernel::kEigen),
+                    [&] { (void)net->forward(q, ri, rs, nv); },
+                    [&] { (void)net->ForwardFullSequence(q, ri, rs, nv); }});
+    const double engine_ms = ms[0], eigen_ms = ms[1], torch_ms = ms[2], literal_ms = ms[3];
+    const double gflops = batch * WindowFlops(a, T, N) / (engine_ms * 1e6);
+    std::printf("| %d | %.2f | %.2f | %.2f | %.2fx | %.2fx | %.2f | %.2fx | %.1f | %.0f%% |\n",
+                batch, engine_ms, eigen_ms, torch_ms, torch_ms / engine_ms, torch_ms / eigen_ms,
+                literal_ms, literal_ms / engine_ms, gflops, 100.0 * gflops / peak);
   }
   return 0;
 }

@@ -14,6 +14,7 @@
 #include "core/test/test_tmp.h"
 #include "core/test/v2t_test_util.h"
 #include "core/v2t/engine.h"
+#include "core/v2t/linear_kernel.h"
 
 namespace vicx::train {
 namespace {
@@ -255,6 +256,15 @@ double EngineVsTorch(const v2t::Engine& engine, V2tIcon& m, const Inputs& in) {
   return worst;
 }
 
+// Every linear kernel the engine can run on this CPU (the packed ones and the Eigen fallback).
+std::vector<v2t::LinearKernel> AvailableKernels() {
+  std::vector<v2t::LinearKernel> ks;
+  for (auto k : {v2t::LinearKernel::kAvx512, v2t::LinearKernel::kAvx2, v2t::LinearKernel::kEigen}) {
+    if (v2t::LinearKernelAvailable(k)) ks.push_back(k);
+  }
+  return ks;
+}
+
 TEST(ModelTest, EigenEngineComputesTheSameFunction) {
   for (auto anchor : {v2t::DecoderAnchor::kNone, v2t::DecoderAnchor::kRefMean}) {
     v2t::Architecture a = TinyArch();
@@ -269,10 +279,15 @@ TEST(ModelTest, EigenEngineComputesTheSameFunction) {
     meta.bounds.hi = {1, 1, 1, 1};
     auto engine = v2t::Engine::FromTensors(meta, m->ToNamedTensors());
     ASSERT_TRUE(engine.ok()) << engine.status();
-    for (int n : {0, 2, 3}) {
-      EXPECT_LT(EngineVsTorch(**engine, m, RandomInputs(2, 6, n, 12, 30 + n)), 1e-4)
-          << "N " << n << " anchor " << v2t::DecoderAnchorName(anchor);
+    for (v2t::LinearKernel k : AvailableKernels()) {
+      v2t::SetLinearKernel(k);
+      for (int n : {0, 2, 3}) {
+        EXPECT_LT(EngineVsTorch(**engine, m, RandomInputs(2, 6, n, 12, 30 + n)), 1e-4)
+            << "N " << n << " anchor " << v2t::DecoderAnchorName(anchor) << " kernel "
+            << v2t::ActiveLinearKernel();
+      }
     }
+    v2t::SetLinearKernel(v2t::LinearKernel::kAuto);
   }
 }
 
@@ -306,13 +321,18 @@ TEST(ModelTest, ShippedModelMatchesTheEigenEngine) {
   ASSERT_TRUE(weights.ok()) << weights.status();
   V2tIcon m(a);
   ASSERT_TRUE(m->LoadNamedTensors(*weights).ok());
-  for (int n : {a.max_refs, 0}) {
-    Inputs in = RandomInputs(2, a.window, n, a.image_dim, 40 + n);
-    in.query = in.query.abs();  // image vectors are coverages and a normalised feature
-    in.ref_image = in.ref_image.abs();
-    in.num_valid.fill_(n);
-    EXPECT_LT(EngineVsTorch(**engine, m, in), 1e-4) << "N " << n;
+  for (v2t::LinearKernel k : AvailableKernels()) {
+    v2t::SetLinearKernel(k);
+    for (int n : {a.max_refs, 0}) {
+      Inputs in = RandomInputs(2, a.window, n, a.image_dim, 40 + n);
+      in.query = in.query.abs();  // image vectors are coverages and a normalised feature
+      in.ref_image = in.ref_image.abs();
+      in.num_valid.fill_(n);
+      EXPECT_LT(EngineVsTorch(**engine, m, in), 1e-4)
+          << "N " << n << " kernel " << v2t::ActiveLinearKernel();
+    }
   }
+  v2t::SetLinearKernel(v2t::LinearKernel::kAuto);
 }
 
 }  // namespace
