@@ -25,7 +25,7 @@ add_library(vicx_core
   video.cc
   v2t/engine.cc
   v2t/gripper_head.cc
-  v2t/linear_kernel.cc
+  v2t/kernels.cc
   v2t/model.cc
 )
 target_include_directories(vicx_core PUBLIC ${PROJECT_SOURCE_DIR})

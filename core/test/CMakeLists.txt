@@ -4,7 +4,7 @@ add_executable(vicx_core_test
   file_util_test.cc
   flags_test.cc
   gripper_head_test.cc
-  linear_kernel_test.cc
+  kernels_test.cc
   image_test.cc
   npy_test.cc
   safetensors_test.cc

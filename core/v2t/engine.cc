@@ -6,7 +6,6 @@
 
 #include <spdlog/spdlog.h>
 #include <Eigen/Core>
-#include <unsupported/Eigen/SpecialFunctions>
 
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_format.h"
@@ -14,7 +13,7 @@
 #include "core/file_util.h"
 #include "core/sha256.h"
 #include "core/status_macros.h"
-#include "core/v2t/linear_kernel.h"
+#include "core/v2t/kernels.h"
 
 namespace vicx::v2t {
 namespace {
@@ -98,14 +97,6 @@ Mat LayerNorm(const Norm& n, const Mat& x, float eps) {
   return y;
 }
 
-// Exact GELU, x * Phi(x), as PyTorch's default (not the tanh approximation). Eigen's erf is a
-// vectorised rational approximation, accurate to a few ulp: the scalar std::erf took a quarter
-// of a batch-1 forward (tests/bench/engine_speed_bench under perf).
-void GeluInPlace(Mat* x) {
-  constexpr float kInvSqrt2 = 0.70710678118654752440f;
-  x->array() = 0.5f * x->array() * (1.0f + (x->array() * kInvSqrt2).erf());
-}
-
 // Softmax over the first `n` entries of `s`, in place (max subtracted for range).
 void SoftmaxInPlace(float* s, int n) {
   float m = s[0];
@@ -163,7 +154,7 @@ Mat GroupAttention(const Weights& w, const Mat& qkv, const std::vector<Group>& g
 // x += fc2(GELU(fc1(ln2(x)))): the second half of every block.
 void MlpResidual(const Block& b, float eps, Mat* x) {
   Mat hidden = Apply(b.fc1, LayerNorm(b.ln2, *x, eps));
-  GeluInPlace(&hidden);
+  GeluInPlace(hidden.data(), size_t(hidden.size()));
   ApplyAdd(b.fc2, hidden, x);
 }
 

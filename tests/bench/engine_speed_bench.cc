@@ -3,16 +3,16 @@
 //   engine_speed_bench [--model DIR] [--reps 30] [--threads 1]
 //
 // One window of `window` frames with `max_refs` references per frame, at batch 1 and batch 8,
-// timed for the engine (core/v2t) with the linear kernel it picks on this CPU and with the
-// Eigen/OpenBLAS products it falls back to, and for the LibTorch module (core/train), with the
-// same BLAS thread count. The configurations take turns (InterleavedMedianMs), so that a shared
-// machine's drifting speed falls on all of them alike; medians are reported.
-// Without --model a freshly initialised model of the shipped architecture's shape is used
-// (speed does not depend on the weights' values). Also reported: the achieved GFLOP/s
+// timed for the engine (core/v2t) with the vector kernels it picks on this CPU (core/v2t/
+// kernels.h) and with the Eigen code it falls back to elsewhere (OpenBLAS products), and for
+// the LibTorch module (core/train), with the same BLAS thread count. The configurations take turns
+// (InterleavedMedianMs), so that a shared machine's drifting speed falls on all of them alike;
+// medians are reported. Without --model a freshly initialised model of the shipped architecture's
+// shape is used (speed does not depend on the weights' values). Also reported: the achieved GFLOP/s
 // (multiply-adds counted as 2 flops, from the architecture) against this machine's GEMM peak
-// measured here (OpenBLAS sgemm 1024^3). The literal LibTorch column is the doc computed as
-// written (the full [query, refs] sequence with its mask, every round): what a direct port of
-// the paper's forward pass costs.
+// measured here before the forwards (OpenBLAS sgemm 1024^3). The literal LibTorch column is the doc
+// computed as written (the full [query, refs] sequence with its mask, every round): what a direct
+// port of the paper's forward pass costs.
 #include <torch/torch.h>
 
 #include <Eigen/Core>
@@ -26,7 +26,7 @@
 #include "core/rng.h"
 #include "core/train/model.h"
 #include "core/v2t/engine.h"
-#include "core/v2t/linear_kernel.h"
+#include "core/v2t/kernels.h"
 
 extern "C" void openblas_set_num_threads(int);
 // OpenBLAS's sgemm, the kernel the engine's products run on (vicx_core routes Eigen's large
@@ -168,11 +168,12 @@ int main(int argc, char** argv) {
       "rounds), %lld thread(s)\n\n",
       T, N, a.hidden, a.ref_layers, a.temp_layers, a.heads, a.rounds, (long long)threads);
   std::printf("GEMM peak (OpenBLAS sgemm 1024^3, median): %.1f GFLOP/s\n\n", peak);
-  const std::string kernel = v2t::ActiveLinearKernel();
-  std::printf("Engine linear kernel on this CPU: %s\n\n", kernel.c_str());
+  const std::string kernel = v2t::ActiveKernelSet();
+  std::printf("Engine kernels on this CPU: %s\n\n", kernel.c_str());
   std::printf(
-      "| batch | engine ms (%s) | engine ms (eigen products) | LibTorch ms (same algorithm) | "
-      "LibTorch / engine | LibTorch / engine (eigen) | LibTorch literal ms (full sequence, every "
+      "| batch | engine ms (%s) | engine ms (eigen fallback) | LibTorch ms (same algorithm) | "
+      "LibTorch / engine | LibTorch / engine (eigen fallback) | LibTorch literal ms (full "
+      "sequence, every "
       "round) | literal / engine | engine GFLOP/s | engine %% of GEMM peak |\n"
       "|---|---|---|---|---|---|---|---|---|---|\n",
       kernel.c_str());
@@ -196,15 +197,15 @@ int main(int argc, char** argv) {
     }
     std::vector<std::vector<float>> out;
     torch::NoGradGuard no_grad;
-    auto engine_with = [&](v2t::LinearKernel k) {
+    auto engine_with = [&](v2t::KernelSet k) {
       return [&, k] {
-        v2t::SetLinearKernel(k);
+        v2t::SetKernelSet(k);
         (void)(*engine)->Forward(windows, &out);
-        v2t::SetLinearKernel(v2t::LinearKernel::kAuto);
+        v2t::SetKernelSet(v2t::KernelSet::kAuto);
       };
     };
     const std::vector<double> ms = InterleavedMedianMs(
-        int(reps), {engine_with(v2t::LinearKernel::kAuto), engine_with(v2t::LinearKernel::kEigen),
+        int(reps), {engine_with(v2t::KernelSet::kAuto), engine_with(v2t::KernelSet::kEigen),
                     [&] { (void)net->forward(q, ri, rs, nv); },
                     [&] { (void)net->ForwardFullSequence(q, ri, rs, nv); }});
     const double engine_ms = ms[0], eigen_ms = ms[1], torch_ms = ms[2], literal_ms = ms[3];

@@ -14,7 +14,7 @@
 #include "core/test/test_tmp.h"
 #include "core/test/v2t_test_util.h"
 #include "core/v2t/engine.h"
-#include "core/v2t/linear_kernel.h"
+#include "core/v2t/kernels.h"
 
 namespace vicx::train {
 namespace {
@@ -257,10 +257,10 @@ double EngineVsTorch(const v2t::Engine& engine, V2tIcon& m, const Inputs& in) {
 }
 
 // Every linear kernel the engine can run on this CPU (the packed ones and the Eigen fallback).
-std::vector<v2t::LinearKernel> AvailableKernels() {
-  std::vector<v2t::LinearKernel> ks;
-  for (auto k : {v2t::LinearKernel::kAvx512, v2t::LinearKernel::kAvx2, v2t::LinearKernel::kEigen}) {
-    if (v2t::LinearKernelAvailable(k)) ks.push_back(k);
+std::vector<v2t::KernelSet> AvailableKernels() {
+  std::vector<v2t::KernelSet> ks;
+  for (auto k : {v2t::KernelSet::kAvx512, v2t::KernelSet::kAvx2, v2t::KernelSet::kEigen}) {
+    if (v2t::KernelSetAvailable(k)) ks.push_back(k);
   }
   return ks;
 }
@@ -279,15 +279,15 @@ TEST(ModelTest, EigenEngineComputesTheSameFunction) {
     meta.bounds.hi = {1, 1, 1, 1};
     auto engine = v2t::Engine::FromTensors(meta, m->ToNamedTensors());
     ASSERT_TRUE(engine.ok()) << engine.status();
-    for (v2t::LinearKernel k : AvailableKernels()) {
-      v2t::SetLinearKernel(k);
+    for (v2t::KernelSet k : AvailableKernels()) {
+      v2t::SetKernelSet(k);
       for (int n : {0, 2, 3}) {
         EXPECT_LT(EngineVsTorch(**engine, m, RandomInputs(2, 6, n, 12, 30 + n)), 1e-4)
             << "N " << n << " anchor " << v2t::DecoderAnchorName(anchor) << " kernel "
-            << v2t::ActiveLinearKernel();
+            << v2t::ActiveKernelSet();
       }
     }
-    v2t::SetLinearKernel(v2t::LinearKernel::kAuto);
+    v2t::SetKernelSet(v2t::KernelSet::kAuto);
   }
 }
 
@@ -321,18 +321,18 @@ TEST(ModelTest, ShippedModelMatchesTheEigenEngine) {
   ASSERT_TRUE(weights.ok()) << weights.status();
   V2tIcon m(a);
   ASSERT_TRUE(m->LoadNamedTensors(*weights).ok());
-  for (v2t::LinearKernel k : AvailableKernels()) {
-    v2t::SetLinearKernel(k);
+  for (v2t::KernelSet k : AvailableKernels()) {
+    v2t::SetKernelSet(k);
     for (int n : {a.max_refs, 0}) {
       Inputs in = RandomInputs(2, a.window, n, a.image_dim, 40 + n);
       in.query = in.query.abs();  // image vectors are coverages and a normalised feature
       in.ref_image = in.ref_image.abs();
       in.num_valid.fill_(n);
       EXPECT_LT(EngineVsTorch(**engine, m, in), 1e-4)
-          << "N " << n << " kernel " << v2t::ActiveLinearKernel();
+          << "N " << n << " kernel " << v2t::ActiveKernelSet();
     }
   }
-  v2t::SetLinearKernel(v2t::LinearKernel::kAuto);
+  v2t::SetKernelSet(v2t::KernelSet::kAuto);
 }
 
 }  // namespace

@@ -1,7 +1,8 @@
-// The packed linear kernels against a double-precision reference, on every kernel this CPU
-// has: odd shapes (widths not a multiple of 16, a single row, more rows than one block),
-// strided rows, both modes, and the columns past `out` left untouched.
-#include "core/v2t/linear_kernel.h"
+// The engine's kernels against double-precision references, on every kernel set this CPU has:
+// linear layers on odd shapes (widths not a multiple of 16, a single row, more rows than one
+// block), strided rows, both modes, and the columns past `out` left untouched; GELU over its
+// range and every vector tail length.
+#include "core/v2t/kernels.h"
 
 #include <gtest/gtest.h>
 
@@ -17,13 +18,13 @@ struct Case {
   int rows, in, out;
 };
 
-class LinearKernelTest : public ::testing::TestWithParam<LinearKernel> {
+class KernelSetTest : public ::testing::TestWithParam<KernelSet> {
  protected:
   void SetUp() override {
-    if (!LinearKernelAvailable(GetParam())) GTEST_SKIP() << "this CPU lacks the kernel";
-    SetLinearKernel(GetParam());
+    if (!KernelSetAvailable(GetParam())) GTEST_SKIP() << "this CPU lacks the kernel";
+    SetKernelSet(GetParam());
   }
-  void TearDown() override { SetLinearKernel(LinearKernel::kAuto); }
+  void TearDown() override { SetKernelSet(KernelSet::kAuto); }
 };
 
 std::vector<float> Random(Rng* rng, size_t n) {
@@ -32,7 +33,7 @@ std::vector<float> Random(Rng* rng, size_t n) {
   return v;
 }
 
-TEST_P(LinearKernelTest, MatchesADoubleReference) {
+TEST_P(KernelSetTest, MatchesADoubleReference) {
   Rng rng(11);
   const Case cases[] = {{1, 1, 1},    {1, 128, 384}, {5, 7, 17},    {25, 128, 512},
                         {13, 33, 48}, {7, 3, 100},   {200, 20, 33}, {25, 1280, 16}};
@@ -73,7 +74,7 @@ TEST_P(LinearKernelTest, MatchesADoubleReference) {
   }
 }
 
-TEST_P(LinearKernelTest, ZeroRowsWritesNothing) {
+TEST_P(KernelSetTest, ZeroRowsWritesNothing) {
   const std::vector<float> w(6, 1.0f);
   const PackedLinear l = PackLinear(w.data(), 3, nullptr, 2, 3);
   std::vector<float> y(4, 7.0f);
@@ -81,33 +82,52 @@ TEST_P(LinearKernelTest, ZeroRowsWritesNothing) {
   EXPECT_EQ(y, std::vector<float>(4, 7.0f));
 }
 
-INSTANTIATE_TEST_SUITE_P(Kernels, LinearKernelTest,
-                         ::testing::Values(LinearKernel::kAvx512, LinearKernel::kAvx2,
-                                           LinearKernel::kEigen),
+TEST_P(KernelSetTest, GeluMatchesTheExactFormula) {
+  // A dense sweep over the range activations take, the tails, and every length's vector tail.
+  std::vector<float> x;
+  for (int i = -12000; i <= 12000; ++i) x.push_back(float(i) * 1e-3f);
+  for (float v : {0.0f, -0.0f, 1e-30f, -1e-30f, 30.0f, -30.0f, 1e4f, -1e4f}) x.push_back(v);
+  for (size_t n = 1; n <= 40; ++n) {
+    std::vector<float> y(x.end() - ptrdiff_t(n), x.end());
+    GeluInPlace(y.data(), y.size());
+    for (size_t i = 0; i < n; ++i) ASSERT_TRUE(std::isfinite(y[i])) << "n " << n << " i " << i;
+  }
+  std::vector<float> y = x;
+  GeluInPlace(y.data(), y.size());
+  double worst = 0;
+  for (size_t i = 0; i < x.size(); ++i) {
+    const double v = x[i], want = 0.5 * v * (1.0 + std::erf(v / std::sqrt(2.0)));
+    worst = std::max(worst, std::abs(double(y[i]) - want) / std::max(1.0, std::abs(v) / 10));
+  }
+  EXPECT_LT(worst, 2e-6);
+}
+
+INSTANTIATE_TEST_SUITE_P(Kernels, KernelSetTest,
+                         ::testing::Values(KernelSet::kAvx512, KernelSet::kAvx2, KernelSet::kEigen),
                          [](const auto& info) {
                            switch (info.param) {
-                             case LinearKernel::kAvx512:
+                             case KernelSet::kAvx512:
                                return std::string("Avx512");
-                             case LinearKernel::kAvx2:
+                             case KernelSet::kAvx2:
                                return std::string("Avx2");
                              default:
                                return std::string("Eigen");
                            }
                          });
 
-TEST(LinearKernelChoice, AutoPicksTheWidestAvailable) {
-  SetLinearKernel(LinearKernel::kAuto);
-  const std::string active = ActiveLinearKernel();
-  if (LinearKernelAvailable(LinearKernel::kAvx512)) {
+TEST(KernelSetChoice, AutoPicksTheWidestAvailable) {
+  SetKernelSet(KernelSet::kAuto);
+  const std::string active = ActiveKernelSet();
+  if (KernelSetAvailable(KernelSet::kAvx512)) {
     EXPECT_EQ(active, "avx512");
-  } else if (LinearKernelAvailable(LinearKernel::kAvx2)) {
+  } else if (KernelSetAvailable(KernelSet::kAvx2)) {
     EXPECT_EQ(active, "avx2-fma");
   } else {
     EXPECT_EQ(active, "eigen");
   }
-  SetLinearKernel(LinearKernel::kEigen);
-  EXPECT_STREQ(ActiveLinearKernel(), "eigen");
-  SetLinearKernel(LinearKernel::kAuto);
+  SetKernelSet(KernelSet::kEigen);
+  EXPECT_STREQ(ActiveKernelSet(), "eigen");
+  SetKernelSet(KernelSet::kAuto);
 }
 
 }  // namespace

@@ -1,4 +1,4 @@
-// The V2T-ICON engine's linear layers: y = x W^T + b on weights packed once at load.
+// The V2T-ICON engine's hand-vectorised kernels: linear layers on packed weights, and GELU.
 //
 // At batch 1 the engine's products are thin: 25 query rows (or 125 reference rows) against
 // 128 x 384 .. 1280 x 128 weights. A BLAS call repacks both operands on every call, and with so
@@ -6,13 +6,15 @@
 // of a batch-1 forward went to OpenBLAS's copy routines under perf). Here the weights are laid
 // out in 16-column panels once, when the model is loaded, and a register-tiled AVX-512 or
 // AVX2/FMA kernel reads them as they are; bias and the residual add happen in the same pass.
+// GELU (exact, as PyTorch's default) is the next largest cost and gets the same vector width.
 //
-// The kernel is chosen at run time: the build targets baseline x86-64, so the vector code is
+// The kernels are chosen at run time: the build targets baseline x86-64, so the vector code is
 // compiled for its own functions alone (target attributes, no Eigen inside them) and only
 // called on a CPU that has the instructions. Elsewhere, or when the caller asks for it, the
-// same call is an Eigen product on the unpacked weights (OpenBLAS in vicx_core).
+// same calls are Eigen code on the unpacked weights (OpenBLAS products in vicx_core).
 #pragma once
 
+#include <cstddef>
 #include <vector>
 
 namespace vicx::v2t {
@@ -40,7 +42,11 @@ enum class LinearMode {
 void ApplyLinear(const PackedLinear& l, const float* x, int rows, int ldx, float* y, int ldy,
                  LinearMode mode);
 
-enum class LinearKernel {
+// y = 0.5 x (1 + erf(x / sqrt 2)) over x[0 .. n), in place; absolute error below 2e-6 for
+// |x| <= 10 (the vector kernels' erf is accurate to about 2e-7, Eigen's to about 2e-6).
+void GeluInPlace(float* x, size_t n);
+
+enum class KernelSet {
   kAuto,    // the widest of the kernels below that the CPU has
   kAvx512,  // packed, AVX-512F
   kAvx2,    // packed, AVX2 + FMA
@@ -49,11 +55,11 @@ enum class LinearKernel {
 };
 
 // Whether this CPU (and build) can run `k`; kAuto and kEigen always can.
-bool LinearKernelAvailable(LinearKernel k);
-// Process-wide choice for ApplyLinear (default kAuto; a kernel the CPU lacks means kEigen).
-// For tests and the speed benchmark.
-void SetLinearKernel(LinearKernel k);
-// The kernel ApplyLinear runs now: "avx512", "avx2-fma" or "eigen".
-const char* ActiveLinearKernel();
+bool KernelSetAvailable(KernelSet k);
+// Process-wide choice for ApplyLinear and GeluInPlace (default kAuto; a kernel the CPU lacks means
+// kEigen). For tests and the speed benchmark.
+void SetKernelSet(KernelSet k);
+// The kernels that run now: "avx512", "avx2-fma" or "eigen".
+const char* ActiveKernelSet();
 
 }  // namespace vicx::v2t

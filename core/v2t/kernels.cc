@@ -1,4 +1,4 @@
-#include "core/v2t/linear_kernel.h"
+#include "core/v2t/kernels.h"
 
 #include <algorithm>
 #include <array>
@@ -6,6 +6,7 @@
 #include <utility>
 
 #include <Eigen/Core>
+#include <unsupported/Eigen/SpecialFunctions>
 
 #if defined(__x86_64__) && (defined(__GNUC__) || defined(__clang__))
 #include <immintrin.h>
@@ -15,7 +16,7 @@
 namespace vicx::v2t {
 namespace {
 
-std::atomic<LinearKernel> g_kernel{LinearKernel::kAuto};
+std::atomic<KernelSet> g_kernel{KernelSet::kAuto};
 
 using RowMat = Eigen::Matrix<float, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>;
 using Stride = Eigen::OuterStride<>;
@@ -34,13 +35,28 @@ void ApplyEigen(const PackedLinear& l, const float* x, int rows, int ldx, float*
   ym.rowwise() += bm;
 }
 
+void GeluEigen(float* x, size_t n) {
+  constexpr float kInvSqrt2 = 0.70710678118654752440f;
+  Eigen::Map<Eigen::ArrayXf> a(x, Eigen::Index(n));
+  a = 0.5f * a * (1.0f + (a * kInvSqrt2).erf());
+}
+
+// erf for the vector kernels: Abramowitz & Stegun 7.1.26, erf(z) = 1 - poly(t) exp(-z^2) with
+// t = 1 / (1 + p z) for z >= 0 (odd symmetry otherwise); |error| <= 1.5e-7. exp by range
+// reduction to r in [-ln2/2, ln2/2] and a degree-6 Taylor polynomial (truncation ~1e-7).
+constexpr float kErfP = 0.3275911f;
+constexpr float kErfA[5] = {0.254829592f, -0.284496736f, 1.421413741f, -1.453152027f, 1.061405429f};
+constexpr float kLog2e = 1.44269504088896341f;
+constexpr float kLn2Hi = 0.693145751953125f, kLn2Lo = 1.428606765330187e-06f;
+constexpr float kExpC[7] = {1.0f, 1.0f, 0.5f, 1.0f / 6, 1.0f / 24, 1.0f / 120, 1.0f / 720};
+
 #ifdef VICX_HAVE_AVX2_KERNEL
 
-bool CpuHas(LinearKernel k) {
+bool CpuHas(KernelSet k) {
   static const bool avx2 = __builtin_cpu_supports("avx2") && __builtin_cpu_supports("fma");
   static const bool avx512 = __builtin_cpu_supports("avx512f");
-  return k == LinearKernel::kEigen || (k == LinearKernel::kAvx2 && avx2) ||
-         (k == LinearKernel::kAvx512 && avx512);
+  return k == KernelSet::kEigen || (k == KernelSet::kAvx2 && avx2) ||
+         (k == KernelSet::kAvx512 && avx512);
 }
 
 // Row tiles of near-equal size (25 rows at a 12-row limit: 9, 8, 8), so no tile is a lone
@@ -159,6 +175,76 @@ __attribute__((target("avx512f"))) void TileAvx512(const TileArgs& a) {
   }
 }
 
+__attribute__((target("avx512f"))) __m512 GeluAvx512(__m512 x) {
+  const __m512 z = _mm512_abs_ps(_mm512_mul_ps(x, _mm512_set1_ps(0.70710678118654752440f)));
+  const __m512 t = _mm512_div_ps(_mm512_set1_ps(1.0f),
+                                 _mm512_fmadd_ps(_mm512_set1_ps(kErfP), z, _mm512_set1_ps(1.0f)));
+  __m512 poly = _mm512_set1_ps(kErfA[4]);
+  for (int i = 3; i >= 0; --i) poly = _mm512_fmadd_ps(poly, t, _mm512_set1_ps(kErfA[i]));
+  poly = _mm512_mul_ps(poly, t);
+  // exp(-z^2), -z^2 clamped where exp underflows (erf is 1 to float precision long before).
+  // The maskz forms with every lane set: GCC 12's unmasked max/roundscale/scalef read an
+  // "undefined" vector and warn under -Wall.
+  constexpr __mmask16 kAll = 0xFFFF;
+  const __m512 u = _mm512_maskz_max_ps(
+      kAll, _mm512_sub_ps(_mm512_setzero_ps(), _mm512_mul_ps(z, z)), _mm512_set1_ps(-87.0f));
+  const __m512 k = _mm512_maskz_roundscale_ps(kAll, _mm512_mul_ps(u, _mm512_set1_ps(kLog2e)),
+                                              _MM_FROUND_TO_NEAREST_INT | _MM_FROUND_NO_EXC);
+  __m512 r = _mm512_fnmadd_ps(k, _mm512_set1_ps(kLn2Hi), u);
+  r = _mm512_fnmadd_ps(k, _mm512_set1_ps(kLn2Lo), r);
+  __m512 e = _mm512_set1_ps(kExpC[6]);
+  for (int i = 5; i >= 0; --i) e = _mm512_fmadd_ps(e, r, _mm512_set1_ps(kExpC[i]));
+  e = _mm512_maskz_scalef_ps(kAll, e, k);
+  const __m512 erf_abs = _mm512_fnmadd_ps(poly, e, _mm512_set1_ps(1.0f));  // erf(|x| / sqrt 2)
+  // 0.5 x (1 + erf(x / sqrt 2)) = 0.5 (x + |x| erf(|x| / sqrt 2)), erf being odd.
+  return _mm512_mul_ps(_mm512_set1_ps(0.5f), _mm512_fmadd_ps(_mm512_abs_ps(x), erf_abs, x));
+}
+
+__attribute__((target("avx512f"))) void GeluInPlaceAvx512(float* x, size_t n) {
+  size_t i = 0;
+  for (; i + 16 <= n; i += 16) _mm512_storeu_ps(x + i, GeluAvx512(_mm512_loadu_ps(x + i)));
+  if (i < n) {
+    const __mmask16 m = __mmask16((1u << (n - i)) - 1u);
+    _mm512_mask_storeu_ps(x + i, m, GeluAvx512(_mm512_maskz_loadu_ps(m, x + i)));
+  }
+}
+
+__attribute__((target("avx2,fma"))) __m256 GeluAvx2(__m256 x) {
+  const __m256 sign = _mm256_set1_ps(-0.0f);
+  const __m256 ax = _mm256_andnot_ps(sign, x);
+  const __m256 z = _mm256_mul_ps(ax, _mm256_set1_ps(0.70710678118654752440f));
+  const __m256 t = _mm256_div_ps(_mm256_set1_ps(1.0f),
+                                 _mm256_fmadd_ps(_mm256_set1_ps(kErfP), z, _mm256_set1_ps(1.0f)));
+  __m256 poly = _mm256_set1_ps(kErfA[4]);
+  for (int i = 3; i >= 0; --i) poly = _mm256_fmadd_ps(poly, t, _mm256_set1_ps(kErfA[i]));
+  poly = _mm256_mul_ps(poly, t);
+  const __m256 u = _mm256_max_ps(_mm256_sub_ps(_mm256_setzero_ps(), _mm256_mul_ps(z, z)),
+                                 _mm256_set1_ps(-87.0f));
+  const __m256 k = _mm256_round_ps(_mm256_mul_ps(u, _mm256_set1_ps(kLog2e)),
+                                   _MM_FROUND_TO_NEAREST_INT | _MM_FROUND_NO_EXC);
+  __m256 r = _mm256_fnmadd_ps(k, _mm256_set1_ps(kLn2Hi), u);
+  r = _mm256_fnmadd_ps(k, _mm256_set1_ps(kLn2Lo), r);
+  __m256 e = _mm256_set1_ps(kExpC[6]);
+  for (int i = 5; i >= 0; --i) e = _mm256_fmadd_ps(e, r, _mm256_set1_ps(kExpC[i]));
+  // 2^k into the exponent bits (k >= -126 here, so the result is a normal float).
+  const __m256i bits =
+      _mm256_slli_epi32(_mm256_add_epi32(_mm256_cvtps_epi32(k), _mm256_set1_epi32(127)), 23);
+  e = _mm256_mul_ps(e, _mm256_castsi256_ps(bits));
+  const __m256 erf_abs = _mm256_fnmadd_ps(poly, e, _mm256_set1_ps(1.0f));
+  return _mm256_mul_ps(_mm256_set1_ps(0.5f), _mm256_fmadd_ps(ax, erf_abs, x));
+}
+
+__attribute__((target("avx2,fma"))) void GeluInPlaceAvx2(float* x, size_t n) {
+  size_t i = 0;
+  for (; i + 8 <= n; i += 8) _mm256_storeu_ps(x + i, GeluAvx2(_mm256_loadu_ps(x + i)));
+  if (i < n) {
+    alignas(32) float tmp[8] = {};
+    std::copy(x + i, x + n, tmp);
+    _mm256_store_ps(tmp, GeluAvx2(_mm256_load_ps(tmp)));
+    std::copy(tmp, tmp + (n - i), x + i);
+  }
+}
+
 constexpr int kAvx2Rows = 6, kAvx512Rows = 12;
 
 __attribute__((target("avx2,fma"))) void ApplyAvx2(const PackedLinear& l, const float* x, int rows,
@@ -209,17 +295,17 @@ __attribute__((target("avx512f"))) void ApplyAvx512(const PackedLinear& l, const
 
 #else
 
-bool CpuHas(LinearKernel k) { return k == LinearKernel::kEigen; }
+bool CpuHas(KernelSet k) { return k == KernelSet::kEigen; }
 
 #endif  // VICX_HAVE_AVX2_KERNEL
 
-LinearKernel Resolve() {
-  const LinearKernel k = g_kernel.load(std::memory_order_relaxed);
-  if (k != LinearKernel::kAuto) return CpuHas(k) ? k : LinearKernel::kEigen;
-  for (LinearKernel best : {LinearKernel::kAvx512, LinearKernel::kAvx2}) {
+KernelSet Resolve() {
+  const KernelSet k = g_kernel.load(std::memory_order_relaxed);
+  if (k != KernelSet::kAuto) return CpuHas(k) ? k : KernelSet::kEigen;
+  for (KernelSet best : {KernelSet::kAvx512, KernelSet::kAvx2}) {
     if (CpuHas(best)) return best;
   }
-  return LinearKernel::kEigen;
+  return KernelSet::kEigen;
 }
 
 }  // namespace
@@ -247,9 +333,9 @@ void ApplyLinear(const PackedLinear& l, const float* x, int rows, int ldx, float
   if (rows <= 0 || l.out <= 0) return;
   switch (Resolve()) {
 #ifdef VICX_HAVE_AVX2_KERNEL
-    case LinearKernel::kAvx512:
+    case KernelSet::kAvx512:
       return ApplyAvx512(l, x, rows, ldx, y, ldy, mode);
-    case LinearKernel::kAvx2:
+    case KernelSet::kAvx2:
       return ApplyAvx2(l, x, rows, ldx, y, ldy, mode);
 #endif
     default:
@@ -257,15 +343,28 @@ void ApplyLinear(const PackedLinear& l, const float* x, int rows, int ldx, float
   }
 }
 
-bool LinearKernelAvailable(LinearKernel k) { return k == LinearKernel::kAuto || CpuHas(k); }
-
-void SetLinearKernel(LinearKernel k) { g_kernel.store(k, std::memory_order_relaxed); }
-
-const char* ActiveLinearKernel() {
+void GeluInPlace(float* x, size_t n) {
   switch (Resolve()) {
-    case LinearKernel::kAvx512:
+#ifdef VICX_HAVE_AVX2_KERNEL
+    case KernelSet::kAvx512:
+      return GeluInPlaceAvx512(x, n);
+    case KernelSet::kAvx2:
+      return GeluInPlaceAvx2(x, n);
+#endif
+    default:
+      return GeluEigen(x, n);
+  }
+}
+
+bool KernelSetAvailable(KernelSet k) { return k == KernelSet::kAuto || CpuHas(k); }
+
+void SetKernelSet(KernelSet k) { g_kernel.store(k, std::memory_order_relaxed); }
+
+const char* ActiveKernelSet() {
+  switch (Resolve()) {
+    case KernelSet::kAvx512:
       return "avx512";
-    case LinearKernel::kAvx2:
+    case KernelSet::kAvx2:
       return "avx2-fma";
     default:
       return "eigen";
