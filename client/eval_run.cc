@@ -214,6 +214,23 @@ absl::Status Validate(const EvalOptions& o) {
   return absl::OkStatus();
 }
 
+// A job that failed while one of our local services had died says so: the workers only see
+// refused connections once their retries run out, which names neither the cause nor the log.
+absl::Status NameDeadServices(std::initializer_list<ServiceProcess*> services, absl::Status st) {
+  if (st.ok()) return st;
+  std::string dead;
+  for (ServiceProcess* s : services) {
+    if (s == nullptr) continue;
+    if (absl::Status running = s->CheckRunning(); !running.ok()) {
+      absl::StrAppend(&dead, "; ", running.message());
+    }
+  }
+  if (dead.empty()) return st;
+  return absl::Status(st.code(), absl::StrCat(st.message(), dead,
+                                              " (finished runs are kept: the same command "
+                                              "resumes)"));
+}
+
 }  // namespace
 
 absl::StatusOr<std::string> LoadPrompt(const std::string& dir, const std::string& task,
@@ -289,19 +306,21 @@ absl::StatusOr<EvalSummary> RunEval(const EvalOptions& o) {
 
   // The translation backend's identity goes into the settings; found by a worker-like process.
   std::string ids;
-  VICX_RETURN_IF_ERROR(RunForked(
-      "eval (probe)", 1, 1,
-      [&]() -> absl::StatusOr<JobRunner> {
-        SetMathThreads(1);
-        return JobRunner([&](size_t) -> absl::StatusOr<std::string> {
-          VICX_ASSIGN_OR_RETURN(std::unique_ptr<Backend> b, MakeBackend(o, ep));
-          return json({{"model_id", b->model_id}, {"store_id", b->store_id}}).dump();
-        });
-      },
-      [&](size_t, const std::string& r) {
-        ids = r;
-        return absl::OkStatus();
-      }));
+  VICX_RETURN_IF_ERROR(NameDeadServices(
+      {server.get(), videogen.get()},
+      RunForked(
+          "eval (probe)", 1, 1,
+          [&]() -> absl::StatusOr<JobRunner> {
+            SetMathThreads(1);
+            return JobRunner([&](size_t) -> absl::StatusOr<std::string> {
+              VICX_ASSIGN_OR_RETURN(std::unique_ptr<Backend> b, MakeBackend(o, ep));
+              return json({{"model_id", b->model_id}, {"store_id", b->store_id}}).dump();
+            });
+          },
+          [&](size_t, const std::string& r) {
+            ids = r;
+            return absl::OkStatus();
+          })));
   const json id = json::parse(ids, nullptr, false);
   if (id.is_discarded()) return absl::InternalError("eval: bad probe result");
   const json settings = {{"budget", o.budget},
@@ -331,28 +350,31 @@ absl::StatusOr<EvalSummary> RunEval(const EvalOptions& o) {
   std::unique_ptr<Progress> progress;
   if (o.progress) progress = std::make_unique<Progress>("eval", sum.planned, sum.already_done);
   if (!pending.empty()) {
-    VICX_RETURN_IF_ERROR(RunForked(
-        "eval", o.workers, pending.size(),
-        [&]() -> absl::StatusOr<JobRunner> {
-          VICX_ASSIGN_OR_RETURN(std::shared_ptr<EvalWorker> w, EvalWorker::Create(o, ep));
-          return JobRunner([w, &pending](size_t j) -> absl::StatusOr<std::string> {
-            auto rec = w->Run(pending[j]);
-            if (!rec.ok()) {
-              return absl::Status(rec.status().code(), absl::StrCat("run ", pending[j].Key(), ": ",
-                                                                    rec.status().message()));
-            }
-            return RecordToJson(*rec).dump();
-          });
-        },
-        [&](size_t, const std::string& line) -> absl::Status {
-          const json j = json::parse(line, nullptr, false);
-          if (j.is_discarded()) return absl::InternalError("eval: a worker sent a bad record");
-          VICX_ASSIGN_OR_RETURN(RunRecord rec, RecordFromJson(j));
-          VICX_RETURN_IF_ERROR(log.Append(rec));
-          ++sum.ran;
-          if (progress) progress->Advance(1, rec.cycles);
-          return absl::OkStatus();
-        }));
+    VICX_RETURN_IF_ERROR(NameDeadServices(
+        {server.get(), videogen.get()},
+        RunForked(
+            "eval", o.workers, pending.size(),
+            [&]() -> absl::StatusOr<JobRunner> {
+              VICX_ASSIGN_OR_RETURN(std::shared_ptr<EvalWorker> w, EvalWorker::Create(o, ep));
+              return JobRunner([w, &pending](size_t j) -> absl::StatusOr<std::string> {
+                auto rec = w->Run(pending[j]);
+                if (!rec.ok()) {
+                  return absl::Status(
+                      rec.status().code(),
+                      absl::StrCat("run ", pending[j].Key(), ": ", rec.status().message()));
+                }
+                return RecordToJson(*rec).dump();
+              });
+            },
+            [&](size_t, const std::string& line) -> absl::Status {
+              const json j = json::parse(line, nullptr, false);
+              if (j.is_discarded()) return absl::InternalError("eval: a worker sent a bad record");
+              VICX_ASSIGN_OR_RETURN(RunRecord rec, RecordFromJson(j));
+              VICX_RETURN_IF_ERROR(log.Append(rec));
+              ++sum.ran;
+              if (progress) progress->Advance(1, rec.cycles);
+              return absl::OkStatus();
+            })));
   }
   if (progress) progress->Finish();
   sum.complete = sum.already_done + sum.ran == sum.planned;

@@ -49,6 +49,8 @@ absl::StatusOr<std::unique_ptr<ServiceProcess>> ServiceProcess::Start(
   for (std::string& a : argv_s) argv.push_back(a.data());
   argv.push_back(nullptr);
   std::unique_ptr<ServiceProcess> p(new ServiceProcess());
+  p->name_ = binary.substr(binary.rfind('/') + 1);
+  p->log_path_ = log_path;
   const pid_t parent = ::getpid();
   p->pid_ = ::fork();
   if (p->pid_ == 0) {
@@ -93,10 +95,27 @@ absl::StatusOr<std::unique_ptr<ServiceProcess>> ServiceProcess::Start(
   // Kept open while the service runs: a later line on its stdout must not kill it (SIGPIPE).
   p->stdout_fd_ = out[0];
   if (p->port_ == 0) {
+    if (absl::Status ended = p->CheckRunning(); !ended.ok()) return ended;
     return absl::UnavailableError(absl::StrCat(binary, " did not become ready within ",
                                                ready_timeout.count(), " s; see ", log_path));
   }
   return p;
+}
+
+absl::Status ServiceProcess::CheckRunning() {
+  if (pid_ <= 0) return ended_;
+  int status = 0;
+  if (::waitpid(pid_, &status, WNOHANG) != pid_) return absl::OkStatus();
+  pid_ = -1;  // reaped: the destructor must not signal a pid the system may reuse
+  std::string how;
+  if (WIFSIGNALED(status)) {
+    how = absl::StrCat("was killed by signal ", WTERMSIG(status), " (",
+                       ::strsignal(WTERMSIG(status)), ")");
+  } else {
+    how = absl::StrCat("exited with code ", WEXITSTATUS(status));
+  }
+  ended_ = absl::UnavailableError(absl::StrCat(name_, " ", how, "; its log: ", log_path_));
+  return ended_;
 }
 
 ServiceProcess::~ServiceProcess() {

@@ -31,11 +31,18 @@ class ServiceProcess {
   pid_t pid() const { return pid_; }
   std::string address() const { return "127.0.0.1:" + std::to_string(port_); }
 
+  // OK while the process runs. Once it has exited (and from then on): Unavailable, naming the
+  // program, how it ended (exit code or signal) and its log, so that a job whose calls to it
+  // fail can say why instead of only "connection refused".
+  absl::Status CheckRunning();
+
  private:
   ServiceProcess() = default;
-  pid_t pid_ = -1;
+  pid_t pid_ = -1;  // -1 once reaped
   int port_ = 0;
   int stdout_fd_ = -1;
+  std::string name_, log_path_;
+  absl::Status ended_;  // how it ended, once reaped
 };
 
 // A sibling program of the running one (same directory), e.g. "vicx-server" next to `vicx`.

@@ -69,6 +69,26 @@ TEST(EvalEndToEnd, ThreePartiesOverLoopback) {
   EXPECT_NE(ReadFile(log)->find("| `reach` |"), std::string::npos);  // the table on stdout
 }
 
+TEST(EvalEndToEnd, ALocalServiceThatDiesSaysHowAndWhereItsLogIs) {
+  const std::string dir = testing::ScratchDir();
+  const std::string log = JoinPath(dir, "videogen.log");
+  auto videogen = ServiceProcess::Start(VICX_VIDEOGEN, {"--width", "64", "--height", "64"}, log,
+                                        std::chrono::seconds(60));
+  ASSERT_TRUE(videogen.ok()) << videogen.status();
+  EXPECT_TRUE((*videogen)->CheckRunning().ok());
+  ASSERT_EQ(::kill((*videogen)->pid(), SIGKILL), 0);
+  absl::Status st;
+  for (int i = 0; i < 100 && st.ok(); ++i) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(50));
+    st = (*videogen)->CheckRunning();
+  }
+  EXPECT_EQ(st.code(), absl::StatusCode::kUnavailable) << st;
+  EXPECT_NE(st.message().find("vicx-videogen was killed by signal 9"), std::string::npos) << st;
+  EXPECT_NE(st.message().find(log), std::string::npos) << st;
+  EXPECT_EQ((*videogen)->CheckRunning(), st);  // reaped once, reported the same from then on
+  EXPECT_EQ((*videogen)->pid(), -1);
+}
+
 TEST(EvalEndToEnd, VideogenPlansWhatTheOraclePlansInProcess) {
   const std::string dir = testing::ScratchDir();
   auto videogen = ServiceProcess::Start(

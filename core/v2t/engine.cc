@@ -402,9 +402,9 @@ absl::StatusOr<std::unique_ptr<Engine>> Engine::Load(const std::string& model_di
   const Architecture& a = meta.arch;
   spdlog::info(
       "v2t: loaded '{}': d={} heads={} layers={}+{} rounds={} window={} refs={} "
-      "image_dim={} encoder {}{}{}",
+      "image_dim={} kernels {} encoder {}{}{}",
       model_dir, a.hidden, a.heads, a.ref_layers, a.temp_layers, a.rounds, a.window, a.max_refs,
-      a.image_dim, meta.encoder_id,
+      a.image_dim, ActiveKernelSet(), meta.encoder_id,
       meta.gate.enabled ? absl::StrFormat(" context gate %.5f..%.5f", meta.gate.zero_similarity,
                                           meta.gate.full_similarity)
                         : std::string(),
