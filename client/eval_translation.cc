@@ -5,14 +5,18 @@
 #include <cmath>
 #include <map>
 #include <mutex>
+#include <optional>
 #include <set>
 #include <thread>
+#include <utility>
 
 #include <nlohmann/json.hpp>
 
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_format.h"
 #include "absl/strings/str_join.h"
+#include "client/expert_rollout.h"
+#include "core/camera.h"
 #include "core/dataset.h"
 #include "core/file_util.h"
 #include "core/progress.h"
@@ -30,11 +34,17 @@ constexpr int kUngated = 1;
 constexpr const char* kMethodNames[kMethods] = {"V2T-ICON N=%d", "V2T-ICON N=%d, no context gate",
                                                 "V2T-ICON N=0", "kNN top-%d"};
 
+// xyz error split along the camera's line of sight through the true hand (depth, which one
+// image point cannot fix) and across it (the part that moves the hand in the image).
 struct Errors {
-  std::vector<double> xyz_mm, gripper;
+  std::vector<double> xyz_mm, gripper, along_sight_mm, across_sight_mm;
   void Add(const Errors& o) {
-    xyz_mm.insert(xyz_mm.end(), o.xyz_mm.begin(), o.xyz_mm.end());
-    gripper.insert(gripper.end(), o.gripper.begin(), o.gripper.end());
+    for (auto [dst, src] : {std::pair{&xyz_mm, &o.xyz_mm},
+                            {&gripper, &o.gripper},
+                            {&along_sight_mm, &o.along_sight_mm},
+                            {&across_sight_mm, &o.across_sight_mm}}) {
+      dst->insert(dst->end(), src->begin(), src->end());
+    }
   }
 };
 
@@ -51,7 +61,7 @@ struct Context {
 
 struct Summary {
   int64_t frames = 0;
-  double mean = 0, median = 0, p95 = 0, gripper = 0;
+  double mean = 0, median = 0, p95 = 0, gripper = 0, along_median = 0, across_median = 0;
 };
 
 double Quantile(std::vector<double> v, double q) {
@@ -67,8 +77,9 @@ double Mean(const std::vector<double>& v) {
 }
 
 Summary Summarize(const Errors& e) {
-  return {int64_t(e.xyz_mm.size()), Mean(e.xyz_mm), Quantile(e.xyz_mm, 0.5),
-          Quantile(e.xyz_mm, 0.95), Mean(e.gripper)};
+  return {int64_t(e.xyz_mm.size()),        Mean(e.xyz_mm),  Quantile(e.xyz_mm, 0.5),
+          Quantile(e.xyz_mm, 0.95),        Mean(e.gripper), Quantile(e.along_sight_mm, 0.5),
+          Quantile(e.across_sight_mm, 0.5)};
 }
 
 // Per (embodiment, task): errors of each method, and the context figures.
@@ -80,6 +91,7 @@ using Results = std::map<std::pair<std::string, std::string>, TaskResult>;
 
 struct Job {
   std::string dataset, episode, task, embodiment;
+  std::array<double, 3> camera{};  // where the dataset's camera is (world, m)
 };
 
 absl::Status EvalEpisode(const Job& job, const Translator& tr, const EvalTranslationOptions& o,
@@ -126,8 +138,20 @@ absl::Status EvalEpisode(const Job& job, const Translator& tr, const EvalTransla
       const RobotState& p = (*preds[m])[size_t(i)];
       const RobotState& t = ep.states[size_t(i)];
       const double dx = p[0] - t[0], dy = p[1] - t[1], dz = p[2] - t[2];
-      out->errors[size_t(m)].xyz_mm.push_back(1000.0 * std::sqrt(dx * dx + dy * dy + dz * dz));
-      out->errors[size_t(m)].gripper.push_back(std::fabs(double(p[3]) - double(t[3])));
+      const double err = std::sqrt(dx * dx + dy * dy + dz * dz);
+      Errors& e = out->errors[size_t(m)];
+      e.xyz_mm.push_back(1000.0 * err);
+      e.gripper.push_back(std::fabs(double(p[3]) - double(t[3])));
+      double sight[3], len = 0;
+      for (int k = 0; k < 3; ++k) {
+        sight[k] = t[k] - job.camera[size_t(k)];
+        len += sight[k] * sight[k];
+      }
+      len = std::sqrt(len);
+      const double along =
+          len > 0 ? std::fabs(dx * sight[0] + dy * sight[1] + dz * sight[2]) / len : 0.0;
+      e.along_sight_mm.push_back(1000.0 * along);
+      e.across_sight_mm.push_back(1000.0 * std::sqrt(std::max(0.0, err * err - along * along)));
     }
   }
   for (int i = 0; i < ep.meta.num_frames; ++i) {
@@ -143,8 +167,19 @@ absl::Status EvalEpisode(const Job& job, const Translator& tr, const EvalTransla
 std::string MethodName(int m, int n) { return absl::StrFormat(kMethodNames[m], n); }
 
 std::string Row(const std::string& label, const Summary& s) {
-  return absl::StrFormat("| %s | %lld | %.1f | %.1f | %.1f | %.3f |\n", label, (long long)s.frames,
-                         s.mean, s.median, s.p95, s.gripper);
+  return absl::StrFormat("| %s | %lld | %.1f | %.1f | %.1f | %.1f | %.1f | %.3f |\n", label,
+                         (long long)s.frames, s.mean, s.median, s.p95, s.along_median,
+                         s.across_median, s.gripper);
+}
+
+nlohmann::json SummaryJson(const Summary& s) {
+  return {{"frames", s.frames},
+          {"xyz_mean_mm", s.mean},
+          {"xyz_median_mm", s.median},
+          {"xyz_p95_mm", s.p95},
+          {"xyz_along_sight_median_mm", s.along_median},
+          {"xyz_across_sight_median_mm", s.across_median},
+          {"gripper_mean_abs", s.gripper}};
 }
 
 // How similar the queries are to their references, and how far V2T-ICON's prediction lies
@@ -199,9 +234,15 @@ absl::StatusOr<std::string> RunEvalTranslation(const EvalTranslationOptions& o) 
   std::set<std::string> seen_tasks;
   for (const std::string& d : o.datasets) {
     VICX_ASSIGN_OR_RETURN(DatasetManifest man, ReadManifest(d));
+    VICX_ASSIGN_OR_RETURN(const CameraMatrix camera, DatasetCamera(man));
+    const std::optional<std::array<double, 3>> centre = CameraCentre(camera);
+    if (!centre) {
+      return absl::InternalError(absl::StrCat("--datasets: '", d, "': camera '", man.camera,
+                                              "' has no centre (not a perspective camera)"));
+    }
     for (const EpisodeMeta& e : man.episodes) {
       if (!only.empty() && !only.count(e.task)) continue;
-      jobs.push_back({d, e.id, e.task, e.embodiment});
+      jobs.push_back({d, e.id, e.task, e.embodiment, *centre});
       seen_tasks.insert(e.task);
     }
   }
@@ -253,12 +294,13 @@ absl::StatusOr<std::string> RunEvalTranslation(const EvalTranslationOptions& o) 
   for (const auto& [key, _] : results) embodiments.insert(key.first);
   for (const std::string& emb : embodiments) {
     absl::StrAppend(&md, "### ", emb, " query videos\n\n",
-                    "| task | frames | xyz mean (mm) | xyz median | xyz p95 | gripper mean abs |\n",
-                    "|---|---|---|---|---|---|\n");
+                    "| task | frames | xyz mean (mm) | xyz median | xyz p95 | along sight median "
+                    "| across sight median | gripper mean abs |\n",
+                    "|---|---|---|---|---|---|---|---|\n");
     for (int m = 0; m < kMethods; ++m) {
       if (m == kUngated && !meta.gate.enabled) continue;
       Errors unseen, trained, all;
-      absl::StrAppend(&md, "| **", MethodName(m, o.num_refs), "** | | | | | |\n");
+      absl::StrAppend(&md, "| **", MethodName(m, o.num_refs), "** | | | | | | | |\n");
       for (const auto& [key, res] : results) {
         if (key.first != emb) continue;
         const Errors& errs = res.errors[size_t(m)];
@@ -274,26 +316,16 @@ absl::StatusOr<std::string> RunEvalTranslation(const EvalTranslationOptions& o) 
         if (e->xyz_mm.empty()) continue;
         const Summary s = Summarize(*e);
         absl::StrAppend(&md, Row(absl::StrCat("*", name, "*"), s));
-        report["groups"].push_back({{"embodiment", emb},
-                                    {"method", MethodName(m, o.num_refs)},
-                                    {"group", name},
-                                    {"frames", s.frames},
-                                    {"xyz_mean_mm", s.mean},
-                                    {"xyz_median_mm", s.median},
-                                    {"xyz_p95_mm", s.p95},
-                                    {"gripper_mean_abs", s.gripper}});
+        nlohmann::json g = SummaryJson(s);
+        g.update({{"embodiment", emb}, {"method", MethodName(m, o.num_refs)}, {"group", name}});
+        report["groups"].push_back(std::move(g));
       }
       for (const auto& [key, res] : results) {
         if (key.first != emb) continue;
-        const Summary s = Summarize(res.errors[size_t(m)]);
-        report["groups"].push_back({{"embodiment", emb},
-                                    {"method", MethodName(m, o.num_refs)},
-                                    {"task", key.second},
-                                    {"frames", s.frames},
-                                    {"xyz_mean_mm", s.mean},
-                                    {"xyz_median_mm", s.median},
-                                    {"xyz_p95_mm", s.p95},
-                                    {"gripper_mean_abs", s.gripper}});
+        nlohmann::json g = SummaryJson(Summarize(res.errors[size_t(m)]));
+        g.update(
+            {{"embodiment", emb}, {"method", MethodName(m, o.num_refs)}, {"task", key.second}});
+        report["groups"].push_back(std::move(g));
       }
     }
     absl::StrAppend(&md, "\n", ContextTable(emb, results, training, o.num_refs, &report));

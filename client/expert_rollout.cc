@@ -19,6 +19,16 @@ absl::StatusOr<RenderedSim> MakeRenderedSim(const RenderedSimOptions& o) {
   return out;
 }
 
+absl::StatusOr<CameraMatrix> DatasetCamera(const DatasetManifest& manifest) {
+  RenderedSimOptions so;
+  so.task = "reach";  // any scene: the cameras are the same in all of them
+  so.render.width = manifest.width;
+  so.render.height = manifest.height;
+  so.render.camera = manifest.camera;
+  VICX_ASSIGN_OR_RETURN(RenderedSim sim, MakeRenderedSim(so));
+  return sim.renderer->CameraMatrix(sim.env->model(), sim.env->data());
+}
+
 absl::StatusOr<RolloutResult> RunExpertRollout(sim::Env& env, sim::Renderer& renderer,
                                                uint64_t seed, const FrameSink& on_frame) {
   env.Reset(seed);

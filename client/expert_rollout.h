@@ -11,6 +11,7 @@
 #include <utility>
 
 #include "absl/status/status.h"
+#include "core/camera.h"
 #include "core/dataset.h"
 #include "sim/env.h"
 #include "sim/renderer.h"
@@ -35,6 +36,10 @@ struct RenderedSim {
   std::unique_ptr<sim::Renderer> renderer;
 };
 absl::StatusOr<RenderedSim> MakeRenderedSim(const RenderedSimOptions& options);
+
+// The camera matrix of a dataset's frames, from its manifest's camera and frame size (the
+// cameras are the same in every scene).
+absl::StatusOr<CameraMatrix> DatasetCamera(const DatasetManifest& manifest);
 
 // One RenderedSim per (task, embodiment), made on first use with the shared scene and render
 // options: what a worker that runs many tasks keeps.

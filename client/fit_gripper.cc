@@ -162,15 +162,7 @@ absl::StatusOr<GripperFit> FitGripper(const FitGripperOptions& o) {
                  &head.crop_height}) {
     *g = std::max(2, int(std::lround(*g * scale)));
   }
-  {
-    RenderedSimOptions so;
-    so.task = "reach";  // any scene: the cameras are the same in all of them
-    so.render.width = first.width;
-    so.render.height = first.height;
-    so.render.camera = first.camera;
-    VICX_ASSIGN_OR_RETURN(RenderedSim sim, MakeRenderedSim(so));
-    head.camera = sim.renderer->CameraMatrix(sim.env->model(), sim.env->data());
-  }
+  VICX_ASSIGN_OR_RETURN(head.camera, DatasetCamera(first));
 
   Rng rng(o.seed);
   Samples train;

@@ -7,6 +7,7 @@
 #pragma once
 
 #include <array>
+#include <optional>
 
 namespace vicx {
 
@@ -16,5 +17,9 @@ using CameraMatrix = std::array<double, 12>;
 
 // (column, row) of world point `p`; NaN for points at or behind the camera (w <= 0).
 std::array<double, 2> ProjectPoint(const CameraMatrix& P, const std::array<double, 3>& p);
+
+// Where the camera is (world): the point P maps to zero, C = -M^-1 p4 for P = [M | p4]; nullopt
+// for a matrix with no finite centre (M singular: an affine camera).
+std::optional<std::array<double, 3>> CameraCentre(const CameraMatrix& P);
 
 }  // namespace vicx

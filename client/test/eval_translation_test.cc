@@ -139,12 +139,19 @@ TEST(EvalTranslation, ReportsEveryMethodPerTaskAndGroup) {
   for (const json& g : report["groups"]) {
     EXPECT_EQ(g["embodiment"], "canonical");
     methods.insert(g["method"].get<std::string>());
-    for (const char* k : {"xyz_mean_mm", "xyz_median_mm", "xyz_p95_mm", "gripper_mean_abs"}) {
+    for (const char* k : {"xyz_mean_mm", "xyz_median_mm", "xyz_p95_mm", "gripper_mean_abs",
+                          "xyz_along_sight_median_mm", "xyz_across_sight_median_mm"}) {
       ASSERT_TRUE(g[k].is_number()) << g.dump();
       EXPECT_TRUE(std::isfinite(g[k].get<double>())) << g.dump();
       EXPECT_GE(g[k].get<double>(), 0.0) << g.dump();
     }
     EXPECT_LE(g["xyz_median_mm"].get<double>(), g["xyz_p95_mm"].get<double>());
+    // Each part of a frame's error is at most the whole error, so its median is at most the
+    // error's median (with 1e-9 for rounding of the split).
+    EXPECT_LE(g["xyz_along_sight_median_mm"].get<double>(),
+              g["xyz_median_mm"].get<double>() + 1e-9);
+    EXPECT_LE(g["xyz_across_sight_median_mm"].get<double>(),
+              g["xyz_median_mm"].get<double>() + 1e-9);
     const int64_t frames = g["frames"].get<int64_t>();
     if (g.contains("group")) {
       ++groups;

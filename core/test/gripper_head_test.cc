@@ -61,6 +61,17 @@ TEST(Camera, ProjectsThroughTheMatrixAndNotBehindIt) {
   EXPECT_TRUE(std::isnan(ProjectPoint(pin, {1, 2, -1})[1]));
 }
 
+TEST(Camera, CentreIsThePointTheMatrixMapsToZero) {
+  // K [I | -C] for C = (1, 2, 3), K = [10 0 5; 0 10 5; 0 0 1].
+  const CameraMatrix P = {10, 0, 5, -25, 0, 10, 5, -35, 0, 0, 1, -3};
+  const auto c = CameraCentre(P);
+  ASSERT_TRUE(c.has_value());
+  EXPECT_NEAR((*c)[0], 1.0, 1e-12);
+  EXPECT_NEAR((*c)[1], 2.0, 1e-12);
+  EXPECT_NEAR((*c)[2], 3.0, 1e-12);
+  EXPECT_FALSE(CameraCentre(Affine()).has_value());  // parallel projection: no centre
+}
+
 TEST(GripperHead, CropEndsAtTheFingertipsAndIsCentredOnThem) {
   const GripperHead h = Head();
   for (bool open : {false, true}) {

@@ -73,6 +73,10 @@ TEST_F(RenderTest, ProjectedHandLandsOnTheRenderedArm) {
   const double* r = R + 9 * id;
   const std::array<double, 3> behind{c[0] + r[2], c[1] + r[5], c[2] + r[8]};
   EXPECT_TRUE(std::isnan(renderer_->Project(env_->model(), env_->data(), behind)[0]));
+  // The matrix's centre is the camera's position.
+  const auto centre = vicx::CameraCentre(renderer_->CameraMatrix(env_->model(), env_->data()));
+  ASSERT_TRUE(centre.has_value());
+  for (int k = 0; k < 3; ++k) EXPECT_NEAR((*centre)[size_t(k)], c[k], 1e-9) << "axis " << k;
 }
 
 // Renderers on different threads (vicx-videogen's request threads, each with its own oracle and
