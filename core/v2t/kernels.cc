@@ -10,7 +10,7 @@
 
 #if defined(__x86_64__) && (defined(__GNUC__) || defined(__clang__))
 #include <immintrin.h>
-#define VICX_HAVE_AVX2_KERNEL 1
+#define VICX_HAVE_X86_KERNELS 1
 #endif
 
 namespace vicx::v2t {
@@ -50,7 +50,7 @@ constexpr float kLog2e = 1.44269504088896341f;
 constexpr float kLn2Hi = 0.693145751953125f, kLn2Lo = 1.428606765330187e-06f;
 constexpr float kExpC[7] = {1.0f, 1.0f, 0.5f, 1.0f / 6, 1.0f / 24, 1.0f / 120, 1.0f / 720};
 
-#ifdef VICX_HAVE_AVX2_KERNEL
+#ifdef VICX_HAVE_X86_KERNELS
 
 bool CpuHas(KernelSet k) {
   static const bool avx2 = __builtin_cpu_supports("avx2") && __builtin_cpu_supports("fma");
@@ -59,10 +59,10 @@ bool CpuHas(KernelSet k) {
          (k == KernelSet::kAvx512 && avx512);
 }
 
-// Row tiles of near-equal size (25 rows at a 12-row limit: 9, 8, 8), so no tile is a lone
+// Row tiles of near-equal size (25 rows at a 12-row limit: 8, 8, 9), so no tile is a lone
 // row that reloads the weights for one multiply each.
-template <typename TileFn>
-void ForEachRowTile(int rows, int max_rows, TileFn&& tile) {
+template <typename F>
+void ForEachRowTile(int rows, int max_rows, F&& tile) {
   const int tiles = (rows + max_rows - 1) / max_rows;
   for (int t = 0, r = 0; t < tiles; ++t) {
     const int n = (rows - r) / (tiles - t);
@@ -73,8 +73,8 @@ void ForEachRowTile(int rows, int max_rows, TileFn&& tile) {
 
 // Blocks of at most 96 rows: a block of x (96 x 1280 floats at most here, 480 KB) stays in L2
 // while every panel passes over it, instead of all of x once per panel at batch 8.
-template <typename BlockFn>
-void ForEachRowBlock(int rows, BlockFn&& block) {
+template <typename F>
+void ForEachRowBlock(int rows, F&& block) {
   constexpr int kBlockRows = 96;
   for (int r = 0; r < rows; r += kBlockRows) block(r, std::min(kBlockRows, rows - r));
 }
@@ -297,7 +297,7 @@ __attribute__((target("avx512f"))) void ApplyAvx512(const PackedLinear& l, const
 
 bool CpuHas(KernelSet k) { return k == KernelSet::kEigen; }
 
-#endif  // VICX_HAVE_AVX2_KERNEL
+#endif  // VICX_HAVE_X86_KERNELS
 
 KernelSet Resolve() {
   const KernelSet k = g_kernel.load(std::memory_order_relaxed);
@@ -332,7 +332,7 @@ void ApplyLinear(const PackedLinear& l, const float* x, int rows, int ldx, float
                  LinearMode mode) {
   if (rows <= 0 || l.out <= 0) return;
   switch (Resolve()) {
-#ifdef VICX_HAVE_AVX2_KERNEL
+#ifdef VICX_HAVE_X86_KERNELS
     case KernelSet::kAvx512:
       return ApplyAvx512(l, x, rows, ldx, y, ldy, mode);
     case KernelSet::kAvx2:
@@ -345,7 +345,7 @@ void ApplyLinear(const PackedLinear& l, const float* x, int rows, int ldx, float
 
 void GeluInPlace(float* x, size_t n) {
   switch (Resolve()) {
-#ifdef VICX_HAVE_AVX2_KERNEL
+#ifdef VICX_HAVE_X86_KERNELS
     case KernelSet::kAvx512:
       return GeluInPlaceAvx512(x, n);
     case KernelSet::kAvx2:
