@@ -331,9 +331,9 @@ absl::StatusOr<std::unique_ptr<Engine>> Engine::FromTensors(
   auto w = std::make_unique<Weights>();
   auto vec = [&](const std::string& n) { return ToVec(*by_name.at(n)); };
   auto linear = [&](const std::string& n) {
-    const NamedTensor& w = *by_name.at(n + ".weight");
-    const int out = int(w.shape[0]), in = int(w.shape[1]);
-    return PackLinear(w.data.data(), in, by_name.at(n + ".bias")->data.data(), out, in);
+    const NamedTensor& weight = *by_name.at(n + ".weight");  // [out, in]
+    const int out = int(weight.shape[0]), in = int(weight.shape[1]);
+    return PackLinear(weight.data.data(), in, by_name.at(n + ".bias")->data.data(), out, in);
   };
   auto norm = [&](const std::string& n) { return Norm{vec(n + ".weight"), vec(n + ".bias")}; };
   auto block = [&](const std::string& p) {
