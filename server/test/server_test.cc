@@ -98,6 +98,9 @@ class ServerTest : public ::testing::Test {
     o.listen = "127.0.0.1:0";
     o.metrics_listen = "127.0.0.1:0";
     o.batcher.max_delay = std::chrono::microseconds(500);
+    // SlowRequest's 500 frames take about 30 s under TSan on a slow machine: the server's own
+    // cap must not be what ends the tests that wait for them (the client's deadline is 60 s).
+    o.service.max_request_time = std::chrono::seconds(120);
     return o;
   }
 
