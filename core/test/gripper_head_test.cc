@@ -87,6 +87,22 @@ TEST(GripperHead, CropEndsAtTheFingertipsAndIsCentredOnThem) {
   }
 }
 
+TEST(GripperHead, FingertipsAreTheLowestArmRowAndTheFingersCentreColumn) {
+  const GripperHead h = Head();
+  for (bool open : {false, true}) {
+    const auto tips = FindFingertips(h, Gripper(open), {0.1, 0.1, 0.3});
+    ASSERT_TRUE(tips.has_value());
+    EXPECT_DOUBLE_EQ((*tips)[0], 59.5) << "open " << open;  // both fingers, or the two prongs
+    EXPECT_DOUBLE_EQ((*tips)[1], 80.0) << "open " << open;
+  }
+  // A frame twice the size is read in the head's pixels.
+  const auto large = FindFingertips(h, Gripper(false, 2), {0.1, 0.1, 0.3});
+  ASSERT_TRUE(large.has_value());
+  EXPECT_DOUBLE_EQ((*large)[1], 80.0);
+  EXPECT_FALSE(FindFingertips(h, Gripper(false), {10.0, 0.1, 0.3}));  // projects off the frame
+  EXPECT_FALSE(FindFingertips(h, Image(), {0.1, 0.1, 0.3}));
+}
+
 TEST(GripperHead, ReadsTheOpeningThroughItsWeightsClamped) {
   GripperHead h = Head();
   // Arm in the centre column of the crop means closed: 20 such pixels take 1 down to 0.

@@ -73,8 +73,8 @@ absl::Status ValidateGripperHead(const GripperHead& h) {
   return absl::OkStatus();
 }
 
-std::optional<std::vector<float>> GripperCrop(const GripperHead& h, const Image& arm_only,
-                                              const std::array<double, 3>& hand) {
+std::optional<std::array<double, 2>> FindFingertips(const GripperHead& h, const Image& arm_only,
+                                                    const std::array<double, 3>& hand) {
   if (arm_only.empty() || arm_only.width < 1 || arm_only.height < 1) return std::nullopt;
   const std::array<double, 2> uv = ProjectPoint(h.camera, hand);
   if (!std::isfinite(uv[0]) || !std::isfinite(uv[1])) return std::nullopt;
@@ -88,8 +88,8 @@ std::optional<std::vector<float>> GripperCrop(const GripperHead& h, const Image&
   const int y0 = std::max(0, v - h.search_above);
   const int y1 = std::min(h.image_height - 1, v + h.search_below);
 
-  // The fingertips: the lowest row of the window with arm in it (two pixels, so that one
-  // stray pixel of noise does not count).
+  // The lowest row of the window with arm in it (two pixels, so that one stray pixel of noise
+  // does not count).
   int bottom = -1;
   for (int y = y1; y >= y0 && bottom < 0; --y) {
     int n = 0;
@@ -107,8 +107,15 @@ std::optional<std::vector<float>> GripperCrop(const GripperHead& h, const Image&
       }
     }
   }
-  const int cx = int(std::lround(sum / n));
+  return std::array<double, 2>{sum / n, double(bottom)};
+}
 
+std::optional<std::vector<float>> GripperCrop(const GripperHead& h, const Image& arm_only,
+                                              const std::array<double, 3>& hand) {
+  const std::optional<std::array<double, 2>> tips = FindFingertips(h, arm_only, hand);
+  if (!tips) return std::nullopt;
+  const ArmMask arm(h, arm_only);
+  const int cx = int(std::lround((*tips)[0])), bottom = int((*tips)[1]);
   std::vector<float> crop(size_t(h.crop_width) * h.crop_height);
   const int top = bottom - h.crop_height + 1, left = cx - h.crop_width / 2;
   for (int r = 0; r < h.crop_height; ++r) {

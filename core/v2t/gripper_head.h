@@ -45,6 +45,13 @@ struct GripperHead {
 // Sizes and geometry within sane ranges and weights of the crop's size, when enabled.
 absl::Status ValidateGripperHead(const GripperHead& head);
 
+// Where the fingertips of a hand at about `hand` (metres) are in an arm-only frame, in the head's
+// pixels: (column, row) of the lowest arm row in the search window around the projected hand and
+// the arm's centre column over the few rows above it. nullopt when the hand projects off the frame
+// or no arm pixel is near it. The head's crop is aligned on this point.
+std::optional<std::array<double, 2>> FindFingertips(const GripperHead& head, const Image& arm_only,
+                                                    const std::array<double, 3>& hand);
+
 // The crop the head reads (crop_height * crop_width values, 1 arm, 0 not) of an arm-only frame
 // (robot on black) whose hand is at `hand` (metres); nullopt when the hand projects off the frame
 // or no arm pixel is near it.
