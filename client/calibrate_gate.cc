@@ -24,6 +24,10 @@ absl::StatusOr<GateCalibration> CalibrateGate(const CalibrateGateOptions& o) {
   }
   if (o.threads < 1 || o.threads > 64)
     return absl::InvalidArgumentError("--threads: must be within 1..64");
+  if (o.rerank_candidates < 0 || o.rerank_candidates > v2t::kMaxRerankCandidates) {
+    return absl::InvalidArgumentError(
+        absl::StrCat("--rerank-candidates: must be within 0..", v2t::kMaxRerankCandidates));
+  }
   VICX_ASSIGN_OR_RETURN(LoadedTranslator loaded, LoadTranslator(o.model_dir, o.store_dir));
   const Translator& tr = *loaded.translator;
   const int max_refs = tr.engine().meta().arch.max_refs;
@@ -52,10 +56,12 @@ absl::StatusOr<GateCalibration> CalibrateGate(const CalibrateGateOptions& o) {
       frames.push_back(std::move(img));
     }
     VICX_ASSIGN_OR_RETURN(std::vector<ImageFeatures> feats, tr.Encode(frames));
-    SearchFilter filter;
-    filter.exclude_episodes = {job.episode};  // should the episode be in the store
+    TranslateOptions retrieval;
+    retrieval.filter.exclude_episodes = {job.episode};  // should the episode be in the store
+    retrieval.search_threads = o.threads;
+    retrieval.context_gate = false;  // the nearest references: what the thresholds are made of
     std::vector<std::vector<Hit>> hits;
-    VICX_RETURN_IF_ERROR(tr.Retrieve(feats, o.num_refs, filter, o.threads, &hits));
+    VICX_RETURN_IF_ERROR(tr.Retrieve(feats, o.num_refs, retrieval, &hits));
     for (const std::vector<Hit>& fh : hits) {
       if (!fh.empty()) similarity.push_back(MeanSimilarity(fh));
     }
@@ -72,6 +78,7 @@ absl::StatusOr<GateCalibration> CalibrateGate(const CalibrateGateOptions& o) {
   c.gate.enabled = true;
   c.gate.zero_similarity = SortedLinearQuantile(similarity, o.zero_percentile / 100.0);
   c.gate.full_similarity = SortedLinearQuantile(similarity, o.full_percentile / 100.0);
+  c.gate.rerank_candidates = o.rerank_candidates;
   c.gate.calibration = absl::StrFormat(
       "vicx calibrate-gate: percentiles %g / %g of the mean similarity of %d references over %lld "
       "frames of %s against %s",

@@ -23,6 +23,9 @@ struct CalibrateGateOptions {
   int num_refs = 5;
   double full_percentile = 5.0;  // frames below it get less than the full network output
   double zero_percentile = 0.1;  // frames at or below it get the references' mean state
+  // Frames at or below zero_similarity get the references, among this many nearest, that overlap
+  // them best (v2t::ContextGate::rerank_candidates); 0: their nearest.
+  int rerank_candidates = 200;
   int threads = 2;
   bool write = true;  // false: report only
   bool progress = true;

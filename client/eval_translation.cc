@@ -28,11 +28,16 @@ namespace vicx {
 namespace {
 
 // The predictors compared, in report order. The second is the first without the model's
-// context gate, reported only for a model that has one (otherwise the two are the same).
-constexpr int kMethods = 4;
+// context gate, reported only for a model that has one (otherwise the two are the same). The
+// kNN baseline is the mean of the nearest references by cosine; the last is the mean of the
+// references the gate re-ranked (what the first falls back to), reported only for a gate that
+// re-ranks.
+constexpr int kMethods = 5;
 constexpr int kUngated = 1;
+constexpr int kReranked = 4;
 constexpr const char* kMethodNames[kMethods] = {"V2T-ICON N=%d", "V2T-ICON N=%d, no context gate",
-                                                "V2T-ICON N=0", "kNN top-%d"};
+                                                "V2T-ICON N=0", "kNN top-%d",
+                                                "kNN top-%d of the gate's re-ranked references"};
 
 // xyz error split along the camera's line of sight through the true hand (depth, which one
 // image point cannot fix) and across it (the part that moves the hand in the image).
@@ -132,7 +137,9 @@ absl::Status EvalEpisode(const Job& job, const Translator& tr, const EvalTransla
   } else {
     u.states = a.states;  // the same output: no second read of every frame
   }
-  const std::vector<RobotState>* preds[kMethods] = {&a.states, &u.states, &b.states, &a.knn_states};
+  const std::vector<RobotState>* nearest = u.knn_states.empty() ? &a.knn_states : &u.knn_states;
+  const std::vector<RobotState>* preds[kMethods] = {&a.states, &u.states, &b.states, nearest,
+                                                    &a.knn_states};
   for (int m = 0; m < kMethods; ++m) {
     for (int i = 0; i < ep.meta.num_frames; ++i) {
       const RobotState& p = (*preds[m])[size_t(i)];
@@ -299,6 +306,7 @@ absl::StatusOr<std::string> RunEvalTranslation(const EvalTranslationOptions& o) 
                     "|---|---|---|---|---|---|---|---|\n");
     for (int m = 0; m < kMethods; ++m) {
       if (m == kUngated && !meta.gate.enabled) continue;
+      if (m == kReranked && !(meta.gate.enabled && meta.gate.rerank_candidates > 0)) continue;
       Errors unseen, trained, all;
       absl::StrAppend(&md, "| **", MethodName(m, o.num_refs), "** | | | | | | | |\n");
       for (const auto& [key, res] : results) {

@@ -380,6 +380,9 @@ int CalibrateGateCommand(int argc, char** argv) {
            "similarity percentile at and above which the network's output is kept whole");
   f.Double("zero-percentile", &o.zero_percentile,
            "similarity percentile at and below which the references' mean state is used");
+  f.Int("rerank-candidates", &o.rerank_candidates,
+        "frames at or below the zero-output similarity get the references, among this many "
+        "nearest, whose silhouettes overlap theirs best (0: their nearest)");
   f.Int("threads", &o.threads, "search threads");
   f.Bool("dry-run", &dry_run, "print the thresholds, leave model.json as it is");
   f.Bool("quiet", &quiet, "no progress bar");
@@ -395,10 +398,10 @@ int CalibrateGateCommand(int argc, char** argv) {
   auto c = CalibrateGate(o);
   if (!c.ok()) return Fail(c.status());
   std::printf(
-      "context gate: zero_similarity %.5f (p%g), full_similarity %.5f (p%g); median %.5f over "
-      "%lld frames%s\n",
+      "context gate: zero_similarity %.5f (p%g), full_similarity %.5f (p%g), re-ranking %d "
+      "candidates; median %.5f over %lld frames%s\n",
       c->gate.zero_similarity, o.zero_percentile, c->gate.full_similarity, o.full_percentile,
-      c->median_similarity, (long long)c->frames,
+      c->gate.rerank_candidates, c->median_similarity, (long long)c->frames,
       dry_run ? " (dry run: model.json unchanged)" : "; model.json written");
   return 0;
 }

@@ -45,6 +45,19 @@ double MeanSimilarity(absl::Span<const Hit> refs) {
   return refs.empty() ? 0.0 : s / double(refs.size());
 }
 
+double CoverageOverlap(absl::Span<const float> a, absl::Span<const float> b) {
+  double both = 0, sum_a = 0, sum_b = 0;
+  const size_t n = std::min(a.size(), b.size());
+  for (size_t i = 0; i < n; ++i) {
+    const double x = std::max(0.0f, a[i]), y = std::max(0.0f, b[i]);
+    both += std::min(x, y);
+    sum_a += x;
+    sum_b += y;
+  }
+  const double lesser = std::min(sum_a, sum_b);
+  return lesser > 0 ? both / lesser : 0.0;
+}
+
 absl::Span<const Hit> ModelRefs(const std::vector<Hit>& hits, int num_refs) {
   return absl::MakeConstSpan(hits).first(std::min(hits.size(), size_t(std::max(num_refs, 0))));
 }
@@ -151,7 +164,7 @@ absl::Status Translator::CheckOptions(const TranslateOptions& o) const {
 }
 
 absl::Status Translator::Retrieve(const std::vector<ImageFeatures>& frames, int k,
-                                  const SearchFilter& filter, int threads,
+                                  const TranslateOptions& o,
                                   std::vector<std::vector<Hit>>* hits) const {
   const int n = int(frames.size()), dim = store_->dim(), image_dim = engine_->meta().arch.image_dim;
   std::vector<float> global(size_t(n) * dim);
@@ -165,8 +178,45 @@ absl::Status Translator::Retrieve(const std::vector<ImageFeatures>& frames, int 
   }
   hits->assign(size_t(n), {});
   if (k <= 0 || n == 0) return absl::OkStatus();
-  if (search_) return search_(global.data(), n, k, filter, hits, threads);
-  return store_->Search(global.data(), n, k, filter, hits, threads);
+  auto search = [&](const float* q, int nq, int kk, std::vector<std::vector<Hit>>* out) {
+    return search_ ? search_(q, nq, kk, o.filter, out, o.search_threads)
+                   : store_->Search(q, nq, kk, o.filter, out, o.search_threads);
+  };
+  VICX_RETURN_IF_ERROR(search(global.data(), n, k, hits));
+  const v2t::ContextGate& gate = engine_->meta().gate;
+  if (!o.context_gate || !gate.enabled || gate.rerank_candidates <= k) return absl::OkStatus();
+
+  // The frames the gate hands wholly to their references search again, wider, and keep the
+  // candidates whose coverage overlaps theirs best. Most frames of the training embodiment are
+  // not among them, so they pay for one search only.
+  std::vector<int> strangers;
+  std::vector<float> q;
+  for (int i = 0; i < n; ++i) {
+    const std::vector<Hit>& fh = (*hits)[size_t(i)];
+    if (fh.empty() || MeanSimilarity(fh) > gate.zero_similarity) continue;
+    strangers.push_back(i);
+    q.insert(q.end(), global.begin() + ptrdiff_t(i) * dim, global.begin() + ptrdiff_t(i + 1) * dim);
+  }
+  if (strangers.empty()) return absl::OkStatus();
+  std::vector<std::vector<Hit>> wide;
+  VICX_RETURN_IF_ERROR(search(q.data(), int(strangers.size()), gate.rerank_candidates, &wide));
+  std::vector<float> ref(static_cast<size_t>(image_dim));
+  std::vector<std::pair<double, Hit>> ranked;
+  for (size_t s = 0; s < strangers.size(); ++s) {
+    const ImageFeatures& f = frames[size_t(strangers[s])];
+    ranked.clear();
+    for (const Hit& h : wide[s]) {
+      store_->image_vector(h, ref.data());  // patches first
+      ranked.push_back(
+          {CoverageOverlap(f.patches, absl::MakeConstSpan(ref).first(f.patches.size())), h});
+    }
+    // Stable: equal overlaps keep their cosine order.
+    std::stable_sort(ranked.begin(), ranked.end(),
+                     [](const auto& a, const auto& b) { return a.first > b.first; });
+    std::vector<Hit>& fh = (*hits)[size_t(strangers[s])];
+    for (size_t j = 0; j < fh.size() && j < ranked.size(); ++j) fh[j] = ranked[j].second;
+  }
+  return absl::OkStatus();
 }
 
 v2t::Window Translator::MakeWindow(const std::vector<ImageFeatures>& frames,
@@ -212,7 +262,7 @@ absl::StatusOr<PreparedVideo> Translator::Prepare(const std::vector<ImageFeature
   // N = 0 needs no search, unless the caller wants references back (then max_refs of them).
   const int k = o.num_refs > 0 ? o.num_refs : (o.keep_refs ? arch.max_refs : 0);
   const auto t0 = std::chrono::steady_clock::now();
-  VICX_RETURN_IF_ERROR(Retrieve(frames, k, o.filter, o.search_threads, &p.hits));
+  VICX_RETURN_IF_ERROR(Retrieve(frames, k, o, &p.hits));
   p.timings.retrieve_ms = MsSince(t0);
   p.spans = v2t::WindowSpans(p.num_frames, arch.window, o.overlap);
   for (const auto& [start, len] : p.spans) {

@@ -96,9 +96,12 @@ class Translator {
   // Pieces of Prepare for streaming callers, which see a video a few frames at a time.
   // Checks the options against the model (num_refs, overlap).
   absl::Status CheckOptions(const TranslateOptions& options) const;
-  // Top-k references of each frame (k = 0: none), frames checked against the store's layout.
-  absl::Status Retrieve(const std::vector<ImageFeatures>& frames, int k, const SearchFilter& filter,
-                        int threads, std::vector<std::vector<Hit>>* hits) const;
+  // The k references of each frame (k = 0: none), frames checked against the store's layout,
+  // with the options' filter and search threads: the k nearest by cosine, except where the
+  // model's context gate re-ranks (v2t::ContextGate::rerank_candidates; not when
+  // `options.context_gate` is false).
+  absl::Status Retrieve(const std::vector<ImageFeatures>& frames, int k,
+                        const TranslateOptions& options, std::vector<std::vector<Hit>>* hits) const;
   // The window of frames [start, start + length) with `num_refs` references per frame.
   v2t::Window MakeWindow(const std::vector<ImageFeatures>& frames,
                          const std::vector<std::vector<Hit>>& hits, int start, int length,
@@ -146,6 +149,11 @@ absl::StatusOr<LoadedTranslator> LoadTranslator(const std::string& model_dir,
 // The mean cosine similarity of a frame's references to it (what the context gate reads); 0 for
 // none.
 double MeanSimilarity(absl::Span<const Hit> refs);
+
+// How well two patch grids of coverages (values in [0, 1]; negatives count as 0) overlap:
+// sum(min(a, b)) / min(sum(a), sum(b)), 1 when the lesser lies wholly inside the greater, 0 when
+// either is empty. What the context gate's re-ranking orders candidates by.
+double CoverageOverlap(absl::Span<const float> a, absl::Span<const float> b);
 
 // The references the model reads of a frame's `hits`: the first `num_refs` (none for N = 0,
 // even when more were retrieved for the caller).

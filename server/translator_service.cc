@@ -407,8 +407,7 @@ grpc::Status TranslatorService::TranslateStream(
                             absl::StrCat("(frames from ", first, ") ", enc.status().message()));
       }
       std::vector<std::vector<Hit>> new_hits;
-      if (absl::Status st = b.translator->Retrieve(*enc, opts->num_refs, opts->filter,
-                                                   opts->search_threads, &new_hits);
+      if (absl::Status st = b.translator->Retrieve(*enc, opts->num_refs, *opts, &new_hits);
           !st.ok()) {
         return st;
       }
@@ -457,6 +456,9 @@ grpc::Status TranslatorService::RetrieveRefs(grpc::ServerContext* ctx,
     const int k = req->k() == 0 ? kDefaultRefs : int(req->k());
     auto opts = ParseOptions(req->options(), b, options_.overlap, options_.search_threads);
     if (!opts.ok()) return opts.status();
+    // The nearest references by cosine, as for embeddings: the context gate's re-ranking is part
+    // of translating, not of retrieval (and the kNN baseline is the nearest references' mean).
+    opts->context_gate = false;
     const bool have_frames = req->frames_size() > 0, have_emb = req->embeddings_size() > 0;
     if (have_frames == have_emb) {
       return absl::InvalidArgumentError("frames/embeddings: send exactly one of the two");
@@ -481,9 +483,7 @@ grpc::Status TranslatorService::RetrieveRefs(grpc::ServerContext* ctx,
       tm->set_encode_ms(MsSince(t1));
       if (absl::Status st = call.Alive(); !st.ok()) return st;
       const auto t2 = std::chrono::steady_clock::now();
-      if (absl::Status st =
-              b.translator->Retrieve(*feats, k, opts->filter, opts->search_threads, &hits);
-          !st.ok()) {
+      if (absl::Status st = b.translator->Retrieve(*feats, k, *opts, &hits); !st.ok()) {
         return st;
       }
       tm->set_retrieve_ms(MsSince(t2));

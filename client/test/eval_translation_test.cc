@@ -361,6 +361,16 @@ TEST(EvalTranslation, CalibrateGateWritesTheGateAndTheReportShowsBothOutputs) {
   ASSERT_TRUE(md.ok()) << md.status();
   EXPECT_TRUE(Has(*md, "V2T-ICON N=5, no context gate")) << *md;
   EXPECT_TRUE(Has(*md, "| **V2T-ICON N=5** |")) << *md;
+  // The gate re-ranks by default, and the report then has the re-ranked references' mean too.
+  EXPECT_EQ(meta->gate.rerank_candidates, 200);
+  EXPECT_TRUE(Has(*md, "kNN top-5 of the gate's re-ranked references")) << *md;
+  EXPECT_EQ(RunVicx(with({"--rerank-candidates", "1025"}), dir, &out, &err), 2);
+  EXPECT_TRUE(Has(err, "--rerank-candidates")) << err;
+  ASSERT_EQ(RunVicx(with({"--rerank-candidates", "0"}), dir, &out, &err), 0) << err;
+  EXPECT_EQ(v2t::ReadModelJson(json_path)->gate.rerank_candidates, 0);
+  md = RunEvalTranslation(o);
+  ASSERT_TRUE(md.ok()) << md.status();
+  EXPECT_FALSE(Has(*md, "re-ranked references")) << *md;
 }
 
 // fit-gripper on real renders (reach keeps the gripper open, drawer-close closes it): the

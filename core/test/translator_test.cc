@@ -412,6 +412,80 @@ TEST_F(TranslatorTest, ContextGateMovesFramesTowardTheirReferencesBySimilarity) 
   ExpectStatesNear(z->states, Expected(frames, 0, zero.overlap, {}));
 }
 
+TEST(CoverageOverlap, IsTheSharedCoverageOverTheLesserOne) {
+  const std::vector<float> arm = {1, 1, 0, 0}, inside = {1, 0, 0, 0}, apart = {0, 0, 1, 1};
+  EXPECT_DOUBLE_EQ(CoverageOverlap(arm, inside), 1.0);  // the thinner wholly inside: 1
+  EXPECT_DOUBLE_EQ(CoverageOverlap(inside, arm), 1.0);  // either way round
+  EXPECT_DOUBLE_EQ(CoverageOverlap(arm, apart), 0.0);
+  const std::vector<float> half = {0.5f, 0.25f, 0.25f, 0}, neg = {-1, 1, 0, 0};
+  EXPECT_DOUBLE_EQ(CoverageOverlap(arm, half), 0.75);  // (0.5 + 0.25) / min(2, 1)
+  EXPECT_DOUBLE_EQ(CoverageOverlap(neg, arm), 1.0);    // negatives count as 0
+  EXPECT_EQ(CoverageOverlap(arm, {0, 0, 0, 0}), 0.0);
+  EXPECT_EQ(CoverageOverlap({}, {}), 0.0);
+}
+
+TEST_F(TranslatorTest, ContextGateReRanksTheFramesItDoesNotTrustByCoverageOverlap) {
+  // Stored frames find themselves (mean similarity of 5 about 0.3); random frames do not (about
+  // 0.15). A gate handing frames wholly to their references up to 0.25 re-ranks only the random
+  // ones.
+  std::vector<ImageFeatures> frames = EpisodeFrames(2);
+  frames.resize(10);
+  const auto strangers = RandomFrames(10, 21);
+  frames.insert(frames.end(), strangers.begin(), strangers.end());
+  v2t::ModelMeta m = engine_->meta();
+  m.gate = {true, 0.25, 0.5, "test", 20};
+  auto gated_engine = v2t::Engine::FromTensors(m, RandomTensors(m.arch, 3));
+  ASSERT_TRUE(gated_engine.ok()) << gated_engine.status();
+  auto tr = Translator::Create(store_.get(), gated_engine->get());
+  ASSERT_TRUE(tr.ok()) << tr.status();
+  TranslateOptions o;
+  std::vector<std::vector<Hit>> hits;
+  ASSERT_TRUE((*tr)->Retrieve(frames, 5, o, &hits).ok());
+  ASSERT_EQ(hits.size(), frames.size());
+  int reranked = 0;
+  for (size_t i = 0; i < frames.size(); ++i) {
+    std::vector<std::vector<Hit>> near;
+    ASSERT_TRUE(store_->Search(frames[i].global.data(), 1, 20, {}, &near, 1).ok());
+    std::vector<Hit> want(near[0].begin(), near[0].begin() + 5);
+    if (MeanSimilarity(want) <= 0.25) {
+      ++reranked;
+      std::vector<float> v(size_t(store_->image_dim()));
+      std::vector<std::pair<double, Hit>> by_overlap;
+      for (const Hit& h : near[0]) {
+        store_->image_vector(h, v.data());
+        v.resize(size_t(patch_dim_));
+        by_overlap.push_back({CoverageOverlap(frames[i].patches, v), h});
+        v.resize(size_t(store_->image_dim()));
+      }
+      std::stable_sort(by_overlap.begin(), by_overlap.end(),
+                       [](const auto& a, const auto& b) { return a.first > b.first; });
+      for (int j = 0; j < 5; ++j) want[size_t(j)] = by_overlap[size_t(j)].second;
+    }
+    ASSERT_EQ(hits[i].size(), 5u);
+    for (int j = 0; j < 5; ++j) {
+      EXPECT_EQ(hits[i][size_t(j)].shard, want[size_t(j)].shard) << "frame " << i << " ref " << j;
+      EXPECT_EQ(hits[i][size_t(j)].row, want[size_t(j)].row) << "frame " << i << " ref " << j;
+    }
+  }
+  EXPECT_EQ(reranked, 10);  // the strangers, and only they
+  // The references the translation reads and averages are those.
+  o.keep_refs = true;
+  auto t = (*tr)->TranslateFeatures(frames, o);
+  ASSERT_TRUE(t.ok()) << t.status();
+  for (size_t i = 0; i < frames.size(); ++i) {
+    EXPECT_EQ(t->refs[i].size(), 5u);
+    EXPECT_EQ(t->knn_states[i], (*tr)->MeanState(hits[i]));
+  }
+  // Without the gate (the network alone), every frame keeps its nearest.
+  o.context_gate = false;
+  ASSERT_TRUE((*tr)->Retrieve(frames, 5, o, &hits).ok());
+  for (size_t i = 0; i < frames.size(); ++i) {
+    std::vector<std::vector<Hit>> near;
+    ASSERT_TRUE(store_->Search(frames[i].global.data(), 1, 5, {}, &near, 1).ok());
+    for (int j = 0; j < 5; ++j) EXPECT_EQ(hits[i][size_t(j)].row, near[0][size_t(j)].row);
+  }
+}
+
 TEST_F(TranslatorTest, FilterIsHonoured) {
   const auto frames = EpisodeFrames(1);
   ASSERT_EQ(frames.size(), size_t(kFramesPerEpisode));

@@ -605,6 +605,15 @@ TEST(V2tModel, JsonRoundTrip) {
   EXPECT_EQ(g.zero_similarity, 0.8125);
   EXPECT_EQ(g.full_similarity, 0.9375);
   EXPECT_EQ(g.calibration, "by hand");
+  EXPECT_EQ(g.rerank_candidates, 0);
+  // Re-ranking round-trips; a model.json written before it existed reads as none.
+  m.gate.rerank_candidates = 200;
+  ASSERT_TRUE(WriteModelJson(path, m).ok());
+  EXPECT_EQ(ReadModelJson(path)->gate.rerank_candidates, 200);
+  json before = json::parse(*ReadFile(path));
+  before["context_gate"].erase("rerank_candidates");
+  ASSERT_TRUE(WriteFileAtomic(path, before.dump()).ok());
+  EXPECT_EQ(ReadModelJson(path)->gate.rerank_candidates, 0);
   m.gate = {};
 
   // No head: no "gripper_head". A head round-trips, weights bit for bit.
@@ -676,6 +685,9 @@ TEST(V2tModel, ModelIdIsTheWeightsOrTheWeightsAndTheGate) {
   EXPECT_EQ(ModelId(m), gated);
   m.gate.full_similarity = 0.8;
   EXPECT_NE(ModelId(m), gated);
+  const std::string no_rerank = ModelId(m);
+  m.gate.rerank_candidates = 200;  // other references, other outputs
+  EXPECT_NE(ModelId(m), no_rerank);
 }
 
 TEST(V2tModel, ModelIdCoversTheGripperHead) {
@@ -750,7 +762,7 @@ TEST(V2tModel, ReadRejectsBadFields) {
          (*j)["gripper_head"] = HeadJson();
          (*j)["gripper_head"]["foreground_threshold"] = 255;
        },
-       "'gripper_head.foreground_threshold' is outside 0..254"},
+       "'gripper_head.foreground_threshold' = 255 is outside 0..254"},
       {[](json* j) {
          (*j)["gripper_head"] = HeadJson();
          (*j)["gripper_head"]["bias"] = "1";
@@ -771,6 +783,16 @@ TEST(V2tModel, ReadRejectsBadFields) {
              json::parse(R"({"zero_similarity": 0.1, "full_similarity": 0.8, "calibration": 3})");
        },
        "'context_gate.calibration' is not a string"},
+      {[](json* j) {
+         (*j)["context_gate"] = json::parse(
+             R"({"zero_similarity": 0.1, "full_similarity": 0.8, "rerank_candidates": 1025})");
+       },
+       "'context_gate.rerank_candidates' = 1025 is outside 0..1024"},
+      {[](json* j) {
+         (*j)["context_gate"] = json::parse(
+             R"({"zero_similarity": 0.1, "full_similarity": 0.8, "rerank_candidates": 2.5})");
+       },
+       "'context_gate.rerank_candidates' is not an integer"},
       {[](json* j) { (*j)["encoder"] = ""; }, "'encoder'"},
       {[](json* j) { (*j)["encoder"] = 5; }, "'encoder'"},
       {[](json* j) { (*j)["image_layout"]["global_dim"] = 5; }, "disagrees with architecture"},

@@ -103,7 +103,7 @@ class Fields {
     if (!v->is_number_integer()) return Bad(field, "is not an integer");
     // Unsigned values above INT64_MAX would wrap in get<int64_t>.
     if (v->is_number_unsigned() && v->get<uint64_t>() > uint64_t(hi)) {
-      return Bad(field, absl::StrCat("is outside ", lo, "..", hi));
+      return Bad(field, absl::StrCat("= ", v->get<uint64_t>(), " is outside ", lo, "..", hi));
     }
     const int64_t x = v->get<int64_t>();
     if (x < lo || x > hi) return Bad(field, absl::StrCat("= ", x, " is outside ", lo, "..", hi));
@@ -277,6 +277,10 @@ absl::StatusOr<ModelMeta> ParseModelJson(const json& j, const std::string& path)
     m.gate.enabled = true;
     VICX_ASSIGN_OR_RETURN(m.gate.zero_similarity, g.Number("zero_similarity"));
     VICX_ASSIGN_OR_RETURN(m.gate.full_similarity, g.Number("full_similarity"));
+    if (gate_json->contains("rerank_candidates")) {  // optional: absent before re-ranking
+      VICX_ASSIGN_OR_RETURN(const int64_t n, g.Int("rerank_candidates", 0, kMaxRerankCandidates));
+      m.gate.rerank_candidates = int(n);
+    }
     if (gate_json->contains("calibration")) {
       VICX_ASSIGN_OR_RETURN(m.gate.calibration, g.String("calibration"));
     }
@@ -341,6 +345,11 @@ absl::Status ValidateContextGate(const ContextGate& g) {
         absl::StrCat("context_gate: zero_similarity ", g.zero_similarity, ", full_similarity ",
                      g.full_similarity, " (need -1 <= zero_similarity < full_similarity <= 1)"));
   }
+  if (g.rerank_candidates < 0 || g.rerank_candidates > kMaxRerankCandidates) {
+    return absl::InvalidArgumentError(absl::StrCat("context_gate: rerank_candidates ",
+                                                   g.rerank_candidates, " is outside 0..",
+                                                   kMaxRerankCandidates));
+  }
   return absl::OkStatus();
 }
 
@@ -357,6 +366,7 @@ std::string ModelId(const ModelMeta& m) {
   if (m.gate.enabled) {
     absl::StrAppendFormat(&key, " gate %.17g %.17g", m.gate.zero_similarity,
                           m.gate.full_similarity);
+    if (m.gate.rerank_candidates > 0) absl::StrAppend(&key, " rerank ", m.gate.rerank_candidates);
   }
   if (m.gripper.enabled)
     absl::StrAppend(&key, " gripper ", GripperHeadJson(m.gripper, false).dump());
@@ -446,6 +456,7 @@ absl::Status WriteModelJson(const std::string& path, const ModelMeta& m) {
   if (m.gate.enabled) {
     j["context_gate"] = {{"zero_similarity", m.gate.zero_similarity},
                          {"full_similarity", m.gate.full_similarity},
+                         {"rerank_candidates", m.gate.rerank_candidates},
                          {"calibration", m.gate.calibration}};
   }
   if (m.gripper.enabled) j["gripper_head"] = GripperHeadJson(m.gripper, true);

@@ -66,14 +66,27 @@ struct ImageLayout {
 // blends the two per frame: state = kNN + w (network - kNN), with w rising linearly from 0 at
 // `zero_similarity` to 1 at `full_similarity` of the frame's mean reference similarity (cosine).
 // `vicx calibrate-gate` sets both from percentiles of a training-embodiment validation set.
+//
+// The frames the gate hands wholly to their references (mean similarity at or below
+// `zero_similarity`) also get other references when `rerank_candidates` > 0: of that many nearest
+// by cosine, the ones whose patch grids (coverages) overlap the frame's best, by the overlap
+// coefficient |A n B| / min(|A|, |B|). When two arms are in the same pose, the thinner
+// silhouette lies inside the thicker one; cosine ranks by shared coverage instead, and on a
+// thicker arm it prefers red-arm references nearer the camera, which look bigger (issue 4: a
+// median 33 mm too near on the industrial arm). Frames the network's output reaches at all keep
+// their nearest references, so what the network reads and how it is weighted do not change.
 struct ContextGate {
   bool enabled = false;
   double zero_similarity = 0;  // at or below: the references' mean state
   double full_similarity = 1;  // at or above: the network's output
   std::string calibration;     // how the two were chosen, for people (free text)
+  int rerank_candidates = 0;   // 0: no re-ranking
 };
 
-// -1 <= zero_similarity < full_similarity <= 1 when enabled.
+inline constexpr int kMaxRerankCandidates = 1024;
+
+// -1 <= zero_similarity < full_similarity <= 1 and 0 <= rerank_candidates <=
+// kMaxRerankCandidates when enabled.
 absl::Status ValidateContextGate(const ContextGate& gate);
 // w in [0, 1] for a frame's mean reference similarity; 1 when the gate is off.
 double ContextGateWeight(const ContextGate& gate, double similarity);

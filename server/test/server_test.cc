@@ -336,16 +336,42 @@ TEST_F(ServerTest, AGatedModelIsGatedInBothCallsAndHasItsOwnId) {
   const std::string json_path = JoinPath(bundle_.model_dir, "model.json");
   auto meta = v2t::ReadModelJson(json_path);
   ASSERT_TRUE(meta.ok()) << meta.status();
-  meta->gate = {true, sim[sim.size() / 4], sim[3 * sim.size() / 4], "test"};
+  // A quarter of the frames below zero_similarity: those also get re-ranked references.
+  meta->gate = {true, sim[sim.size() / 4], sim[3 * sim.size() / 4], "test", 20};
   ASSERT_LT(meta->gate.zero_similarity, meta->gate.full_similarity);
   ASSERT_TRUE(v2t::WriteModelJson(json_path, *meta).ok());
 
   Start();
   auto client = Client();
-  auto whole = client->TranslateVideo(VideoRequest(video));
+  pb::TranslateVideoRequest with_refs = VideoRequest(video);
+  with_refs.mutable_options()->set_return_refs(true);
+  auto whole = client->TranslateVideo(with_refs);
   ASSERT_TRUE(whole.ok()) << whole.status();
-  const Translation gated = InProcess(video, TranslateOptions());  // the model on disk, gated
+  const Translation gated = InProcess(video, o);  // the model on disk, gated
   ExpectStatesNear(whole->states(), gated.states);
+  // TranslateVideo returns the references the model used (re-ranked for the strangest
+  // frames); RetrieveRefs the nearest.
+  const size_t strangest = size_t(std::min_element(plain.refs.begin(), plain.refs.end(),
+                                                   [](const auto& a, const auto& b) {
+                                                     return MeanSimilarity(a) < MeanSimilarity(b);
+                                                   }) -
+                                  plain.refs.begin());
+  ASSERT_EQ(whole->refs_size(), int(video.size()));
+  pb::RetrieveRefsRequest near;
+  *near.add_frames() = *EncodeFrame(video[strangest], pb::IMAGE_ENCODING_PNG);
+  near.set_k(5);
+  auto nearest = client->RetrieveRefs(near);
+  ASSERT_TRUE(nearest.ok()) << nearest.status();
+  ASSERT_EQ(nearest->results(0).refs_size(), 5);
+  bool reranked = false;  // else this frame could not tell the two calls apart
+  for (int j = 0; j < 5; ++j) {
+    const Hit& p = plain.refs[strangest][size_t(j)];
+    const Hit& g = gated.refs[strangest][size_t(j)];
+    reranked |= p.shard != g.shard || p.row != g.row;
+    EXPECT_EQ(nearest->results(0).refs(j).ref_id(), uint64_t(p.shard) << 32 | p.row) << j;
+    EXPECT_EQ(whole->refs(int(strangest)).refs(j).ref_id(), uint64_t(g.shard) << 32 | g.row) << j;
+  }
+  EXPECT_TRUE(reranked);
   int moved = 0;
   for (size_t i = 0; i < video.size(); ++i) moved += gated.states[i] != plain.states[i];
   EXPECT_GT(moved, 20);
