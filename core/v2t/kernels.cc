@@ -299,26 +299,9 @@ bool CpuHas(KernelSet k) { return k == KernelSet::kEigen; }
 
 #endif  // VICX_HAVE_X86_KERNELS
 
-// Under ThreadSanitizer (a Debug build of the server's concurrency tests) the default is the
-// Eigen path, as before the kernels: its products run in OpenBLAS, not instrumented, and those
-// tests' 500-frame requests are near their time limits there already. The kernels' own tests
-// run in the release and ASan builds; a test may still pick a kernel set explicitly.
-#if defined(__SANITIZE_THREAD__)
-constexpr bool kUnderTsan = true;
-#elif defined(__has_feature)
-#if __has_feature(thread_sanitizer)
-constexpr bool kUnderTsan = true;
-#else
-constexpr bool kUnderTsan = false;
-#endif
-#else
-constexpr bool kUnderTsan = false;
-#endif
-
 KernelSet Resolve() {
   const KernelSet k = g_kernel.load(std::memory_order_relaxed);
   if (k != KernelSet::kAuto) return CpuHas(k) ? k : KernelSet::kEigen;
-  if (kUnderTsan) return KernelSet::kEigen;
   for (KernelSet best : {KernelSet::kAvx512, KernelSet::kAvx2}) {
     if (CpuHas(best)) return best;
   }
