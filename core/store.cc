@@ -9,6 +9,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstring>
+#include <limits>
 #include <map>
 #include <queue>
 #include <set>
@@ -468,6 +469,11 @@ absl::Status ReferenceStore::Search(const float* queries, int nq, int k, const S
     float score;
     uint32_t shard, row;
   };
+  // The order candidates are kept in: higher score, then the lower row (rows are scanned in
+  // increasing order, so a later row never displaces an equal score).
+  auto better = [](const Cand& a, const Cand& b) {
+    return a.score > b.score || (a.score == b.score && a.row < b.row);
+  };
   std::vector<std::vector<std::vector<Cand>>> per_shard(shards_.size());
   auto search_shard = [&](size_t si) {
     const Shard& s = *shards_[si];
@@ -475,42 +481,46 @@ absl::Status ReferenceStore::Search(const float* queries, int nq, int k, const S
     if (filtered) allowed = Allowed(int(si), filter);
     constexpr uint64_t kBlock = 4096;
     RowMat block_f32;
-    Eigen::MatrixXf scores;  // [nq x block]
-    // Min-heaps of the best k (smallest score on top); ties prefer the lower row.
-    auto worse = [](const Cand& a, const Cand& b) {
-      return a.score > b.score || (a.score == b.score && a.row < b.row);
+    Eigen::MatrixXf scores;  // [block x nq], column-major: one query's scores are contiguous
+    // Per query, candidates above `floor` (the kc-th best kept so far) are appended, and a
+    // buffer of 2 kc is cut back to the best kc. That keeps exactly the set a heap of kc would,
+    // at one comparison per row: at k = 200 (re-ranking) heap updates were most of the search.
+    std::vector<std::vector<Cand>> best(static_cast<size_t>(nq));
+    std::vector<float> floor(static_cast<size_t>(nq), -std::numeric_limits<float>::infinity());
+    auto cut = [&](int qi) {
+      auto& b = best[size_t(qi)];
+      std::nth_element(b.begin(), b.begin() + (kc - 1), b.end(), better);
+      b.resize(size_t(kc));
+      floor[size_t(qi)] = b[size_t(kc - 1)].score;  // the worst kept: all before are better
     };
-    std::vector<std::vector<Cand>> heaps(static_cast<size_t>(nq));
+    for (auto& b : best) b.reserve(size_t(2 * kc));
     for (uint64_t r0 = 0; r0 < s.n; r0 += kBlock) {
       const uint64_t nb = std::min(kBlock, s.n - r0);
       if (dtype_ == FeatureDtype::kF32) {
         const Eigen::Map<const RowMat> f(static_cast<const float*>(s.features) + r0 * dim_,
                                          Eigen::Index(nb), dim_);
-        scores.noalias() = q * f.transpose();
+        scores.noalias() = f * q.transpose();
       } else {
         const auto* h = static_cast<const Eigen::half*>(s.features) + r0 * dim_;
         block_f32.resize(Eigen::Index(nb), dim_);
         for (uint64_t i = 0; i < nb * dim_; ++i) block_f32.data()[i] = float(h[i]);
-        scores.noalias() = q * block_f32.transpose();
+        scores.noalias() = block_f32 * q.transpose();
       }
       for (int qi = 0; qi < nq; ++qi) {
-        auto& heap = heaps[size_t(qi)];
+        auto& b = best[size_t(qi)];
+        const float* col = scores.data() + ptrdiff_t(qi) * ptrdiff_t(nb);
         for (uint64_t j = 0; j < nb; ++j) {
           const uint32_t row = uint32_t(r0 + j);
-          if (filtered && !allowed[row]) continue;
-          const float sc = scores(qi, Eigen::Index(j));
-          if (int(heap.size()) < kc) {
-            heap.push_back({sc, uint32_t(si), row});
-            std::push_heap(heap.begin(), heap.end(), worse);
-          } else if (sc > heap.front().score) {
-            std::pop_heap(heap.begin(), heap.end(), worse);
-            heap.back() = {sc, uint32_t(si), row};
-            std::push_heap(heap.begin(), heap.end(), worse);
-          }
+          if (col[j] <= floor[size_t(qi)] || (filtered && !allowed[row])) continue;
+          b.push_back({col[j], uint32_t(si), row});
+          if (int(b.size()) == 2 * kc) cut(qi);
         }
       }
     }
-    per_shard[si] = std::move(heaps);
+    for (int qi = 0; qi < nq; ++qi) {
+      if (int(best[size_t(qi)].size()) > kc) cut(qi);
+    }
+    per_shard[si] = std::move(best);
   };
   const int nthreads = std::max(1, std::min<int>(threads, int(shards_.size())));
   if (nthreads == 1) {
@@ -527,8 +537,17 @@ absl::Status ReferenceStore::Search(const float* queries, int nq, int k, const S
   std::vector<float> feat(static_cast<size_t>(dim_));
   for (int qi = 0; qi < nq; ++qi) {
     std::vector<Cand> all;
-    for (const auto& heaps : per_shard)
-      all.insert(all.end(), heaps[size_t(qi)].begin(), heaps[size_t(qi)].end());
+    for (const auto& shard_best : per_shard)
+      all.insert(all.end(), shard_best[size_t(qi)].begin(), shard_best[size_t(qi)].end());
+    // Across shards too, only the best kc by the GEMM's scores can be among the best k.
+    if (int(all.size()) > kc) {
+      std::nth_element(
+          all.begin(), all.begin() + (kc - 1), all.end(), [](const Cand& a, const Cand& b) {
+            return a.score != b.score ? a.score > b.score
+                                      : std::pair(a.shard, a.row) < std::pair(b.shard, b.row);
+          });
+      all.resize(size_t(kc));
+    }
     const float* qv = queries + ptrdiff_t(qi) * dim_;
     for (Cand& c : all) {
       feature(Hit{c.shard, c.row, 0.f}, feat.data());

@@ -110,17 +110,20 @@ TEST(Store, ExactSearchEqualsBruteForceAcrossShardsAndBlocks) {
   EXPECT_EQ((*store)->size(), 15000);
   Rng rng(7);
   const std::vector<float> q = RandomUnit(rng, 25, 32);
-  for (int threads : {1, 2}) {
-    std::vector<std::vector<Hit>> hits;
-    ASSERT_TRUE((*store)->Search(q.data(), 25, 5, {}, &hits, threads).ok());
-    for (int i = 0; i < 25; ++i) {
-      // Float GEMM vs double dot products: compare scores with a tolerance and the entries.
-      const auto want = BruteForce(f, &q[size_t(i) * 32], 5, {});
-      ASSERT_EQ(hits[size_t(i)].size(), 5u);
-      for (int r = 0; r < 5; ++r) {
-        EXPECT_NEAR(hits[size_t(i)][size_t(r)].score, want[size_t(r)].score, 1e-5);
-        EXPECT_EQ(hits[size_t(i)][size_t(r)].row, want[size_t(r)].row);
-        EXPECT_EQ(hits[size_t(i)][size_t(r)].shard, want[size_t(r)].shard);
+  // k = 200 is the re-ranking's wide search: its per-query buffer is cut back many times.
+  for (int k : {5, 200}) {
+    for (int threads : {1, 2}) {
+      std::vector<std::vector<Hit>> hits;
+      ASSERT_TRUE((*store)->Search(q.data(), 25, k, {}, &hits, threads).ok());
+      for (int i = 0; i < 25; ++i) {
+        // Float GEMM vs double dot products: compare scores with a tolerance and the entries.
+        const auto want = BruteForce(f, &q[size_t(i) * 32], k, {});
+        ASSERT_EQ(hits[size_t(i)].size(), size_t(k));
+        for (int r = 0; r < k; ++r) {
+          EXPECT_NEAR(hits[size_t(i)][size_t(r)].score, want[size_t(r)].score, 1e-5);
+          EXPECT_EQ(hits[size_t(i)][size_t(r)].row, want[size_t(r)].row) << "k " << k;
+          EXPECT_EQ(hits[size_t(i)][size_t(r)].shard, want[size_t(r)].shard) << "k " << k;
+        }
       }
     }
   }
