@@ -6,6 +6,7 @@
 #include <set>
 
 #include <spdlog/spdlog.h>
+#include <Eigen/Core>
 #include <nlohmann/json.hpp>
 
 #include "absl/strings/str_cat.h"
@@ -46,15 +47,13 @@ double MeanSimilarity(absl::Span<const Hit> refs) {
 }
 
 double CoverageOverlap(absl::Span<const float> a, absl::Span<const float> b) {
-  double both = 0, sum_a = 0, sum_b = 0;
-  const size_t n = std::min(a.size(), b.size());
-  for (size_t i = 0; i < n; ++i) {
-    const double x = std::max(0.0f, a[i]), y = std::max(0.0f, b[i]);
-    both += std::min(x, y);
-    sum_a += x;
-    sum_b += y;
-  }
-  const double lesser = std::min(sum_a, sum_b);
+  // Re-ranking scores 200 candidates of 1,024 cells per frame. Eigen's array expressions
+  // vectorise the clamps and the sums; a plain loop did not (a branch per clamp, and Span's
+  // operator[] is bounds-checked in Debian's Abseil) and was a seventh of a request's time.
+  const Eigen::Index n = Eigen::Index(std::min(a.size(), b.size()));
+  const Eigen::Map<const Eigen::ArrayXf> x(a.data(), n), y(b.data(), n);
+  const double both = x.max(0.0f).min(y.max(0.0f)).sum();
+  const double lesser = std::min(x.max(0.0f).sum(), y.max(0.0f).sum());
   return lesser > 0 ? both / lesser : 0.0;
 }
 
@@ -182,30 +181,27 @@ absl::Status Translator::Retrieve(const std::vector<ImageFeatures>& frames, int 
     return search_ ? search_(q, nq, kk, o.filter, out, o.search_threads)
                    : store_->Search(q, nq, kk, o.filter, out, o.search_threads);
   };
-  VICX_RETURN_IF_ERROR(search(global.data(), n, k, hits));
   const v2t::ContextGate& gate = engine_->meta().gate;
-  if (!o.context_gate || !gate.enabled || gate.rerank_candidates <= k) return absl::OkStatus();
+  const bool rerank = o.context_gate && gate.enabled && gate.rerank_candidates > k;
+  if (!rerank) return search(global.data(), n, k, hits);
 
-  // The frames the gate hands wholly to their references search again, wider, and keep the
-  // candidates whose coverage overlaps theirs best. Most frames of the training embodiment are
-  // not among them, so they pay for one search only.
-  std::vector<int> strangers;
-  std::vector<float> q;
-  for (int i = 0; i < n; ++i) {
-    const std::vector<Hit>& fh = (*hits)[size_t(i)];
-    if (fh.empty() || MeanSimilarity(fh) > gate.zero_similarity) continue;
-    strangers.push_back(i);
-    q.insert(q.end(), global.begin() + ptrdiff_t(i) * dim, global.begin() + ptrdiff_t(i + 1) * dim);
-  }
-  if (strangers.empty()) return absl::OkStatus();
+  // One search for the re-ranking's candidates serves every frame: a frame's k nearest are the
+  // head of its candidates, and they decide whether the gate trusts it. The frames the gate
+  // hands wholly to their references keep instead the candidates whose coverage overlaps theirs
+  // best. (Searching the k nearest first and the strangers again computed every score twice on
+  // an unfamiliar arm, where every frame is a stranger.)
   std::vector<std::vector<Hit>> wide;
-  VICX_RETURN_IF_ERROR(search(q.data(), int(strangers.size()), gate.rerank_candidates, &wide));
+  VICX_RETURN_IF_ERROR(search(global.data(), n, gate.rerank_candidates, &wide));
   std::vector<float> ref(static_cast<size_t>(image_dim));
   std::vector<std::pair<double, Hit>> ranked;
-  for (size_t s = 0; s < strangers.size(); ++s) {
-    const ImageFeatures& f = frames[size_t(strangers[s])];
+  for (int i = 0; i < n; ++i) {
+    const std::vector<Hit>& candidates = wide[size_t(i)];
+    std::vector<Hit>& fh = (*hits)[size_t(i)];
+    fh.assign(candidates.begin(), candidates.begin() + std::min<ptrdiff_t>(k, candidates.size()));
+    if (fh.empty() || MeanSimilarity(fh) > gate.zero_similarity) continue;
+    const ImageFeatures& f = frames[size_t(i)];
     ranked.clear();
-    for (const Hit& h : wide[s]) {
+    for (const Hit& h : candidates) {
       store_->image_vector(h, ref.data());  // patches first
       ranked.push_back(
           {CoverageOverlap(f.patches, absl::MakeConstSpan(ref).first(f.patches.size())), h});
@@ -213,8 +209,7 @@ absl::Status Translator::Retrieve(const std::vector<ImageFeatures>& frames, int 
     // Stable: equal overlaps keep their cosine order.
     std::stable_sort(ranked.begin(), ranked.end(),
                      [](const auto& a, const auto& b) { return a.first > b.first; });
-    std::vector<Hit>& fh = (*hits)[size_t(strangers[s])];
-    for (size_t j = 0; j < fh.size() && j < ranked.size(); ++j) fh[j] = ranked[j].second;
+    for (size_t j = 0; j < fh.size(); ++j) fh[j] = ranked[j].second;
   }
   return absl::OkStatus();
 }
