@@ -511,7 +511,9 @@ absl::Status ReferenceStore::Search(const float* queries, int nq, int k, const S
         const float* col = scores.data() + ptrdiff_t(qi) * ptrdiff_t(nb);
         for (uint64_t j = 0; j < nb; ++j) {
           const uint32_t row = uint32_t(r0 + j);
-          if (col[j] <= floor[size_t(qi)] || (filtered && !allowed[row])) continue;
+          // Written as !(>) so that a NaN score (a corrupt row or query) is never kept: it
+          // would break the ordering nth_element and the heap before it relied on.
+          if (!(col[j] > floor[size_t(qi)]) || (filtered && !allowed[row])) continue;
           b.push_back({col[j], uint32_t(si), row});
           if (int(b.size()) == 2 * kc) cut(qi);
         }

@@ -151,6 +151,31 @@ TEST(Store, ShardMergeIsOrderedAndTiesAreDeterministic) {
   EXPECT_EQ((*store)->frame(hits[0][2]), 3u);
 }
 
+TEST(Store, NonFiniteScoresAreNeverHits) {
+  // A NaN breaks the ordering the partial top-k relies on; such rows (or a NaN query) must be
+  // skipped, not sorted.
+  Fixture f = MakeStore(300, 2, 8, FeatureDtype::kF32);
+  for (int r = 0; r < 40; ++r) f.shards[0].features[size_t(r) * 8 + 1] = std::nanf("");
+  const std::string dir = f.dir + "-nan";
+  ASSERT_TRUE(WriteStore(dir, "test-encoder/v1[]{}", f.episodes, f.shards, {}).ok());
+  auto store = ReferenceStore::Open(dir);
+  ASSERT_TRUE(store.ok()) << store.status();
+  const std::vector<float> q(f.shards[1].features.begin(), f.shards[1].features.begin() + 8);
+  std::vector<std::vector<Hit>> hits;
+  ASSERT_TRUE((*store)->Search(q.data(), 1, 200, {}, &hits, 2).ok());
+  ASSERT_EQ(hits[0].size(), 200u);
+  for (size_t i = 0; i < hits[0].size(); ++i) {
+    EXPECT_FALSE(hits[0][i].shard == 0 && hits[0][i].row < 40) << "NaN row " << hits[0][i].row;
+    EXPECT_TRUE(std::isfinite(hits[0][i].score));
+    if (i > 0) {
+      EXPECT_GE(hits[0][i - 1].score, hits[0][i].score);
+    }
+  }
+  const std::vector<float> nan_query(8, std::nanf(""));
+  ASSERT_TRUE((*store)->Search(nan_query.data(), 1, 5, {}, &hits, 1).ok());
+  EXPECT_TRUE(hits[0].empty());
+}
+
 TEST(Store, FiltersExcludeEpisodesTasksAndEmbodiments) {
   Fixture f = MakeStore(300, 2, 16, FeatureDtype::kF32);
   auto store = ReferenceStore::Open(f.dir);
