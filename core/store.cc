@@ -11,7 +11,6 @@
 #include <cstring>
 #include <limits>
 #include <map>
-#include <queue>
 #include <set>
 #include <thread>
 
@@ -421,8 +420,12 @@ void ReferenceStore::feature(const Hit& h, float* out) const {
   ReadFeatures(shards_[h.shard]->features, size_t(h.row) * dim_, dim_, dtype_, out);
 }
 
-void ReferenceStore::image_vector(const Hit& h, float* out) const {
+void ReferenceStore::patches(const Hit& h, float* out) const {
   ReadFeatures(shards_[h.shard]->patches, size_t(h.row) * patch_dim_, patch_dim_, dtype_, out);
+}
+
+void ReferenceStore::image_vector(const Hit& h, float* out) const {
+  patches(h, out);
   feature(h, out + patch_dim_);
 }
 
@@ -469,10 +472,12 @@ absl::Status ReferenceStore::Search(const float* queries, int nq, int k, const S
     float score;
     uint32_t shard, row;
   };
-  // The order candidates are kept in: higher score, then the lower row (rows are scanned in
-  // increasing order, so a later row never displaces an equal score).
+  // The one order of candidates, within a shard, across shards and in the result: higher
+  // score, then the lower (shard, row). Rows are scanned in increasing order, so a later row
+  // never displaces an equal score.
   auto better = [](const Cand& a, const Cand& b) {
-    return a.score > b.score || (a.score == b.score && a.row < b.row);
+    if (a.score != b.score) return a.score > b.score;
+    return a.shard != b.shard ? a.shard < b.shard : a.row < b.row;
   };
   std::vector<std::vector<std::vector<Cand>>> per_shard(shards_.size());
   auto search_shard = [&](size_t si) {
@@ -543,11 +548,7 @@ absl::Status ReferenceStore::Search(const float* queries, int nq, int k, const S
       all.insert(all.end(), shard_best[size_t(qi)].begin(), shard_best[size_t(qi)].end());
     // Across shards too, only the best kc by the GEMM's scores can be among the best k.
     if (int(all.size()) > kc) {
-      std::nth_element(
-          all.begin(), all.begin() + (kc - 1), all.end(), [](const Cand& a, const Cand& b) {
-            return a.score != b.score ? a.score > b.score
-                                      : std::pair(a.shard, a.row) < std::pair(b.shard, b.row);
-          });
+      std::nth_element(all.begin(), all.begin() + (kc - 1), all.end(), better);
       all.resize(size_t(kc));
     }
     const float* qv = queries + ptrdiff_t(qi) * dim_;
@@ -557,10 +558,7 @@ absl::Status ReferenceStore::Search(const float* queries, int nq, int k, const S
       for (int d = 0; d < dim_; ++d) dot += double(qv[d]) * double(feat[size_t(d)]);
       c.score = float(dot);
     }
-    std::sort(all.begin(), all.end(), [](const Cand& a, const Cand& b) {
-      if (a.score != b.score) return a.score > b.score;
-      return a.shard != b.shard ? a.shard < b.shard : a.row < b.row;
-    });
+    std::sort(all.begin(), all.end(), better);
     if (int(all.size()) > k) all.resize(size_t(k));
     auto& hits = (*out)[size_t(qi)];
     for (const Cand& c : all) hits.push_back({c.shard, c.row, c.score});

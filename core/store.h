@@ -96,6 +96,8 @@ class ReferenceStore {
   uint32_t frame(const Hit& h) const;
   // The stored (L2-normalised) feature of an entry, as fp32.
   void feature(const Hit& h, float* out) const;
+  // The entry's flattened patch grid [patch_dim()], as fp32.
+  void patches(const Hit& h, float* out) const;
   // The entry's model image vector [image_dim()]: its patch features, then its global feature.
   void image_vector(const Hit& h, float* out) const;
   // Index of the entry's episode in episodes().

@@ -192,7 +192,8 @@ absl::Status Translator::Retrieve(const std::vector<ImageFeatures>& frames, int 
   // an unfamiliar arm, where every frame is a stranger.)
   std::vector<std::vector<Hit>> wide;
   VICX_RETURN_IF_ERROR(search(global.data(), n, gate.rerank_candidates, &wide));
-  std::vector<float> ref(static_cast<size_t>(image_dim));
+  // Frames were checked above to have the store's patch length.
+  std::vector<float> ref(static_cast<size_t>(store_->patch_dim()));
   std::vector<std::pair<double, Hit>> ranked;
   for (int i = 0; i < n; ++i) {
     const std::vector<Hit>& candidates = wide[size_t(i)];
@@ -202,9 +203,8 @@ absl::Status Translator::Retrieve(const std::vector<ImageFeatures>& frames, int 
     const ImageFeatures& f = frames[size_t(i)];
     ranked.clear();
     for (const Hit& h : candidates) {
-      store_->image_vector(h, ref.data());  // patches first
-      ranked.push_back(
-          {CoverageOverlap(f.patches, absl::MakeConstSpan(ref).first(f.patches.size())), h});
+      store_->patches(h, ref.data());
+      ranked.push_back({CoverageOverlap(f.patches, ref), h});
     }
     // Stable: equal overlaps keep their cosine order.
     std::stable_sort(ranked.begin(), ranked.end(),
