@@ -26,6 +26,10 @@ struct CalibrateGateOptions {
   // Frames at or below zero_similarity get the references, among this many nearest, that overlap
   // them best (v2t::ContextGate::rerank_candidates); 0: their nearest.
   int rerank_candidates = 200;
+  // The re-ranking subtracts this many times a candidate's spill from its overlap
+  // (v2t::ContextGate::rerank_spill_weight); 0: the overlap alone. 0.35 was chosen on
+  // industrial-arm validation episodes (issue 4's note).
+  double rerank_spill_weight = 0.35;
   int threads = 2;
   bool write = true;  // false: report only
   bool progress = true;

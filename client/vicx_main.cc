@@ -383,6 +383,9 @@ int CalibrateGateCommand(int argc, char** argv) {
   f.Int("rerank-candidates", &o.rerank_candidates,
         "frames at or below the zero-output similarity get the references, among this many "
         "nearest, whose silhouettes overlap theirs best (0: their nearest)");
+  f.Double("rerank-spill-weight", &o.rerank_spill_weight,
+           "the re-ranking subtracts this many times the share of the frame's silhouette lying "
+           "beyond a candidate's from the overlap (0: the overlap alone)");
   f.Int("threads", &o.threads, "search threads");
   f.Bool("dry-run", &dry_run, "print the thresholds, leave model.json as it is");
   f.Bool("quiet", &quiet, "no progress bar");
@@ -399,10 +402,10 @@ int CalibrateGateCommand(int argc, char** argv) {
   if (!c.ok()) return Fail(c.status());
   std::printf(
       "context gate: zero_similarity %.5f (p%g), full_similarity %.5f (p%g), re-ranking %d "
-      "candidates; median %.5f over %lld frames%s\n",
+      "candidates (spill weight %g); median %.5f over %lld frames%s\n",
       c->gate.zero_similarity, o.zero_percentile, c->gate.full_similarity, o.full_percentile,
-      c->gate.rerank_candidates, c->median_similarity, (long long)c->frames,
-      dry_run ? " (dry run: model.json unchanged)" : "; model.json written");
+      c->gate.rerank_candidates, c->gate.rerank_spill_weight, c->median_similarity,
+      (long long)c->frames, dry_run ? " (dry run: model.json unchanged)" : "; model.json written");
   return 0;
 }
 

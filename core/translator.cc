@@ -32,6 +32,61 @@ double MsSince(std::chrono::steady_clock::time_point t0) {
   return std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
 }
 
+using CellGrid = Eigen::Array<float, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>;
+
+// CoverageSpill of one frame against many candidates: the frame's sub-cells are laid out once,
+// and the candidates' buffers are reused (re-ranking scores 200 candidates per frame).
+class SpillScorer {
+ public:
+  SpillScorer(absl::Span<const float> query, int grid_h, int grid_w)
+      : gh_(std::max(grid_h, 0)), gw_(std::max(grid_w, 0)), n_(size_t(gh_) * size_t(gw_) * 4) {
+    if (n_ == 0 || query.size() != n_) return;
+    SubCells(query, &q_);
+    total_ = q_.sum();
+  }
+
+  double operator()(absl::Span<const float> ref) {
+    if (!(total_ > 0) || ref.size() != n_) return 0.0;
+    SubCells(ref, &r_);
+    // Grown by one cell: each cell the largest of its 3 x 3 neighbourhood (rows, then columns).
+    const Eigen::Index h = r_.rows(), w = r_.cols();
+    rows_ = r_;
+    if (w > 1) {
+      rows_.rightCols(w - 1) = rows_.rightCols(w - 1).max(r_.leftCols(w - 1));
+      rows_.leftCols(w - 1) = rows_.leftCols(w - 1).max(r_.rightCols(w - 1));
+    }
+    grown_ = rows_;
+    if (h > 1) {
+      grown_.bottomRows(h - 1) = grown_.bottomRows(h - 1).max(rows_.topRows(h - 1));
+      grown_.topRows(h - 1) = grown_.topRows(h - 1).max(rows_.bottomRows(h - 1));
+    }
+    return (q_ - grown_).max(0.f).sum() / total_;
+  }
+
+ private:
+  // A silhouette patch grid as its grid of 2 x 2 sub-cells, negatives as 0: patch (y, x) holds
+  // cells (2y, 2x), (2y, 2x + 1) in its first two values and the row below in its last two.
+  void SubCells(absl::Span<const float> patches, CellGrid* g) const {
+    g->resize(2 * gh_, 2 * gw_);
+    const float* p = patches.data();
+    for (int y = 0; y < gh_; ++y) {
+      float* top = g->row(2 * y).data();
+      float* bottom = g->row(2 * y + 1).data();
+      for (int x = 0; x < gw_; ++x, p += 4) {
+        top[2 * x] = std::max(p[0], 0.f);
+        top[2 * x + 1] = std::max(p[1], 0.f);
+        bottom[2 * x] = std::max(p[2], 0.f);
+        bottom[2 * x + 1] = std::max(p[3], 0.f);
+      }
+    }
+  }
+
+  int gh_, gw_;
+  size_t n_;
+  CellGrid q_, r_, rows_, grown_;
+  double total_ = 0;
+};
+
 }  // namespace
 
 std::vector<float> ImageVector(const ImageFeatures& f) {
@@ -55,6 +110,11 @@ double CoverageOverlap(absl::Span<const float> a, absl::Span<const float> b) {
   const double both = x.max(0.0f).min(y.max(0.0f)).sum();
   const double lesser = std::min(x.max(0.0f).sum(), y.max(0.0f).sum());
   return lesser > 0 ? both / lesser : 0.0;
+}
+
+double CoverageSpill(absl::Span<const float> query, absl::Span<const float> ref, int grid_h,
+                     int grid_w) {
+  return SpillScorer(query, grid_h, grid_w)(ref);
 }
 
 absl::Span<const Hit> ModelRefs(const std::vector<Hit>& hits, int num_refs) {
@@ -182,14 +242,16 @@ absl::Status Translator::Retrieve(const std::vector<ImageFeatures>& frames, int 
                    : store_->Search(q, nq, kk, o.filter, out, o.search_threads);
   };
   const v2t::ContextGate& gate = engine_->meta().gate;
+  const v2t::ImageLayout& layout = engine_->meta().layout;
   const bool rerank = o.context_gate && gate.enabled && gate.rerank_candidates > k;
   if (!rerank) return search(global.data(), n, k, hits);
 
   // One search for the re-ranking's candidates serves every frame: a frame's k nearest are the
   // head of its candidates, and they decide whether the gate trusts it. The frames the gate
   // hands wholly to their references keep instead the candidates whose coverage overlaps theirs
-  // best. (Searching the k nearest first and the strangers again computed every score twice on
-  // an unfamiliar arm, where every frame is a stranger.)
+  // best, less the weighted spill of theirs beyond the candidate's. (Searching the k nearest first
+  // and the strangers again computed every score twice on an unfamiliar arm, where every frame is a
+  // stranger.)
   std::vector<std::vector<Hit>> wide;
   VICX_RETURN_IF_ERROR(search(global.data(), n, gate.rerank_candidates, &wide));
   // Frames were checked above to have the store's patch length.
@@ -201,12 +263,15 @@ absl::Status Translator::Retrieve(const std::vector<ImageFeatures>& frames, int 
     fh.assign(candidates.begin(), candidates.begin() + std::min<ptrdiff_t>(k, candidates.size()));
     if (fh.empty() || MeanSimilarity(fh) > gate.zero_similarity) continue;
     const ImageFeatures& f = frames[size_t(i)];
+    SpillScorer spill(f.patches, layout.grid_h, layout.grid_w);
     ranked.clear();
     for (const Hit& h : candidates) {
       store_->patches(h, ref.data());
-      ranked.push_back({CoverageOverlap(f.patches, ref), h});
+      double score = CoverageOverlap(f.patches, ref);
+      if (gate.rerank_spill_weight > 0) score -= gate.rerank_spill_weight * spill(ref);
+      ranked.push_back({score, h});
     }
-    // Stable: equal overlaps keep their cosine order.
+    // Stable: equal scores keep their cosine order.
     std::stable_sort(ranked.begin(), ranked.end(),
                      [](const auto& a, const auto& b) { return a.first > b.first; });
     for (size_t j = 0; j < fh.size(); ++j) fh[j] = ranked[j].second;

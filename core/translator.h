@@ -152,8 +152,18 @@ double MeanSimilarity(absl::Span<const Hit> refs);
 
 // How well two patch grids of coverages (values in [0, 1]; negatives count as 0) overlap:
 // sum(min(a, b)) / min(sum(a), sum(b)), 1 when the lesser lies wholly inside the greater, 0 when
-// either is empty. What the context gate's re-ranking orders candidates by.
+// either is empty. What the context gate's re-ranking orders candidates by (less the weighted
+// CoverageSpill below).
 double CoverageOverlap(absl::Span<const float> a, absl::Span<const float> b);
+
+// The share of `query`'s coverage that lies outside `ref`'s grown by one cell (each cell the
+// largest of its 3 x 3 neighbourhood), in [0, 1]: sum(max(q - grown(r), 0)) / sum(q), 0 when the
+// query is empty. Both are silhouette patch grids of grid_h x grid_w patches of 2 x 2 sub-cells
+// (patch_dim 4), so the cells are those of a 2 grid_h x 2 grid_w grid; negatives count as 0, and
+// grids of another length give 0. The re-ranking subtracts it, weighted, from the overlap
+// (v2t::ContextGate::rerank_spill_weight).
+double CoverageSpill(absl::Span<const float> query, absl::Span<const float> ref, int grid_h,
+                     int grid_w);
 
 // The references the model reads of a frame's `hits`: the first `num_refs` (none for N = 0,
 // even when more were retrieved for the caller).

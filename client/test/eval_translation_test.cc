@@ -363,11 +363,19 @@ TEST(EvalTranslation, CalibrateGateWritesTheGateAndTheReportShowsBothOutputs) {
   EXPECT_TRUE(Has(*md, "| **V2T-ICON N=5** |")) << *md;
   // The gate re-ranks by default, and the report then has the re-ranked references' mean too.
   EXPECT_EQ(meta->gate.rerank_candidates, 200);
+  EXPECT_EQ(meta->gate.rerank_spill_weight, 0.35);
   EXPECT_TRUE(Has(*md, "kNN top-5 of the gate's re-ranked references")) << *md;
   EXPECT_EQ(RunVicx(with({"--rerank-candidates", "1025"}), dir, &out, &err), 2);
   EXPECT_TRUE(Has(err, "--rerank-candidates")) << err;
+  for (const char* bad : {"-0.1", "11", "nan"}) {
+    EXPECT_EQ(RunVicx(with({"--rerank-spill-weight", bad}), dir, &out, &err), 2) << bad;
+    EXPECT_TRUE(Has(err, "--rerank-spill-weight")) << err;
+  }
+  ASSERT_EQ(RunVicx(with({"--rerank-spill-weight", "0"}), dir, &out, &err), 0) << err;
+  EXPECT_EQ(v2t::ReadModelJson(json_path)->gate.rerank_spill_weight, 0.0);
   ASSERT_EQ(RunVicx(with({"--rerank-candidates", "0"}), dir, &out, &err), 0) << err;
   EXPECT_EQ(v2t::ReadModelJson(json_path)->gate.rerank_candidates, 0);
+  EXPECT_EQ(v2t::ReadModelJson(json_path)->gate.rerank_spill_weight, 0.0);  // nothing to weigh
   md = RunEvalTranslation(o);
   ASSERT_TRUE(md.ok()) << md.status();
   EXPECT_FALSE(Has(*md, "re-ranked references")) << *md;

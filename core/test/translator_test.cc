@@ -412,6 +412,33 @@ TEST_F(TranslatorTest, ContextGateMovesFramesTowardTheirReferencesBySimilarity) 
   ExpectStatesNear(z->states, Expected(frames, 0, zero.overlap, {}));
 }
 
+TEST(CoverageSpill, IsTheQuerysCoverageBeyondTheReferenceGrownByOneCell) {
+  // One patch row of two patches: sub-cells 2 x 4, patch (0, x) holds cells (0..1, 2x..2x+1).
+  auto grid = [](std::vector<std::pair<int, float>> cells) {  // cell (r, c) as r * 4 + c
+    std::vector<float> p(8, 0.f);
+    for (const auto& [cell, v] : cells) {
+      const int r = cell / 4, c = cell % 4;
+      p[size_t((c / 2) * 4 + r * 2 + c % 2)] = v;
+    }
+    return p;
+  };
+  const std::vector<float> ref = grid({{0, 1}});  // cell (0, 0)
+  EXPECT_EQ(CoverageSpill(ref, ref, 1, 2), 0.0);
+  EXPECT_EQ(CoverageSpill(grid({{0, 1}, {1, 1}, {5, 1}}), ref, 1, 2), 0.0);  // within one cell
+  // Cells (0, 2) and (1, 3) lie two and three columns off: 2 of the query's 3.
+  EXPECT_DOUBLE_EQ(CoverageSpill(grid({{0, 1}, {2, 1}, {7, 1}}), ref, 1, 2), 2.0 / 3.0);
+  // Fractions: the grown reference covers (0, 1) by 0.25, so 0.75 of the 1 there spills.
+  EXPECT_DOUBLE_EQ(CoverageSpill(grid({{1, 1}}), grid({{0, 0.25f}}), 1, 2), 0.75);
+  // Not symmetric: a query inside a bigger reference does not spill; the other way round it does.
+  EXPECT_EQ(CoverageSpill(ref, grid({{0, 1}, {3, 1}}), 1, 2), 0.0);
+  EXPECT_DOUBLE_EQ(CoverageSpill(grid({{0, 1}, {3, 1}}), ref, 1, 2), 0.5);
+  EXPECT_EQ(CoverageSpill(grid({{0, -1}}), ref, 1, 2), 0.0);         // negatives count as 0
+  EXPECT_DOUBLE_EQ(CoverageSpill(ref, grid({{0, -1}}), 1, 2), 1.0);  // nothing to lie within
+  EXPECT_EQ(CoverageSpill(grid({}), ref, 1, 2), 0.0);                // an empty query
+  EXPECT_EQ(CoverageSpill(ref, {1, 0, 0, 0}, 1, 2), 0.0);            // a grid of another length
+  EXPECT_EQ(CoverageSpill(ref, ref, 0, 2), 0.0);
+}
+
 TEST(CoverageOverlap, IsTheSharedCoverageOverTheLesserOne) {
   const std::vector<float> arm = {1, 1, 0, 0}, inside = {1, 0, 0, 0}, apart = {0, 0, 1, 1};
   EXPECT_DOUBLE_EQ(CoverageOverlap(arm, inside), 1.0);  // the thinner wholly inside: 1
@@ -424,16 +451,19 @@ TEST(CoverageOverlap, IsTheSharedCoverageOverTheLesserOne) {
   EXPECT_EQ(CoverageOverlap({}, {}), 0.0);
 }
 
-TEST_F(TranslatorTest, ContextGateReRanksTheFramesItDoesNotTrustByCoverageOverlap) {
-  // Stored frames find themselves (mean similarity of 5 about 0.3); random frames do not (about
-  // 0.15). A gate handing frames wholly to their references up to 0.25 re-ranks only the random
-  // ones.
+// Stored frames find themselves (mean similarity of 5 about 0.3); random frames do not (about
+// 0.15). A gate handing frames wholly to their references up to 0.25 re-ranks only the random
+// ones, by the overlap less the spill weight times the spill.
+class ContextGateReRanking : public TranslatorTest, public ::testing::WithParamInterface<double> {};
+
+TEST_P(ContextGateReRanking, ReRanksOnlyTheFramesItDoesNotTrust) {
+  const double spill_weight = GetParam();
   std::vector<ImageFeatures> frames = EpisodeFrames(2);
   frames.resize(10);
   const auto strangers = RandomFrames(10, 21);
   frames.insert(frames.end(), strangers.begin(), strangers.end());
   v2t::ModelMeta m = engine_->meta();
-  m.gate = {true, 0.25, 0.5, "test", 20};
+  m.gate = {true, 0.25, 0.5, "test", 20, spill_weight};
   auto gated_engine = v2t::Engine::FromTensors(m, RandomTensors(m.arch, 3));
   ASSERT_TRUE(gated_engine.ok()) << gated_engine.status();
   auto tr = Translator::Create(store_.get(), gated_engine->get());
@@ -454,7 +484,10 @@ TEST_F(TranslatorTest, ContextGateReRanksTheFramesItDoesNotTrustByCoverageOverla
       for (const Hit& h : near[0]) {
         store_->image_vector(h, v.data());
         v.resize(size_t(patch_dim_));
-        by_overlap.push_back({CoverageOverlap(frames[i].patches, v), h});
+        by_overlap.push_back(
+            {CoverageOverlap(frames[i].patches, v) -
+                 spill_weight * CoverageSpill(frames[i].patches, v, grid_h_, grid_w_),
+             h});
         v.resize(size_t(store_->image_dim()));
       }
       std::stable_sort(by_overlap.begin(), by_overlap.end(),
@@ -484,6 +517,30 @@ TEST_F(TranslatorTest, ContextGateReRanksTheFramesItDoesNotTrustByCoverageOverla
     ASSERT_TRUE(store_->Search(frames[i].global.data(), 1, 5, {}, &near, 1).ok());
     for (int j = 0; j < 5; ++j) EXPECT_EQ(hits[i][size_t(j)].row, near[0][size_t(j)].row);
   }
+}
+
+INSTANTIATE_TEST_SUITE_P(SpillWeights, ContextGateReRanking, ::testing::Values(0.0, 0.5));
+
+TEST_F(TranslatorTest, TheSpillWeightChangesWhichReferencesStrangersGet) {
+  const auto strangers = RandomFrames(10, 21);
+  std::vector<std::vector<Hit>> by_weight[2];
+  for (int w = 0; w < 2; ++w) {
+    v2t::ModelMeta m = engine_->meta();
+    m.gate = {true, 0.25, 0.5, "test", 20, w == 0 ? 0.0 : 1.0};
+    auto engine = v2t::Engine::FromTensors(m, RandomTensors(m.arch, 3));
+    ASSERT_TRUE(engine.ok()) << engine.status();
+    auto tr = Translator::Create(store_.get(), engine->get());
+    ASSERT_TRUE(tr.ok()) << tr.status();
+    ASSERT_TRUE((*tr)->Retrieve(strangers, 5, {}, &by_weight[w]).ok());
+  }
+  int changed = 0;
+  for (size_t i = 0; i < strangers.size(); ++i) {
+    for (size_t j = 0; j < 5; ++j) {
+      const Hit &a = by_weight[0][i][j], &b = by_weight[1][i][j];
+      changed += a.shard != b.shard || a.row != b.row;
+    }
+  }
+  EXPECT_GT(changed, 0);  // else the weight is not read
 }
 
 TEST_F(TranslatorTest, FilterIsHonoured) {

@@ -614,6 +614,19 @@ TEST(V2tModel, JsonRoundTrip) {
   before["context_gate"].erase("rerank_candidates");
   ASSERT_TRUE(WriteFileAtomic(path, before.dump()).ok());
   EXPECT_EQ(ReadModelJson(path)->gate.rerank_candidates, 0);
+  // So does the spill weight, which needs the silhouette's 4-D patches; before it: none.
+  m.gate.rerank_spill_weight = 0.35;
+  const auto refused = WriteModelJson(path, m);  // TinyMeta's patches are 2-D
+  EXPECT_TRUE(Contains(refused, "rerank_spill_weight needs patch_dim 4")) << refused;
+  const ImageLayout tiny_layout = m.layout;
+  m.layout = {2, 1, 4, m.layout.global_dim};
+  ASSERT_TRUE(WriteModelJson(path, m).ok());
+  EXPECT_EQ(ReadModelJson(path)->gate.rerank_spill_weight, 0.35);
+  before = json::parse(*ReadFile(path));
+  before["context_gate"].erase("rerank_spill_weight");
+  ASSERT_TRUE(WriteFileAtomic(path, before.dump()).ok());
+  EXPECT_EQ(ReadModelJson(path)->gate.rerank_spill_weight, 0.0);
+  m.layout = tiny_layout;
   m.gate = {};
 
   // No head: no "gripper_head". A head round-trips, weights bit for bit.
@@ -688,6 +701,9 @@ TEST(V2tModel, ModelIdIsTheWeightsOrTheWeightsAndTheGate) {
   const std::string no_rerank = ModelId(m);
   m.gate.rerank_candidates = 200;  // other references, other outputs
   EXPECT_NE(ModelId(m), no_rerank);
+  const std::string no_spill = ModelId(m);
+  m.gate.rerank_spill_weight = 0.35;  // again
+  EXPECT_NE(ModelId(m), no_spill);
 }
 
 TEST(V2tModel, ModelIdCoversTheGripperHead) {
@@ -793,6 +809,21 @@ TEST(V2tModel, ReadRejectsBadFields) {
              R"({"zero_similarity": 0.1, "full_similarity": 0.8, "rerank_candidates": 2.5})");
        },
        "'context_gate.rerank_candidates' is not an integer"},
+      {[](json* j) {
+         (*j)["context_gate"] = json::parse(
+             R"({"zero_similarity": 0.1, "full_similarity": 0.8, "rerank_spill_weight": -1})");
+       },
+       "rerank_spill_weight -1 is outside 0..10"},
+      {[](json* j) {
+         (*j)["context_gate"] = json::parse(
+             R"({"zero_similarity": 0.1, "full_similarity": 0.8, "rerank_spill_weight": "a"})");
+       },
+       "'context_gate.rerank_spill_weight' is not a number"},
+      {[](json* j) {  // the cases' layout has 2-D patches
+         (*j)["context_gate"] = json::parse(
+             R"({"zero_similarity": 0.1, "full_similarity": 0.8, "rerank_spill_weight": 0.5})");
+       },
+       "rerank_spill_weight needs patch_dim 4"},
       {[](json* j) { (*j)["encoder"] = ""; }, "'encoder'"},
       {[](json* j) { (*j)["encoder"] = 5; }, "'encoder'"},
       {[](json* j) { (*j)["image_layout"]["global_dim"] = 5; }, "disagrees with architecture"},

@@ -64,6 +64,15 @@ absl::Status ValidateLayout(const ImageLayout& l, int image_dim) {
   return absl::OkStatus();
 }
 
+// The spill reads patches as the silhouette encoder's 2 x 2 coverage sub-cells.
+absl::Status ValidateSpillLayout(const ContextGate& g, const ImageLayout& l) {
+  if (!g.enabled || g.rerank_spill_weight == 0 || l.patch_dim == 4) return absl::OkStatus();
+  return absl::InvalidArgumentError(
+      absl::StrCat("context_gate: rerank_spill_weight needs patch_dim 4 (2 x 2 coverage "
+                   "sub-cells per patch); the image layout has ",
+                   l.patch_dim));
+}
+
 absl::Status ValidateBounds(const StateBounds& b) {
   for (int k = 0; k < kStateDim; ++k) {
     if (!std::isfinite(b.lo[k]) || !std::isfinite(b.hi[k]) || !(b.hi[k] > b.lo[k])) {
@@ -281,10 +290,15 @@ absl::StatusOr<ModelMeta> ParseModelJson(const json& j, const std::string& path)
       VICX_ASSIGN_OR_RETURN(const int64_t n, g.Int("rerank_candidates", 0, kMaxRerankCandidates));
       m.gate.rerank_candidates = int(n);
     }
+    if (gate_json->contains("rerank_spill_weight")) {  // optional: absent before the spill
+      VICX_ASSIGN_OR_RETURN(m.gate.rerank_spill_weight, g.Number("rerank_spill_weight"));
+    }
     if (gate_json->contains("calibration")) {
       VICX_ASSIGN_OR_RETURN(m.gate.calibration, g.String("calibration"));
     }
-    if (absl::Status st = ValidateContextGate(m.gate); !st.ok()) {
+    absl::Status st = ValidateContextGate(m.gate);
+    if (st.ok()) st = ValidateSpillLayout(m.gate, m.layout);
+    if (!st.ok()) {
       return absl::DataLossError(absl::StrCat(path, ": ", st.message()));
     }
   }
@@ -350,6 +364,11 @@ absl::Status ValidateContextGate(const ContextGate& g) {
                                                    g.rerank_candidates, " is outside 0..",
                                                    kMaxRerankCandidates));
   }
+  if (!(g.rerank_spill_weight >= 0 && g.rerank_spill_weight <= kMaxRerankSpillWeight)) {
+    return absl::InvalidArgumentError(absl::StrCat("context_gate: rerank_spill_weight ",
+                                                   g.rerank_spill_weight, " is outside 0..",
+                                                   kMaxRerankSpillWeight));
+  }
   return absl::OkStatus();
 }
 
@@ -367,6 +386,8 @@ std::string ModelId(const ModelMeta& m) {
     absl::StrAppendFormat(&key, " gate %.17g %.17g", m.gate.zero_similarity,
                           m.gate.full_similarity);
     if (m.gate.rerank_candidates > 0) absl::StrAppend(&key, " rerank ", m.gate.rerank_candidates);
+    if (m.gate.rerank_spill_weight > 0)
+      absl::StrAppendFormat(&key, " spill %.17g", m.gate.rerank_spill_weight);
   }
   if (m.gripper.enabled)
     absl::StrAppend(&key, " gripper ", GripperHeadJson(m.gripper, false).dump());
@@ -379,6 +400,7 @@ absl::Status ValidateModelMeta(const ModelMeta& m) {
   VICX_RETURN_IF_ERROR(ValidateGripperHead(m.gripper));
   if (m.encoder_id.empty()) return absl::InvalidArgumentError("model: encoder id is empty");
   VICX_RETURN_IF_ERROR(ValidateLayout(m.layout, m.arch.image_dim));
+  VICX_RETURN_IF_ERROR(ValidateSpillLayout(m.gate, m.layout));
   VICX_RETURN_IF_ERROR(ValidateBounds(m.bounds));
   const std::string training = m.training_json.empty() ? "{}" : m.training_json;
   const json t = json::parse(training, nullptr, false);
@@ -457,6 +479,7 @@ absl::Status WriteModelJson(const std::string& path, const ModelMeta& m) {
     j["context_gate"] = {{"zero_similarity", m.gate.zero_similarity},
                          {"full_similarity", m.gate.full_similarity},
                          {"rerank_candidates", m.gate.rerank_candidates},
+                         {"rerank_spill_weight", m.gate.rerank_spill_weight},
                          {"calibration", m.gate.calibration}};
   }
   if (m.gripper.enabled) j["gripper_head"] = GripperHeadJson(m.gripper, true);

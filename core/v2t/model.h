@@ -75,18 +75,27 @@ struct ImageLayout {
 // thicker arm it prefers red-arm references nearer the camera, which look bigger (issue 4: a
 // median 33 mm too near on the industrial arm). Frames the network's output reaches at all keep
 // their nearest references, so what the network reads and how it is weighted do not change.
+//
+// `rerank_spill_weight` > 0 subtracts that many times the frame's spill from the overlap: the
+// share of the frame's coverage lying outside the reference's coverage grown by one cell. A
+// reference in the same pose as a thicker arm lies inside it and is within a cell of all of it;
+// one farther from the camera (smaller) also lies inside it, which the overlap alone cannot
+// tell, but the frame's arm reaches beyond it. The spill reads the patch grid as the silhouette
+// encoder lays it out (2 x 2 coverage sub-cells per patch), so it needs patch_dim 4.
 struct ContextGate {
   bool enabled = false;
-  double zero_similarity = 0;  // at or below: the references' mean state
-  double full_similarity = 1;  // at or above: the network's output
-  std::string calibration;     // how the two were chosen, for people (free text)
-  int rerank_candidates = 0;   // 0: no re-ranking
+  double zero_similarity = 0;      // at or below: the references' mean state
+  double full_similarity = 1;      // at or above: the network's output
+  std::string calibration;         // how the two were chosen, for people (free text)
+  int rerank_candidates = 0;       // 0: no re-ranking
+  double rerank_spill_weight = 0;  // 0: the overlap alone
 };
 
 inline constexpr int kMaxRerankCandidates = 1024;
+inline constexpr double kMaxRerankSpillWeight = 10;
 
-// -1 <= zero_similarity < full_similarity <= 1 and 0 <= rerank_candidates <=
-// kMaxRerankCandidates when enabled.
+// -1 <= zero_similarity < full_similarity <= 1, 0 <= rerank_candidates <= kMaxRerankCandidates
+// and 0 <= rerank_spill_weight <= kMaxRerankSpillWeight when enabled.
 absl::Status ValidateContextGate(const ContextGate& gate);
 // w in [0, 1] for a frame's mean reference similarity; 1 when the gate is off.
 double ContextGateWeight(const ContextGate& gate, double similarity);
