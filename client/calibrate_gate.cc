@@ -35,12 +35,12 @@ absl::StatusOr<GateCalibration> CalibrateGate(const CalibrateGateOptions& o) {
   VICX_ASSIGN_OR_RETURN(LoadedTranslator loaded, LoadTranslator(o.model_dir, o.store_dir));
   const Translator& tr = *loaded.translator;
   const int max_refs = tr.engine().meta().arch.max_refs;
-  const int patch_dim = tr.engine().meta().layout.patch_dim;
-  if (o.rerank_candidates > 0 && o.rerank_spill_weight > 0 && patch_dim != 4) {
-    return absl::InvalidArgumentError(absl::StrCat(
-        "--rerank-spill-weight: the spill reads the silhouette encoder's 4-D patches, and this "
-        "model's are ",
-        patch_dim, "-D (pass 0)"));
+  v2t::ContextGate wanted;  // checked now, not after the whole validation set was read
+  wanted.enabled = true;
+  wanted.rerank_spill_weight = o.rerank_candidates > 0 ? o.rerank_spill_weight : 0.0;
+  if (absl::Status st = v2t::ValidateSpillLayout(wanted, tr.engine().meta().layout); !st.ok()) {
+    return absl::InvalidArgumentError(
+        absl::StrCat("--rerank-spill-weight: ", st.message(), " (pass 0)"));
   }
   if (o.num_refs < 1 || o.num_refs > max_refs)
     return absl::InvalidArgumentError(absl::StrCat("--refs: must be within 1..", max_refs));
@@ -90,7 +90,7 @@ absl::StatusOr<GateCalibration> CalibrateGate(const CalibrateGateOptions& o) {
   c.gate.zero_similarity = SortedLinearQuantile(similarity, o.zero_percentile / 100.0);
   c.gate.full_similarity = SortedLinearQuantile(similarity, o.full_percentile / 100.0);
   c.gate.rerank_candidates = o.rerank_candidates;
-  c.gate.rerank_spill_weight = o.rerank_candidates > 0 ? o.rerank_spill_weight : 0.0;
+  c.gate.rerank_spill_weight = wanted.rerank_spill_weight;
   c.gate.calibration = absl::StrFormat(
       "vicx calibrate-gate: percentiles %g / %g of the mean similarity of %d references over %lld "
       "frames of %s against %s",

@@ -34,19 +34,44 @@ double MsSince(std::chrono::steady_clock::time_point t0) {
 
 using CellGrid = Eigen::Array<float, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>;
 
-// CoverageSpill of one frame against many candidates: the frame's sub-cells are laid out once,
-// and the candidates' buffers are reused (re-ranking scores 200 candidates per frame).
-class SpillScorer {
+// Coverages with negatives as 0 (an expression over the caller's data).
+auto Positive(absl::Span<const float> v) {
+  return Eigen::Map<const Eigen::ArrayXf>(v.data(), Eigen::Index(v.size())).max(0.0f);
+}
+
+// The re-ranking's two scores of one frame against many candidates (200 per frame): what
+// depends on the frame alone, its coverage total and its sub-cell layout, is computed once, and
+// the candidates' buffers are reused. CoverageOverlap and CoverageSpill are its one-pair forms.
+// Eigen's array expressions vectorise the clamps and the sums; a plain loop did not (a branch
+// per clamp, and Span's operator[] is bounds-checked in Debian's Abseil) and was a seventh of a
+// request's time.
+class CoverageScorer {
  public:
-  SpillScorer(absl::Span<const float> query, int grid_h, int grid_w)
-      : gh_(std::max(grid_h, 0)), gw_(std::max(grid_w, 0)), n_(size_t(gh_) * size_t(gw_) * 4) {
+  // grid_h = grid_w = 0: overlap only (the spill is then 0).
+  CoverageScorer(absl::Span<const float> query, int grid_h, int grid_w)
+      : query_(query),
+        query_total_(Positive(query).sum()),
+        gh_(std::max(grid_h, 0)),
+        gw_(std::max(grid_w, 0)),
+        n_(size_t(gh_) * size_t(gw_) * 4) {
     if (n_ == 0 || query.size() != n_) return;
     SubCells(query, &q_);
-    total_ = q_.sum();
+    spill_total_ = q_.sum();
   }
 
-  double operator()(absl::Span<const float> ref) {
-    if (!(total_ > 0) || ref.size() != n_) return 0.0;
+  double Overlap(absl::Span<const float> ref) const {
+    // Over the common length; the frame's total is the cached one when that is all of it.
+    const size_t n = std::min(query_.size(), ref.size());
+    const auto x = Positive(query_.first(n));
+    const auto y = Positive(ref.first(n));
+    const double both = x.min(y).sum();
+    const float query_total = n == query_.size() ? query_total_ : x.sum();
+    const double lesser = std::min(query_total, y.sum());
+    return lesser > 0 ? both / lesser : 0.0;
+  }
+
+  double Spill(absl::Span<const float> ref) {
+    if (!(spill_total_ > 0) || ref.size() != n_) return 0.0;
     SubCells(ref, &r_);
     // Grown by one cell: each cell the largest of its 3 x 3 neighbourhood (rows, then columns).
     const Eigen::Index h = r_.rows(), w = r_.cols();
@@ -60,7 +85,7 @@ class SpillScorer {
       grown_.bottomRows(h - 1) = grown_.bottomRows(h - 1).max(rows_.topRows(h - 1));
       grown_.topRows(h - 1) = grown_.topRows(h - 1).max(rows_.bottomRows(h - 1));
     }
-    return (q_ - grown_).max(0.f).sum() / total_;
+    return (q_ - grown_).max(0.f).sum() / spill_total_;
   }
 
  private:
@@ -81,10 +106,12 @@ class SpillScorer {
     }
   }
 
+  absl::Span<const float> query_;
+  float query_total_;
   int gh_, gw_;
   size_t n_;
   CellGrid q_, r_, rows_, grown_;
-  double total_ = 0;
+  double spill_total_ = 0;
 };
 
 }  // namespace
@@ -102,19 +129,12 @@ double MeanSimilarity(absl::Span<const Hit> refs) {
 }
 
 double CoverageOverlap(absl::Span<const float> a, absl::Span<const float> b) {
-  // Re-ranking scores 200 candidates of 1,024 cells per frame. Eigen's array expressions
-  // vectorise the clamps and the sums; a plain loop did not (a branch per clamp, and Span's
-  // operator[] is bounds-checked in Debian's Abseil) and was a seventh of a request's time.
-  const Eigen::Index n = Eigen::Index(std::min(a.size(), b.size()));
-  const Eigen::Map<const Eigen::ArrayXf> x(a.data(), n), y(b.data(), n);
-  const double both = x.max(0.0f).min(y.max(0.0f)).sum();
-  const double lesser = std::min(x.max(0.0f).sum(), y.max(0.0f).sum());
-  return lesser > 0 ? both / lesser : 0.0;
+  return CoverageScorer(a, 0, 0).Overlap(b);
 }
 
 double CoverageSpill(absl::Span<const float> query, absl::Span<const float> ref, int grid_h,
                      int grid_w) {
-  return SpillScorer(query, grid_h, grid_w)(ref);
+  return CoverageScorer(query, grid_h, grid_w).Spill(ref);
 }
 
 absl::Span<const Hit> ModelRefs(const std::vector<Hit>& hits, int num_refs) {
@@ -263,12 +283,13 @@ absl::Status Translator::Retrieve(const std::vector<ImageFeatures>& frames, int 
     fh.assign(candidates.begin(), candidates.begin() + std::min<ptrdiff_t>(k, candidates.size()));
     if (fh.empty() || MeanSimilarity(fh) > gate.zero_similarity) continue;
     const ImageFeatures& f = frames[size_t(i)];
-    SpillScorer spill(f.patches, layout.grid_h, layout.grid_w);
+    const bool spill = gate.rerank_spill_weight > 0;
+    CoverageScorer scorer(f.patches, spill ? layout.grid_h : 0, spill ? layout.grid_w : 0);
     ranked.clear();
     for (const Hit& h : candidates) {
       store_->patches(h, ref.data());
-      double score = CoverageOverlap(f.patches, ref);
-      if (gate.rerank_spill_weight > 0) score -= gate.rerank_spill_weight * spill(ref);
+      double score = scorer.Overlap(ref);
+      if (spill) score -= gate.rerank_spill_weight * scorer.Spill(ref);
       ranked.push_back({score, h});
     }
     // Stable: equal scores keep their cosine order.

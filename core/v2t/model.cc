@@ -64,15 +64,6 @@ absl::Status ValidateLayout(const ImageLayout& l, int image_dim) {
   return absl::OkStatus();
 }
 
-// The spill reads patches as the silhouette encoder's 2 x 2 coverage sub-cells.
-absl::Status ValidateSpillLayout(const ContextGate& g, const ImageLayout& l) {
-  if (!g.enabled || g.rerank_spill_weight == 0 || l.patch_dim == 4) return absl::OkStatus();
-  return absl::InvalidArgumentError(
-      absl::StrCat("context_gate: rerank_spill_weight needs patch_dim 4 (2 x 2 coverage "
-                   "sub-cells per patch); the image layout has ",
-                   l.patch_dim));
-}
-
 absl::Status ValidateBounds(const StateBounds& b) {
   for (int k = 0; k < kStateDim; ++k) {
     if (!std::isfinite(b.lo[k]) || !std::isfinite(b.hi[k]) || !(b.hi[k] > b.lo[k])) {
@@ -370,6 +361,14 @@ absl::Status ValidateContextGate(const ContextGate& g) {
                                                    kMaxRerankSpillWeight));
   }
   return absl::OkStatus();
+}
+
+absl::Status ValidateSpillLayout(const ContextGate& g, const ImageLayout& l) {
+  if (!g.enabled || g.rerank_spill_weight == 0 || l.patch_dim == 4) return absl::OkStatus();
+  return absl::InvalidArgumentError(
+      absl::StrCat("context_gate: rerank_spill_weight needs patch_dim 4 (2 x 2 coverage "
+                   "sub-cells per patch); the image layout has ",
+                   l.patch_dim));
 }
 
 double ContextGateWeight(const ContextGate& g, double similarity) {

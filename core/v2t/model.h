@@ -97,6 +97,8 @@ inline constexpr double kMaxRerankSpillWeight = 10;
 // -1 <= zero_similarity < full_similarity <= 1, 0 <= rerank_candidates <= kMaxRerankCandidates
 // and 0 <= rerank_spill_weight <= kMaxRerankSpillWeight when enabled.
 absl::Status ValidateContextGate(const ContextGate& gate);
+// A non-zero rerank_spill_weight needs the silhouette encoder's 4-D patches (2 x 2 sub-cells).
+absl::Status ValidateSpillLayout(const ContextGate& gate, const ImageLayout& layout);
 // w in [0, 1] for a frame's mean reference similarity; 1 when the gate is off.
 double ContextGateWeight(const ContextGate& gate, double similarity);
 
