@@ -32,6 +32,10 @@ absl::StatusOr<GateCalibration> CalibrateGate(const CalibrateGateOptions& o) {
     return absl::InvalidArgumentError(
         absl::StrCat("--rerank-spill-weight: must be within 0..", v2t::kMaxRerankSpillWeight));
   }
+  if (o.rerank_mask_grow < 0 || o.rerank_mask_grow > v2t::kMaxRerankMaskGrow) {
+    return absl::InvalidArgumentError(
+        absl::StrCat("--rerank-mask-grow: must be within 0..", v2t::kMaxRerankMaskGrow));
+  }
   VICX_ASSIGN_OR_RETURN(LoadedTranslator loaded, LoadTranslator(o.model_dir, o.store_dir));
   const Translator& tr = *loaded.translator;
   const int max_refs = tr.engine().meta().arch.max_refs;
@@ -41,6 +45,12 @@ absl::StatusOr<GateCalibration> CalibrateGate(const CalibrateGateOptions& o) {
   if (absl::Status st = v2t::ValidateSpillLayout(wanted, tr.engine().meta().layout); !st.ok()) {
     return absl::InvalidArgumentError(
         absl::StrCat("--rerank-spill-weight: ", st.message(), " (pass 0)"));
+  }
+  wanted.rerank_mask_grow = o.rerank_candidates > 0 ? o.rerank_mask_grow : 0;
+  if (wanted.rerank_mask_grow > 0 && loaded.store->mask_width() == 0) {
+    return absl::InvalidArgumentError(
+        "--rerank-mask-grow: the store keeps no arm masks to re-rank on (rebuild it with `vicx "
+        "index build`, or pass 0 to re-rank on the patch grids)");
   }
   if (o.num_refs < 1 || o.num_refs > max_refs)
     return absl::InvalidArgumentError(absl::StrCat("--refs: must be within 1..", max_refs));
@@ -91,6 +101,7 @@ absl::StatusOr<GateCalibration> CalibrateGate(const CalibrateGateOptions& o) {
   c.gate.full_similarity = SortedLinearQuantile(similarity, o.full_percentile / 100.0);
   c.gate.rerank_candidates = o.rerank_candidates;
   c.gate.rerank_spill_weight = wanted.rerank_spill_weight;
+  c.gate.rerank_mask_grow = wanted.rerank_mask_grow;
   c.gate.calibration = absl::StrFormat(
       "vicx calibrate-gate: percentiles %g / %g of the mean similarity of %d references over %lld "
       "frames of %s against %s",

@@ -30,6 +30,10 @@ struct CalibrateGateOptions {
   // (v2t::ContextGate::rerank_spill_weight); 0: the overlap alone. 0.35 was chosen on
   // industrial-arm validation episodes (issue 4's note).
   double rerank_spill_weight = 0.35;
+  // Cells the re-ranking grows a candidate's arm mask by for the spill, scoring on the store's
+  // arm masks instead of the patch grids (v2t::ContextGate::rerank_mask_grow); 0: the patch
+  // grids. 6 (pixels of the 224 x 224 masks) was chosen on industrial-arm validation episodes.
+  int rerank_mask_grow = 6;
   int threads = 2;
   bool write = true;  // false: report only
   bool progress = true;

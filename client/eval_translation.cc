@@ -103,7 +103,6 @@ absl::Status EvalEpisode(const Job& job, const Translator& tr, const EvalTransla
                          TaskResult* out) {
   VICX_ASSIGN_OR_RETURN(Episode ep,
                         ReadEpisode(JoinPath(JoinPath(job.dataset, "episodes"), job.episode)));
-  std::vector<ImageFeatures> feats(size_t(ep.meta.num_frames));
   std::vector<Image> frames(size_t(ep.meta.num_frames));
   for (int i = 0; i < ep.meta.num_frames; ++i) {
     Image& img = frames[size_t(i)];
@@ -111,8 +110,9 @@ absl::Status EvalEpisode(const Job& job, const Translator& tr, const EvalTransla
     if (o.query_morph != 0) {
       VICX_ASSIGN_OR_RETURN(img, MorphArm(img, o.query_morph));
     }
-    VICX_RETURN_IF_ERROR(tr.encoder().Encode(img, &feats[size_t(i)]));
   }
+  // As the server encodes them (with the arm masks its re-ranking may read).
+  VICX_ASSIGN_OR_RETURN(const std::vector<ImageFeatures> feats, tr.Encode(frames));
   TranslateOptions with_refs;
   with_refs.num_refs = o.num_refs;
   with_refs.overlap = o.overlap;

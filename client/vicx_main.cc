@@ -20,6 +20,7 @@
 #include "client/eval_translation.h"
 #include "client/fit_gripper.h"
 #include "core/ann/ann_index.h"
+#include "core/arm_mask.h"
 #include "core/dataset.h"
 #include "core/file_util.h"
 #include "core/flags.h"
@@ -211,6 +212,10 @@ int IndexBuild(int argc, char** argv) {
   f.Int("arm-morph", &o.arm_morph,
         "grow (> 0) or shrink (< 0) the arm by this many pixels before encoding\n"
         "(training augmentation stores only)");
+  int64_t mask_size = o.arm_mask_size;
+  f.Int("arm-mask-size", &mask_size,
+        "keep each entry's arm mask on an N x N grid, for the context gate's\n"
+        "re-ranking (224: a pixel a cell of the 224 px frames; 0: no masks)");
   IndexFlags(f, o, tasks, threads, quiet);
   if (int rc = ParseOrExit(f, argc, argv); rc >= 0) return rc;
   if (absl::Status st = Required(dataset, "--dataset", "a dataset directory"); !st.ok())
@@ -225,6 +230,11 @@ int IndexBuild(int argc, char** argv) {
   o.shards = int(shards);
   if (o.arm_morph < -16 || o.arm_morph > 16)
     return Fail(absl::InvalidArgumentError("--arm-morph: must be within -16..16"));
+  if (mask_size < 0 || mask_size > kMaxArmMaskSize) {
+    return Fail(absl::InvalidArgumentError(
+        absl::StrCat("--arm-mask-size: must be within 0..", kMaxArmMaskSize, " (0: no masks)")));
+  }
+  o.arm_mask_size = int(mask_size);
   if (absl::Status st = ApplyIndexFlags(o, tasks, threads, quiet); !st.ok()) return Fail(st);
   if (absl::Status st = BuildStore(dataset, out, o); !st.ok()) return Fail(st);
   auto store = ReferenceStore::Open(out);
@@ -270,9 +280,10 @@ int IndexInfo(int argc, char** argv) {
   const ReferenceStore& s = **store;
   std::printf(
       "store %s: OK\n  encoder %s\n  %lld entries, %zu episodes, %d-D %s features, %d patch "
-      "values, arm morph %d px\n",
+      "values, arm morph %d px, arm masks %s\n",
       store_dir.c_str(), s.encoder_id().c_str(), (long long)s.size(), s.episodes().size(), s.dim(),
-      DtypeName(s.dtype()), s.patch_dim(), s.arm_morph());
+      DtypeName(s.dtype()), s.patch_dim(), s.arm_morph(),
+      s.mask_width() > 0 ? absl::StrCat(s.mask_width(), " x ", s.mask_height()).c_str() : "none");
   for (int i = 0; i < s.num_shards(); ++i)
     std::printf("  shard %d: %lld entries\n", i, (long long)s.shard_size(i));
   std::printf("  state bounds (p1..p99):");
@@ -386,6 +397,9 @@ int CalibrateGateCommand(int argc, char** argv) {
   f.Double("rerank-spill-weight", &o.rerank_spill_weight,
            "the re-ranking subtracts this many times the share of the frame's silhouette lying "
            "beyond a candidate's from the overlap (0: the overlap alone)");
+  f.Int("rerank-mask-grow", &o.rerank_mask_grow,
+        "re-rank on the store's arm masks, a candidate grown by this many mask cells for the "
+        "spill (0: on the patch grids)");
   f.Int("threads", &o.threads, "search threads");
   f.Bool("dry-run", &dry_run, "print the thresholds, leave model.json as it is");
   f.Bool("quiet", &quiet, "no progress bar");
@@ -402,10 +416,11 @@ int CalibrateGateCommand(int argc, char** argv) {
   if (!c.ok()) return Fail(c.status());
   std::printf(
       "context gate: zero_similarity %.5f (p%g), full_similarity %.5f (p%g), re-ranking %d "
-      "candidates (spill weight %g); median %.5f over %lld frames%s\n",
+      "candidates (spill weight %g, mask grow %d); median %.5f over %lld frames%s\n",
       c->gate.zero_similarity, o.zero_percentile, c->gate.full_similarity, o.full_percentile,
-      c->gate.rerank_candidates, c->gate.rerank_spill_weight, c->median_similarity,
-      (long long)c->frames, dry_run ? " (dry run: model.json unchanged)" : "; model.json written");
+      c->gate.rerank_candidates, c->gate.rerank_spill_weight, c->gate.rerank_mask_grow,
+      c->median_similarity, (long long)c->frames,
+      dry_run ? " (dry run: model.json unchanged)" : "; model.json written");
   return 0;
 }
 

@@ -1,6 +1,7 @@
 # core: pure C++ building blocks shared by the server, the client and the trainer.
 # No gRPC, no MuJoCo here.
 add_library(vicx_core
+  arm_mask.cc
   camera.cc
   dataset.cc
   encoder.cc

@@ -13,6 +13,7 @@
 
 #include "absl/status/status.h"
 #include "absl/status/statusor.h"
+#include "core/arm_mask.h"
 #include "core/image.h"
 
 namespace vicx {
@@ -31,6 +32,10 @@ struct ImageFeatures {
   int grid_h = 0, grid_w = 0, patch_dim = 0;
   std::vector<float> patches;  // [grid_h * grid_w * patch_dim], row-major over the grid
   std::vector<float> global;   // [global_dim], L2-normalised (cosine = dot product)
+  // Not the encoder's: the frame's arm mask on the reference store's mask grid, which
+  // Translator::Encode adds when the store keeps masks (the context gate's re-ranking reads
+  // it); empty otherwise.
+  ArmMask arm_mask;
 };
 
 class ImageEncoder {

@@ -18,6 +18,7 @@
 
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_format.h"
+#include "core/arm_mask.h"
 #include "core/file_util.h"
 #include "core/sha256.h"
 #include "core/status_macros.h"
@@ -40,6 +41,19 @@ struct ShardHeader {
   uint32_t patch_dim;
 };
 static_assert(sizeof(ShardHeader) == 32);
+
+constexpr char kMaskMagic[8] = {'V', 'I', 'C', 'X', 'M', 'S', 'K', '1'};
+
+struct MaskHeader {
+  char magic[8];
+  uint32_t width, height;  // the mask grid
+  uint64_t n;
+};
+static_assert(sizeof(MaskHeader) == 24);
+
+uint64_t MaskFileBytes(uint64_t n, int width, int height) {
+  return sizeof(MaskHeader) + n * ArmMaskWords(width, height) * 8;
+}
 
 size_t ElemSize(FeatureDtype d) { return d == FeatureDtype::kF32 ? 4 : 2; }
 
@@ -68,6 +82,18 @@ void ReadFeatures(const void* base, size_t off, int n, FeatureDtype dtype, float
 }
 
 std::string ShardName(int i) { return absl::StrFormat("shard-%05d.bin", i); }
+std::string MaskFileName(int i) { return absl::StrFormat("masks-%05d.bin", i); }
+
+std::string EncodeMasks(const ShardData& s) {
+  MaskHeader h{};
+  std::memcpy(h.magic, kMaskMagic, 8);
+  h.width = uint32_t(s.mask_width);
+  h.height = uint32_t(s.mask_height);
+  h.n = s.size();
+  std::string out(reinterpret_cast<const char*>(&h), sizeof(h));
+  out.append(reinterpret_cast<const char*>(s.masks.data()), s.masks.size() * 8);
+  return out;
+}
 
 std::string EncodeShard(const ShardData& s, FeatureDtype dtype) {
   ShardHeader h{};
@@ -92,6 +118,16 @@ absl::Status CheckShardData(const ShardData& s, size_t num_episodes) {
       s.patch_dim > kMaxDim || s.patches.size() != n * size_t(s.patch_dim) ||
       s.states.size() != n * kStateDim || s.frame.size() != n) {
     return absl::InvalidArgumentError("shard arrays have inconsistent sizes");
+  }
+  if (s.mask_width != 0 || s.mask_height != 0 || !s.masks.empty()) {
+    if (s.mask_width < 1 || s.mask_width > kMaxArmMaskSize || s.mask_height < 1 ||
+        s.mask_height > kMaxArmMaskSize) {
+      return absl::InvalidArgumentError(absl::StrCat("shard arm masks of ", s.mask_width, " x ",
+                                                     s.mask_height, " are not within 1..",
+                                                     kMaxArmMaskSize));
+    }
+    if (s.masks.size() != n * ArmMaskWords(s.mask_width, s.mask_height))
+      return absl::InvalidArgumentError("shard arm masks do not match its entries");
   }
   for (uint32_t e : s.episode) {
     if (e >= num_episodes) return absl::InvalidArgumentError("shard refers to an unknown episode");
@@ -151,20 +187,23 @@ StateBounds PercentileBounds(const std::vector<float>& states) {
 
 namespace {
 
-json ManifestJson(const std::string& encoder_id, int dim, int patch_dim, const StoreWriteOptions& o,
+json ManifestJson(const std::string& encoder_id, const ShardData& first, const StoreWriteOptions& o,
                   const StateBounds& b, const std::vector<StoreEpisode>& eps, const json& shards) {
-  return {{"format", kStoreFormat},
-          {"version", kStoreVersion},
-          {"encoder", encoder_id},
-          {"feature_dim", dim},
-          {"patch_dim", patch_dim},
-          {"feature_dtype", DtypeName(o.dtype)},
-          {"arm_morph", o.arm_morph},
-          {"state_dim", kStateDim},
-          {"state_layout", {"hand_x_m", "hand_y_m", "hand_z_m", "gripper_open"}},
-          {"state_bounds", {{"lo", b.lo}, {"hi", b.hi}, {"percentiles", {1, 99}}}},
-          {"episodes", EpisodesJson(eps)},
-          {"shards", shards}};
+  json man = {{"format", kStoreFormat},
+              {"version", kStoreVersion},
+              {"encoder", encoder_id},
+              {"feature_dim", first.dim},
+              {"patch_dim", first.patch_dim},
+              {"feature_dtype", DtypeName(o.dtype)},
+              {"arm_morph", o.arm_morph},
+              {"state_dim", kStateDim},
+              {"state_layout", {"hand_x_m", "hand_y_m", "hand_z_m", "gripper_open"}},
+              {"state_bounds", {{"lo", b.lo}, {"hi", b.hi}, {"percentiles", {1, 99}}}},
+              {"episodes", EpisodesJson(eps)},
+              {"shards", shards}};
+  if (first.mask_width > 0)
+    man["arm_mask"] = {{"width", first.mask_width}, {"height", first.mask_height}};
+  return man;
 }
 
 absl::StatusOr<json> WriteShardFile(const std::string& dir, int index, const ShardData& s,
@@ -172,8 +211,15 @@ absl::StatusOr<json> WriteShardFile(const std::string& dir, int index, const Sha
   const std::string bytes = EncodeShard(s, dtype);
   const std::string name = ShardName(index);
   VICX_RETURN_IF_ERROR(WriteFileAtomic(JoinPath(dir, name), bytes));
-  return json{
+  json entry = {
       {"file", name}, {"entries", s.size()}, {"size", bytes.size()}, {"sha256", Sha256Hex(bytes)}};
+  if (s.mask_width > 0) {
+    const std::string masks = EncodeMasks(s);
+    VICX_RETURN_IF_ERROR(WriteFileAtomic(JoinPath(dir, MaskFileName(index)), masks));
+    entry["masks"] = {
+        {"file", MaskFileName(index)}, {"size", masks.size()}, {"sha256", Sha256Hex(masks)}};
+  }
+  return entry;
 }
 
 }  // namespace
@@ -188,12 +234,14 @@ absl::Status WriteStore(const std::string& dir, const std::string& encoder_id,
   }
   if (PathExists(dir))
     return absl::AlreadyExistsError(absl::StrCat("store '", dir, "' already exists"));
-  const int dim = shards[0].dim, patch_dim = shards[0].patch_dim;
+  const ShardData& first = shards[0];
   std::vector<float> all_states;
   for (const ShardData& s : shards) {
     VICX_RETURN_IF_ERROR(CheckShardData(s, episodes.size()));
-    if (s.dim != dim || s.patch_dim != patch_dim)
+    if (s.dim != first.dim || s.patch_dim != first.patch_dim)
       return absl::InvalidArgumentError("shards differ in feature or patch dimension");
+    if (s.mask_width != first.mask_width || s.mask_height != first.mask_height)
+      return absl::InvalidArgumentError("shards differ in their arm mask grid");
     all_states.insert(all_states.end(), s.states.begin(), s.states.end());
   }
   const std::string tmp = absl::StrCat(dir, ".tmp-", ::getpid());
@@ -208,8 +256,7 @@ absl::Status WriteStore(const std::string& dir, const std::string& encoder_id,
     }
     list.push_back(*entry);
   }
-  const json man =
-      ManifestJson(encoder_id, dim, patch_dim, o, PercentileBounds(all_states), episodes, list);
+  const json man = ManifestJson(encoder_id, first, o, PercentileBounds(all_states), episodes, list);
   absl::Status st = WriteFileAtomic(JoinPath(tmp, "manifest.json"), Dump(man));
   if (st.ok()) st = RenameDir(tmp, dir);
   if (!st.ok()) (void)RemoveAll(tmp);
@@ -223,6 +270,11 @@ absl::Status AppendShard(const std::string& dir, const std::vector<StoreEpisode>
     return absl::InvalidArgumentError(absl::StrCat("new shard has feature/patch dims ", shard.dim,
                                                    "/", shard.patch_dim, ", the store has ",
                                                    store->dim(), "/", store->patch_dim()));
+  }
+  if (shard.mask_width != store->mask_width() || shard.mask_height != store->mask_height()) {
+    return absl::InvalidArgumentError(
+        absl::StrCat("new shard has arm masks of ", shard.mask_width, " x ", shard.mask_height,
+                     ", the store ", store->mask_width(), " x ", store->mask_height()));
   }
   std::set<std::string> known;
   for (const auto& e : store->episodes()) known.insert(e.id);
@@ -248,18 +300,60 @@ absl::Status AppendShard(const std::string& dir, const std::vector<StoreEpisode>
 // ---------------------------------------------------------------------------------------------
 // Reading
 
-struct ReferenceStore::Shard {
+namespace {
+
+// A read-only memory map of a whole file.
+struct Mapping {
   void* map = MAP_FAILED;
-  size_t map_size = 0;
+  size_t size = 0;
+  Mapping() = default;
+  Mapping(const Mapping&) = delete;
+  Mapping& operator=(const Mapping&) = delete;
+  ~Mapping() {
+    if (map != MAP_FAILED) ::munmap(map, size);
+  }
+  const char* data() const { return static_cast<const char*>(map); }
+};
+
+// Maps `path`, which must be `size` bytes (`what` names it in errors: "shard", "mask file").
+absl::Status MapFile(const std::string& path, uint64_t size, const char* what, Mapping* m) {
+  const int fd = ::open(path.c_str(), O_RDONLY | O_CLOEXEC);
+  if (fd < 0) return absl::DataLossError(absl::StrCat(what, " '", path, "' is missing"));
+  struct stat sb;
+  if (::fstat(fd, &sb) != 0 || uint64_t(sb.st_size) != size) {
+    ::close(fd);
+    return absl::DataLossError(absl::StrCat(what, " '", path, "' is ", uint64_t(sb.st_size),
+                                            " bytes, the manifest says ", size));
+  }
+  m->size = size;
+  m->map = ::mmap(nullptr, size, PROT_READ, MAP_PRIVATE, fd, 0);
+  ::close(fd);
+  if (m->map == MAP_FAILED) return absl::InternalError(absl::StrCat("cannot map '", path, "'"));
+  return absl::OkStatus();
+}
+
+// The manifest's record of one file: {file, size, sha256}, the file named `name`.
+absl::Status CheckFileEntry(const json& e, const std::string& name, const std::string& where) {
+  if (!e.is_object() || !e.contains("file") || !e["file"].is_string() || !e.contains("size") ||
+      !e["size"].is_number_unsigned() || !e.contains("sha256") || !e["sha256"].is_string()) {
+    return absl::DataLossError(absl::StrCat(where, " needs file, size and sha256"));
+  }
+  if (e["file"] != name)
+    return absl::DataLossError(absl::StrCat(where, ": file must be '", name, "'"));
+  return absl::OkStatus();
+}
+
+}  // namespace
+
+struct ReferenceStore::Shard {
+  Mapping file, mask_file;
   uint64_t n = 0;
   const void* features = nullptr;
   const void* patches = nullptr;
   const float* states = nullptr;
   const uint32_t* episode = nullptr;
   const uint32_t* frame = nullptr;
-  ~Shard() {
-    if (map != MAP_FAILED) ::munmap(map, map_size);
-  }
+  const uint64_t* masks = nullptr;  // null when the store keeps none
 };
 
 ReferenceStore::~ReferenceStore() = default;
@@ -305,6 +399,19 @@ absl::StatusOr<std::unique_ptr<ReferenceStore>> ReferenceStore::Open(const std::
   if (!morph->is_number_integer() || *morph < -16 || *morph > 16)
     return bad("field 'arm_morph' is not an integer within -16..16");
   st->arm_morph_ = morph->get<int>();
+  if (auto it = man.find("arm_mask"); it != man.end()) {
+    const json& m = *it;
+    auto side = [&](const char* key) {
+      return m.is_object() && m.contains(key) && m[key].is_number_integer() && m[key] >= 1 &&
+             m[key] <= kMaxArmMaskSize;
+    };
+    if (!side("width") || !side("height")) {
+      return bad(
+          absl::StrCat("field 'arm_mask' needs width and height within 1..", kMaxArmMaskSize));
+    }
+    st->mask_width_ = m["width"].get<int>();
+    st->mask_height_ = m["height"].get<int>();
+  }
   VICX_ASSIGN_OR_RETURN(const json* dtype, field("feature_dtype"));
   if (!dtype->is_string()) return bad("field 'feature_dtype' is not a string");
   auto dt = ParseDtype(dtype->get<std::string>());
@@ -341,35 +448,20 @@ absl::StatusOr<std::unique_ptr<ReferenceStore>> ReferenceStore::Open(const std::
   for (size_t i = 0; i < shards->size(); ++i) {
     const json& s = (*shards)[i];
     const std::string where = absl::StrCat("shards[", i, "]");
-    if (!s.is_object() || !s.contains("file") || !s["file"].is_string() || !s.contains("entries") ||
-        !s["entries"].is_number_unsigned() || !s.contains("size") ||
-        !s["size"].is_number_unsigned() || !s.contains("sha256") || !s["sha256"].is_string()) {
-      return bad(where + " needs file, entries, size and sha256");
-    }
-    const std::string file = s["file"];
-    if (file != ShardName(int(i)))
-      return bad(absl::StrCat(where, ": file must be '", ShardName(int(i)), "'"));
+    const std::string file = ShardName(int(i));
+    if (absl::Status fe = CheckFileEntry(s, file, where); !fe.ok())
+      return bad(std::string(fe.message()));
+    if (!s.contains("entries") || !s["entries"].is_number_unsigned())
+      return bad(where + " needs entries");
     const uint64_t n = s["entries"], size = s["size"];
     if (n > (uint64_t{1} << 32) ||
         size != ShardBytes(n, uint32_t(st->dim_), uint32_t(st->patch_dim_), st->dtype_)) {
       return bad(absl::StrCat(where, ": size does not match entries and feature dim"));
     }
     const std::string fpath = JoinPath(dir, file);
-    const int fd = ::open(fpath.c_str(), O_RDONLY | O_CLOEXEC);
-    if (fd < 0) return absl::DataLossError(absl::StrCat("shard '", fpath, "' is missing"));
-    struct stat sb;
-    if (::fstat(fd, &sb) != 0 || uint64_t(sb.st_size) != size) {
-      ::close(fd);
-      return absl::DataLossError(absl::StrCat("shard '", fpath, "' is ", uint64_t(sb.st_size),
-                                              " bytes, the manifest says ", size));
-    }
     auto shard = std::make_unique<Shard>();
-    shard->map_size = size;
-    shard->map = ::mmap(nullptr, size, PROT_READ, MAP_PRIVATE, fd, 0);
-    ::close(fd);
-    if (shard->map == MAP_FAILED)
-      return absl::InternalError(absl::StrCat("cannot map '", fpath, "'"));
-    const char* base = static_cast<const char*>(shard->map);
+    VICX_RETURN_IF_ERROR(MapFile(fpath, size, "shard", &shard->file));
+    const char* base = shard->file.data();
     ShardHeader h;
     std::memcpy(&h, base, sizeof(h));
     if (std::memcmp(h.magic, kMagic, 8) != 0 || h.version != kShardVersion || h.n != n ||
@@ -399,6 +491,29 @@ absl::StatusOr<std::unique_ptr<ReferenceStore>> ReferenceStore::Open(const std::
             absl::StrCat("shard '", fpath, "' row ", r, " names an unknown episode"));
       }
     }
+    if (st->mask_width_ > 0) {
+      if (!s.contains("masks")) return bad(where + ": the store keeps arm masks, this shard none");
+      const std::string mwhere = where + ".masks";
+      if (absl::Status fe = CheckFileEntry(s["masks"], MaskFileName(int(i)), mwhere); !fe.ok())
+        return bad(std::string(fe.message()));
+      const uint64_t msize = s["masks"]["size"];
+      if (msize != MaskFileBytes(n, st->mask_width_, st->mask_height_))
+        return bad(mwhere + ": size does not match entries and the arm mask grid");
+      const std::string mpath = JoinPath(dir, MaskFileName(int(i)));
+      VICX_RETURN_IF_ERROR(MapFile(mpath, msize, "mask file", &shard->mask_file));
+      MaskHeader mh;
+      std::memcpy(&mh, shard->mask_file.data(), sizeof(mh));
+      if (std::memcmp(mh.magic, kMaskMagic, 8) != 0 || mh.n != n ||
+          mh.width != uint32_t(st->mask_width_) || mh.height != uint32_t(st->mask_height_)) {
+        return absl::DataLossError(
+            absl::StrCat("mask file '", mpath, "' header does not match the manifest"));
+      }
+      if (verify_checksums && Sha256Hex(absl::string_view(shard->mask_file.data(), msize)) !=
+                                  s["masks"]["sha256"].get<std::string>()) {
+        return absl::DataLossError(absl::StrCat("mask file '", mpath, "' fails its sha256 check"));
+      }
+      shard->masks = reinterpret_cast<const uint64_t*>(shard->mask_file.data() + sizeof(mh));
+    }
     st->total_ += int64_t(n);
     st->shards_.push_back(std::move(shard));
   }
@@ -427,6 +542,13 @@ void ReferenceStore::patches(const Hit& h, float* out) const {
 void ReferenceStore::image_vector(const Hit& h, float* out) const {
   patches(h, out);
   feature(h, out + patch_dim_);
+}
+
+absl::Span<const uint64_t> ReferenceStore::mask(const Hit& h) const {
+  const Shard& s = *shards_[h.shard];
+  if (s.masks == nullptr) return {};
+  const size_t words = ArmMaskWords(mask_width_, mask_height_);
+  return absl::MakeConstSpan(s.masks + size_t(h.row) * words, words);
 }
 
 uint32_t ReferenceStore::episode_index(const Hit& h) const {

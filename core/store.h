@@ -8,6 +8,8 @@
 //                        patch features [n x patch_dim] (same dtype; the encoder's patch grid,
 //                        flattened, which V2T-ICON reads as reference image tokens),
 //                        states [n x 4] fp32, episode index [n] u32, frame index [n] u32
+//   S/masks-NNNNN.bin    (optional, when the manifest has `arm_mask`) header, then each entry's
+//                        arm mask (core/arm_mask.h) on the store's mask grid, bit-packed
 // Shards are memory-mapped at load and checked against the manifest. Adding reference data
 // (`vicx index add`) writes one more shard and a new manifest, never touching existing shards.
 #pragma once
@@ -20,6 +22,7 @@
 
 #include "absl/status/status.h"
 #include "absl/status/statusor.h"
+#include "absl/types/span.h"
 #include "core/dataset.h"
 
 namespace vicx {
@@ -47,6 +50,10 @@ struct ShardData {
   std::vector<float> states;      // [n x 4]
   std::vector<uint32_t> episode;  // index into the store's episode table
   std::vector<uint32_t> frame;
+  // Arm masks (core/arm_mask.h), [n x ArmMaskWords(mask_width, mask_height)]; a 0 x 0 grid and
+  // none for a store that keeps no masks.
+  int mask_width = 0, mask_height = 0;
+  std::vector<uint64_t> masks;
   size_t size() const { return episode.size(); }
 };
 
@@ -79,6 +86,9 @@ class ReferenceStore {
   // Non-zero for training-augmentation stores: frames were encoded with the arm grown (> 0) or
   // shrunk (< 0) by this many pixels (MorphArm). Reference stores for serving have 0.
   int arm_morph() const { return arm_morph_; }
+  // The grid of the entries' arm masks; 0 x 0 when the store keeps none (built without them).
+  int mask_width() const { return mask_width_; }
+  int mask_height() const { return mask_height_; }
   int64_t size() const { return total_; }
   int num_shards() const { return int(shards_.size()); }
   int64_t shard_size(int s) const;
@@ -100,6 +110,9 @@ class ReferenceStore {
   void patches(const Hit& h, float* out) const;
   // The entry's model image vector [image_dim()]: its patch features, then its global feature.
   void image_vector(const Hit& h, float* out) const;
+  // The entry's arm mask bits (ArmMaskWords of the store's mask grid); empty when the store
+  // keeps no masks.
+  absl::Span<const uint64_t> mask(const Hit& h) const;
   // Index of the entry's episode in episodes().
   uint32_t episode_index(const Hit& h) const;
 
@@ -109,7 +122,7 @@ class ReferenceStore {
   std::vector<uint8_t> Allowed(int shard, const SearchFilter& f) const;  // per row: passes?
 
   std::string dir_, encoder_id_;
-  int dim_ = 0, patch_dim_ = 0, arm_morph_ = 0;
+  int dim_ = 0, patch_dim_ = 0, arm_morph_ = 0, mask_width_ = 0, mask_height_ = 0;
   FeatureDtype dtype_ = FeatureDtype::kF32;
   int64_t total_ = 0;
   StateBounds bounds_;

@@ -8,6 +8,7 @@
 #include <thread>
 
 #include "absl/strings/str_cat.h"
+#include "core/arm_mask.h"
 #include "core/encoder.h"
 #include "core/file_util.h"
 #include "core/progress.h"
@@ -39,13 +40,20 @@ absl::StatusOr<std::vector<EpisodeMeta>> SelectEpisodes(const DatasetManifest& m
   return out;
 }
 
+// How the frames of a store are encoded: the store's own settings when adding to one.
+struct EncodeSettings {
+  int arm_morph = 0;
+  int mask_width = 0, mask_height = 0;  // the arm mask grid; 0 x 0: no masks
+};
+
 // Encodes every frame of `episodes` into `shard` (appending), in parallel over episodes.
 absl::Status EncodeInto(const std::string& dataset_dir, const std::vector<Selected>& episodes,
-                        const ImageEncoder& encoder, int arm_morph, int threads,
+                        const ImageEncoder& encoder, const EncodeSettings& how, int threads,
                         Progress* progress, ShardData* shard) {
   struct Encoded {
     std::vector<float> features, patches, states;
     std::vector<uint32_t> frames;
+    std::vector<uint64_t> masks;
   };
   std::vector<Encoded> results(episodes.size());
   std::atomic<size_t> next{0};
@@ -69,7 +77,7 @@ absl::Status EncodeInto(const std::string& dataset_dir, const std::vector<Select
       Encoded& r = results[i];
       for (int fi = 0; fi < ep->meta.num_frames; ++fi) {
         auto img = ReadPng(ep->ArmFramePath(fi));
-        if (img.ok() && arm_morph != 0) img = MorphArm(*img, arm_morph);
+        if (img.ok() && how.arm_morph != 0) img = MorphArm(*img, how.arm_morph);
         if (!img.ok()) return fail(img.status());
         if (absl::Status st = encoder.Encode(*img, &f); !st.ok()) {
           return fail(
@@ -79,6 +87,11 @@ absl::Status EncodeInto(const std::string& dataset_dir, const std::vector<Select
         r.patches.insert(r.patches.end(), f.patches.begin(), f.patches.end());
         r.states.insert(r.states.end(), ep->states[fi].begin(), ep->states[fi].end());
         r.frames.push_back(uint32_t(fi));
+        if (how.mask_width > 0) {
+          auto mask = MakeArmMask(*img, how.mask_width, how.mask_height);
+          if (!mask.ok()) return fail(mask.status());
+          r.masks.insert(r.masks.end(), mask->bits.begin(), mask->bits.end());
+        }
       }
       if (progress) {
         std::lock_guard<std::mutex> lock(mu);
@@ -92,12 +105,15 @@ absl::Status EncodeInto(const std::string& dataset_dir, const std::vector<Select
   VICX_RETURN_IF_ERROR(error);
   shard->dim = encoder.global_dim();
   shard->patch_dim = encoder.grid_h() * encoder.grid_w() * encoder.patch_dim();
+  shard->mask_width = how.mask_width;
+  shard->mask_height = how.mask_height;
   for (size_t i = 0; i < episodes.size(); ++i) {
     Encoded& r = results[i];
     shard->features.insert(shard->features.end(), r.features.begin(), r.features.end());
     shard->patches.insert(shard->patches.end(), r.patches.begin(), r.patches.end());
     shard->states.insert(shard->states.end(), r.states.begin(), r.states.end());
     shard->frame.insert(shard->frame.end(), r.frames.begin(), r.frames.end());
+    shard->masks.insert(shard->masks.end(), r.masks.begin(), r.masks.end());
     shard->episode.insert(shard->episode.end(), r.frames.size(), episodes[i].store_index);
   }
   return absl::OkStatus();
@@ -113,6 +129,10 @@ absl::Status BuildStore(const std::string& dataset_dir, const std::string& store
     return absl::InvalidArgumentError("--threads: must be within 1..64");
   if (o.arm_morph < -16 || o.arm_morph > 16)
     return absl::InvalidArgumentError("--arm-morph: must be within -16..16");
+  if (o.arm_mask_size < 0 || o.arm_mask_size > kMaxArmMaskSize) {
+    return absl::InvalidArgumentError(
+        absl::StrCat("--arm-mask-size: must be within 0..", kMaxArmMaskSize, " (0: no masks)"));
+  }
   if (PathExists(store_dir)) {
     return absl::AlreadyExistsError(absl::StrCat("--out: '", store_dir, "' already exists"));
   }
@@ -135,7 +155,8 @@ absl::Status BuildStore(const std::string& dataset_dir, const std::string& store
   if (o.progress) progress = std::make_unique<Progress>("index", int64_t(chosen.size()), 0);
   std::vector<ShardData> shards(static_cast<size_t>(k));
   for (int s = 0; s < k; ++s) {
-    VICX_RETURN_IF_ERROR(EncodeInto(dataset_dir, per_shard[size_t(s)], *encoder, o.arm_morph, o.threads,
+    VICX_RETURN_IF_ERROR(EncodeInto(dataset_dir, per_shard[size_t(s)], *encoder,
+                                    {o.arm_morph, o.arm_mask_size, o.arm_mask_size}, o.threads,
                                     progress.get(), &shards[size_t(s)]));
   }
   if (progress) progress->Finish();
@@ -149,8 +170,8 @@ absl::StatusOr<int> AddToStore(const std::string& store_dir, const std::string& 
                                const StoreBuildOptions& o) {
   VICX_ASSIGN_OR_RETURN(auto store, ReferenceStore::Open(store_dir, /*verify_checksums=*/false));
   VICX_ASSIGN_OR_RETURN(std::unique_ptr<ImageEncoder> encoder, MakeEncoderFor(store->encoder_id()));
-  // New entries must look like the old ones: the store's own arm morph applies.
-  const int store_arm_morph = store->arm_morph();
+  // New entries must look like the old ones: the store's own arm morph and mask grid apply.
+  const EncodeSettings how{store->arm_morph(), store->mask_width(), store->mask_height()};
   VICX_ASSIGN_OR_RETURN(DatasetManifest man, ReadManifest(dataset_dir));
   VICX_ASSIGN_OR_RETURN(std::vector<EpisodeMeta> chosen, SelectEpisodes(man, o));
   std::set<std::string> known;
@@ -168,8 +189,8 @@ absl::StatusOr<int> AddToStore(const std::string& store_dir, const std::string& 
   std::unique_ptr<Progress> progress;
   if (o.progress) progress = std::make_unique<Progress>("index add", int64_t(todo.size()), 0);
   ShardData shard;
-  VICX_RETURN_IF_ERROR(EncodeInto(dataset_dir, todo, *encoder, store_arm_morph, o.threads,
-                                  progress.get(), &shard));
+  VICX_RETURN_IF_ERROR(
+      EncodeInto(dataset_dir, todo, *encoder, how, o.threads, progress.get(), &shard));
   if (progress) progress->Finish();
   VICX_RETURN_IF_ERROR(AppendShard(store_dir, fresh, shard));
   return int(todo.size());

@@ -13,6 +13,8 @@
 
 namespace vicx {
 
+inline constexpr int kDefaultArmMaskSize = 224;
+
 struct StoreBuildOptions {
   std::string encoder = "silhouette";
   int shards = 1;
@@ -20,6 +22,9 @@ struct StoreBuildOptions {
   std::vector<std::string> tasks;  // empty: all tasks of the dataset
   bool include_failures = false;   // episodes whose expert did not succeed are skipped by default
   int arm_morph = 0;               // grow (> 0) / shrink (< 0) the arm by this many pixels first
+  // Side of the square grid each entry's arm mask is kept on (core/arm_mask.h), for the
+  // context gate's re-ranking; 0 keeps none. Adding to a store uses the store's grid.
+  int arm_mask_size = kDefaultArmMaskSize;
   int threads = 2;
   bool progress = true;
 };

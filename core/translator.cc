@@ -185,7 +185,19 @@ absl::StatusOr<std::unique_ptr<Translator>> Translator::Create(const ReferenceSt
   t->engine_ = engine;
   t->search_ = std::move(search);
   VICX_ASSIGN_OR_RETURN(t->encoder_, MakeEncoderFor(store->encoder_id()));
+  if (m.gate.enabled && m.gate.rerank_candidates > 0 && m.gate.rerank_mask_grow > 0 &&
+      store->mask_width() == 0) {
+    spdlog::warn(
+        "the model's context gate re-ranks on arm masks, which the reference store does not "
+        "keep; it re-ranks on the patch grids instead (rebuild the store with `vicx index "
+        "build` to get them)");
+  }
   return t;
+}
+
+bool Translator::uses_masks() const {
+  const v2t::ContextGate& g = engine_->meta().gate;
+  return g.enabled && g.rerank_candidates > 0 && g.rerank_mask_grow > 0 && store_->mask_width() > 0;
 }
 
 absl::StatusOr<LoadedTranslator> LoadTranslator(const std::string& model_dir,
@@ -204,6 +216,14 @@ absl::StatusOr<std::vector<ImageFeatures>> Translator::Encode(
   for (size_t i = 0; i < arm_frames.size(); ++i) {
     if (absl::Status st = encoder_->Encode(arm_frames[i], &feats[i]); !st.ok()) {
       return absl::Status(st.code(), absl::StrCat("frames[", i, "]: ", st.message()));
+    }
+    if (uses_masks()) {
+      auto mask = MakeArmMask(arm_frames[i], store_->mask_width(), store_->mask_height());
+      if (!mask.ok()) {
+        return absl::Status(mask.status().code(),
+                            absl::StrCat("frames[", i, "]: ", mask.status().message()));
+      }
+      feats[i].arm_mask = *std::move(mask);
     }
   }
   return feats;
@@ -277,6 +297,8 @@ absl::Status Translator::Retrieve(const std::vector<ImageFeatures>& frames, int 
   // Frames were checked above to have the store's patch length.
   std::vector<float> ref(static_cast<size_t>(store_->patch_dim()));
   std::vector<std::pair<double, Hit>> ranked;
+  // Frames without a mask on the store's grid (features encoded elsewhere) use the patch grids.
+  const bool masks = uses_masks();
   for (int i = 0; i < n; ++i) {
     const std::vector<Hit>& candidates = wide[size_t(i)];
     std::vector<Hit>& fh = (*hits)[size_t(i)];
@@ -284,13 +306,24 @@ absl::Status Translator::Retrieve(const std::vector<ImageFeatures>& frames, int 
     if (fh.empty() || MeanSimilarity(fh) > gate.zero_similarity) continue;
     const ImageFeatures& f = frames[size_t(i)];
     const bool spill = gate.rerank_spill_weight > 0;
-    CoverageScorer scorer(f.patches, spill ? layout.grid_h : 0, spill ? layout.grid_w : 0);
     ranked.clear();
-    for (const Hit& h : candidates) {
-      store_->patches(h, ref.data());
-      double score = scorer.Overlap(ref);
-      if (spill) score -= gate.rerank_spill_weight * scorer.Spill(ref);
-      ranked.push_back({score, h});
+    if (masks && f.arm_mask.width == store_->mask_width() &&
+        f.arm_mask.height == store_->mask_height()) {
+      ArmMaskScorer scorer(f.arm_mask, gate.rerank_mask_grow);
+      for (const Hit& h : candidates) {
+        const absl::Span<const uint64_t> r = store_->mask(h);
+        double score = scorer.Overlap(r);
+        if (spill) score -= gate.rerank_spill_weight * scorer.Spill(r);
+        ranked.push_back({score, h});
+      }
+    } else {
+      CoverageScorer scorer(f.patches, spill ? layout.grid_h : 0, spill ? layout.grid_w : 0);
+      for (const Hit& h : candidates) {
+        store_->patches(h, ref.data());
+        double score = scorer.Overlap(ref);
+        if (spill) score -= gate.rerank_spill_weight * scorer.Spill(ref);
+        ranked.push_back({score, h});
+      }
     }
     // Stable: equal scores keep their cosine order.
     std::stable_sort(ranked.begin(), ranked.end(),

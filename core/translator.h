@@ -75,6 +75,9 @@ class Translator {
                                                             SearchFn search = nullptr);
 
   const ImageEncoder& encoder() const { return *encoder_; }
+  // Whether Encode adds arm masks to the frames: the model's gate re-ranks on them and the store
+  // keeps them (v2t::ContextGate::rerank_mask_grow).
+  bool uses_masks() const;
 
   // From arm-only frames (RGB, robot on black), any length >= 1.
   absl::StatusOr<Translation> Translate(const std::vector<Image>& arm_frames,

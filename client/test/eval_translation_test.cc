@@ -15,6 +15,7 @@
 #include <nlohmann/json.hpp>
 
 #include "client/collect.h"
+#include "core/arm_mask.h"
 #include "core/dataset.h"
 #include "core/encoder.h"
 #include "core/file_util.h"
@@ -86,6 +87,7 @@ const World& SharedWorld() {
     StoreBuildOptions so;
     so.include_failures = true;
     so.progress = false;
+    so.arm_mask_size = 64;  // a pixel a cell of these frames
     EXPECT_TRUE(BuildStore(w->dataset, w->store, so).ok());
     auto store = ReferenceStore::Open(w->store);
     EXPECT_TRUE(store.ok()) << store.status();
@@ -364,7 +366,26 @@ TEST(EvalTranslation, CalibrateGateWritesTheGateAndTheReportShowsBothOutputs) {
   // The gate re-ranks by default, and the report then has the re-ranked references' mean too.
   EXPECT_EQ(meta->gate.rerank_candidates, 200);
   EXPECT_EQ(meta->gate.rerank_spill_weight, 0.35);
+  EXPECT_EQ(meta->gate.rerank_mask_grow, 6);  // on the store's arm masks
   EXPECT_TRUE(Has(*md, "kNN top-5 of the gate's re-ranked references")) << *md;
+  for (const char* bad : {"-1", "65", "x"}) {
+    EXPECT_EQ(RunVicx(with({"--rerank-mask-grow", bad}), dir, &out, &err), 2) << bad;
+    EXPECT_TRUE(Has(err, "--rerank-mask-grow")) << err;
+  }
+  // Over a store without arm masks the default is refused, naming the flag; 0 re-ranks on the
+  // patch grids.
+  const std::string bare = JoinPath(dir, "store-no-masks");
+  ASSERT_EQ(RunVicx({"index", "build", "--dataset", w.dataset, "--out", bare, "--arm-mask-size",
+                     "0", "--include-failures", "--quiet"},
+                    dir, &out, &err),
+            0)
+      << err;
+  std::vector<std::string> on_bare = base;
+  on_bare[4] = bare;
+  EXPECT_EQ(RunVicx(on_bare, dir, &out, &err), 2);
+  EXPECT_TRUE(Has(err, "--rerank-mask-grow: the store keeps no arm masks")) << err;
+  ASSERT_EQ(RunVicx(Concat(on_bare, {"--rerank-mask-grow", "0"}), dir, &out, &err), 0) << err;
+  EXPECT_EQ(v2t::ReadModelJson(json_path)->gate.rerank_mask_grow, 0);
   EXPECT_EQ(RunVicx(with({"--rerank-candidates", "1025"}), dir, &out, &err), 2);
   EXPECT_TRUE(Has(err, "--rerank-candidates")) << err;
   for (const char* bad : {"-0.1", "11", "nan"}) {
@@ -376,6 +397,7 @@ TEST(EvalTranslation, CalibrateGateWritesTheGateAndTheReportShowsBothOutputs) {
   ASSERT_EQ(RunVicx(with({"--rerank-candidates", "0"}), dir, &out, &err), 0) << err;
   EXPECT_EQ(v2t::ReadModelJson(json_path)->gate.rerank_candidates, 0);
   EXPECT_EQ(v2t::ReadModelJson(json_path)->gate.rerank_spill_weight, 0.0);  // nothing to weigh
+  EXPECT_EQ(v2t::ReadModelJson(json_path)->gate.rerank_mask_grow, 0);
   md = RunEvalTranslation(o);
   ASSERT_TRUE(md.ok()) << md.status();
   EXPECT_FALSE(Has(*md, "re-ranked references")) << *md;
@@ -466,6 +488,15 @@ TEST(EvalTranslation, IndexBuildWithArmMorph) {
                     dir, &out, &err),
             2);
   EXPECT_TRUE(Has(err, "--arm-morph")) << err;
+  for (const char* bad : {"-1", "1025"}) {
+    EXPECT_EQ(RunVicx({"index", "build", "--dataset", w.dataset, "--out", JoinPath(dir, "bad"),
+                       "--arm-mask-size", bad, "--quiet"},
+                      dir, &out, &err),
+              2);
+    EXPECT_TRUE(Has(err, "--arm-mask-size")) << err;
+  }
+  ASSERT_EQ(RunVicx({"index", "info", "--store", morphed}, dir, &out, &err), 0) << err;
+  EXPECT_TRUE(Has(out, "arm masks 224 x 224")) << out;  // the default grid
   auto a = ReferenceStore::Open(w.store);
   auto b = ReferenceStore::Open(morphed);
   ASSERT_TRUE(a.ok() && b.ok());
@@ -482,6 +513,8 @@ TEST(EvalTranslation, IndexBuildWithArmMorph) {
     (*a)->image_vector(h, fa.data());
     (*b)->image_vector(h, fb.data());
     differing += fa != fb;
+    // The masks are of the grown silhouettes too: the default 224 x 224 over 64 px frames.
+    EXPECT_EQ((*b)->mask(h).size(), ArmMaskWords(224, 224));
   }
   EXPECT_EQ(differing, 3);
 }

@@ -1,5 +1,6 @@
 # Unit tests of core.
 add_executable(vicx_core_test
+  arm_mask_test.cc
   dataset_test.cc
   file_util_test.cc
   flags_test.cc

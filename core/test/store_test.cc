@@ -6,6 +6,7 @@
 #include <cmath>
 #include <nlohmann/json.hpp>
 
+#include "core/arm_mask.h"
 #include "core/encoder.h"
 #include "core/file_util.h"
 #include "core/rng.h"
@@ -383,6 +384,122 @@ TEST_F(CorruptStore, ArmMorphOutOfRangeOrMissing) {
   auto store = ReferenceStore::Open(f_.dir);
   ASSERT_TRUE(store.ok()) << store.status();
   EXPECT_EQ((*store)->arm_morph(), -16);
+}
+
+// The fixture's shards with an arm mask per entry on a w x h grid: entry (s, r) sets the cells
+// x <= (s * 13 + r) % w of row r % h, so every mask differs.
+std::vector<ShardData> WithMasks(std::vector<ShardData> shards, int w, int h) {
+  for (size_t s = 0; s < shards.size(); ++s) {
+    ShardData& d = shards[s];
+    d.mask_width = w;
+    d.mask_height = h;
+    for (size_t r = 0; r < d.size(); ++r) {
+      std::vector<uint64_t> m(ArmMaskWords(w, h), 0);
+      const int y = int(r) % h, last = int(s * 13 + r) % w;
+      for (int x = 0; x <= last; ++x)
+        m[size_t(y) * ArmMaskWordsPerRow(w) + x / 64] |= uint64_t{1} << (x % 64);
+      d.masks.insert(d.masks.end(), m.begin(), m.end());
+    }
+  }
+  return shards;
+}
+
+TEST(Store, ArmMasksAreKeptPerEntryAndByAppend) {
+  Fixture f = MakeStore(30, 2, 8, FeatureDtype::kF32);
+  EXPECT_EQ((*ReferenceStore::Open(f.dir))->mask_width(), 0);
+  EXPECT_TRUE((*ReferenceStore::Open(f.dir))->mask(Hit{0, 0, 0}).empty());
+  const std::vector<ShardData> shards = WithMasks(f.shards, 70, 5);
+  const std::string dir = f.dir + "-masks";
+  ASSERT_TRUE(WriteStore(dir, "test-encoder/v1[]{}", f.episodes, shards, {}).ok());
+  EXPECT_TRUE(PathExists(JoinPath(dir, "masks-00001.bin")));
+  auto store = ReferenceStore::Open(dir);
+  ASSERT_TRUE(store.ok()) << store.status();
+  EXPECT_EQ((*store)->mask_width(), 70);
+  EXPECT_EQ((*store)->mask_height(), 5);
+  const size_t words = ArmMaskWords(70, 5);
+  for (const Hit h : {Hit{0, 0, 0}, Hit{1, 29, 0}, Hit{1, 4, 0}}) {
+    const absl::Span<const uint64_t> m = (*store)->mask(h);
+    ASSERT_EQ(m.size(), words);
+    EXPECT_TRUE(std::equal(m.begin(), m.end(), shards[h.shard].masks.begin() + h.row * words));
+  }
+  // An appended shard needs masks on the same grid, and keeps them.
+  ShardData extra = shards[0];
+  std::fill(extra.episode.begin(), extra.episode.end(), 10u);
+  ShardData bare = extra;
+  bare.mask_width = bare.mask_height = 0;
+  bare.masks.clear();
+  const absl::Status refused = AppendShard(dir, {{"new-ep", "reach", "canonical"}}, bare);
+  EXPECT_NE(refused.message().find("arm masks of 0 x 0, the store 70 x 5"), std::string::npos)
+      << refused;
+  ASSERT_TRUE(AppendShard(dir, {{"new-ep", "reach", "canonical"}}, extra).ok());
+  store = ReferenceStore::Open(dir);
+  ASSERT_TRUE(store.ok()) << store.status();
+  const absl::Span<const uint64_t> m = (*store)->mask(Hit{2, 3, 0});
+  EXPECT_TRUE(std::equal(m.begin(), m.end(), extra.masks.begin() + 3 * words));
+}
+
+TEST(Store, WriteRefusesInconsistentArmMasks) {
+  Fixture f = MakeStore(10, 2, 4, FeatureDtype::kF32);
+  std::vector<ShardData> shards = WithMasks(f.shards, 16, 4);
+  shards[1].mask_width = 8;  // the shards differ
+  EXPECT_FALSE(WriteStore(f.dir + "-a", "e", f.episodes, shards, {}).ok());
+  shards = WithMasks(f.shards, 16, 4);
+  shards[0].masks.pop_back();  // one word short
+  EXPECT_NE(WriteStore(f.dir + "-b", "e", f.episodes, shards, {}).message().find("arm masks"),
+            std::string::npos);
+  shards = WithMasks(f.shards, 16, 4);
+  for (ShardData& d : shards) d.mask_width = kMaxArmMaskSize + 1;
+  EXPECT_FALSE(WriteStore(f.dir + "-c", "e", f.episodes, shards, {}).ok());
+  EXPECT_FALSE(PathExists(f.dir + "-a") || PathExists(f.dir + "-b") || PathExists(f.dir + "-c"));
+}
+
+TEST_F(CorruptStore, ArmMaskFilesAndFieldsAreValidated) {
+  const std::string dir = f_.dir + "-masks";
+  ASSERT_TRUE(WriteStore(dir, "e", f_.episodes, WithMasks(f_.shards, 20, 3), {}).ok());
+  const nlohmann::json good = nlohmann::json::parse(*ReadFile(JoinPath(dir, "manifest.json")));
+  const std::string masks1 = *ReadFile(JoinPath(dir, "masks-00001.bin"));
+  auto open_error = [&](const nlohmann::json& man, bool checksums = true) {
+    EXPECT_TRUE(WriteFileAtomic(JoinPath(dir, "manifest.json"), man.dump()).ok());
+    auto s = ReferenceStore::Open(dir, checksums);
+    EXPECT_FALSE(s.ok());
+    return std::string(s.status().message());
+  };
+  for (const nlohmann::json& bad : {nlohmann::json(nullptr), nlohmann::json({{"width", 20}}),
+                                    nlohmann::json({{"width", 0}, {"height", 3}}),
+                                    nlohmann::json({{"width", 20}, {"height", "3"}})}) {
+    auto m = good;
+    m["arm_mask"] = bad;
+    EXPECT_NE(open_error(m).find("field 'arm_mask' needs width and height"), std::string::npos)
+        << bad.dump();
+  }
+  auto m = good;
+  m["arm_mask"]["height"] = 4;
+  EXPECT_NE(open_error(m).find("shards[0].masks: size does not match"), std::string::npos);
+  m = good;
+  m["shards"][1].erase("masks");
+  EXPECT_NE(open_error(m).find("shards[1]: the store keeps arm masks, this shard none"),
+            std::string::npos);
+  m = good;
+  m["shards"][0]["masks"]["file"] = "../masks-00000.bin";
+  EXPECT_NE(open_error(m).find("file must be 'masks-00000.bin'"), std::string::npos);
+  // A flipped bit fails the checksum; a truncated file its size; a missing one is named.
+  std::string flipped = masks1;
+  flipped[flipped.size() - 1] ^= 1;
+  ASSERT_TRUE(WriteFileAtomic(JoinPath(dir, "masks-00001.bin"), flipped).ok());
+  EXPECT_NE(open_error(good).find("masks-00001.bin' fails its sha256 check"), std::string::npos);
+  ASSERT_TRUE(WriteFileAtomic(JoinPath(dir, "masks-00001.bin"), masks1.substr(8)).ok());
+  EXPECT_NE(open_error(good, false).find("bytes, the manifest says"), std::string::npos);
+  ASSERT_TRUE(RemoveAll(JoinPath(dir, "masks-00001.bin")).ok());
+  EXPECT_NE(open_error(good).find("mask file"), std::string::npos);
+  // A header that disagrees with the manifest (same size: another grid of as many words).
+  std::string header = masks1;
+  header[8] = 21;  // width 21 instead of 20: still one word a row
+  ASSERT_TRUE(WriteFileAtomic(JoinPath(dir, "masks-00001.bin"), header).ok());
+  EXPECT_NE(open_error(good, false).find("header does not match the manifest"), std::string::npos);
+  // Whole again, it opens.
+  ASSERT_TRUE(WriteFileAtomic(JoinPath(dir, "masks-00001.bin"), masks1).ok());
+  ASSERT_TRUE(WriteFileAtomic(JoinPath(dir, "manifest.json"), good.dump()).ok());
+  EXPECT_TRUE(ReferenceStore::Open(dir).ok());
 }
 
 TEST(Store, RefusesToOverwriteAndValidatesSearchArguments) {

@@ -543,6 +543,146 @@ TEST_F(TranslatorTest, TheSpillWeightChangesWhichReferencesStrangersGet) {
   EXPECT_GT(changed, 0);  // else the weight is not read
 }
 
+// Frame i's top-5 of its 20 nearest ordered by `score` (stable: ties keep cosine order).
+template <typename F>
+std::vector<Hit> ReRanked(const ReferenceStore& store, const ImageFeatures& f, F score) {
+  std::vector<std::vector<Hit>> near;
+  EXPECT_TRUE(store.Search(f.global.data(), 1, 20, {}, &near, 1).ok());
+  std::vector<std::pair<double, Hit>> ranked;
+  for (const Hit& h : near[0]) ranked.push_back({score(h), h});
+  std::stable_sort(ranked.begin(), ranked.end(),
+                   [](const auto& a, const auto& b) { return a.first > b.first; });
+  std::vector<Hit> top;
+  for (int j = 0; j < 5; ++j) top.push_back(ranked[size_t(j)].second);
+  return top;
+}
+
+void ExpectSameHits(const std::vector<Hit>& got, const std::vector<Hit>& want, size_t frame) {
+  ASSERT_EQ(got.size(), want.size()) << "frame " << frame;
+  for (size_t j = 0; j < got.size(); ++j) {
+    EXPECT_EQ(got[j].shard, want[j].shard) << "frame " << frame << " ref " << j;
+    EXPECT_EQ(got[j].row, want[j].row) << "frame " << frame << " ref " << j;
+  }
+}
+
+// The fixture's store again with a random 40 x 30 arm mask per entry, and a gate re-ranking on
+// arm masks grown by 2 cells.
+class ArmMaskReRanking : public TranslatorTest {
+ protected:
+  static constexpr int kW = 40, kH = 30;
+  void SetUp() override {
+    TranslatorTest::SetUp();
+    std::vector<ShardData> shards = shards_;
+    for (ShardData& d : shards) {
+      d.mask_width = kW;
+      d.mask_height = kH;
+      for (size_t r = 0; r < d.size(); ++r) {
+        const ArmMask m = RandomMask();
+        d.masks.insert(d.masks.end(), m.bits.begin(), m.bits.end());
+      }
+    }
+    const std::string dir = JoinPath(root_, "store-masks");
+    ASSERT_TRUE(WriteStore(dir, encoder_id_, episodes_, shards, {}).ok());
+    auto store = ReferenceStore::Open(dir);
+    ASSERT_TRUE(store.ok()) << store.status();
+    mask_store_ = std::move(*store);
+    v2t::ModelMeta m = engine_->meta();
+    m.gate = {true, 0.25, 0.5, "test", 20, 0.5, 2};
+    auto engine = v2t::Engine::FromTensors(m, RandomTensors(m.arch, 3));
+    ASSERT_TRUE(engine.ok()) << engine.status();
+    mask_engine_ = std::move(*engine);
+  }
+  ArmMask RandomMask() {
+    ArmMask m;
+    m.width = kW;
+    m.height = kH;
+    m.bits.assign(ArmMaskWords(kW, kH), 0);
+    for (int y = 0; y < kH; ++y) {
+      for (int x = 0; x < kW; ++x) {
+        if (rng_() % 3 == 0) m.bits[size_t(y)] |= uint64_t{1} << x;  // one word a row
+      }
+    }
+    return m;
+  }
+  std::mt19937 rng_{5};
+  std::unique_ptr<ReferenceStore> mask_store_;
+  std::unique_ptr<v2t::Engine> mask_engine_;
+};
+
+TEST_F(ArmMaskReRanking, StrangersAreReRankedOnTheStoresMasks) {
+  auto tr = Translator::Create(mask_store_.get(), mask_engine_.get());
+  ASSERT_TRUE(tr.ok()) << tr.status();
+  EXPECT_TRUE((*tr)->uses_masks());
+  std::vector<ImageFeatures> strangers = RandomFrames(8, 21);
+  for (ImageFeatures& f : strangers) f.arm_mask = RandomMask();
+  // A frame without a mask (features encoded elsewhere) is re-ranked on its patch grid.
+  strangers[7].arm_mask = {};
+  std::vector<std::vector<Hit>> hits;
+  ASSERT_TRUE((*tr)->Retrieve(strangers, 5, {}, &hits).ok());
+  int differ = 0;
+  for (size_t i = 0; i < strangers.size(); ++i) {
+    const ImageFeatures& f = strangers[i];
+    ArmMaskScorer scorer(f.arm_mask, 2);
+    std::vector<float> v(static_cast<size_t>(patch_dim_));
+    auto on_masks = [&](const Hit& h) {
+      return scorer.Overlap(mask_store_->mask(h)) - 0.5 * scorer.Spill(mask_store_->mask(h));
+    };
+    auto on_patches = [&](const Hit& h) {
+      mask_store_->patches(h, v.data());
+      return CoverageOverlap(f.patches, v) - 0.5 * CoverageSpill(f.patches, v, grid_h_, grid_w_);
+    };
+    const std::vector<Hit> want =
+        i < 7 ? ReRanked(*mask_store_, f, on_masks) : ReRanked(*mask_store_, f, on_patches);
+    ExpectSameHits(hits[i], want, i);
+    const std::vector<Hit> other =
+        i < 7 ? ReRanked(*mask_store_, f, on_patches) : ReRanked(*mask_store_, f, on_masks);
+    for (size_t j = 0; j < 5; ++j) differ += other[j].row != want[j].row;
+  }
+  EXPECT_GT(differ, 0);  // else this test could not tell masks from patches
+  // Over a store without masks the same model re-ranks on the patch grids (and warns).
+  auto bare = Translator::Create(store_.get(), mask_engine_.get());
+  ASSERT_TRUE(bare.ok()) << bare.status();
+  EXPECT_FALSE((*bare)->uses_masks());
+  ASSERT_TRUE((*bare)->Retrieve(strangers, 5, {}, &hits).ok());
+  std::vector<float> v(static_cast<size_t>(patch_dim_));
+  for (size_t i = 0; i < strangers.size(); ++i) {
+    const ImageFeatures& f = strangers[i];
+    ExpectSameHits(hits[i],
+                   ReRanked(*store_, f,
+                            [&](const Hit& h) {
+                              store_->patches(h, v.data());
+                              return CoverageOverlap(f.patches, v) -
+                                     0.5 * CoverageSpill(f.patches, v, grid_h_, grid_w_);
+                            }),
+                   i);
+  }
+}
+
+TEST_F(ArmMaskReRanking, EncodeAddsMasksOnTheStoresGridOnlyWhenTheyAreRead) {
+  Image img(80, 60, 3);
+  for (int y = 10; y < 30; ++y) {
+    for (int x = 20; x < 60; ++x) img.row(y)[3 * x] = 200;
+  }
+  auto tr = Translator::Create(mask_store_.get(), mask_engine_.get());
+  ASSERT_TRUE(tr.ok()) << tr.status();
+  auto feats = (*tr)->Encode({img, img});
+  ASSERT_TRUE(feats.ok()) << feats.status();
+  const ArmMask want = *MakeArmMask(img, kW, kH);
+  for (const ImageFeatures& f : *feats) {
+    EXPECT_EQ(f.arm_mask.width, kW);
+    EXPECT_EQ(f.arm_mask.height, kH);
+    EXPECT_EQ(f.arm_mask.bits, want.bits);
+  }
+  // A model that re-ranks on the patch grids, or a store without masks: none made.
+  auto plain = Translator::Create(mask_store_.get(), engine_.get());
+  ASSERT_TRUE(plain.ok());
+  EXPECT_FALSE((*plain)->uses_masks());
+  EXPECT_TRUE((*(*plain)->Encode({img}))[0].arm_mask.empty());
+  auto bare = Translator::Create(store_.get(), mask_engine_.get());
+  ASSERT_TRUE(bare.ok());
+  EXPECT_TRUE((*(*bare)->Encode({img}))[0].arm_mask.empty());
+}
+
 TEST_F(TranslatorTest, FilterIsHonoured) {
   const auto frames = EpisodeFrames(1);
   ASSERT_EQ(frames.size(), size_t(kFramesPerEpisode));

@@ -627,6 +627,17 @@ TEST(V2tModel, JsonRoundTrip) {
   ASSERT_TRUE(WriteFileAtomic(path, before.dump()).ok());
   EXPECT_EQ(ReadModelJson(path)->gate.rerank_spill_weight, 0.0);
   m.layout = tiny_layout;
+  // And the arm masks' grow; before it: the patch grids.
+  m.gate.rerank_spill_weight = 0;
+  m.gate.rerank_mask_grow = 6;
+  ASSERT_TRUE(WriteModelJson(path, m).ok());
+  EXPECT_EQ(ReadModelJson(path)->gate.rerank_mask_grow, 6);
+  before = json::parse(*ReadFile(path));
+  before["context_gate"].erase("rerank_mask_grow");
+  ASSERT_TRUE(WriteFileAtomic(path, before.dump()).ok());
+  EXPECT_EQ(ReadModelJson(path)->gate.rerank_mask_grow, 0);
+  m.gate.rerank_mask_grow = 65;
+  EXPECT_TRUE(Contains(WriteModelJson(path, m), "rerank_mask_grow 65 is outside 0..64"));
   m.gate = {};
 
   // No head: no "gripper_head". A head round-trips, weights bit for bit.
@@ -704,6 +715,9 @@ TEST(V2tModel, ModelIdIsTheWeightsOrTheWeightsAndTheGate) {
   const std::string no_spill = ModelId(m);
   m.gate.rerank_spill_weight = 0.35;  // again
   EXPECT_NE(ModelId(m), no_spill);
+  const std::string patch_grids = ModelId(m);
+  m.gate.rerank_mask_grow = 6;  // again
+  EXPECT_NE(ModelId(m), patch_grids);
 }
 
 TEST(V2tModel, ModelIdCoversTheGripperHead) {
@@ -824,6 +838,16 @@ TEST(V2tModel, ReadRejectsBadFields) {
              R"({"zero_similarity": 0.1, "full_similarity": 0.8, "rerank_spill_weight": 0.5})");
        },
        "rerank_spill_weight needs patch_dim 4"},
+      {[](json* j) {
+         (*j)["context_gate"] = json::parse(
+             R"({"zero_similarity": 0.1, "full_similarity": 0.8, "rerank_mask_grow": 65})");
+       },
+       "'context_gate.rerank_mask_grow' = 65 is outside 0..64"},
+      {[](json* j) {
+         (*j)["context_gate"] = json::parse(
+             R"({"zero_similarity": 0.1, "full_similarity": 0.8, "rerank_mask_grow": 1.5})");
+       },
+       "'context_gate.rerank_mask_grow' is not an integer"},
       {[](json* j) { (*j)["encoder"] = ""; }, "'encoder'"},
       {[](json* j) { (*j)["encoder"] = 5; }, "'encoder'"},
       {[](json* j) { (*j)["image_layout"]["global_dim"] = 5; }, "disagrees with architecture"},

@@ -410,8 +410,12 @@ absl::StatusOr<std::unique_ptr<Engine>> Engine::Load(const std::string& model_di
                 " context gate %.5f..%.5f (%s)", meta.gate.zero_similarity,
                 meta.gate.full_similarity,
                 meta.gate.rerank_candidates > 0
-                    ? absl::StrFormat("re-ranking %d candidates, spill weight %g",
-                                      meta.gate.rerank_candidates, meta.gate.rerank_spill_weight)
+                    ? absl::StrFormat("re-ranking %d candidates, spill weight %g, %s",
+                                      meta.gate.rerank_candidates, meta.gate.rerank_spill_weight,
+                                      meta.gate.rerank_mask_grow > 0
+                                          ? absl::StrFormat("arm masks grown %d cells",
+                                                            meta.gate.rerank_mask_grow)
+                                          : std::string("patch grids"))
                     : std::string("no re-ranking"))
           : std::string(),
       meta.gripper.enabled ? absl::StrFormat(" gripper head %dx%d crop for %dx%d frames",

@@ -284,6 +284,11 @@ absl::StatusOr<ModelMeta> ParseModelJson(const json& j, const std::string& path)
     if (gate_json->contains("rerank_spill_weight")) {  // optional: absent before the spill
       VICX_ASSIGN_OR_RETURN(m.gate.rerank_spill_weight, g.Number("rerank_spill_weight"));
     }
+    if (gate_json->contains("rerank_mask_grow")) {  // optional: absent before arm masks
+      VICX_ASSIGN_OR_RETURN(const int64_t g_cells,
+                            g.Int("rerank_mask_grow", 0, kMaxRerankMaskGrow));
+      m.gate.rerank_mask_grow = int(g_cells);
+    }
     if (gate_json->contains("calibration")) {
       VICX_ASSIGN_OR_RETURN(m.gate.calibration, g.String("calibration"));
     }
@@ -360,6 +365,11 @@ absl::Status ValidateContextGate(const ContextGate& g) {
                                                    g.rerank_spill_weight, " is outside 0..",
                                                    kMaxRerankSpillWeight));
   }
+  if (g.rerank_mask_grow < 0 || g.rerank_mask_grow > kMaxRerankMaskGrow) {
+    return absl::InvalidArgumentError(absl::StrCat("context_gate: rerank_mask_grow ",
+                                                   g.rerank_mask_grow, " is outside 0..",
+                                                   kMaxRerankMaskGrow));
+  }
   return absl::OkStatus();
 }
 
@@ -387,6 +397,7 @@ std::string ModelId(const ModelMeta& m) {
     if (m.gate.rerank_candidates > 0) absl::StrAppend(&key, " rerank ", m.gate.rerank_candidates);
     if (m.gate.rerank_spill_weight > 0)
       absl::StrAppendFormat(&key, " spill %.17g", m.gate.rerank_spill_weight);
+    if (m.gate.rerank_mask_grow > 0) absl::StrAppend(&key, " mask ", m.gate.rerank_mask_grow);
   }
   if (m.gripper.enabled)
     absl::StrAppend(&key, " gripper ", GripperHeadJson(m.gripper, false).dump());
@@ -479,6 +490,7 @@ absl::Status WriteModelJson(const std::string& path, const ModelMeta& m) {
                          {"full_similarity", m.gate.full_similarity},
                          {"rerank_candidates", m.gate.rerank_candidates},
                          {"rerank_spill_weight", m.gate.rerank_spill_weight},
+                         {"rerank_mask_grow", m.gate.rerank_mask_grow},
                          {"calibration", m.gate.calibration}};
   }
   if (m.gripper.enabled) j["gripper_head"] = GripperHeadJson(m.gripper, true);

@@ -82,6 +82,12 @@ struct ImageLayout {
 // one farther from the camera (smaller) also lies inside it, which the overlap alone cannot
 // tell, but the frame's arm reaches beyond it. The spill reads the patch grid as the silhouette
 // encoder lays it out (2 x 2 coverage sub-cells per patch), so it needs patch_dim 4.
+//
+// `rerank_mask_grow` > 0 scores overlap and spill on arm masks instead (core/arm_mask.h), for
+// stores that keep them and frames translated from images: a pixel a cell at 224 px against
+// the patch grid's 7, the reference grown by this many cells for the spill. A farther reference
+// is a few pixels smaller, less than a patch cell, so the patch grid often cannot tell it from
+// the same pose. Stores or frames without masks fall back to the patch grids.
 struct ContextGate {
   bool enabled = false;
   double zero_similarity = 0;      // at or below: the references' mean state
@@ -89,13 +95,16 @@ struct ContextGate {
   std::string calibration;         // how the two were chosen, for people (free text)
   int rerank_candidates = 0;       // 0: no re-ranking
   double rerank_spill_weight = 0;  // 0: the overlap alone
+  int rerank_mask_grow = 0;        // 0: score on the patch grids
 };
 
 inline constexpr int kMaxRerankCandidates = 1024;
 inline constexpr double kMaxRerankSpillWeight = 10;
+inline constexpr int kMaxRerankMaskGrow = 64;
 
 // -1 <= zero_similarity < full_similarity <= 1, 0 <= rerank_candidates <= kMaxRerankCandidates
-// and 0 <= rerank_spill_weight <= kMaxRerankSpillWeight when enabled.
+// 0 <= rerank_spill_weight <= kMaxRerankSpillWeight and 0 <= rerank_mask_grow <=
+// kMaxRerankMaskGrow when enabled.
 absl::Status ValidateContextGate(const ContextGate& gate);
 // A non-zero rerank_spill_weight needs the silhouette encoder's 4-D patches (2 x 2 sub-cells).
 absl::Status ValidateSpillLayout(const ContextGate& gate, const ImageLayout& layout);
