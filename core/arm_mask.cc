@@ -26,12 +26,14 @@ absl::StatusOr<ArmMask> MakeArmMask(const Image& arm_only, int width, int height
   const int words = ArmMaskWordsPerRow(width);
   m.bits.assign(ArmMaskWords(width, height), 0);
   auto set = [&](int x, int y) { m.bits[size_t(y) * words + x / 64] |= uint64_t{1} << (x % 64); };
-  if (width == arm_only.width && height == arm_only.height) {
-    // A pixel a cell (the default): the coverage is the pixel's own 0 or 1.
+  if (width >= arm_only.width || height >= arm_only.height) {
+    // At most about a pixel a cell (a pixel a cell is the default): each cell takes the pixel
+    // under its centre. Box coverage would leave the cells between pixels empty.
     const int c = arm_only.channels;
     for (int y = 0; y < height; ++y) {
-      const uint8_t* p = arm_only.row(y);
-      for (int x = 0; x < width; ++x, p += c) {
+      const uint8_t* row = arm_only.row(int((2 * int64_t(y) + 1) * arm_only.height / (2 * height)));
+      for (int x = 0; x < width; ++x) {
+        const uint8_t* p = row + size_t((2 * int64_t(x) + 1) * arm_only.width / (2 * width)) * c;
         int v = p[0];
         for (int k = 1; k < c; ++k) v = std::max<int>(v, p[k]);
         if (v > encoders::kMaskThreshold) set(x, y);
@@ -132,6 +134,7 @@ int64_t SpilledCells(const uint64_t* ref, const uint64_t* query, int h, int word
     const uint64_t* r = ref + size_t(y) * w;
     uint64_t* p = wide + size_t(y) * w;
     for (int k = 0; k < w; ++k) p[k] = r[k];
+    p[w - 1] &= last_word;  // a corrupt reference's padding must not shift into the mask
     for (int d = 1; d <= grow; ++d, p += plane) {
       uint64_t* c = p + plane;
       for (int k = 0; k < w; ++k) {
@@ -172,7 +175,7 @@ double ArmMaskScorer::Spill(absl::Span<const uint64_t> ref) {
                                                         last_word, wide_.data(), grown_.data());
   };
   int64_t spilled = 0;
-  switch (w) {
+  switch (w) {  // 4: the default 224 cells
     case 1:
       spilled = run(std::integral_constant<int, 1>());
       break;
@@ -184,7 +187,7 @@ double ArmMaskScorer::Spill(absl::Span<const uint64_t> ref) {
       break;
     case 4:
       spilled = run(std::integral_constant<int, 4>());
-      break;  // 224 cells: the default
+      break;
     default:
       spilled = run(std::integral_constant<int, 0>());
       break;

@@ -36,16 +36,19 @@ inline size_t ArmMaskWords(int width, int height) {
 }
 
 // The mask of `arm_only` (robot pixels on black) on a width x height grid: a cell is set when
-// at least half of the frame's area under it is robot pixels (the encoders' threshold). Any
-// frame size; sides within 1..kMaxArmMaskSize.
+// at least half of the frame's area under it is robot pixels (a channel above the encoders'
+// threshold), or, on a grid as fine as the frame or finer, when the pixel under its centre is.
+// Any frame size; sides within 1..kMaxArmMaskSize.
 absl::StatusOr<ArmMask> MakeArmMask(const Image& arm_only, int width, int height);
 
 // Scores candidate masks against one frame's mask (all of the frame's size), reusing its
-// buffers: the re-ranking makes one per stranger frame and asks it about 200 candidates.
+// buffers: the re-ranking makes one per stranger frame and asks it about 200 candidates. The
+// frame's mask must outlive the scorer.
 class ArmMaskScorer {
  public:
   // `grow`: cells the candidate is grown by (a disc of that radius) before the spill; 0..64.
   ArmMaskScorer(const ArmMask& query, int grow);
+  ArmMaskScorer(ArmMask&&, int) = delete;  // it keeps a reference to the frame's mask
 
   // sum(q & r) / min(sum(q), sum(r)): 1 when the lesser lies wholly inside the greater, 0 when
   // either is empty. `ref` holds ArmMaskWords of the query's size.

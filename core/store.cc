@@ -320,7 +320,11 @@ absl::Status MapFile(const std::string& path, uint64_t size, const char* what, M
   const int fd = ::open(path.c_str(), O_RDONLY | O_CLOEXEC);
   if (fd < 0) return absl::DataLossError(absl::StrCat(what, " '", path, "' is missing"));
   struct stat sb;
-  if (::fstat(fd, &sb) != 0 || uint64_t(sb.st_size) != size) {
+  if (::fstat(fd, &sb) != 0) {
+    ::close(fd);
+    return absl::DataLossError(absl::StrCat("cannot stat ", what, " '", path, "'"));
+  }
+  if (uint64_t(sb.st_size) != size) {
     ::close(fd);
     return absl::DataLossError(absl::StrCat(what, " '", path, "' is ", uint64_t(sb.st_size),
                                             " bytes, the manifest says ", size));

@@ -308,7 +308,8 @@ absl::Status Translator::Retrieve(const std::vector<ImageFeatures>& frames, int 
     const bool spill = gate.rerank_spill_weight > 0;
     ranked.clear();
     if (masks && f.arm_mask.width == store_->mask_width() &&
-        f.arm_mask.height == store_->mask_height()) {
+        f.arm_mask.height == store_->mask_height() &&
+        f.arm_mask.bits.size() == ArmMaskWords(f.arm_mask.width, f.arm_mask.height)) {
       ArmMaskScorer scorer(f.arm_mask, gate.rerank_mask_grow);
       for (const Hit& h : candidates) {
         const absl::Span<const uint64_t> r = store_->mask(h);

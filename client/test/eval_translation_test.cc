@@ -7,6 +7,7 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstdlib>
 #include <random>
@@ -514,7 +515,16 @@ TEST(EvalTranslation, IndexBuildWithArmMorph) {
     (*b)->image_vector(h, fb.data());
     differing += fa != fb;
     // The masks are of the grown silhouettes too: the default 224 x 224 over 64 px frames.
-    EXPECT_EQ((*b)->mask(h).size(), ArmMaskWords(224, 224));
+    auto ep = ReadEpisode(JoinPath(JoinPath(w.dataset, "episodes"), (*b)->episode(h).id));
+    ASSERT_TRUE(ep.ok()) << ep.status();
+    auto frame = ReadPng(ep->ArmFramePath(int((*b)->frame(h))));
+    ASSERT_TRUE(frame.ok()) << frame.status();
+    auto grown = MorphArm(*frame, 2);
+    ASSERT_TRUE(grown.ok());
+    const ArmMask want = *MakeArmMask(*grown, 224, 224);
+    const absl::Span<const uint64_t> got = (*b)->mask(h);
+    EXPECT_TRUE(std::equal(got.begin(), got.end(), want.bits.begin(), want.bits.end()));
+    EXPECT_GT(*std::max_element(want.bits.begin(), want.bits.end()), 0u);  // an arm is there
   }
   EXPECT_EQ(differing, 3);
 }

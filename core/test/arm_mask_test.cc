@@ -74,6 +74,20 @@ TEST(ArmMask, CellsAreSetWhereHalfTheirPixelsAreRobot) {
   EXPECT_FALSE(MakeArmMask(Image(), 8, 8).ok());
 }
 
+TEST(ArmMask, AGridFinerThanTheFrameTakesThePixelUnderEachCell) {
+  Image img(4, 2, 3);
+  img.row(0)[3 * 1] = 255;          // pixel (1, 0)
+  img.row(1)[3 * 3] = 255;          // pixel (3, 1)
+  auto m = MakeArmMask(img, 8, 6);  // 2 x 3 cells a pixel
+  ASSERT_TRUE(m.ok()) << m.status();
+  for (int y = 0; y < 6; ++y) {
+    for (int x = 0; x < 8; ++x) {
+      const bool want = (x / 2 == 1 && y / 3 == 0) || (x / 2 == 3 && y / 3 == 1);
+      EXPECT_EQ(At(*m, x, y), want) << x << "," << y;
+    }
+  }
+}
+
 TEST(ArmMask, RowsArePaddedToWholeWordsWithZeros) {
   Image img(130, 2, 1);
   std::fill(img.pixels.begin(), img.pixels.end(), uint8_t{255});
@@ -126,9 +140,11 @@ TEST(ArmMaskScorer, SpillEqualsBruteForceOnRandomMasksAcrossWordBoundaries) {
     const double pq = rng.Uniform(0.05, 0.6), pr = rng.Uniform(0.01, 0.3);
     const ArmMask q = MaskOf(w, h, [&](int, int) { return rng.Uniform(0, 1) < pq; });
     const ArmMask r = MaskOf(w, h, [&](int, int) { return rng.Uniform(0, 1) < pr; });
+    const ArmMask sparse = MaskOf(w, h, [&](int, int) { return rng.Uniform(0, 1) < 0.02; });
     ArmMaskScorer scorer(q, g);
     EXPECT_DOUBLE_EQ(scorer.Spill(r.bits), BruteSpill(q, r, g)) << w << "x" << h << " g" << g;
-    EXPECT_DOUBLE_EQ(scorer.Spill(q.bits), 0.0);  // reused buffers: nothing left over
+    // The same scorer again, after a denser reference: nothing of it is left in the buffers.
+    EXPECT_DOUBLE_EQ(scorer.Spill(sparse.bits), BruteSpill(q, sparse, g)) << w << "x" << h;
   }
 }
 
