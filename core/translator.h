@@ -156,7 +156,8 @@ double MeanSimilarity(absl::Span<const Hit> refs);
 // How well two patch grids of coverages (values in [0, 1]; negatives count as 0) overlap:
 // sum(min(a, b)) / min(sum(a), sum(b)), 1 when the lesser lies wholly inside the greater, 0 when
 // either is empty. What the context gate's re-ranking orders candidates by (less the weighted
-// CoverageSpill below).
+// CoverageSpill below) where it does not read arm masks (ArmMaskScorer in core/arm_mask.h, for
+// stores that keep them; v2t::ContextGate::rerank_mask_grow).
 double CoverageOverlap(absl::Span<const float> a, absl::Span<const float> b);
 
 // The share of `query`'s coverage that lies outside `ref`'s grown by one cell (each cell the
