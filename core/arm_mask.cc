@@ -30,10 +30,13 @@ absl::StatusOr<ArmMask> MakeArmMask(const Image& arm_only, int width, int height
     // At most about a pixel a cell (a pixel a cell is the default): each cell takes the pixel
     // under its centre. Box coverage would leave the cells between pixels empty.
     const int c = arm_only.channels;
+    std::vector<size_t> column(static_cast<size_t>(width));  // byte offset of each cell's pixel
+    for (int x = 0; x < width; ++x)
+      column[size_t(x)] = size_t((2 * int64_t(x) + 1) * arm_only.width / (2 * width)) * c;
     for (int y = 0; y < height; ++y) {
       const uint8_t* row = arm_only.row(int((2 * int64_t(y) + 1) * arm_only.height / (2 * height)));
       for (int x = 0; x < width; ++x) {
-        const uint8_t* p = row + size_t((2 * int64_t(x) + 1) * arm_only.width / (2 * width)) * c;
+        const uint8_t* p = row + column[size_t(x)];
         int v = p[0];
         for (int k = 1; k < c; ++k) v = std::max<int>(v, p[k]);
         if (v > encoders::kMaskThreshold) set(x, y);
