@@ -120,9 +120,9 @@ double ArmMaskScorer::Overlap(absl::Span<const uint64_t> ref) const {
 namespace {
 
 // The frame cells of rows [first, last] farther than `grow` cells from every cell of `ref`, for
-// masks of h rows of W words (W = 0: of `words`, known only at run time; the common widths get a
-// compile-time W so the word loops unroll into registers). `wide` holds grow + 1 planes of h
-// rows, `grown` last - first + 1 rows.
+// masks of h rows of W words (W = 0: of `words`, known only at run time; the grids the project
+// builds get a compile-time W so the word loops unroll into registers). `wide` holds grow + 1
+// planes of h rows, `grown` last - first + 1 rows.
 template <int W>
 int64_t SpilledCells(const uint64_t* ref, const uint64_t* query, int h, int words, int first,
                      int last, int grow, const int* reach, uint64_t last_word,
@@ -177,24 +177,10 @@ double ArmMaskScorer::Spill(absl::Span<const uint64_t> ref) {
                                                         first_row_, last_row_, grow_, reach_.data(),
                                                         last_word, wide_.data(), grown_.data());
   };
-  int64_t spilled = 0;
-  switch (w) {  // 4: the default 224 cells
-    case 1:
-      spilled = run(std::integral_constant<int, 1>());
-      break;
-    case 2:
-      spilled = run(std::integral_constant<int, 2>());
-      break;
-    case 3:
-      spilled = run(std::integral_constant<int, 3>());
-      break;
-    case 4:
-      spilled = run(std::integral_constant<int, 4>());
-      break;
-    default:
-      spilled = run(std::integral_constant<int, 0>());
-      break;
-  }
+  // Rows of 4 words are the default 224 cells, of 2 the 112 ones; other grids run the generic loop.
+  const int64_t spilled = w == 4   ? run(std::integral_constant<int, 4>())
+                          : w == 2 ? run(std::integral_constant<int, 2>())
+                                   : run(std::integral_constant<int, 0>());
   return double(spilled) / double(query_count_);
 }
 

@@ -114,6 +114,11 @@ class CoverageScorer {
   double spill_total_ = 0;
 };
 
+// The gate re-ranks on arm masks where the store keeps them (v2t::ContextGate::rerank_mask_grow).
+bool ReRanksOnMasks(const v2t::ContextGate& g) {
+  return g.enabled && g.rerank_candidates > 0 && g.rerank_mask_grow > 0;
+}
+
 }  // namespace
 
 std::vector<float> ImageVector(const ImageFeatures& f) {
@@ -185,8 +190,7 @@ absl::StatusOr<std::unique_ptr<Translator>> Translator::Create(const ReferenceSt
   t->engine_ = engine;
   t->search_ = std::move(search);
   VICX_ASSIGN_OR_RETURN(t->encoder_, MakeEncoderFor(store->encoder_id()));
-  if (m.gate.enabled && m.gate.rerank_candidates > 0 && m.gate.rerank_mask_grow > 0 &&
-      store->mask_width() == 0) {
+  if (ReRanksOnMasks(m.gate) && store->mask_width() == 0) {
     spdlog::warn(
         "the model's context gate re-ranks on arm masks, which the reference store does not "
         "keep; it re-ranks on the patch grids instead (rebuild the store with `vicx index "
@@ -196,8 +200,7 @@ absl::StatusOr<std::unique_ptr<Translator>> Translator::Create(const ReferenceSt
 }
 
 bool Translator::uses_masks() const {
-  const v2t::ContextGate& g = engine_->meta().gate;
-  return g.enabled && g.rerank_candidates > 0 && g.rerank_mask_grow > 0 && store_->mask_width() > 0;
+  return ReRanksOnMasks(engine_->meta().gate) && store_->mask_width() > 0;
 }
 
 absl::StatusOr<LoadedTranslator> LoadTranslator(const std::string& model_dir,
@@ -307,24 +310,26 @@ absl::Status Translator::Retrieve(const std::vector<ImageFeatures>& frames, int 
     const ImageFeatures& f = frames[size_t(i)];
     const bool spill = gate.rerank_spill_weight > 0;
     ranked.clear();
-    if (masks && f.arm_mask.width == store_->mask_width() &&
-        f.arm_mask.height == store_->mask_height() &&
-        f.arm_mask.bits.size() == ArmMaskWords(f.arm_mask.width, f.arm_mask.height)) {
-      ArmMaskScorer scorer(f.arm_mask, gate.rerank_mask_grow);
+    // Each candidate's overlap less the weighted spill, on what `read` gives of it.
+    auto score_all = [&](auto& scorer, auto read) {
       for (const Hit& h : candidates) {
-        const absl::Span<const uint64_t> r = store_->mask(h);
+        const auto r = read(h);
         double score = scorer.Overlap(r);
         if (spill) score -= gate.rerank_spill_weight * scorer.Spill(r);
         ranked.push_back({score, h});
       }
+    };
+    if (masks && f.arm_mask.width == store_->mask_width() &&
+        f.arm_mask.height == store_->mask_height() &&
+        f.arm_mask.bits.size() == ArmMaskWords(f.arm_mask.width, f.arm_mask.height)) {
+      ArmMaskScorer scorer(f.arm_mask, gate.rerank_mask_grow);
+      score_all(scorer, [&](const Hit& h) { return store_->mask(h); });
     } else {
       CoverageScorer scorer(f.patches, spill ? layout.grid_h : 0, spill ? layout.grid_w : 0);
-      for (const Hit& h : candidates) {
+      score_all(scorer, [&](const Hit& h) {
         store_->patches(h, ref.data());
-        double score = scorer.Overlap(ref);
-        if (spill) score -= gate.rerank_spill_weight * scorer.Spill(ref);
-        ranked.push_back({score, h});
-      }
+        return absl::Span<const float>(ref);
+      });
     }
     // Stable: equal scores keep their cosine order.
     std::stable_sort(ranked.begin(), ranked.end(),
