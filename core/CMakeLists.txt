@@ -1,54 +1,38 @@
-# core: pure C++ building blocks shared by the server, the client and the trainer.
-# No gRPC, no MuJoCo here.
-add_library(vicx_core
-  arm_mask.cc
-  camera.cc
-  dataset.cc
-  encoder.cc
-  encoders/hog.cc
-  encoders/mask.cc
-  encoders/silhouette.cc
-  encoders/skeleton.cc
-  file_util.cc
-  flags.cc
-  image.cc
-  math_threads.cc
-  npy.cc
-  progress.cc
-  rng.cc
-  safetensors.cc
-  segment.cc
-  sha256.cc
-  stats.cc
-  store.cc
-  store_builder.cc
-  translator.cc
-  video.cc
-  v2t/engine.cc
-  v2t/gripper_head.cc
-  v2t/kernels.cc
-  v2t/model.cc
-)
-target_include_directories(vicx_core PUBLIC ${PROJECT_SOURCE_DIR})
+# core: pure C++ building blocks shared by the server, the client and the trainer. No gRPC, no
+# MuJoCo. One library per folder, each depending only on those above it:
+#   base        files, flags, hashes, random numbers, progress, .npy and safetensors, workers
+#   image       images, video files, full-scene -> arm-only segmentation, cameras
+#   encoders    the frozen image encoders and arm masks (what the store keeps of a frame)
+#   data        the expert dataset, the sharded reference store and its exact search
+#   ann         approximate search over a store on FAISS
+#   v2t         the V2T-ICON network: model.json, the inference engine, its kernels
+#   translator  a whole video -> states: encode, retrieve, windows, blend
+#   testing     helpers the tests of every folder share (header-only)
+
 # Eigen's large products go to OpenBLAS's sgemm (the same kernel FAISS uses), so the exact
 # search is compared with FAISS on equal GEMM footing; OpenBLAS threads are set by the caller.
 find_library(OPENBLAS_LIBRARY NAMES openblas REQUIRED)
-target_compile_definitions(vicx_core PRIVATE EIGEN_USE_BLAS)
-target_link_libraries(vicx_core
-  PUBLIC absl::status absl::statusor absl::strings absl::str_format spdlog::spdlog Eigen3::Eigen Threads::Threads
-  PRIVATE nlohmann_json::nlohmann_json opencv_core opencv_imgproc opencv_imgcodecs opencv_videoio
-          ${OPENBLAS_LIBRARY})
 
-if(VICX_SANITIZE)
-  target_sources(vicx_core INTERFACE ${CMAKE_CURRENT_SOURCE_DIR}/lsan_suppressions.cc)
-endif()
+# A core library: its sources, the repository root as include root, Eigen on OpenBLAS.
+function(vicx_core_library name)
+  add_library(${name} ${ARGN})
+  target_include_directories(${name} PUBLIC ${PROJECT_SOURCE_DIR})
+  target_compile_definitions(${name} PRIVATE EIGEN_USE_BLAS)
+endfunction()
 
+# A folder's unit tests: one executable linking `libs`, registered with CTest.
+function(vicx_core_test name)
+  cmake_parse_arguments(T "" "" "SOURCES;LIBS" ${ARGN})
+  add_executable(${name} ${T_SOURCES})
+  target_link_libraries(${name} PRIVATE ${T_LIBS} vicx_testing GTest::gtest_main)
+  gtest_discover_tests(${name} PROPERTIES ENVIRONMENT "VICX_TEST_TMP=${VICX_TEST_TMP}")
+endfunction()
+
+add_subdirectory(testing)
+add_subdirectory(base)
+add_subdirectory(image)
+add_subdirectory(encoders)
+add_subdirectory(data)
 add_subdirectory(ann)
-
-if(VICX_BUILD_TESTS)
-  add_subdirectory(test)
-endif()
-
-if(VICX_WITH_TRAINER)
-  add_subdirectory(train)
-endif()
+add_subdirectory(v2t)
+add_subdirectory(translator)

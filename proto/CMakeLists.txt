@@ -32,6 +32,6 @@ target_include_directories(vicx_proto PUBLIC ${VICX_PROTO_OUT})
 target_link_libraries(vicx_proto PUBLIC protobuf::libprotobuf gRPC::grpc++)
 
 add_library(vicx_wire frame_codec.cc)
-target_link_libraries(vicx_wire PUBLIC vicx_proto vicx_core)
+target_link_libraries(vicx_wire PUBLIC vicx_proto vicx_image)
 
 # Its tests are in server/test/frame_codec_test.cc (they share the server's test frames).

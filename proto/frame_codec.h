@@ -11,7 +11,7 @@
 #include <vector>
 
 #include "absl/status/statusor.h"
-#include "core/image.h"
+#include "core/image/image.h"
 #include "google/protobuf/repeated_ptr_field.h"
 #include "vicx/v1/frames.pb.h"
 

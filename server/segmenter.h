@@ -1,4 +1,4 @@
-// The request's segmentation step: full-scene frames -> arm-only frames (core/segment.h),
+// The request's segmentation step: full-scene frames -> arm-only frames (core/image/segment.h),
 // configured from vicx.v1.Segmentation and checked once per request.
 #pragma once
 
@@ -6,8 +6,8 @@
 #include <variant>
 
 #include "absl/status/statusor.h"
-#include "core/image.h"
-#include "core/segment.h"
+#include "core/image/image.h"
+#include "core/image/segment.h"
 #include "proto/frame_codec.h"
 #include "vicx/v1/translator.pb.h"
 

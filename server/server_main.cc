@@ -12,9 +12,9 @@
 
 #include "absl/strings/ascii.h"
 #include "absl/strings/str_cat.h"
-#include "core/file_util.h"
-#include "core/flags.h"
-#include "core/math_threads.h"
+#include "core/base/file_util.h"
+#include "core/base/flags.h"
+#include "core/base/math_threads.h"
 #include "server/vicx_server.h"
 
 namespace vicx::server {

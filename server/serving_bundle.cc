@@ -3,8 +3,8 @@
 #include <chrono>
 
 #include "absl/strings/str_cat.h"
-#include "core/file_util.h"
-#include "core/sha256.h"
+#include "core/base/file_util.h"
+#include "core/base/sha256.h"
 
 namespace vicx::server {
 

@@ -12,8 +12,8 @@
 
 #include "absl/status/statusor.h"
 #include "core/ann/ann_index.h"
-#include "core/store.h"
-#include "core/translator.h"
+#include "core/data/store.h"
+#include "core/translator/translator.h"
 #include "core/v2t/engine.h"
 
 namespace vicx::server {

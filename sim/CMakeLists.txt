@@ -5,6 +5,7 @@ file(GLOB VICX_TASK_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/tasks/
 add_library(vicx_sim
   embodiment.cc
   env.cc
+  expert_rollout.cc
   gl_context.cc
   renderer.cc
   scene_xml.cc
@@ -14,7 +15,7 @@ add_library(vicx_sim
   ${VICX_TASK_SOURCES}
 )
 target_link_libraries(vicx_sim
-  PUBLIC vicx_core mujoco::mujoco
+  PUBLIC vicx_data mujoco::mujoco
   PRIVATE absl::str_format ${CMAKE_DL_LIBS})
 
 if(VICX_BUILD_TESTS)

@@ -4,9 +4,9 @@
 #include <cstring>
 
 #include "absl/strings/str_cat.h"
-#include "core/file_util.h"
-#include "core/rng.h"
-#include "core/status_macros.h"
+#include "core/base/file_util.h"
+#include "core/base/rng.h"
+#include "core/base/status_macros.h"
 #include "sim/task_registry.h"
 
 namespace vicx::sim {

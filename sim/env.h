@@ -13,7 +13,7 @@
 #include <mujoco/mujoco.h>
 
 #include "absl/status/statusor.h"
-#include "core/dataset.h"
+#include "core/data/dataset.h"
 #include "sim/embodiment.h"
 #include "sim/task.h"
 #include "sim/types.h"

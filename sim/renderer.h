@@ -18,8 +18,8 @@
 #include <mujoco/mujoco.h>
 
 #include "absl/status/statusor.h"
-#include "core/camera.h"
-#include "core/image.h"
+#include "core/image/camera.h"
+#include "core/image/image.h"
 #include "sim/gl_context.h"
 
 namespace vicx::sim {
@@ -67,7 +67,7 @@ class Renderer {
   // mj_kinematics or mj_camlight for the camera pose. Points behind the camera give NaN.
   std::array<double, 2> Project(const mjModel* m, const mjData* d,
                                 const std::array<double, 3>& p) const;
-  // The camera as a matrix Project applies (see core/camera.h), for tools that record it.
+  // The camera as a matrix Project applies (see core/image/camera.h), for tools that record it.
   vicx::CameraMatrix CameraMatrix(const mjModel* m, const mjData* d) const;
 
  private:

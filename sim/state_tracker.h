@@ -15,7 +15,7 @@
 #include <functional>
 #include <vector>
 
-#include "core/dataset.h"
+#include "core/data/dataset.h"
 #include "sim/env.h"
 
 namespace vicx::sim {

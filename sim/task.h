@@ -14,7 +14,7 @@
 
 #include "absl/status/status.h"
 #include "absl/status/statusor.h"
-#include "core/rng.h"
+#include "core/base/rng.h"
 #include "sim/scene_xml.h"
 #include "sim/types.h"
 

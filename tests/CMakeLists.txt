@@ -4,16 +4,16 @@ add_subdirectory(fuzz)
 
 # Developer tool: one task's expert over seeds, with an optional PNG strip of the rollout.
 add_executable(expert_check bench/expert_check.cc)
-target_link_libraries(expert_check PRIVATE vicx_sim vicx_core)
+target_link_libraries(expert_check PRIVATE vicx_sim)
 
 # Benchmark program (not a test): PID replay of the experts' true states per task,
 # `build/tests/replay_bench [--seeds 20]`.
 add_executable(replay_bench bench/replay_bench.cc)
-target_link_libraries(replay_bench PRIVATE vicx_client vicx_sim vicx_core)
+target_link_libraries(replay_bench PRIVATE vicx_cli vicx_sim)
 
 # Benchmark program (not a test): `build/tests/sim_bench`.
 add_executable(sim_bench bench/sim_bench.cc)
-target_link_libraries(sim_bench PRIVATE vicx_client vicx_sim vicx_core)
+target_link_libraries(sim_bench PRIVATE vicx_data_tools)
 
 # A Python user reads the dataset with numpy alone (Debian's python3-numpy).
 find_program(SYSTEM_PYTHON3 NAMES python3 PATHS /usr/bin NO_DEFAULT_PATH)
@@ -41,25 +41,25 @@ endif()
 
 # Retrieval quality on held-out episodes (benchmark program, not a test).
 add_executable(retrieval_quality_bench bench/retrieval_quality_bench.cc)
-target_link_libraries(retrieval_quality_bench PRIVATE vicx_core)
+target_link_libraries(retrieval_quality_bench PRIVATE vicx_data)
 
 # Benchmark program (not a test): exact store search vs FAISS flat / HNSW,
 # `build/tests/retrieval_speed_bench --store DIR`.
 add_executable(retrieval_speed_bench bench/retrieval_speed_bench.cc)
-target_link_libraries(retrieval_speed_bench PRIVATE vicx_ann vicx_core ${CMAKE_DL_LIBS})
+target_link_libraries(retrieval_speed_bench PRIVATE vicx_ann ${CMAKE_DL_LIBS})
 
 # Benchmark program (not a test): the Eigen V2T-ICON engine against the LibTorch model,
 # `build/tests/engine_speed_bench [--model DIR]`. Needs the trainer's LibTorch build.
 if(VICX_WITH_TRAINER)
   find_library(OPENBLAS_LIBRARY NAMES openblas REQUIRED)
   add_executable(engine_speed_bench bench/engine_speed_bench.cc)
-  target_link_libraries(engine_speed_bench PRIVATE vicx_train vicx_core ${OPENBLAS_LIBRARY})
+  target_link_libraries(engine_speed_bench PRIVATE vicx_train ${OPENBLAS_LIBRARY})
 endif()
 
 # End to end: vicx eval with vicx-server and vicx-videogen as separate processes on loopback;
 # the server under load at its limits.
 add_executable(vicx_e2e_test eval_e2e_test.cc server_load_test.cc)
-target_link_libraries(vicx_e2e_test PRIVATE vicx_client vicx_server_testing GTest::gtest_main)
+target_link_libraries(vicx_e2e_test PRIVATE vicx_eval vicx_server_testing GTest::gtest_main)
 target_compile_definitions(vicx_e2e_test PRIVATE VICX_BIN="$<TARGET_FILE:vicx>"
                            VICX_VIDEOGEN="$<TARGET_FILE:vicx-videogen>"
                            VICX_SERVER="$<TARGET_FILE:vicx-server>"

@@ -14,14 +14,14 @@
 #include <atomic>
 #include <thread>
 
-#include "client/expert_rollout.h"
-#include "client/grpc_planner.h"
-#include "client/oracle_planner.h"
-#include "client/run_log.h"
-#include "client/service_process.h"
-#include "core/file_util.h"
-#include "core/test/run_process.h"
-#include "core/test/test_tmp.h"
+#include "sim/expert_rollout.h"
+#include "client/rpc/grpc_planner.h"
+#include "client/loop/oracle_planner.h"
+#include "client/eval/run_log.h"
+#include "client/eval/service_process.h"
+#include "core/base/file_util.h"
+#include "core/testing/run_process.h"
+#include "core/testing/test_tmp.h"
 #include "server/test/tiny_bundle.h"
 
 namespace vicx {

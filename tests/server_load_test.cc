@@ -13,10 +13,10 @@
 #include <thread>
 
 #include "absl/strings/numbers.h"
-#include "client/service_process.h"
-#include "client/translator_client.h"
-#include "core/file_util.h"
-#include "core/test/test_tmp.h"
+#include "client/eval/service_process.h"
+#include "client/rpc/translator_client.h"
+#include "core/base/file_util.h"
+#include "core/testing/test_tmp.h"
 #include "proto/frame_codec.h"
 #include "server/test/tiny_bundle.h"
 

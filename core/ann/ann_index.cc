@@ -25,8 +25,8 @@
 
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_format.h"
-#include "core/sha256.h"
-#include "core/status_macros.h"
+#include "core/base/sha256.h"
+#include "core/base/status_macros.h"
 
 namespace vicx {
 namespace {

@@ -23,8 +23,7 @@
 
 #include "absl/status/status.h"
 #include "absl/status/statusor.h"
-#include "core/store.h"
-#include "core/translator.h"
+#include "core/data/store.h"
 
 namespace faiss {
 struct Index;
@@ -75,7 +74,7 @@ class AnnIndex {
   absl::Status Search(const float* queries, int nq, int k, const SearchFilter& filter,
                       std::vector<std::vector<Hit>>* out) const;
 
-  // This index as the translator's reference search (core/translator.h). The index must outlive
+  // This index as the translator's reference search (core/translator/translator.h). The index must outlive
   // the function; searches use the index's thread setting, not the translator's.
   SearchFn AsSearchFn() const;
 

@@ -8,8 +8,8 @@
 #include <cmath>
 
 #include "absl/strings/str_format.h"
-#include "core/encoder.h"
-#include "core/encoders/mask.h"
+#include "core/encoders/encoder.h"
+#include "core/encoders/pixel_grids.h"
 #include "core/encoders/registry.h"
 
 namespace vicx::encoders {

@@ -7,8 +7,8 @@
 //   global:  16 x 16 coverage, Gaussian blur sigma 1 cell, centred, L2-normalised (256-D)
 //   patches: 16 x 16 grid, per cell the 2 x 2 sub-cell coverages of a 32 x 32 grid (4-D)
 #include "absl/strings/str_format.h"
-#include "core/encoder.h"
-#include "core/encoders/mask.h"
+#include "core/encoders/encoder.h"
+#include "core/encoders/pixel_grids.h"
 #include "core/encoders/registry.h"
 
 namespace vicx::encoders {

@@ -8,8 +8,8 @@
 //            cell, centred, L2-normalised (256-D)
 //   patches: 16 x 16 grid, per cell [skeleton density, mask coverage] (2-D)
 #include "absl/strings/str_format.h"
-#include "core/encoder.h"
-#include "core/encoders/mask.h"
+#include "core/encoders/encoder.h"
+#include "core/encoders/pixel_grids.h"
 #include "core/encoders/registry.h"
 
 namespace vicx::encoders {

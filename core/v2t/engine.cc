@@ -10,9 +10,9 @@
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_format.h"
 #include "absl/strings/str_join.h"
-#include "core/file_util.h"
-#include "core/sha256.h"
-#include "core/status_macros.h"
+#include "core/base/file_util.h"
+#include "core/base/sha256.h"
+#include "core/base/status_macros.h"
 #include "core/v2t/kernels.h"
 
 namespace vicx::v2t {

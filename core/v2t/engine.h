@@ -21,7 +21,7 @@
 
 #include "absl/status/status.h"
 #include "absl/status/statusor.h"
-#include "core/safetensors.h"
+#include "core/base/safetensors.h"
 #include "core/v2t/model.h"
 
 namespace vicx::v2t {

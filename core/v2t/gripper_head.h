@@ -20,8 +20,8 @@
 #include <vector>
 
 #include "absl/status/status.h"
-#include "core/camera.h"
-#include "core/image.h"
+#include "core/image/camera.h"
+#include "core/image/image.h"
 
 namespace vicx::v2t {
 

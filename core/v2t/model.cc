@@ -8,9 +8,9 @@
 #include "absl/strings/ascii.h"
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_format.h"
-#include "core/file_util.h"
-#include "core/sha256.h"
-#include "core/status_macros.h"
+#include "core/base/file_util.h"
+#include "core/base/sha256.h"
+#include "core/base/status_macros.h"
 
 namespace vicx::v2t {
 namespace {

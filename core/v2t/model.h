@@ -16,8 +16,8 @@
 
 #include "absl/status/status.h"
 #include "absl/status/statusor.h"
-#include "core/dataset.h"
-#include "core/store.h"
+#include "core/data/dataset.h"
+#include "core/data/store.h"
 #include "core/v2t/gripper_head.h"
 
 namespace vicx::v2t {
@@ -83,7 +83,7 @@ struct ImageLayout {
 // tell, but the frame's arm reaches beyond it. The spill reads the patch grid as the silhouette
 // encoder lays it out (2 x 2 coverage sub-cells per patch), so it needs patch_dim 4.
 //
-// `rerank_mask_grow` > 0 scores overlap and spill on arm masks instead (core/arm_mask.h), for
+// `rerank_mask_grow` > 0 scores overlap and spill on arm masks instead (core/encoders/arm_mask.h), for
 // stores that keep them and frames translated from images: a pixel a cell at 224 px against
 // the patch grid's 7, the reference grown by this many cells for the spill. A farther reference
 // is a few pixels smaller, less than a patch cell, so the patch grid often cannot tell it from

@@ -1,7 +1,7 @@
 # Tests of the server: unit tests of its parts and integration tests that start the real
 # server on an ephemeral loopback port with a tiny model and store generated on disk.
 add_library(vicx_server_testing tiny_bundle.cc)
-target_link_libraries(vicx_server_testing PUBLIC vicx_core PRIVATE opencv_core opencv_imgproc)
+target_link_libraries(vicx_server_testing PUBLIC vicx_translator vicx_testing PRIVATE opencv_core opencv_imgproc)
 
 add_executable(make_tiny_bundle make_tiny_bundle.cc)
 target_link_libraries(make_tiny_bundle PRIVATE vicx_server_testing)

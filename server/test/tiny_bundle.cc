@@ -4,11 +4,11 @@
 
 #include <opencv2/imgproc.hpp>
 
-#include "core/encoder.h"
-#include "core/file_util.h"
-#include "core/status_macros.h"
-#include "core/store.h"
-#include "core/test/v2t_test_util.h"
+#include "core/encoders/encoder.h"
+#include "core/base/file_util.h"
+#include "core/base/status_macros.h"
+#include "core/data/store.h"
+#include "core/testing/v2t_test_util.h"
 #include "core/v2t/model.h"
 
 namespace vicx::server::testing {

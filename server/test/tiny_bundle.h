@@ -9,7 +9,7 @@
 #include <vector>
 
 #include "absl/status/statusor.h"
-#include "core/image.h"
+#include "core/image/image.h"
 
 namespace vicx::server::testing {
 

@@ -6,7 +6,7 @@
 #include <random>
 #include <thread>
 
-#include "core/test/test_tmp.h"
+#include "core/testing/test_tmp.h"
 #include "server/test/tiny_bundle.h"
 
 namespace vicx::server {

@@ -17,7 +17,7 @@
 // contacts give flat, steady support where cylinders would rest on a single rocking point. The
 // machine's contacts and the button's limit are hard (solimp 0.99, priority) so that the hand,
 // which the expert keeps driving forward after the press, stops at the head instead of sinking in.
-#include "core/status_macros.h"
+#include "core/base/status_macros.h"
 #include "sim/tasks/task_util.h"
 
 namespace vicx::sim {

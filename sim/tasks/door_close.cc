@@ -11,7 +11,7 @@
 // either side of the hand in y) presses the panel onto its stop.
 #include <cmath>
 
-#include "core/status_macros.h"
+#include "core/base/status_macros.h"
 #include "sim/tasks/task_util.h"
 
 namespace vicx::sim {

@@ -19,7 +19,7 @@
 // the palm above it. Success (|obs - target| <= 0.055) holds from slide -0.013 to fully shut.
 #include <cmath>
 
-#include "core/status_macros.h"
+#include "core/base/status_macros.h"
 #include "sim/tasks/task_util.h"
 
 namespace vicx::sim {

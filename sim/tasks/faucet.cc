@@ -13,7 +13,7 @@
 
 #include <cmath>
 
-#include "core/status_macros.h"
+#include "core/base/status_macros.h"
 #include "sim/tasks/task_util.h"
 
 namespace vicx::sim {

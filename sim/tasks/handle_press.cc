@@ -11,7 +11,7 @@
 // `goalPress`, z 0.075) holds from 2.5 cm of travel on.
 #include <cmath>
 
-#include "core/status_macros.h"
+#include "core/base/status_macros.h"
 #include "sim/tasks/task_util.h"
 
 namespace vicx::sim {

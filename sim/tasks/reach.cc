@@ -1,6 +1,6 @@
 // reach (training): move the TCP to a random goal; a puck sits on the table as a distractor.
 #include "absl/strings/str_format.h"
-#include "core/status_macros.h"
+#include "core/base/status_macros.h"
 #include "sim/tasks/task_util.h"
 
 namespace vicx::sim {

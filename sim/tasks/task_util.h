@@ -7,7 +7,7 @@
 #include <mujoco/mujoco.h>
 
 #include "absl/status/status.h"
-#include "core/rng.h"
+#include "core/base/rng.h"
 #include "sim/task.h"
 
 namespace vicx::sim {

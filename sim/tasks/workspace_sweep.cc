@@ -23,7 +23,7 @@
 #include <cmath>
 
 #include "absl/strings/str_cat.h"
-#include "core/status_macros.h"
+#include "core/base/status_macros.h"
 #include "sim/env.h"
 #include "sim/tasks/task_util.h"
 

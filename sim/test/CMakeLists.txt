@@ -6,5 +6,5 @@ add_executable(vicx_sim_test
   state_tracker_test.cc
   tasks_test.cc
 )
-target_link_libraries(vicx_sim_test PRIVATE vicx_sim vicx_core GTest::gtest_main)
+target_link_libraries(vicx_sim_test PRIVATE vicx_sim vicx_testing GTest::gtest_main)
 gtest_discover_tests(vicx_sim_test DISCOVERY_TIMEOUT 30)

@@ -22,9 +22,9 @@
 #include <functional>
 #include <vector>
 
-#include "core/flags.h"
-#include "core/rng.h"
-#include "core/train/model.h"
+#include "core/base/flags.h"
+#include "core/base/rng.h"
+#include "client/model/train/model.h"
 #include "core/v2t/engine.h"
 #include "core/v2t/kernels.h"
 

@@ -4,9 +4,9 @@
 #include <cstdio>
 #include <vector>
 
-#include "core/flags.h"
-#include "core/image.h"
-#include "core/video.h"
+#include "core/base/flags.h"
+#include "core/image/image.h"
+#include "core/image/video.h"
 #include "sim/env.h"
 #include "sim/renderer.h"
 

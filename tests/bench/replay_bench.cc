@@ -8,8 +8,8 @@
 #include <vector>
 
 #include "absl/strings/str_split.h"
-#include "client/cli.h"
-#include "core/flags.h"
+#include "client/tools/cli.h"
+#include "core/base/flags.h"
 #include "sim/env.h"
 #include "sim/state_tracker.h"
 #include "sim/task_registry.h"

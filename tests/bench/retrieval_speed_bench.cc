@@ -33,10 +33,10 @@
 #include "absl/strings/numbers.h"
 #include "absl/strings/str_split.h"
 #include "core/ann/ann_index.h"
-#include "core/file_util.h"
-#include "core/flags.h"
-#include "core/rng.h"
-#include "core/store.h"
+#include "core/base/file_util.h"
+#include "core/base/flags.h"
+#include "core/base/rng.h"
+#include "core/data/store.h"
 
 using namespace vicx;
 using Clock = std::chrono::steady_clock;

@@ -16,8 +16,8 @@
 #include <string>
 #include <vector>
 
-#include "client/collect.h"
-#include "core/flags.h"
+#include "client/data/collect.h"
+#include "core/base/flags.h"
 #include "sim/env.h"
 #include "sim/renderer.h"
 #include "sim/task_registry.h"

@@ -7,7 +7,7 @@
 #include <string>
 #include <vector>
 
-#include "core/file_util.h"
+#include "core/base/file_util.h"
 #include "tests/fuzz/fuzz_input.h"
 
 int main(int argc, char** argv) {

@@ -5,8 +5,8 @@
 // any camera and geometry that validates is run.
 #include <array>
 
-#include "core/image.h"
-#include "core/safetensors.h"
+#include "core/image/image.h"
+#include "core/base/safetensors.h"
 #include "core/v2t/engine.h"
 #include "core/v2t/model.h"
 #include "tests/fuzz/fuzz_input.h"

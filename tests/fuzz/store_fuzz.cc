@@ -8,8 +8,8 @@
 #include <string>
 #include <vector>
 
-#include "core/file_util.h"
-#include "core/store.h"
+#include "core/base/file_util.h"
+#include "core/data/store.h"
 #include "tests/fuzz/fuzz_input.h"
 
 namespace {

@@ -14,8 +14,8 @@
 #include <thread>
 #include <vector>
 
-#include "core/file_util.h"
-#include "core/test/test_tmp.h"
+#include "core/base/file_util.h"
+#include "core/testing/test_tmp.h"
 
 namespace vicx {
 namespace {

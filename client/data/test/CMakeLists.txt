@@ -1,0 +1,1 @@
+vicx_client_test(vicx_data_tools_test SOURCES collect_test.cc LIBS vicx_data_tools)

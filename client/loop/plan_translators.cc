@@ -1,0 +1,150 @@
+#include "client/loop/plan_translators.h"
+
+#include <cstdio>
+
+#include "absl/strings/str_cat.h"
+#include "core/image/segment.h"
+#include "core/base/status_macros.h"
+#include "proto/frame_codec.h"
+
+namespace vicx {
+namespace {
+
+namespace pb = vicx::v1;
+
+ColorKeySegmentation RobotColors(sim::Embodiment e) {
+  const sim::SceneStyle st = sim::StyleFor(e);
+  ColorKeySegmentation key;
+  for (const std::string* rgba : {&st.arm_rgba, &st.joint_rgba, &st.gripper_rgba}) {
+    float r = 0, g = 0, b = 0, a = 0;
+    if (std::sscanf(rgba->c_str(), "%f %f %f %f", &r, &g, &b, &a) >= 3) {
+      key.colors.push_back(
+          {uint8_t(r * 255 + 0.5f), uint8_t(g * 255 + 0.5f), uint8_t(b * 255 + 0.5f)});
+    }
+  }
+  return key;
+}
+
+// The mean of each frame's top-5 reference states, from the server's RetrieveRefs.
+absl::StatusOr<std::vector<RobotState>> RemoteKnn(TranslatorClient& client,
+                                                  const std::vector<Image>& frames,
+                                                  pb::ImageEncoding encoding) {
+  pb::RetrieveRefsRequest req;
+  req.set_k(5);
+  VICX_RETURN_IF_ERROR(EncodeFrames(frames, encoding, req.mutable_frames()));
+  VICX_ASSIGN_OR_RETURN(pb::RetrieveRefsResponse resp, client.RetrieveRefs(req));
+  if (resp.results_size() != int(frames.size())) {
+    return absl::InternalError("RetrieveRefs: one result per frame expected");
+  }
+  std::vector<RobotState> out;
+  for (const pb::FrameRefs& fr : resp.results()) {
+    RobotState m{0, 0, 0, 0};
+    for (const pb::Reference& r : fr.refs()) {
+      m[0] += r.state().x();
+      m[1] += r.state().y();
+      m[2] += r.state().z();
+      m[3] += r.state().gripper();
+    }
+    if (fr.refs_size() == 0) return absl::InternalError("RetrieveRefs: a frame got no references");
+    for (float& v : m) v /= float(fr.refs_size());
+    out.push_back(m);
+  }
+  return out;
+}
+
+}  // namespace
+
+absl::StatusOr<TranslatorKind> ParseTranslator(const std::string& name) {
+  if (name == "true") return TranslatorKind::kTrue;
+  if (name == "v2t5") return TranslatorKind::kV2t5;
+  if (name == "v2t0") return TranslatorKind::kV2t0;
+  if (name == "knn") return TranslatorKind::kKnn;
+  return absl::InvalidArgumentError(absl::StrCat("--translators: unknown translator '", name,
+                                                 "' (known: true, v2t5, v2t0, knn)"));
+}
+
+const char* TranslatorName(TranslatorKind k) {
+  switch (k) {
+    case TranslatorKind::kTrue:
+      return "true";
+    case TranslatorKind::kV2t5:
+      return "v2t5";
+    case TranslatorKind::kV2t0:
+      return "v2t0";
+    case TranslatorKind::kKnn:
+      return "knn";
+  }
+  return "?";
+}
+
+absl::StatusOr<SegmentMethod> ParseSegmentMethod(const std::string& name) {
+  if (name == "mask") return SegmentMethod::kMask;
+  if (name == "color-key") return SegmentMethod::kColorKey;
+  return absl::InvalidArgumentError(
+      absl::StrCat("--segment: unknown method '", name, "' (known: mask, color-key)"));
+}
+
+absl::StatusOr<std::vector<Image>> ArmOnlyFrames(const PlanVideo& plan, SegmentMethod method,
+                                                 sim::Embodiment embodiment) {
+  if (plan.arm_only) return plan.frames;
+  std::vector<Image> out;
+  out.reserve(plan.frames.size());
+  if (method == SegmentMethod::kMask) {
+    if (plan.masks.size() != plan.frames.size()) {
+      return absl::FailedPreconditionError(
+          "segment: the plan is full-scene and carries no render masks; use --segment color-key");
+    }
+    for (size_t i = 0; i < plan.frames.size(); ++i) {
+      const Image& f = plan.frames[i];
+      const Image& m = plan.masks[i];
+      if (m.width != f.width || m.height != f.height || m.channels != 1 || f.channels != 3) {
+        return absl::InvalidArgumentError(absl::StrCat("plan frame ", i, ": mask does not fit"));
+      }
+      Image a(f.width, f.height, 3);
+      for (size_t p = 0; p < m.pixels.size(); ++p) {
+        if (m.pixels[p] == 0) continue;
+        for (int c = 0; c < 3; ++c) a.pixels[3 * p + c] = f.pixels[3 * p + c];
+      }
+      out.push_back(std::move(a));
+    }
+    return out;
+  }
+  const ColorKeySegmentation key = RobotColors(embodiment);
+  for (size_t i = 0; i < plan.frames.size(); ++i) {
+    auto a = SegmentByColorKey(plan.frames[i], key);
+    if (!a.ok())
+      return absl::InvalidArgumentError(absl::StrCat("plan frame ", i, ": ", a.status().message()));
+    out.push_back(std::move(*a));
+  }
+  return out;
+}
+
+TranslateFn MakeTranslateFn(TranslatorKind kind, TranslationBackend b, SegmentMethod segment,
+                            sim::Embodiment embodiment) {
+  return [=](const PlanVideo& plan) -> absl::StatusOr<std::vector<RobotState>> {
+    if (kind == TranslatorKind::kTrue) {
+      if (plan.true_states.size() != plan.frames.size()) {
+        return absl::FailedPreconditionError(
+            "translator 'true': the planner gave no true states (only the oracle has them)");
+      }
+      return plan.true_states;
+    }
+    VICX_ASSIGN_OR_RETURN(std::vector<Image> frames, ArmOnlyFrames(plan, segment, embodiment));
+    const int n = kind == TranslatorKind::kV2t0 ? 0 : 5;
+    if (b.local != nullptr) {
+      TranslateOptions to;
+      to.num_refs = n;
+      VICX_ASSIGN_OR_RETURN(Translation t, b.local->Translate(frames, to));
+      return kind == TranslatorKind::kKnn ? t.knn_states : t.states;
+    }
+    if (b.remote == nullptr) return absl::InternalError("no translation backend");
+    const pb::ImageEncoding enc =
+        b.raw_frames ? pb::IMAGE_ENCODING_RAW_RGB8 : pb::IMAGE_ENCODING_PNG;
+    if (kind == TranslatorKind::kKnn) return RemoteKnn(*b.remote, frames, enc);
+    pb::TranslateOptions to;
+    to.set_num_refs(uint32_t(n));
+    return b.remote->Translate(frames, to, enc);
+  };
+}
+
+}  // namespace vicx

@@ -1,0 +1,15 @@
+# client/model: the tools that write and measure model files: `vicx calibrate-gate`,
+# `vicx fit-gripper`, `vicx eval-translation`; the LibTorch trainer is in train/.
+add_library(vicx_model_tools calibrate_gate.cc eval_translation.cc fit_gripper.cc)
+target_link_libraries(vicx_model_tools
+  PUBLIC vicx_translator vicx_sim
+  PRIVATE nlohmann_json::nlohmann_json)
+
+# The trainer is optional so that everything else builds without LibTorch.
+if(VICX_WITH_TRAINER)
+  add_subdirectory(train)
+endif()
+
+if(VICX_BUILD_TESTS)
+  add_subdirectory(test)
+endif()

@@ -1,0 +1,124 @@
+#include "client/model/calibrate_gate.h"
+
+#include <algorithm>
+
+#include "absl/strings/str_cat.h"
+#include "absl/strings/str_format.h"
+#include "absl/strings/str_join.h"
+#include "core/data/dataset.h"
+#include "core/base/file_util.h"
+#include "core/base/progress.h"
+#include "core/base/stats.h"
+#include "core/base/status_macros.h"
+#include "core/translator/translator.h"
+
+namespace vicx {
+
+absl::StatusOr<GateCalibration> CalibrateGate(const CalibrateGateOptions& o) {
+  if (o.datasets.empty()) return absl::InvalidArgumentError("--datasets: at least one is needed");
+  if (!(o.zero_percentile >= 0 && o.zero_percentile < o.full_percentile &&
+        o.full_percentile <= 100)) {
+    return absl::InvalidArgumentError(absl::StrCat("--zero-percentile ", o.zero_percentile,
+                                                   ", --full-percentile ", o.full_percentile,
+                                                   ": need 0 <= zero < full <= 100"));
+  }
+  if (o.threads < 1 || o.threads > 64)
+    return absl::InvalidArgumentError("--threads: must be within 1..64");
+  if (o.rerank_candidates < 0 || o.rerank_candidates > v2t::kMaxRerankCandidates) {
+    return absl::InvalidArgumentError(
+        absl::StrCat("--rerank-candidates: must be within 0..", v2t::kMaxRerankCandidates));
+  }
+  if (!(o.rerank_spill_weight >= 0 && o.rerank_spill_weight <= v2t::kMaxRerankSpillWeight)) {
+    return absl::InvalidArgumentError(
+        absl::StrCat("--rerank-spill-weight: must be within 0..", v2t::kMaxRerankSpillWeight));
+  }
+  if (o.rerank_mask_grow < 0 || o.rerank_mask_grow > v2t::kMaxRerankMaskGrow) {
+    return absl::InvalidArgumentError(
+        absl::StrCat("--rerank-mask-grow: must be within 0..", v2t::kMaxRerankMaskGrow));
+  }
+  VICX_ASSIGN_OR_RETURN(LoadedTranslator loaded, LoadTranslator(o.model_dir, o.store_dir));
+  const Translator& tr = *loaded.translator;
+  const int max_refs = tr.engine().meta().arch.max_refs;
+  v2t::ContextGate wanted;  // checked now, not after the whole validation set was read
+  wanted.enabled = true;
+  wanted.rerank_spill_weight = o.rerank_candidates > 0 ? o.rerank_spill_weight : 0.0;
+  if (absl::Status st = v2t::ValidateSpillLayout(wanted, tr.engine().meta().layout); !st.ok()) {
+    return absl::InvalidArgumentError(
+        absl::StrCat("--rerank-spill-weight: ", st.message(), " (pass 0)"));
+  }
+  wanted.rerank_mask_grow = o.rerank_candidates > 0 ? o.rerank_mask_grow : 0;
+  if (wanted.rerank_mask_grow > 0 && loaded.store->mask_width() == 0) {
+    return absl::InvalidArgumentError(
+        "--rerank-mask-grow: the store keeps no arm masks to re-rank on (rebuild it with `vicx "
+        "index build`, or pass 0 to re-rank on the patch grids)");
+  }
+  if (o.num_refs < 1 || o.num_refs > max_refs)
+    return absl::InvalidArgumentError(absl::StrCat("--refs: must be within 1..", max_refs));
+
+  struct Job {
+    std::string dataset, episode;
+  };
+  std::vector<Job> jobs;
+  for (const std::string& d : o.datasets) {
+    VICX_ASSIGN_OR_RETURN(DatasetManifest man, ReadManifest(d));
+    for (const EpisodeMeta& e : man.episodes) jobs.push_back({d, e.id});
+  }
+  if (jobs.empty()) return absl::InvalidArgumentError("--datasets: no episodes");
+
+  std::unique_ptr<Progress> progress;
+  if (o.progress) progress = std::make_unique<Progress>("calibrate", int64_t(jobs.size()), 0);
+  std::vector<double> similarity;
+  for (const Job& job : jobs) {
+    VICX_ASSIGN_OR_RETURN(Episode ep,
+                          ReadEpisode(JoinPath(JoinPath(job.dataset, "episodes"), job.episode)));
+    std::vector<Image> frames;
+    for (int i = 0; i < ep.meta.num_frames; ++i) {
+      VICX_ASSIGN_OR_RETURN(Image img, ReadPng(ep.ArmFramePath(i)));
+      frames.push_back(std::move(img));
+    }
+    VICX_ASSIGN_OR_RETURN(std::vector<ImageFeatures> feats, tr.Encode(frames));
+    TranslateOptions retrieval;
+    retrieval.filter.exclude_episodes = {job.episode};  // should the episode be in the store
+    retrieval.search_threads = o.threads;
+    retrieval.context_gate = false;  // the nearest references: what the thresholds are made of
+    std::vector<std::vector<Hit>> hits;
+    VICX_RETURN_IF_ERROR(tr.Retrieve(feats, o.num_refs, retrieval, &hits));
+    for (const std::vector<Hit>& fh : hits) {
+      if (!fh.empty()) similarity.push_back(MeanSimilarity(fh));
+    }
+    if (progress) progress->Advance(1, ep.meta.num_frames);
+  }
+  if (progress) progress->Finish();
+  if (similarity.empty())
+    return absl::InvalidArgumentError("--datasets: no frame found references");
+  std::sort(similarity.begin(), similarity.end());
+
+  GateCalibration c;
+  c.frames = int64_t(similarity.size());
+  c.median_similarity = SortedLinearQuantile(similarity, 0.5);
+  c.gate.enabled = true;
+  c.gate.zero_similarity = SortedLinearQuantile(similarity, o.zero_percentile / 100.0);
+  c.gate.full_similarity = SortedLinearQuantile(similarity, o.full_percentile / 100.0);
+  c.gate.rerank_candidates = o.rerank_candidates;
+  c.gate.rerank_spill_weight = wanted.rerank_spill_weight;
+  c.gate.rerank_mask_grow = wanted.rerank_mask_grow;
+  c.gate.calibration = absl::StrFormat(
+      "vicx calibrate-gate: percentiles %g / %g of the mean similarity of %d references over %lld "
+      "frames of %s against %s",
+      o.zero_percentile, o.full_percentile, o.num_refs, (long long)c.frames,
+      absl::StrJoin(o.datasets, ","), o.store_dir);
+  if (!(c.gate.zero_similarity < c.gate.full_similarity)) {
+    return absl::FailedPreconditionError(
+        absl::StrCat("the validation frames' similarities at percentiles ", o.zero_percentile,
+                     " and ", o.full_percentile, " are equal (", c.gate.zero_similarity,
+                     "): use more or more varied validation episodes"));
+  }
+  if (o.write) {
+    v2t::ModelMeta meta = tr.engine().meta();
+    meta.gate = c.gate;
+    VICX_RETURN_IF_ERROR(v2t::WriteModelJson(JoinPath(o.model_dir, v2t::kModelJson), meta));
+  }
+  return c;
+}
+
+}  // namespace vicx

@@ -1,0 +1,1 @@
+vicx_client_test(vicx_rpc_test SOURCES http_planner_test.cc LIBS vicx_planner_client)

@@ -1,0 +1,293 @@
+// `vicx translate` and `vicx bench`: the command-line face of TranslatorClient.
+#include <cstdio>
+
+#include <spdlog/spdlog.h>
+
+#include "absl/strings/ascii.h"
+#include "absl/strings/match.h"
+#include "absl/strings/numbers.h"
+#include "absl/strings/str_cat.h"
+#include "absl/strings/str_format.h"
+#include "client/tools/cli.h"
+#include "client/loop/closed_loop.h"
+#include "client/eval/load_bench.h"
+#include "client/loop/plan_translators.h"
+#include "client/rpc/translator_client.h"
+#include "core/base/file_util.h"
+#include "core/base/math_threads.h"
+#include "core/image/video.h"
+#include "proto/frame_codec.h"
+#include "sim/env.h"
+
+namespace vicx {
+namespace {
+
+namespace pb = vicx::v1;
+
+// Flags every verb that calls a server takes.
+struct ConnectFlags {
+  std::string server = "127.0.0.1:50051", tls_ca, tls_server_name, token_file;
+  int deadline_ms = 10000, attempts = 4;
+
+  void Register(FlagSet& f) {
+    f.String("server", &server, "vicx-server address host:port");
+    f.String("tls-ca", &tls_ca, "PEM root certificates: use TLS and trust these");
+    f.String("tls-server-name", &tls_server_name, "name to check in the server's certificate");
+    f.String("auth-token-file", &token_file, "file holding the bearer token");
+    f.Int("deadline-ms", &deadline_ms, "deadline of each attempt");
+    f.Int("attempts", &attempts, "attempts per call (UNAVAILABLE is retried with backoff)");
+  }
+  absl::StatusOr<ClientOptions> Options(const std::string& address) const {
+    ClientOptions o;
+    o.address = address;
+    o.tls_ca_file = tls_ca;
+    o.tls_server_name = tls_server_name;
+    if (deadline_ms < 1) return absl::InvalidArgumentError("--deadline-ms: must be >= 1");
+    if (attempts < 1 || attempts > 20)
+      return absl::InvalidArgumentError("--attempts: must be within 1..20");
+    o.deadline = std::chrono::milliseconds(deadline_ms);
+    o.max_attempts = attempts;
+    if (!token_file.empty()) {
+      auto t = ReadFile(token_file);
+      if (!t.ok())
+        return absl::InvalidArgumentError(
+            absl::StrCat("--auth-token-file: ", t.status().message()));
+      o.auth_token = std::string(absl::StripAsciiWhitespace(*t));
+    }
+    return o;
+  }
+};
+
+absl::StatusOr<pb::TranslateOptions> RequestOptions(int num_refs, const std::string& exclude) {
+  if (num_refs < 0 || num_refs > 32)
+    return absl::InvalidArgumentError("--num-refs: must be within 0..32");
+  pb::TranslateOptions o;
+  o.set_num_refs(uint32_t(num_refs));
+  o.set_input_kind(pb::INPUT_KIND_ARM_ONLY);
+  for (const std::string& e : SplitList(exclude)) o.add_exclude_episodes(e);
+  return o;
+}
+
+std::string TrajectoryCsv(const pb::TranslateVideoResponse& r) {
+  std::string out = "frame,x,y,z,gripper\n";
+  for (int i = 0; i < r.states_size(); ++i) {
+    const auto& s = r.states(i);
+    absl::StrAppendFormat(&out, "%d,%.6f,%.6f,%.6f,%.6f\n", i, s.x(), s.y(), s.z(), s.gripper());
+  }
+  return out;
+}
+
+std::string TrajectoryJson(const pb::TranslateVideoResponse& r) {
+  std::string out = absl::StrFormat(
+      "{\n  \"model_id\": \"%s\",\n  \"store_id\": \"%s\",\n  \"num_refs\": %d,\n"
+      "  \"units\": \"metres; gripper opening 0..1\",\n  \"states\": [",
+      r.model_id(), r.store_id(), r.num_refs());
+  for (int i = 0; i < r.states_size(); ++i) {
+    const auto& s = r.states(i);
+    absl::StrAppendFormat(&out, "%s\n    [%.6f, %.6f, %.6f, %.6f]", i ? "," : "", s.x(), s.y(),
+                          s.z(), s.gripper());
+  }
+  absl::StrAppendFormat(
+      &out,
+      "\n  ],\n  \"timings_ms\": {\"decode\": %.3f, \"encode\": %.3f, "
+      "\"retrieve\": %.3f, \"queue\": %.3f, \"model\": %.3f, \"total\": %.3f}\n}\n",
+      r.timings().decode_ms(), r.timings().encode_ms(), r.timings().retrieve_ms(),
+      r.timings().queue_ms(), r.timings().model_ms(), r.timings().total_ms());
+  return out;
+}
+
+}  // namespace
+
+int TranslateCommand(int argc, char** argv) {
+  ConnectFlags cf;
+  std::string out, format, exclude;
+  int num_refs = 5, max_frames = 4096;
+  FlagSet f("vicx translate",
+            "usage: vicx translate VIDEO.mp4|FRAME_DIR|EPISODE_DIR [--flag value ...]\n"
+            "Sends an arm-only video to a vicx-server and prints (or writes) one robot state\n"
+            "per frame: x, y, z in metres and the gripper opening.");
+  cf.Register(f);
+  f.String("out", &out, "write the trajectory here (.csv or .json) instead of stdout");
+  f.String("format", &format, "csv or json (default: from --out's extension, else csv)");
+  f.Int("num-refs", &num_refs, "references per frame (0: the model without context)");
+  f.String("exclude-episodes", &exclude, "comma-separated episode ids never retrieved");
+  f.Int("max-frames", &max_frames, "refuse longer videos");
+  if (int rc = ParseOrExit(f, argc, argv, /*allow_positional=*/true); rc >= 0) return rc;
+  if (f.positional().size() != 1) {
+    return Fail(absl::InvalidArgumentError("VIDEO: exactly one video file or frame directory"));
+  }
+  if (format.empty()) format = absl::EndsWith(out, ".json") ? "json" : "csv";
+  if (format != "csv" && format != "json") {
+    return Fail(absl::InvalidArgumentError("--format: csv or json"));
+  }
+  if (max_frames < 1) return Fail(absl::InvalidArgumentError("--max-frames: must be >= 1"));
+  auto opts = RequestOptions(num_refs, exclude);
+  if (!opts.ok()) return Fail(opts.status());
+  auto co = cf.Options(cf.server);
+  if (!co.ok()) return Fail(co.status());
+  auto frames = ReadVideoFrames(f.positional()[0], max_frames);
+  if (!frames.ok()) return Fail(frames.status());
+  auto client = TranslatorClient::Connect(*co);
+  if (!client.ok()) return Fail(client.status());
+  pb::TranslateVideoRequest req;
+  *req.mutable_options() = *opts;
+  if (absl::Status st = EncodeFrames(*frames, pb::IMAGE_ENCODING_PNG, req.mutable_frames());
+      !st.ok())
+    return Fail(st);
+  auto resp = (*client)->TranslateVideo(req);
+  if (!resp.ok()) return Fail(resp.status());
+  const std::string text = format == "json" ? TrajectoryJson(*resp) : TrajectoryCsv(*resp);
+  if (out.empty()) {
+    std::fputs(text.c_str(), stdout);
+  } else if (absl::Status st = WriteFileAtomic(out, text); !st.ok()) {
+    return Fail(st);
+  }
+  spdlog::info("translate: {} frames, N = {}, model {}, server total {:.1f} ms",
+               resp->states_size(), resp->num_refs(), resp->model_id(), resp->timings().total_ms());
+  return 0;
+}
+
+int BenchCommand(int argc, char** argv) {
+  ConnectFlags cf;
+  std::string servers, labels, video, levels = "1,2,4,8,16", model, store, ann;
+  int num_refs = 5, frames = 25, warmup = 10, runs = 50;
+  double seconds = 5;
+  FlagSet f("vicx bench",
+            "Load benchmark: TranslateVideo at each concurrency level against one or more\n"
+            "running vicx-servers (measured side by side), with an optional in-process baseline.");
+  cf.Register(f);
+  f.String("servers", &servers, "comma-separated addresses (default: --server)");
+  f.String("labels", &labels, "comma-separated names of the servers in the report");
+  f.String("video", &video,
+           "video file or frame directory (required); its first --frames frames are sent");
+  f.Int("frames", &frames, "frames per request");
+  f.String("concurrency", &levels, "comma-separated concurrency levels");
+  f.Double("seconds", &seconds, "duration of each level per server");
+  f.Int("warmup", &warmup, "warm-up requests per server");
+  f.Int("num-refs", &num_refs, "references per frame");
+  f.String("model", &model, "in-process baseline: model directory (with --store)");
+  f.String("store", &store, "in-process baseline: store directory");
+  f.String("ann-index", &ann, "in-process baseline: the servers' --ann-index");
+  f.Int("baseline-runs", &runs, "in-process baseline runs");
+  if (int rc = ParseOrExit(f, argc, argv); rc >= 0) return rc;
+  if (absl::Status st = Required(video, "--video", "a video"); !st.ok()) return Fail(st);
+  if (frames < 1 || frames > 4096)
+    return Fail(absl::InvalidArgumentError("--frames: must be within 1..4096"));
+  if (warmup < 0) return Fail(absl::InvalidArgumentError("--warmup: must be >= 0"));
+  if (model.empty() != store.empty()) {
+    return Fail(
+        absl::InvalidArgumentError("--model/--store: give both for the in-process baseline"));
+  }
+  LoadBenchOptions o;
+  auto req = RequestOptions(num_refs, "");
+  if (!req.ok()) return Fail(req.status());
+  o.request_options = *req;
+  o.seconds_per_level = seconds;
+  o.warmup_requests = warmup;
+  o.concurrency.clear();
+  for (const std::string& l : SplitList(levels)) {
+    int c = 0;
+    if (!absl::SimpleAtoi(l, &c))
+      return Fail(absl::InvalidArgumentError("--concurrency: '" + l + "' is not a number"));
+    o.concurrency.push_back(c);
+  }
+  const auto addresses = SplitList(servers.empty() ? cf.server : servers);
+  const auto names = SplitList(labels);
+  if (!names.empty() && names.size() != addresses.size()) {
+    return Fail(absl::InvalidArgumentError("--labels: one per server"));
+  }
+  for (size_t i = 0; i < addresses.size(); ++i) {
+    auto co = cf.Options(addresses[i]);
+    if (!co.ok()) return Fail(co.status());
+    o.targets.push_back({names.empty() ? addresses[i] : names[i], *co});
+  }
+  auto all = ReadVideoFrames(video, 100000);
+  if (!all.ok()) return Fail(all.status());
+  if (int(all->size()) < frames) {
+    return Fail(absl::InvalidArgumentError(
+        absl::StrCat("--video: ", all->size(), " frames, --frames wants ", frames)));
+  }
+  o.video.assign(all->begin(), all->begin() + frames);
+  SetMathThreads(1);
+  InProcessBaseline base;
+  if (!model.empty()) {
+    std::vector<std::string> pngs;
+    for (const Image& img : o.video) {
+      auto png = EncodePng(img, 1);
+      if (!png.ok()) return Fail(png.status());
+      pngs.push_back(std::move(*png));
+    }
+    auto b = MeasureInProcess(model, store, ann, pngs, num_refs, runs);
+    if (!b.ok()) return Fail(b.status());
+    base = *b;
+  }
+  auto result = RunLoadBench(o);
+  if (!result.ok()) return Fail(result.status());
+  std::printf("vicx bench: TranslateVideo, %d frames %dx%d, N = %d, %.1f s per level\n", frames,
+              o.video[0].width, o.video[0].height, num_refs, seconds);
+  std::fputs(FormatLoadBench(*result, model.empty() ? nullptr : &base).c_str(), stdout);
+  return 0;
+}
+
+int ExecuteCommand(int argc, char** argv) {
+  ConnectFlags cf;
+  std::string task, embodiment = "canonical", translator = "v2t5";
+  int64_t seed = int64_t(100000);
+  int max_frames = 512;
+  bool full_scene = false;
+  FlagSet f("vicx execute",
+            "usage: vicx execute PLAN_VIDEO --task TASK --seed SEED [--flag value ...]\n"
+            "Open loop (Algorithm 2 with C = 0): translates one external plan video (an MP4 or a\n"
+            "frame directory, its first frame the scene after reset with SEED) on a vicx-server,\n"
+            "executes the states by PID tracking in the simulator and prints the outcome.");
+  cf.Register(f);
+  f.String("task", &task, "task the plan is for (required)");
+  f.Int("seed", &seed, "the episode's reset seed");
+  f.String("embodiment", &embodiment, "canonical or industrial");
+  f.String("translator", &translator, "v2t5, v2t0 or knn");
+  f.Bool("full-scene", &full_scene, "the video shows the full scene: segment it by colour key");
+  f.Int("max-frames", &max_frames, "refuse longer videos");
+  if (int rc = ParseOrExit(f, argc, argv, /*allow_positional=*/true); rc >= 0) return rc;
+  if (f.positional().size() != 1) {
+    return Fail(
+        absl::InvalidArgumentError("PLAN_VIDEO: exactly one video file or frame directory"));
+  }
+  if (absl::Status st = Required(task, "--task", "a task name"); !st.ok()) return Fail(st);
+  if (seed < 0) return Fail(absl::InvalidArgumentError("--seed: must be >= 0"));
+  if (max_frames < 2) return Fail(absl::InvalidArgumentError("--max-frames: must be >= 2"));
+  auto kind = ParseTranslator(translator);
+  if (!kind.ok())
+    return Fail(
+        absl::InvalidArgumentError(absl::StrCat("--translator: ", kind.status().message())));
+  if (*kind == TranslatorKind::kTrue) {
+    return Fail(absl::InvalidArgumentError("--translator: an external video has no true states"));
+  }
+  auto emb = sim::ParseEmbodiment(embodiment);
+  if (!emb.ok())
+    return Fail(absl::InvalidArgumentError(absl::StrCat("--embodiment: ", emb.status().message())));
+  sim::EnvOptions eo;
+  eo.task = task;
+  eo.embodiment = *emb;
+  auto env = sim::Env::Create(eo);
+  if (!env.ok())
+    return Fail(absl::InvalidArgumentError(absl::StrCat("--task: ", env.status().message())));
+  PlanVideo plan;
+  auto frames = ReadVideoFrames(f.positional()[0], max_frames);
+  if (!frames.ok()) return Fail(frames.status());
+  plan.frames = std::move(*frames);
+  plan.arm_only = !full_scene;
+  auto co = cf.Options(cf.server);
+  if (!co.ok()) return Fail(co.status());
+  auto client = TranslatorClient::Connect(*co);
+  if (!client.ok()) return Fail(client.status());
+  (*env)->Reset(uint64_t(seed));
+  const TranslateFn fn = MakeTranslateFn(*kind, TranslationBackend{nullptr, client->get()},
+                                         SegmentMethod::kColorKey, *emb);
+  auto r = RunOpenLoop(**env, plan, fn, sim::TrackerOptions());
+  if (!r.ok()) return Fail(r.status());
+  std::printf("open loop: %s, %d plan frames, %d env steps, %s\n", task.c_str(),
+              int(plan.frames.size()), r->steps, r->success ? "success" : "failure");
+  return 0;
+}
+
+}  // namespace vicx
