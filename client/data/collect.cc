@@ -1,5 +1,7 @@
 #include "client/data/collect.h"
 
+#include <algorithm>
+
 #include <chrono>
 #include <cstdio>
 #include <map>
@@ -12,13 +14,13 @@
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_join.h"
 #include "absl/strings/str_split.h"
-#include "sim/expert_rollout.h"
-#include "core/base/forked_workers.h"
-#include "core/data/dataset.h"
 #include "core/base/file_util.h"
+#include "core/base/forked_workers.h"
 #include "core/base/progress.h"
 #include "core/base/status_macros.h"
+#include "core/data/dataset.h"
 #include "sim/env.h"
+#include "sim/expert_rollout.h"
 #include "sim/renderer.h"
 #include "sim/task_registry.h"
 
@@ -31,6 +33,58 @@ struct Job {
   std::string task;
   uint64_t seed;
   std::string id;
+};
+
+// Episodes of different tasks differ in length several-fold (reach ~20 steps, the sweeps
+// hundreds), and the plan lists them task by task: run them interleaved, each task spread evenly
+// over the run, so that the frame rate and the ETA are representative from the start. Each
+// episode is a function of its task and seed alone and the manifest keeps the plan's order, so
+// the dataset is the same.
+std::vector<Job> Interleaved(std::vector<Job> jobs) {
+  std::map<std::string, int64_t> count, seen;
+  for (const Job& j : jobs) ++count[j.task];
+  std::vector<std::pair<double, size_t>> order;
+  for (size_t i = 0; i < jobs.size(); ++i) {
+    const Job& j = jobs[i];
+    order.push_back({(double(seen[j.task]++) + 0.5) / double(count[j.task]), i});
+  }
+  std::stable_sort(order.begin(), order.end(),
+                   [](const auto& a, const auto& b) { return a.first < b.first; });
+  std::vector<Job> out;
+  for (const auto& [_, i] : order) out.push_back(std::move(jobs[i]));
+  return out;
+}
+
+// The frames the episodes not yet finished will take: each its task's mean so far (the mean of
+// all tasks for one not seen yet).
+class FramesLeft {
+ public:
+  explicit FramesLeft(const std::vector<Job>& jobs) {
+    for (const Job& j : jobs) ++left_[j.task];
+  }
+  int64_t Finished(const std::string& task, int64_t frames) {
+    --left_[task];
+    Mean& m = means_[task];
+    m.frames += frames;
+    ++m.episodes;
+    all_.frames += frames;
+    ++all_.episodes;
+    double estimate = 0;
+    for (const auto& [t, n] : left_) {
+      const auto it = means_.find(t);
+      estimate += double(n) * (it != means_.end() ? it->second.value() : all_.value());
+    }
+    return int64_t(estimate);
+  }
+
+ private:
+  struct Mean {
+    int64_t frames = 0, episodes = 0;
+    double value() const { return episodes > 0 ? double(frames) / double(episodes) : 0.0; }
+  };
+  std::map<std::string, int64_t> left_;
+  std::map<std::string, Mean> means_;
+  Mean all_;
 };
 
 json PlanJson(const CollectOptions& o) {
@@ -202,8 +256,19 @@ absl::StatusOr<CollectSummary> RunCollect(const CollectOptions& o) {
       }
     }
   }
+  pending = Interleaved(std::move(pending));
   std::unique_ptr<Progress> progress;
   if (o.progress) progress = std::make_unique<Progress>("collect", sum.planned, sum.already_done);
+  FramesLeft frames_left(pending);
+  auto finished = [&](const Job& j, int64_t frames) {
+    ++sum.collected;
+    sum.frames_collected += frames;
+    const int64_t left = frames_left.Finished(j.task, frames);
+    if (progress) {
+      progress->SetRemainingItems(left);
+      progress->Advance(1, frames);
+    }
+  };
   if (o.workers == 1) {
     Worker worker(o);
     for (const Job& j : pending) {
@@ -211,9 +276,7 @@ absl::StatusOr<CollectSummary> RunCollect(const CollectOptions& o) {
       if (!r.ok())
         return absl::Status(r.status().code(),
                             absl::StrCat("episode ", j.id, ": ", r.status().message()));
-      ++sum.collected;
-      sum.frames_collected += r->frames;
-      if (progress) progress->Advance(1, r->frames);
+      finished(j, r->frames);
     }
   } else if (!pending.empty()) {
     // Each worker reports "FRAMES" per committed episode; the episodes are on disk already.
@@ -228,12 +291,10 @@ absl::StatusOr<CollectSummary> RunCollect(const CollectOptions& o) {
         return absl::StrCat(r->frames);
       });
     };
-    auto on_result = [&](size_t, const std::string& frames) -> absl::Status {
+    auto on_result = [&](size_t j, const std::string& frames) -> absl::Status {
       int64_t f = 0;
       if (!absl::SimpleAtoi(frames, &f)) return absl::InternalError("collect: bad worker report");
-      ++sum.collected;
-      sum.frames_collected += f;
-      if (progress) progress->Advance(1, f);
+      finished(pending[j], f);
       return absl::OkStatus();
     };
     VICX_RETURN_IF_ERROR(RunForked("collect", o.workers, pending.size(), make_runner, on_result));

@@ -39,15 +39,16 @@ void Progress::Draw(bool force) {
   const double elapsed = std::chrono::duration<double>(now - start_).count();
   const int64_t this_run = done_ - done_at_start_;
   const double rate = elapsed > 0 ? this_run / elapsed : 0;
-  const double eta = rate > 0 ? (total_ - done_) / rate : 0;
+  const double item_rate = elapsed > 0 ? items_ / elapsed : 0;
+  double eta = rate > 0 ? (total_ - done_) / rate : 0;
+  if (remaining_items_ >= 0) eta = item_rate > 0 ? remaining_items_ / item_rate : 0;
   constexpr int kWidth = 30;
   const int filled = total_ > 0 ? int(kWidth * done_ / total_) : kWidth;
   std::string bar(filled, '#');
   bar.append(kWidth - filled, '.');
-  const std::string line =
-      absl::StrFormat("%s [%s] %d/%d  %d frames  %.1f frames/s  ETA %d:%02d:%02d", label_, bar,
-                      done_, total_, items_, elapsed > 0 ? items_ / elapsed : 0.0, int(eta) / 3600,
-                      (int(eta) / 60) % 60, int(eta) % 60);
+  const std::string line = absl::StrFormat(
+      "%s [%s] %d/%d  %d frames  %.1f frames/s  ETA %d:%02d:%02d", label_, bar, done_, total_,
+      items_, item_rate, int(eta) / 3600, (int(eta) / 60) % 60, int(eta) % 60);
   std::fprintf(stderr, tty_ ? "\r%s\033[K" : "%s\n", line.c_str());
   std::fflush(stderr);
 }
