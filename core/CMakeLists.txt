@@ -6,7 +6,8 @@
 #   data        the expert dataset, the sharded reference store and its exact search
 #   ann         approximate search over a store on FAISS
 #   v2t         the V2T-ICON network: model.json, the inference engine, its kernels
-#   translator  a whole video -> states: encode, retrieve, windows, blend
+#   calibration what is set after training: the context gate, its re-ranking, the gripper head
+#   translator  a whole video -> states: encode, retrieve, windows, blend, gate, gripper head
 #   testing     helpers the tests of every folder share (header-only)
 
 # Eigen's large products go to OpenBLAS's sgemm (the same kernel FAISS uses), so the exact
@@ -35,4 +36,5 @@ add_subdirectory(encoders)
 add_subdirectory(data)
 add_subdirectory(ann)
 add_subdirectory(v2t)
+add_subdirectory(calibration)
 add_subdirectory(translator)

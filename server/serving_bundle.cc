@@ -3,8 +3,6 @@
 #include <chrono>
 
 #include "absl/strings/str_cat.h"
-#include "core/base/file_util.h"
-#include "core/base/sha256.h"
 
 namespace vicx::server {
 
@@ -26,6 +24,11 @@ absl::StatusOr<std::shared_ptr<const ServingBundle>> LoadServingBundle(const Bun
                         absl::StrCat("model ", model_dir, ": ", engine.status().message()));
   }
   b->engine = std::move(*engine);
+  auto calibration = calib::ReadCalibration(model_dir);
+  if (!calibration.ok()) {
+    return absl::Status(calibration.status().code(),
+                        absl::StrCat("model ", model_dir, ": ", calibration.status().message()));
+  }
   SearchFn search;
   if (!paths.ann_index.empty()) {
     AnnOptions ao;
@@ -39,16 +42,15 @@ absl::StatusOr<std::shared_ptr<const ServingBundle>> LoadServingBundle(const Bun
     b->ann = std::move(*ann);
     search = b->ann->AsSearchFn();
   }
-  auto tr = Translator::Create(b->store.get(), b->engine.get(), std::move(search));
+  auto tr = Translator::Create(b->store.get(), b->engine.get(), *std::move(calibration),
+                               std::move(search));
   if (!tr.ok()) {
     return absl::Status(tr.status().code(), absl::StrCat("model ", model_dir, " with store ",
                                                          store_dir, ": ", tr.status().message()));
   }
   b->translator = std::move(*tr);
-  b->model_id = v2t::ModelId(b->engine->meta());
-  auto manifest = ReadFile(JoinPath(store_dir, "manifest.json"));
-  if (!manifest.ok()) return manifest.status();
-  b->store_id = Sha256Hex(*manifest).substr(0, 16);
+  b->model_id = b->translator->model_id();
+  b->store_id = b->store->id();
   b->loaded_unix_ms = std::chrono::duration_cast<std::chrono::milliseconds>(
                           std::chrono::system_clock::now().time_since_epoch())
                           .count();

@@ -24,8 +24,8 @@ struct ServingBundle {
   std::unique_ptr<const ReferenceStore> store;
   std::unique_ptr<const AnnIndex> ann;  // null: exact search
   std::unique_ptr<const Translator> translator;
-  std::string model_id;  // v2t::ModelId: the weights' (and the context gate's) identity
-  std::string store_id;  // first 16 hex digits of the store manifest's sha256
+  std::string model_id;  // calib::ModelId: the weights' and the calibration's identity
+  std::string store_id;  // ReferenceStore::id()
   int64_t loaded_unix_ms = 0;
 };
 
@@ -36,8 +36,8 @@ struct BundlePaths {
 };
 
 // Loads and verifies all of them (the store's shard checksums included; an ANN index must have
-// been built from this very store) and checks that the model was trained on the store's
-// encoder. Errors say which part failed and why.
+// been built from this very store; the model's calibration.json with it) and checks that the
+// model was trained on the store's encoder. Errors say which part failed and why.
 absl::StatusOr<std::shared_ptr<const ServingBundle>> LoadServingBundle(const BundlePaths& paths);
 
 }  // namespace vicx::server

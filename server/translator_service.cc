@@ -6,6 +6,7 @@
 #include <spdlog/spdlog.h>
 
 #include "absl/strings/str_cat.h"
+#include "core/base/status_macros.h"
 #include "server/auth.h"
 #include "server/segmenter.h"
 
@@ -90,9 +91,10 @@ void SetRefs(const ReferenceStore& store, const std::vector<Hit>& hits, pb::Fram
   }
 }
 
-// The request's options as the translator's, checked against the model.
-absl::StatusOr<TranslateOptions> ParseOptions(const pb::TranslateOptions& o, const ServingBundle& b,
-                                              int overlap, int search_threads) {
+}  // namespace
+
+absl::StatusOr<TranslateOptions> TranslatorService::ParseOptions(const pb::TranslateOptions& o,
+                                                                 const ServingBundle& b) const {
   switch (o.input_kind()) {
     case pb::INPUT_KIND_UNSPECIFIED:
     case pb::INPUT_KIND_ARM_ONLY:
@@ -111,8 +113,8 @@ absl::StatusOr<TranslateOptions> ParseOptions(const pb::TranslateOptions& o, con
                                                    " (the model's context size)"));
   }
   t.num_refs = o.has_num_refs() ? int(o.num_refs()) : std::min(kDefaultRefs, max_refs);
-  t.overlap = overlap;
-  t.search_threads = search_threads;
+  t.overlap = options_.overlap;
+  t.search_threads = options_.search_threads;
   t.keep_refs = o.return_refs();
   for (int i = 0; i < o.exclude_episodes_size(); ++i) {
     if (o.exclude_episodes(i).empty()) {
@@ -126,16 +128,48 @@ absl::StatusOr<TranslateOptions> ParseOptions(const pb::TranslateOptions& o, con
   return t;
 }
 
-// Segments every frame in place when the request sends full scenes; returns the time it took.
-absl::StatusOr<double> SegmentAll(const Segmenter& seg, std::vector<Image>* frames) {
-  if (!seg.active()) return 0.0;
-  const auto t0 = std::chrono::steady_clock::now();
-  for (size_t i = 0; i < frames->size(); ++i) {
-    auto arm = seg.Apply((*frames)[i], absl::StrCat("frames[", i, "]"));
-    if (!arm.ok()) return arm.status();
-    (*frames)[i] = std::move(*arm);
+namespace {
+
+// The query vectors of a RetrieveRefsRequest's embeddings: `dim` values each, finite,
+// L2-normalised; at most `max` of them.
+absl::StatusOr<std::vector<float>> Embeddings(const pb::RetrieveRefsRequest& req, int dim,
+                                              int max) {
+  const int n = req.embeddings_size();
+  if (n > max) {
+    return absl::InvalidArgumentError(absl::StrCat("embeddings: ", n, " queries, at most ", max));
   }
-  return MsSince(t0);
+  std::vector<float> q;
+  q.reserve(size_t(n) * dim);
+  for (int i = 0; i < n; ++i) {
+    const auto& v = req.embeddings(i).values();
+    if (v.size() != dim) {
+      return absl::InvalidArgumentError(absl::StrCat("embeddings[", i, "].values: ", v.size(),
+                                                     " values, the store's features have ", dim));
+    }
+    double norm = 0;
+    for (float x : v) {
+      if (!std::isfinite(x)) {
+        return absl::InvalidArgumentError(absl::StrCat("embeddings[", i, "].values: not finite"));
+      }
+      norm += double(x) * x;
+    }
+    if (std::abs(std::sqrt(norm) - 1.0) > 1e-3) {
+      return absl::InvalidArgumentError(absl::StrCat("embeddings[", i, "].values: norm ",
+                                                     std::sqrt(norm), ", must be L2-normalised"));
+    }
+    q.insert(q.end(), v.begin(), v.end());
+  }
+  return q;
+}
+
+// The translator's stage times, and the total of all stages, into the response's.
+void SetTimings(const TranslateTimings& t, pb::StageTimings* tm) {
+  tm->set_encode_ms(t.encode_ms);
+  tm->set_retrieve_ms(t.retrieve_ms);
+  tm->set_queue_ms(t.queue_ms);
+  tm->set_model_ms(t.model_ms);
+  tm->set_total_ms(tm->decode_ms() + tm->segment_ms() + t.encode_ms + t.retrieve_ms + t.queue_ms +
+                   t.model_ms);
 }
 
 }  // namespace
@@ -208,6 +242,7 @@ class TranslatorService::Call {
 
   const ServingBundle& bundle() const { return *bundle_; }
   Clock::time_point deadline() const { return deadline_; }
+  grpc::ServerContext* context() const { return ctx_; }
   void Note(int frames, int refs) {
     frames_ = frames;
     refs_ = refs;
@@ -224,6 +259,51 @@ class TranslatorService::Call {
   grpc::Status status_;
   int frames_ = 0, refs_ = -1;
 };
+
+// A request's model windows on the server's batcher, with the request's deadline and caller:
+// what the translator runs its windows on.
+class TranslatorService::BatchRunner final : public WindowRunner {
+ public:
+  BatchRunner(WindowBatcher* batcher, const Call& call,
+              WindowBatcher::Announcement coming = WindowBatcher::Announcement())
+      : batcher_(batcher), call_(call), coming_(std::move(coming)) {}
+
+  absl::Status Run(std::vector<v2t::Window> windows, std::vector<std::vector<float>>* outputs,
+                   TranslateTimings* timings) override {
+    BatchResult r;
+    grpc::ServerContext* ctx = call_.context();
+    VICX_RETURN_IF_ERROR(batcher_->Run(
+        call_.bundle().engine, std::move(windows), call_.deadline(),
+        [ctx] { return ctx->IsCancelled(); }, &r, &coming_));
+    *outputs = std::move(r.outputs);
+    timings->queue_ms += r.queue_ms;
+    timings->model_ms += r.model_ms;
+    return absl::OkStatus();
+  }
+  absl::Status Alive() const override { return call_.Alive(); }
+
+ private:
+  WindowBatcher* const batcher_;
+  const Call& call_;
+  WindowBatcher::Announcement coming_;
+};
+
+absl::StatusOr<std::vector<Image>> TranslatorService::ArmOnlyFrames(
+    const google::protobuf::RepeatedPtrField<pb::Frame>& wire, const Segmenter& seg,
+    const FrameLimits& limits, const Call& call, pb::StageTimings* tm) {
+  auto t0 = std::chrono::steady_clock::now();
+  VICX_ASSIGN_OR_RETURN(std::vector<Image> frames, DecodeFrames(wire, limits));
+  tm->set_decode_ms(MsSince(t0));
+  VICX_RETURN_IF_ERROR(call.Alive());
+  if (!seg.active()) return frames;
+  t0 = std::chrono::steady_clock::now();
+  for (size_t i = 0; i < frames.size(); ++i) {
+    VICX_ASSIGN_OR_RETURN(frames[i], seg.Apply(frames[i], absl::StrCat("frames[", i, "]")));
+  }
+  tm->set_segment_ms(MsSince(t0));
+  VICX_RETURN_IF_ERROR(call.Alive());
+  return frames;
+}
 
 TranslatorService::TranslatorService(ServiceOptions options, WindowBatcher* batcher,
                                      ServerMetrics* metrics, std::function<absl::Status()> reload)
@@ -242,73 +322,41 @@ std::shared_ptr<const ServingBundle> TranslatorService::bundle() const {
   return bundle_;
 }
 
+void TranslatorService::RecordStages(const pb::StageTimings& tm, bool segmented) const {
+  metrics_->Stage("decode", tm.decode_ms() / 1000);
+  if (segmented) metrics_->Stage("segment", tm.segment_ms() / 1000);
+  metrics_->Stage("encode", tm.encode_ms() / 1000);
+  metrics_->Stage("retrieve", tm.retrieve_ms() / 1000);
+  metrics_->Stage("queue", tm.queue_ms() / 1000);
+  metrics_->Stage("model", tm.model_ms() / 1000);
+  metrics_->Stage("total", tm.total_ms() / 1000);
+}
+
 grpc::Status TranslatorService::TranslateVideo(grpc::ServerContext* ctx,
                                                const pb::TranslateVideoRequest* req,
                                                pb::TranslateVideoResponse* resp) {
   Call call(this, ctx, "TranslateVideo");
   auto run = [&]() -> absl::Status {
-    if (absl::Status st = call.Begin(); !st.ok()) return st;
+    VICX_RETURN_IF_ERROR(call.Begin());
     // On its way to the model: a batch being formed now may wait for it.
-    WindowBatcher::Announcement coming = batcher_->Announce();
+    BatchRunner runner(batcher_, call, batcher_->Announce());
     const ServingBundle& b = call.bundle();
-    auto opts = ParseOptions(req->options(), b, options_.overlap, options_.search_threads);
-    if (!opts.ok()) return opts.status();
-    call.Note(req->frames_size(), opts->num_refs);
-
-    auto seg = Segmenter::FromOptions(req->options(), options_.frames);
-    if (!seg.ok()) return seg.status();
-    auto t0 = std::chrono::steady_clock::now();
-    auto images = DecodeFrames(req->frames(), options_.frames);
-    if (!images.ok()) return images.status();
-    const double decode_ms = MsSince(t0);
-    if (absl::Status st = call.Alive(); !st.ok()) return st;
-    auto segment_ms = SegmentAll(*seg, &*images);
-    if (!segment_ms.ok()) return segment_ms.status();
-    if (absl::Status st = call.Alive(); !st.ok()) return st;
-
-    t0 = std::chrono::steady_clock::now();
-    auto feats = b.translator->Encode(*images);
-    if (!feats.ok()) return feats.status();
-    const double encode_ms = MsSince(t0);
-    if (absl::Status st = call.Alive(); !st.ok()) return st;
-
-    auto prepared = b.translator->Prepare(*feats, *opts);
-    if (!prepared.ok()) return prepared.status();
-    if (absl::Status st = call.Alive(); !st.ok()) return st;
-
-    BatchResult batch;
-    std::vector<v2t::Window> windows = std::move(prepared->windows);
-    if (absl::Status st = batcher_->Run(
-            b.engine, std::move(windows), call.deadline(), [ctx] { return ctx->IsCancelled(); },
-            &batch, &coming);
-        !st.ok()) {
-      return st;
-    }
-    const double retrieve_ms = prepared->timings.retrieve_ms;
-    Translation tr = b.translator->Finish(std::move(*prepared), batch.outputs, opts->keep_refs);
-    b.translator->ApplyGripperHead(*images, &tr.states);
+    VICX_ASSIGN_OR_RETURN(const TranslateOptions opts, ParseOptions(req->options(), b));
+    call.Note(req->frames_size(), opts.num_refs);
+    VICX_ASSIGN_OR_RETURN(const Segmenter seg, Segmenter::FromOptions(req->options(), limits()));
+    pb::StageTimings* tm = resp->mutable_timings();
+    VICX_ASSIGN_OR_RETURN(std::vector<Image> frames,
+                          ArmOnlyFrames(req->frames(), seg, limits(), call, tm));
+    VICX_ASSIGN_OR_RETURN(const Translation tr,
+                          b.translator->Translate(std::move(frames), opts, &runner));
 
     for (const RobotState& s : tr.states) SetState(s, resp->add_states());
     for (const auto& hits : tr.refs) SetRefs(*b.store, hits, resp->add_refs());
     resp->set_model_id(b.model_id);
     resp->set_store_id(b.store_id);
-    resp->set_num_refs(uint32_t(opts->num_refs));
-    pb::StageTimings* tm = resp->mutable_timings();
-    tm->set_decode_ms(decode_ms);
-    tm->set_segment_ms(*segment_ms);
-    tm->set_encode_ms(encode_ms);
-    tm->set_retrieve_ms(retrieve_ms);
-    tm->set_queue_ms(batch.queue_ms);
-    tm->set_model_ms(batch.model_ms);
-    tm->set_total_ms(decode_ms + *segment_ms + encode_ms + retrieve_ms + batch.queue_ms +
-                     batch.model_ms);
-    metrics_->Stage("decode", decode_ms / 1000);
-    if (seg->active()) metrics_->Stage("segment", *segment_ms / 1000);
-    metrics_->Stage("encode", encode_ms / 1000);
-    metrics_->Stage("retrieve", retrieve_ms / 1000);
-    metrics_->Stage("queue", batch.queue_ms / 1000);
-    metrics_->Stage("model", batch.model_ms / 1000);
-    metrics_->Stage("total", tm->total_ms() / 1000);
+    resp->set_num_refs(uint32_t(opts.num_refs));
+    SetTimings(tr.timings, tm);
+    RecordStages(*tm, seg.active());
     return absl::OkStatus();
   };
   return call.Finish(run());
@@ -319,125 +367,61 @@ grpc::Status TranslatorService::TranslateStream(
     grpc::ServerReaderWriter<pb::TranslateStreamResponse, pb::TranslateStreamRequest>* stream) {
   Call call(this, ctx, "TranslateStream");
   auto run = [&]() -> absl::Status {
-    if (absl::Status st = call.Begin(); !st.ok()) return st;
+    VICX_RETURN_IF_ERROR(call.Begin());
     const ServingBundle& b = call.bundle();
-    const int window = b.engine->meta().arch.window;
-    const int stride = window - options_.overlap;
-
     pb::TranslateStreamRequest msg;
-    if (!stream->Read(&msg))
+    if (!stream->Read(&msg)) {
       return absl::InvalidArgumentError("frames: the stream has no messages");
-    auto opts = ParseOptions(msg.options(), b, options_.overlap, options_.search_threads);
-    if (!opts.ok()) return opts.status();
-    auto seg = Segmenter::FromOptions(msg.options(), options_.frames);
-    if (!seg.ok()) return seg.status();
-
-    std::vector<ImageFeatures> feats;
-    std::vector<std::vector<Hit>> hits;
-    // Arm-only frames not yet emitted (emitted ones are released): the gripper head reads them.
-    std::vector<Image> arm_frames;
-    std::vector<std::pair<int, int>> spans;  // windows run so far
-    std::vector<std::vector<float>> outputs;
-    int emitted = 0, width = 0, height = 0;
-
-    auto run_windows = [&](const std::vector<std::pair<int, int>>& todo) -> absl::Status {
-      std::vector<v2t::Window> windows;
-      for (const auto& [start, len] : todo) {
-        windows.push_back(b.translator->MakeWindow(feats, hits, start, len, opts->num_refs));
-      }
-      BatchResult r;
-      if (absl::Status st = batcher_->Run(
-              b.engine, std::move(windows), call.deadline(), [ctx] { return ctx->IsCancelled(); },
-              &r);
-          !st.ok()) {
-        return st;
-      }
-      spans.insert(spans.end(), todo.begin(), todo.end());
-      std::move(r.outputs.begin(), r.outputs.end(), std::back_inserter(outputs));
-      return absl::OkStatus();
-    };
-    // Frames before `upto` are final: every window that covers them has run.
-    auto emit = [&](int upto) -> absl::Status {
-      if (upto <= emitted) return absl::OkStatus();
-      const std::vector<float> blended = v2t::BlendWindows(upto, spans, outputs);
+    }
+    VICX_ASSIGN_OR_RETURN(const TranslateOptions opts, ParseOptions(msg.options(), b));
+    VICX_ASSIGN_OR_RETURN(const Segmenter seg, Segmenter::FromOptions(msg.options(), limits()));
+    BatchRunner runner(batcher_, call);
+    VICX_ASSIGN_OR_RETURN(std::unique_ptr<StreamTranslation> translation,
+                          b.translator->StartStream(opts, &runner));
+    // The states that became final, as one message.
+    auto send = [&](int first, const std::vector<RobotState>& states) -> absl::Status {
+      if (states.empty()) return absl::OkStatus();
       pb::TranslateStreamResponse out;
-      out.set_first_frame(uint32_t(emitted));
+      out.set_first_frame(uint32_t(first));
       out.set_model_id(b.model_id);
-      for (int f = emitted; f < upto; ++f) {
-        RobotState state =
-            b.translator->OutputState(blended, f, ModelRefs(hits[size_t(f)], opts->num_refs));
-        b.translator->ApplyGripperHead(arm_frames[size_t(f)], &state);
-        arm_frames[size_t(f)] = Image();
-        SetState(state, out.add_states());
-      }
+      for (const RobotState& s : states) SetState(s, out.add_states());
       if (!stream->Write(out)) return absl::CancelledError("TranslateStream: the caller went away");
-      emitted = upto;
       return absl::OkStatus();
     };
-
+    int width = 0, height = 0;
     do {
-      if (absl::Status st = call.Alive(); !st.ok()) return st;
-      const int first = int(feats.size());
+      VICX_RETURN_IF_ERROR(call.Alive());
+      const int first = translation->frames();
       if (first + msg.frames_size() > options_.frames.max_frames) {
         return absl::InvalidArgumentError(
             absl::StrCat("frames: more than ", options_.frames.max_frames,
                          " frames in the stream (the server's limit)"));
       }
-      std::vector<Image> images;
+      std::vector<Image> frames;
       for (int i = 0; i < msg.frames_size(); ++i) {
         const std::string field = absl::StrCat("frames[", first + i, "]");
-        auto img = DecodeFrame(msg.frames(i), options_.frames.max_side, field);
-        if (!img.ok()) return img.status();
+        VICX_ASSIGN_OR_RETURN(Image img, DecodeFrame(msg.frames(i), limits().max_side, field));
         if (width == 0) {
-          width = img->width;
-          height = img->height;
-        } else if (img->width != width || img->height != height) {
-          return absl::InvalidArgumentError(absl::StrCat(field, ": is ", img->width, "x",
-                                                         img->height, " but frames[0] is ", width,
-                                                         "x", height, " (mixed resolutions)"));
+          width = img.width;
+          height = img.height;
+        } else if (img.width != width || img.height != height) {
+          return absl::InvalidArgumentError(absl::StrCat(field, ": is ", img.width, "x", img.height,
+                                                         " but frames[0] is ", width, "x", height,
+                                                         " (mixed resolutions)"));
         }
-        auto arm = seg->Apply(*img, field);
-        if (!arm.ok()) return arm.status();
-        images.push_back(std::move(*arm));
+        VICX_ASSIGN_OR_RETURN(Image arm, seg.Apply(img, field));
+        frames.push_back(std::move(arm));
       }
-      if (images.empty()) continue;
-      auto enc = b.translator->Encode(images);
-      if (!enc.ok()) {
-        return absl::Status(enc.status().code(),
-                            absl::StrCat("(frames from ", first, ") ", enc.status().message()));
-      }
-      std::vector<std::vector<Hit>> new_hits;
-      if (absl::Status st = b.translator->Retrieve(*enc, opts->num_refs, *opts, &new_hits);
-          !st.ok()) {
-        return st;
-      }
-      std::move(enc->begin(), enc->end(), std::back_inserter(feats));
-      if (b.translator->has_gripper_head()) {
-        std::move(images.begin(), images.end(), std::back_inserter(arm_frames));
-      } else {
-        arm_frames.resize(feats.size());  // empty images: nothing to keep
-      }
-      std::move(new_hits.begin(), new_hits.end(), std::back_inserter(hits));
-      // A window starting at s is one of WindowSpans' full windows once frames beyond s + window
-      // have arrived; run those, then emit what they made final.
-      std::vector<std::pair<int, int>> todo;
-      for (int s = int(spans.size()) * stride; s + window < int(feats.size()); s += stride) {
-        todo.push_back({s, window});
-      }
-      if (!todo.empty()) {
-        if (absl::Status st = run_windows(todo); !st.ok()) return st;
-        // The newest window's first frame is final too: the tail window starts after it.
-        if (absl::Status st = emit(spans.back().first + 1); !st.ok()) return st;
-      }
+      const int emitted = translation->emitted();
+      VICX_ASSIGN_OR_RETURN(const std::vector<RobotState> final_states,
+                            translation->Push(std::move(frames)));
+      VICX_RETURN_IF_ERROR(send(emitted, final_states));
     } while (stream->Read(&msg));
 
-    const int n = int(feats.size());
-    call.Note(n, opts->num_refs);
-    if (n == 0) return absl::InvalidArgumentError("frames: the stream carried no frames");
-    const auto all = v2t::WindowSpans(n, window, options_.overlap);
-    std::vector<std::pair<int, int>> rest(all.begin() + ptrdiff_t(spans.size()), all.end());
-    if (absl::Status st = run_windows(rest); !st.ok()) return st;
-    return emit(n);
+    call.Note(translation->frames(), opts.num_refs);
+    const int emitted = translation->emitted();
+    VICX_ASSIGN_OR_RETURN(const std::vector<RobotState> rest, translation->Close());
+    return send(emitted, rest);
   };
   return call.Finish(run());
 }
@@ -447,85 +431,45 @@ grpc::Status TranslatorService::RetrieveRefs(grpc::ServerContext* ctx,
                                              pb::RetrieveRefsResponse* resp) {
   Call call(this, ctx, "RetrieveRefs");
   auto run = [&]() -> absl::Status {
-    if (absl::Status st = call.Begin(); !st.ok()) return st;
+    VICX_RETURN_IF_ERROR(call.Begin());
     const ServingBundle& b = call.bundle();
     if (req->k() > uint32_t(kMaxRetrieveK)) {
       return absl::InvalidArgumentError(
           absl::StrCat("k: ", req->k(), " is outside 1..", kMaxRetrieveK));
     }
     const int k = req->k() == 0 ? kDefaultRefs : int(req->k());
-    auto opts = ParseOptions(req->options(), b, options_.overlap, options_.search_threads);
-    if (!opts.ok()) return opts.status();
+    VICX_ASSIGN_OR_RETURN(TranslateOptions opts, ParseOptions(req->options(), b));
     // The nearest references by cosine, as for embeddings: the context gate's re-ranking is part
     // of translating, not of retrieval (and the kNN baseline is the nearest references' mean).
-    opts->context_gate = false;
+    opts.context_gate = false;
     const bool have_frames = req->frames_size() > 0, have_emb = req->embeddings_size() > 0;
     if (have_frames == have_emb) {
       return absl::InvalidArgumentError("frames/embeddings: send exactly one of the two");
     }
-    std::vector<std::vector<Hit>> hits;
     pb::StageTimings* tm = resp->mutable_timings();
-    const auto t0 = std::chrono::steady_clock::now();
+    std::vector<std::vector<Hit>> hits;
     if (have_frames) {
       call.Note(req->frames_size(), k);
-      auto seg = Segmenter::FromOptions(req->options(), options_.frames);
-      if (!seg.ok()) return seg.status();
-      auto images = DecodeFrames(req->frames(), options_.frames);
-      if (!images.ok()) return images.status();
-      tm->set_decode_ms(MsSince(t0));
-      if (absl::Status st = call.Alive(); !st.ok()) return st;
-      auto segment_ms = SegmentAll(*seg, &*images);
-      if (!segment_ms.ok()) return segment_ms.status();
-      tm->set_segment_ms(*segment_ms);
-      const auto t1 = std::chrono::steady_clock::now();
-      auto feats = b.translator->Encode(*images);
-      if (!feats.ok()) return feats.status();
-      tm->set_encode_ms(MsSince(t1));
-      if (absl::Status st = call.Alive(); !st.ok()) return st;
-      const auto t2 = std::chrono::steady_clock::now();
-      if (absl::Status st = b.translator->Retrieve(*feats, k, *opts, &hits); !st.ok()) {
-        return st;
-      }
-      tm->set_retrieve_ms(MsSince(t2));
+      VICX_ASSIGN_OR_RETURN(const Segmenter seg, Segmenter::FromOptions(req->options(), limits()));
+      VICX_ASSIGN_OR_RETURN(std::vector<Image> frames,
+                            ArmOnlyFrames(req->frames(), seg, limits(), call, tm));
+      VICX_ASSIGN_OR_RETURN(const EncodedVideo video, b.translator->Encode(std::move(frames)));
+      tm->set_encode_ms(video.encode_ms);
+      VICX_RETURN_IF_ERROR(call.Alive());
+      const auto t0 = std::chrono::steady_clock::now();
+      VICX_ASSIGN_OR_RETURN(hits, b.translator->Retrieve(video.features, k, opts));
+      tm->set_retrieve_ms(MsSince(t0));
     } else {
-      const int n = req->embeddings_size(), dim = b.store->dim();
-      call.Note(n, k);
-      if (n > options_.frames.max_frames) {
-        return absl::InvalidArgumentError(
-            absl::StrCat("embeddings: ", n, " queries, at most ", options_.frames.max_frames));
-      }
-      std::vector<float> q;
-      q.reserve(size_t(n) * dim);
-      for (int i = 0; i < n; ++i) {
-        const auto& v = req->embeddings(i).values();
-        if (v.size() != dim) {
-          return absl::InvalidArgumentError(absl::StrCat("embeddings[", i, "].values: ", v.size(),
-                                                         " values, the store's features have ",
-                                                         dim));
-        }
-        double norm = 0;
-        for (float x : v) {
-          if (!std::isfinite(x)) {
-            return absl::InvalidArgumentError(
-                absl::StrCat("embeddings[", i, "].values: not finite"));
-          }
-          norm += double(x) * x;
-        }
-        if (std::abs(std::sqrt(norm) - 1.0) > 1e-3) {
-          return absl::InvalidArgumentError(absl::StrCat(
-              "embeddings[", i, "].values: norm ", std::sqrt(norm), ", must be L2-normalised"));
-        }
-        q.insert(q.end(), v.begin(), v.end());
-      }
-      if (absl::Status st =
-              b.store->Search(q.data(), n, k, opts->filter, &hits, opts->search_threads);
-          !st.ok()) {
-        return st;
-      }
+      call.Note(req->embeddings_size(), k);
+      const auto t0 = std::chrono::steady_clock::now();
+      VICX_ASSIGN_OR_RETURN(const std::vector<float> q,
+                            Embeddings(*req, b.store->dim(), options_.frames.max_frames));
+      VICX_RETURN_IF_ERROR(b.store->Search(q.data(), req->embeddings_size(), k, opts.filter, &hits,
+                                           opts.search_threads));
       tm->set_retrieve_ms(MsSince(t0));
     }
     for (const auto& h : hits) SetRefs(*b.store, h, resp->add_results());
-    tm->set_total_ms(MsSince(t0));
+    tm->set_total_ms(tm->decode_ms() + tm->segment_ms() + tm->encode_ms() + tm->retrieve_ms());
     return absl::OkStatus();
   };
   return call.Finish(run());

@@ -1,9 +1,10 @@
 // The vicx.v1.Translator gRPC service over the current serving bundle.
 //
 // Every RPC: authenticate (when a token is configured), admit (bounded in-flight requests),
-// validate the request (INVALID_ARGUMENT naming the field and frame), then run the stages
-// decode -> encode -> retrieve -> model (batched across requests by the WindowBatcher) ->
-// blend, checking the deadline and the caller between stages. One log line and metrics per RPC.
+// validate the request (INVALID_ARGUMENT naming the field and frame), decode its frames (and
+// segment full scenes), then hand them to the translator (core/translator/translator.h), whose
+// model windows run on the WindowBatcher with those of concurrent requests; the deadline and the
+// caller are checked between stages. One log line and metrics per RPC.
 #pragma once
 
 #include <atomic>
@@ -18,6 +19,7 @@
 #include "absl/status/status.h"
 #include "proto/frame_codec.h"
 #include "server/metrics.h"
+#include "server/segmenter.h"
 #include "server/serving_bundle.h"
 #include "server/window_batcher.h"
 #include "vicx/v1/translator.grpc.pb.h"
@@ -57,7 +59,18 @@ class TranslatorService final : public vicx::v1::Translator::Service {
                       vicx::v1::ReloadResponse* resp) override;
 
  private:
-  class Call;  // one RPC's admission, timing, metrics and log line
+  class Call;         // one RPC's admission, timing, metrics and log line
+  class BatchRunner;  // a request's model windows on the batcher
+
+  // The request's options as the translator's, checked against the model.
+  absl::StatusOr<TranslateOptions> ParseOptions(const vicx::v1::TranslateOptions& o,
+                                                const ServingBundle& b) const;
+  // The request's frames decoded and, for full scenes, segmented to arm-only (both timed).
+  static absl::StatusOr<std::vector<Image>> ArmOnlyFrames(
+      const google::protobuf::RepeatedPtrField<vicx::v1::Frame>& frames, const Segmenter& seg,
+      const FrameLimits& limits, const Call& call, vicx::v1::StageTimings* tm);
+  void RecordStages(const vicx::v1::StageTimings& tm, bool segmented) const;
+  const FrameLimits& limits() const { return options_.frames; }
 
   const ServiceOptions options_;
   WindowBatcher* const batcher_;

@@ -11,8 +11,8 @@
 #include <utility>
 
 #include "absl/status/status.h"
-#include "core/image/camera.h"
 #include "core/data/dataset.h"
+#include "core/image/camera.h"
 #include "sim/env.h"
 #include "sim/renderer.h"
 

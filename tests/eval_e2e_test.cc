@@ -12,17 +12,20 @@
 #include <sys/socket.h>
 
 #include <atomic>
+#include <map>
 #include <thread>
 
-#include "sim/expert_rollout.h"
-#include "client/rpc/grpc_planner.h"
-#include "client/loop/oracle_planner.h"
 #include "client/eval/run_log.h"
 #include "client/eval/service_process.h"
+#include "client/loop/oracle_planner.h"
+#include "client/rpc/grpc_planner.h"
 #include "core/base/file_util.h"
+#include "core/calibration/calibration.h"
+#include "core/data/store.h"
 #include "core/testing/run_process.h"
 #include "core/testing/test_tmp.h"
 #include "server/test/tiny_bundle.h"
+#include "sim/expert_rollout.h"
 
 namespace vicx {
 namespace {
@@ -272,6 +275,72 @@ void RestartTheServerMidEvaluation(int signal) {
   EXPECT_EQ(c->records.size(), 12u);  // ReadRunLog refuses a run recorded twice
   EXPECT_NE(ReadFile(JoinPath(dir, "server2.log"))->find("TranslateVideo"), std::string::npos)
       << "the restarted server answered part of the evaluation";
+}
+
+// `vicx eval` with every translator, the tiny model given a context gate: run with the model in
+// each worker (--in-process) and through a vicx-server it starts, every run translates to the
+// same states (their digest), and the gate did act (without it, V2T-ICON's states differ).
+TEST(EvalEndToEnd, InProcessAndThroughTheServerTranslateAlike) {
+  const std::string dir = testing::ScratchDir();
+  auto bundle = server::testing::MakeTinyBundle(JoinPath(dir, "bundle"));
+  ASSERT_TRUE(bundle.ok()) << bundle.status();
+  auto store = ReferenceStore::Open(bundle->store_dir);
+  ASSERT_TRUE(store.ok()) << store.status();
+  // The tiny store holds drawn arms, which rendered frames resemble only loosely: this gate
+  // hands many frames wholly to their (re-ranked) references and weighs the others.
+  calib::Calibration gated;
+  gated.gate = {true, 0.6, 0.95, "test", 20, 0.35};
+  calib::SetCalibratedStore(**store, &gated);
+  ASSERT_TRUE(calib::WriteCalibration(bundle->model_dir, gated).ok());
+  auto eval = [&](const std::string& name, const std::vector<std::string>& extra) {
+    const std::string out = JoinPath(dir, name), log = out + ".log";
+    std::vector<std::string> args = {VICX_BIN,        "eval",
+                                     "--out",         out,
+                                     "--store",       bundle->store_dir,
+                                     "--model",       bundle->model_dir,
+                                     "--planner",     "oracle",
+                                     "--tasks",       "reach",
+                                     "--seeds",       "1",
+                                     "--embodiments", "canonical,industrial",
+                                     "--translators", "true,v2t5,v2t0,knn",
+                                     "--width",       "64",
+                                     "--height",      "64",
+                                     "--horizon",     "20",
+                                     "--budget",      "2",
+                                     "--workers",     "2",
+                                     "--quiet",       "--prompts",
+                                     VICX_PROMPTS};
+    args.insert(args.end(), extra.begin(), extra.end());
+    EXPECT_EQ(testing::RunLogged(args, log), 0) << *ReadFile(log);
+    auto c = ReadRunLog(JoinPath(out, "runs.jsonl"));
+    EXPECT_TRUE(c.ok()) << c.status();
+    std::map<std::string, RunRecord> by_key;
+    for (const RunRecord& r : c.value_or(RunLogContents()).records) by_key[r.run.Key()] = r;
+    return by_key;
+  };
+  const auto local = eval("in-process", {"--in-process"});
+  const auto served = eval("served", {});
+  ASSERT_EQ(local.size(), 8u);
+  ASSERT_EQ(served.size(), 8u);
+  for (const auto& [key, r] : local) {
+    ASSERT_EQ(served.count(key), 1u) << key;
+    const RunRecord& s = served.at(key);
+    EXPECT_EQ(r.states_sha256.size(), 64u) << key;
+    EXPECT_EQ(r.states_sha256, s.states_sha256) << key;
+    EXPECT_EQ(r.cycle_steps, s.cycle_steps) << key;
+    EXPECT_EQ(r.success, s.success) << key;
+  }
+  ASSERT_TRUE(calib::WriteCalibration(bundle->model_dir, calib::Calibration()).ok());
+  const auto ungated = eval("ungated", {"--in-process"});
+  int differ = 0;
+  for (const auto& [key, r] : ungated) {
+    if (r.run.translator == TranslatorKind::kV2t5) {
+      differ += r.states_sha256 != local.at(key).states_sha256;
+    } else {  // the gate touches V2T-ICON's states only
+      EXPECT_EQ(r.states_sha256, local.at(key).states_sha256) << key;
+    }
+  }
+  EXPECT_GE(differ, 1) << "the gate moved no V2T-ICON states: the test would not see it";
 }
 
 TEST(EvalEndToEnd, AServerRestartMidEvaluationLosesNothing) {

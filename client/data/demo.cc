@@ -1,11 +1,11 @@
 #include "client/data/demo.h"
 
 #include "absl/strings/str_cat.h"
-#include "sim/expert_rollout.h"
 #include "core/base/file_util.h"
 #include "core/base/status_macros.h"
 #include "core/image/video.h"
 #include "sim/env.h"
+#include "sim/expert_rollout.h"
 #include "sim/renderer.h"
 #include "sim/task_registry.h"
 

@@ -15,8 +15,8 @@
 #include "absl/strings/str_join.h"
 #include "client/eval/eval_metrics.h"
 #include "core/base/file_util.h"
-#include "core/image/image.h"
 #include "core/base/status_macros.h"
+#include "core/image/image.h"
 
 namespace vicx {
 namespace {

@@ -9,19 +9,18 @@
 
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_replace.h"
-#include "client/tools/cli.h"
-#include "client/loop/closed_loop.h"
 #include "client/eval/eval_report.h"
-#include "sim/expert_rollout.h"
-#include "core/base/forked_workers.h"
-#include "client/rpc/grpc_planner.h"
-#include "client/rpc/http_planner.h"
-#include "client/loop/oracle_planner.h"
 #include "client/eval/run_log.h"
 #include "client/eval/run_video.h"
 #include "client/eval/service_process.h"
+#include "client/loop/closed_loop.h"
+#include "client/loop/oracle_planner.h"
+#include "client/rpc/grpc_planner.h"
+#include "client/rpc/http_planner.h"
 #include "client/rpc/translator_client.h"
+#include "client/tools/cli.h"
 #include "core/base/file_util.h"
+#include "core/base/forked_workers.h"
 #include "core/base/math_threads.h"
 #include "core/base/progress.h"
 #include "core/base/sha256.h"
@@ -29,6 +28,7 @@
 #include "core/data/store.h"
 #include "core/translator/translator.h"
 #include "core/v2t/engine.h"
+#include "sim/expert_rollout.h"
 
 namespace vicx {
 namespace {
@@ -68,9 +68,7 @@ struct Endpoints {
 
 // A worker's translation backend.
 struct Backend {
-  std::unique_ptr<ReferenceStore> store;
-  std::unique_ptr<v2t::Engine> engine;
-  std::unique_ptr<Translator> local;
+  LoadedTranslator local;
   std::unique_ptr<TranslatorClient> remote;
   std::string model_id, store_id;
 };
@@ -94,12 +92,9 @@ absl::StatusOr<std::unique_ptr<Backend>> MakeBackend(const EvalOptions& o, const
     b->store_id = info.store().store_id();
     return b;
   }
-  VICX_ASSIGN_OR_RETURN(b->store, ReferenceStore::Open(o.store_dir));
-  VICX_ASSIGN_OR_RETURN(b->engine, v2t::Engine::Load(o.model_dir, b->store->encoder_id()));
-  VICX_ASSIGN_OR_RETURN(b->local, Translator::Create(b->store.get(), b->engine.get()));
-  b->model_id = v2t::ModelId(b->engine->meta());
-  VICX_ASSIGN_OR_RETURN(std::string manifest, ReadFile(JoinPath(o.store_dir, "manifest.json")));
-  b->store_id = Sha256Hex(manifest).substr(0, 16);
+  VICX_ASSIGN_OR_RETURN(b->local, LoadTranslator(o.model_dir, o.store_dir));
+  b->model_id = b->local.translator->model_id();
+  b->store_id = b->local.store->id();
   return b;
 }
 
@@ -161,10 +156,17 @@ class EvalWorker {
     co.horizon = o_.horizon;
     co.seed = run.seed;
     VICX_ASSIGN_OR_RETURN(co.prompt, LoadPrompt(o_.prompts_dir, run.task, run.embodiment));
-    const TranslateFn fn = MakeTranslateFn(
+    const TranslateFn translate = MakeTranslateFn(
         run.translator,
-        TranslationBackend{backend_->local.get(), backend_->remote.get(), raw_frames_}, o_.segment,
-        run.embodiment);
+        TranslationBackend{backend_->local.translator.get(), backend_->remote.get(), raw_frames_},
+        o_.segment, run.embodiment);
+    // Every state the translator gives, in order, into the record's digest.
+    Sha256 states;
+    const TranslateFn fn = [&](const PlanVideo& plan) -> absl::StatusOr<std::vector<RobotState>> {
+      VICX_ASSIGN_OR_RETURN(std::vector<RobotState> s, translate(plan));
+      for (const RobotState& x : s) states.Update(x.data(), sizeof(float) * x.size());
+      return s;
+    };
     sim->env->Reset(run.seed);
     std::unique_ptr<RunVideo> video;
     if (o_.videos) {
@@ -181,6 +183,7 @@ class EvalWorker {
     rec.cycles = r.cycles;
     rec.steps = r.steps;
     for (const CycleRecord& c : r.per_cycle) rec.cycle_steps.push_back(c.steps);
+    rec.states_sha256 = states.HexDigest();
     rec.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
     return rec;
   }

@@ -116,9 +116,14 @@ absl::StatusOr<std::vector<LoadLevel>> RunLoadBench(const LoadBenchOptions& o) {
 absl::StatusOr<InProcessBaseline> MeasureInProcess(const std::string& model_dir,
                                                    const std::string& store_dir,
                                                    const std::string& ann_index,
-                                                   const std::vector<std::string>& pngs,
-                                                   int num_refs, int runs) {
+                                                   const std::vector<Image>& video, int num_refs,
+                                                   int runs) {
   if (runs < 1) return absl::InvalidArgumentError("runs: must be >= 1");
+  std::vector<std::string> pngs;
+  for (const Image& img : video) {
+    VICX_ASSIGN_OR_RETURN(std::string png, EncodePng(img, 1));
+    pngs.push_back(std::move(png));
+  }
   VICX_ASSIGN_OR_RETURN(auto store, ReferenceStore::Open(store_dir));
   VICX_ASSIGN_OR_RETURN(auto engine, v2t::Engine::Load(model_dir, store->encoder_id()));
   std::unique_ptr<AnnIndex> ann;
@@ -129,7 +134,9 @@ absl::StatusOr<InProcessBaseline> MeasureInProcess(const std::string& model_dir,
     VICX_ASSIGN_OR_RETURN(ann, AnnIndex::Load(ann_index, *store, ao));
     search = ann->AsSearchFn();
   }
-  VICX_ASSIGN_OR_RETURN(auto tr, Translator::Create(store.get(), engine.get(), search));
+  VICX_ASSIGN_OR_RETURN(calib::Calibration calibration, calib::ReadCalibration(model_dir));
+  VICX_ASSIGN_OR_RETURN(
+      auto tr, Translator::Create(store.get(), engine.get(), std::move(calibration), search));
   TranslateOptions opts;
   opts.num_refs = num_refs;
   std::vector<double> total, model;
@@ -140,7 +147,7 @@ absl::StatusOr<InProcessBaseline> MeasureInProcess(const std::string& model_dir,
       VICX_ASSIGN_OR_RETURN(Image img, DecodePng(p));
       frames.push_back(std::move(img));
     }
-    VICX_ASSIGN_OR_RETURN(Translation t, tr->Translate(frames, opts));
+    VICX_ASSIGN_OR_RETURN(Translation t, tr->Translate(std::move(frames), opts));
     total.push_back(Ms(SteadyClock::now() - t0));
     model.push_back(t.timings.model_ms);
   }

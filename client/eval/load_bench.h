@@ -50,14 +50,14 @@ struct InProcessBaseline {
   int runs = 0;
 };
 
-// The same translation without the service: `pngs` (encoded PNG bytes, one per frame, as the
-// client sends them) decoded, then Translator::Translate.
+// The same translation without the service: `video` encoded as PNG once (as the client sends
+// it), then each run decodes it and calls Translator::Translate.
 // `ann_index`: the server's --ann-index, if it uses one (empty: exact search).
 absl::StatusOr<InProcessBaseline> MeasureInProcess(const std::string& model_dir,
                                                    const std::string& store_dir,
                                                    const std::string& ann_index,
-                                                   const std::vector<std::string>& pngs,
-                                                   int num_refs, int runs);
+                                                   const std::vector<Image>& video, int num_refs,
+                                                   int runs);
 
 // The report: one table per target, then the ratios of the first target's throughput to each
 // other's, and the concurrency-1 p50 against the in-process baseline (when measured).

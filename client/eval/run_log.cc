@@ -13,6 +13,7 @@
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_split.h"
 #include "core/base/file_util.h"
+#include "core/base/sha256.h"
 #include "core/base/status_macros.h"
 
 namespace vicx {
@@ -27,23 +28,27 @@ json HeaderJson(const json& settings) {
 }
 
 bool SameOutcome(const RunRecord& a, const RunRecord& b) {
+  const bool same_states =
+      a.states_sha256.empty() || b.states_sha256.empty() || a.states_sha256 == b.states_sha256;
   return a.success == b.success && a.cycles == b.cycles && a.steps == b.steps &&
-         a.cycle_steps == b.cycle_steps;
+         a.cycle_steps == b.cycle_steps && same_states;
 }
 
 }  // namespace
 
 json RecordToJson(const RunRecord& r) {
-  return {{"key", r.run.Key()},
-          {"task", r.run.task},
-          {"embodiment", sim::EmbodimentName(r.run.embodiment)},
-          {"translator", TranslatorName(r.run.translator)},
-          {"seed", r.run.seed},
-          {"success", r.success},
-          {"cycles", r.cycles},
-          {"steps", r.steps},
-          {"seconds", r.seconds},
-          {"cycle_steps", r.cycle_steps}};
+  json j = {{"key", r.run.Key()},
+            {"task", r.run.task},
+            {"embodiment", sim::EmbodimentName(r.run.embodiment)},
+            {"translator", TranslatorName(r.run.translator)},
+            {"seed", r.run.seed},
+            {"success", r.success},
+            {"cycles", r.cycles},
+            {"steps", r.steps},
+            {"seconds", r.seconds},
+            {"cycle_steps", r.cycle_steps}};
+  if (!r.states_sha256.empty()) j["states_sha256"] = r.states_sha256;
+  return j;
 }
 
 absl::StatusOr<RunRecord> RecordFromJson(const json& j) {
@@ -64,6 +69,7 @@ absl::StatusOr<RunRecord> RecordFromJson(const json& j) {
     r.steps = j.at("steps").get<int>();
     r.seconds = j.at("seconds").get<double>();
     r.cycle_steps = j.at("cycle_steps").get<std::vector<int>>();
+    if (j.contains("states_sha256")) r.states_sha256 = j.at("states_sha256").get<std::string>();
     if (j.at("key").get<std::string>() != r.run.Key()) {
       return absl::InvalidArgumentError("key: does not match task/embodiment/translator/seed");
     }
@@ -72,6 +78,9 @@ absl::StatusOr<RunRecord> RecordFromJson(const json& j) {
   }
   if (r.cycles < 0 || r.steps < 0 || int(r.cycle_steps.size()) != r.cycles) {
     return absl::InvalidArgumentError("cycles/steps/cycle_steps: inconsistent");
+  }
+  if (!r.states_sha256.empty() && !IsLowerHex(r.states_sha256, 64)) {
+    return absl::InvalidArgumentError("states_sha256: not 64 lower-case hex digits");
   }
   return r;
 }

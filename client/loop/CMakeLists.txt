@@ -2,6 +2,7 @@
 # profiles, and the translators the loop compares (true states, V2T-ICON, kNN).
 add_library(vicx_loop
   closed_loop.cc
+  external_plan.cc
   oracle_planner.cc
   plan_degradation.cc
   plan_translators.cc

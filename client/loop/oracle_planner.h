@@ -17,9 +17,9 @@
 #include <utility>
 
 #include "absl/status/statusor.h"
-#include "sim/expert_rollout.h"
 #include "client/loop/plan_degradation.h"
 #include "client/rpc/video_planner.h"
+#include "sim/expert_rollout.h"
 
 namespace vicx {
 

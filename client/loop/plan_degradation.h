@@ -19,8 +19,8 @@
 
 #include "absl/status/statusor.h"
 #include "core/base/flags.h"
-#include "core/image/image.h"
 #include "core/base/rng.h"
+#include "core/image/image.h"
 
 namespace vicx {
 

@@ -3,8 +3,8 @@
 #include <cstdio>
 
 #include "absl/strings/str_cat.h"
-#include "core/image/segment.h"
 #include "core/base/status_macros.h"
+#include "core/image/segment.h"
 #include "proto/frame_codec.h"
 
 namespace vicx {
@@ -25,31 +25,41 @@ ColorKeySegmentation RobotColors(sim::Embodiment e) {
   return key;
 }
 
-// The mean of each frame's top-5 reference states, from the server's RetrieveRefs.
+// The kNN baseline through the server: its RetrieveRefs gives each frame's nearest references.
 absl::StatusOr<std::vector<RobotState>> RemoteKnn(TranslatorClient& client,
                                                   const std::vector<Image>& frames,
                                                   pb::ImageEncoding encoding) {
   pb::RetrieveRefsRequest req;
-  req.set_k(5);
+  req.set_k(kKnnRefs);
   VICX_RETURN_IF_ERROR(EncodeFrames(frames, encoding, req.mutable_frames()));
   VICX_ASSIGN_OR_RETURN(pb::RetrieveRefsResponse resp, client.RetrieveRefs(req));
   if (resp.results_size() != int(frames.size())) {
     return absl::InternalError("RetrieveRefs: one result per frame expected");
   }
   std::vector<RobotState> out;
+  std::vector<RobotState> states;
   for (const pb::FrameRefs& fr : resp.results()) {
-    RobotState m{0, 0, 0, 0};
-    for (const pb::Reference& r : fr.refs()) {
-      m[0] += r.state().x();
-      m[1] += r.state().y();
-      m[2] += r.state().z();
-      m[3] += r.state().gripper();
-    }
     if (fr.refs_size() == 0) return absl::InternalError("RetrieveRefs: a frame got no references");
-    for (float& v : m) v /= float(fr.refs_size());
-    out.push_back(m);
+    states.clear();
+    for (const pb::Reference& r : fr.refs()) {
+      states.push_back({r.state().x(), r.state().y(), r.state().z(), r.state().gripper()});
+    }
+    out.push_back(MeanState(states));
   }
   return out;
+}
+
+// The kNN baseline in process: the same nearest references, from the translator's store.
+absl::StatusOr<std::vector<RobotState>> LocalKnn(const Translator& tr, std::vector<Image> frames) {
+  VICX_ASSIGN_OR_RETURN(const EncodedVideo video, tr.Encode(std::move(frames)));
+  TranslateOptions nearest;
+  nearest.context_gate = false;  // as RetrieveRefs: the nearest by cosine, not re-ranked
+  VICX_ASSIGN_OR_RETURN(const std::vector<std::vector<Hit>> hits,
+                        tr.Retrieve(video.features, kKnnRefs, nearest));
+  for (const std::vector<Hit>& fh : hits) {
+    if (fh.empty()) return absl::InternalError("the store gave a frame no references");
+  }
+  return tr.KnnStates(hits);
 }
 
 }  // namespace
@@ -132,10 +142,11 @@ TranslateFn MakeTranslateFn(TranslatorKind kind, TranslationBackend b, SegmentMe
     VICX_ASSIGN_OR_RETURN(std::vector<Image> frames, ArmOnlyFrames(plan, segment, embodiment));
     const int n = kind == TranslatorKind::kV2t0 ? 0 : 5;
     if (b.local != nullptr) {
+      if (kind == TranslatorKind::kKnn) return LocalKnn(*b.local, std::move(frames));
       TranslateOptions to;
       to.num_refs = n;
-      VICX_ASSIGN_OR_RETURN(Translation t, b.local->Translate(frames, to));
-      return kind == TranslatorKind::kKnn ? t.knn_states : t.states;
+      VICX_ASSIGN_OR_RETURN(Translation t, b.local->Translate(std::move(frames), to));
+      return t.states;
     }
     if (b.remote == nullptr) return absl::InternalError("no translation backend");
     const pb::ImageEncoding enc =

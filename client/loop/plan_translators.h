@@ -2,8 +2,10 @@
 //   true  the plan's true states (oracle plans only): the upper bound, a perfect translator;
 //   v2t5  V2T-ICON with N = 5 retrieved references (the paper's method);
 //   v2t0  V2T-ICON with no references (N = 0);
-//   knn   the mean state of the top-5 references of each frame (no model).
-// The learned ones run in process (a store and a model loaded here) or on a vicx-server.
+//   knn   the mean state of the 5 nearest references by cosine of each frame (no model, no
+//         context gate: MeanState of RetrieveRefs' references, Translator::KnnStates in process).
+// The learned ones run in process (a store and a model loaded here) or on a vicx-server, with
+// the same states either way.
 // Full-scene plan frames are segmented to arm-only first: with the oracle's render masks, or by
 // a colour key on the embodiment's robot colours (for videos from outside).
 #pragma once
@@ -20,6 +22,9 @@
 namespace vicx {
 
 enum class TranslatorKind { kTrue, kV2t5, kV2t0, kKnn };
+
+// References the kNN baseline averages.
+inline constexpr int kKnnRefs = 5;
 
 absl::StatusOr<TranslatorKind> ParseTranslator(const std::string& name);
 const char* TranslatorName(TranslatorKind k);

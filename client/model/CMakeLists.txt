@@ -1,6 +1,7 @@
 # client/model: the tools that write and measure model files: `vicx calibrate-gate`,
-# `vicx fit-gripper`, `vicx eval-translation`; the LibTorch trainer is in train/.
-add_library(vicx_model_tools calibrate_gate.cc eval_translation.cc fit_gripper.cc)
+# `vicx fit-gripper`, `vicx eval-translation`, `vicx model upgrade`; the LibTorch trainer is in
+# train/.
+add_library(vicx_model_tools calibrate_gate.cc eval_translation.cc fit_gripper.cc upgrade_model.cc)
 target_link_libraries(vicx_model_tools
   PUBLIC vicx_translator vicx_sim
   PRIVATE nlohmann_json::nlohmann_json)

@@ -5,11 +5,11 @@
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_format.h"
 #include "absl/strings/str_join.h"
-#include "core/data/dataset.h"
 #include "core/base/file_util.h"
 #include "core/base/progress.h"
 #include "core/base/stats.h"
 #include "core/base/status_macros.h"
+#include "core/data/dataset.h"
 #include "core/translator/translator.h"
 
 namespace vicx {
@@ -24,30 +24,39 @@ absl::StatusOr<GateCalibration> CalibrateGate(const CalibrateGateOptions& o) {
   }
   if (o.threads < 1 || o.threads > 64)
     return absl::InvalidArgumentError("--threads: must be within 1..64");
-  if (o.rerank_candidates < 0 || o.rerank_candidates > v2t::kMaxRerankCandidates) {
+  if (o.rerank_candidates < 0 || o.rerank_candidates > calib::kMaxRerankCandidates) {
     return absl::InvalidArgumentError(
-        absl::StrCat("--rerank-candidates: must be within 0..", v2t::kMaxRerankCandidates));
+        absl::StrCat("--rerank-candidates: must be within 0..", calib::kMaxRerankCandidates));
   }
-  if (!(o.rerank_spill_weight >= 0 && o.rerank_spill_weight <= v2t::kMaxRerankSpillWeight)) {
+  if (!(o.rerank_spill_weight >= 0 && o.rerank_spill_weight <= calib::kMaxRerankSpillWeight)) {
     return absl::InvalidArgumentError(
-        absl::StrCat("--rerank-spill-weight: must be within 0..", v2t::kMaxRerankSpillWeight));
+        absl::StrCat("--rerank-spill-weight: must be within 0..", calib::kMaxRerankSpillWeight));
   }
-  if (o.rerank_mask_grow < 0 || o.rerank_mask_grow > v2t::kMaxRerankMaskGrow) {
+  if (o.rerank_mask_grow < 0 || o.rerank_mask_grow > calib::kMaxRerankMaskGrow) {
     return absl::InvalidArgumentError(
-        absl::StrCat("--rerank-mask-grow: must be within 0..", v2t::kMaxRerankMaskGrow));
+        absl::StrCat("--rerank-mask-grow: must be within 0..", calib::kMaxRerankMaskGrow));
   }
-  VICX_ASSIGN_OR_RETURN(LoadedTranslator loaded, LoadTranslator(o.model_dir, o.store_dir));
-  const Translator& tr = *loaded.translator;
+  VICX_ASSIGN_OR_RETURN(const std::unique_ptr<ReferenceStore> store,
+                        ReferenceStore::Open(o.store_dir, /*verify_checksums=*/true));
+  VICX_ASSIGN_OR_RETURN(const std::unique_ptr<v2t::Engine> engine,
+                        v2t::Engine::Load(o.model_dir, store->encoder_id()));
+  // The head stays as it is; the gate in place (if any) is replaced, so it is not read.
+  VICX_ASSIGN_OR_RETURN(calib::Calibration calibration, calib::ReadCalibration(o.model_dir));
+  calib::Calibration without_gate = calibration;
+  without_gate.gate = calib::ContextGate();
+  VICX_ASSIGN_OR_RETURN(const std::unique_ptr<Translator> translator,
+                        Translator::Create(store.get(), engine.get(), without_gate));
+  const Translator& tr = *translator;
   const int max_refs = tr.engine().meta().arch.max_refs;
-  v2t::ContextGate wanted;  // checked now, not after the whole validation set was read
+  calib::ContextGate wanted;  // checked now, not after the whole validation set was read
   wanted.enabled = true;
   wanted.rerank_spill_weight = o.rerank_candidates > 0 ? o.rerank_spill_weight : 0.0;
-  if (absl::Status st = v2t::ValidateSpillLayout(wanted, tr.engine().meta().layout); !st.ok()) {
+  if (absl::Status st = calib::ValidateSpillLayout(wanted, tr.engine().meta().layout); !st.ok()) {
     return absl::InvalidArgumentError(
         absl::StrCat("--rerank-spill-weight: ", st.message(), " (pass 0)"));
   }
   wanted.rerank_mask_grow = o.rerank_candidates > 0 ? o.rerank_mask_grow : 0;
-  if (wanted.rerank_mask_grow > 0 && loaded.store->mask_width() == 0) {
+  if (wanted.rerank_mask_grow > 0 && store->mask_width() == 0) {
     return absl::InvalidArgumentError(
         "--rerank-mask-grow: the store keeps no arm masks to re-rank on (rebuild it with `vicx "
         "index build`, or pass 0 to re-rank on the patch grids)");
@@ -76,15 +85,15 @@ absl::StatusOr<GateCalibration> CalibrateGate(const CalibrateGateOptions& o) {
       VICX_ASSIGN_OR_RETURN(Image img, ReadPng(ep.ArmFramePath(i)));
       frames.push_back(std::move(img));
     }
-    VICX_ASSIGN_OR_RETURN(std::vector<ImageFeatures> feats, tr.Encode(frames));
+    VICX_ASSIGN_OR_RETURN(const EncodedVideo video, tr.Encode(std::move(frames)));
     TranslateOptions retrieval;
     retrieval.filter.exclude_episodes = {job.episode};  // should the episode be in the store
     retrieval.search_threads = o.threads;
     retrieval.context_gate = false;  // the nearest references: what the thresholds are made of
-    std::vector<std::vector<Hit>> hits;
-    VICX_RETURN_IF_ERROR(tr.Retrieve(feats, o.num_refs, retrieval, &hits));
+    VICX_ASSIGN_OR_RETURN(const std::vector<std::vector<Hit>> hits,
+                          tr.Retrieve(video.features, o.num_refs, retrieval));
     for (const std::vector<Hit>& fh : hits) {
-      if (!fh.empty()) similarity.push_back(MeanSimilarity(fh));
+      if (!fh.empty()) similarity.push_back(calib::MeanSimilarity(fh));
     }
     if (progress) progress->Advance(1, ep.meta.num_frames);
   }
@@ -114,9 +123,9 @@ absl::StatusOr<GateCalibration> CalibrateGate(const CalibrateGateOptions& o) {
                      "): use more or more varied validation episodes"));
   }
   if (o.write) {
-    v2t::ModelMeta meta = tr.engine().meta();
-    meta.gate = c.gate;
-    VICX_RETURN_IF_ERROR(v2t::WriteModelJson(JoinPath(o.model_dir, v2t::kModelJson), meta));
+    calibration.gate = c.gate;
+    calib::SetCalibratedStore(*store, &calibration);
+    VICX_RETURN_IF_ERROR(calib::WriteCalibration(o.model_dir, calibration));
   }
   return c;
 }

@@ -1,18 +1,19 @@
 // `vicx calibrate-gate`: sets a model's context gate from a validation set of its own embodiment.
 //
-// The gate (v2t::ContextGate) decides, per frame, how far V2T-ICON's output is trusted over the
+// The gate (calib::ContextGate) decides, per frame, how far V2T-ICON's output is trusted over the
 // mean state of the frame's references, by how similar those references are to the frame. Its
 // two thresholds are percentiles of that similarity over held-out episodes of the embodiment
 // and tasks the model was trained on: frames as familiar as most training frames keep the
 // network's output, frames stranger than nearly all of them fall back to their references.
-// Only the model's model.json changes (atomically); the weights are not touched.
+// Only the model's calibration.json changes (atomically; its gripper head is kept), recording
+// the store it was calibrated on; model.json and the weights are not touched.
 #pragma once
 
 #include <string>
 #include <vector>
 
 #include "absl/status/statusor.h"
-#include "core/v2t/model.h"
+#include "core/calibration/context_gate.h"
 
 namespace vicx {
 
@@ -24,14 +25,14 @@ struct CalibrateGateOptions {
   double full_percentile = 5.0;  // frames below it get less than the full network output
   double zero_percentile = 0.1;  // frames at or below it get the references' mean state
   // Frames at or below zero_similarity get the references, among this many nearest, that overlap
-  // them best (v2t::ContextGate::rerank_candidates); 0: their nearest.
+  // them best (calib::ContextGate::rerank_candidates); 0: their nearest.
   int rerank_candidates = 200;
   // The re-ranking subtracts this many times a candidate's spill from its overlap
-  // (v2t::ContextGate::rerank_spill_weight); 0: the overlap alone. 0.35 was chosen on
-  // industrial-arm validation episodes (issue 4's note).
+  // (calib::ContextGate::rerank_spill_weight); 0: the overlap alone. 0.35 was chosen on
+  // industrial-arm validation episodes.
   double rerank_spill_weight = 0.35;
   // Cells the re-ranking grows a candidate's arm mask by for the spill, scoring on the store's
-  // arm masks instead of the patch grids (v2t::ContextGate::rerank_mask_grow); 0: the patch
+  // arm masks instead of the patch grids (calib::ContextGate::rerank_mask_grow); 0: the patch
   // grids. 6 (pixels of the 224 x 224 masks) was chosen on industrial-arm validation episodes.
   int rerank_mask_grow = 6;
   int threads = 2;
@@ -40,7 +41,7 @@ struct CalibrateGateOptions {
 };
 
 struct GateCalibration {
-  v2t::ContextGate gate;
+  calib::ContextGate gate;
   int64_t frames = 0;
   double median_similarity = 0;
 };

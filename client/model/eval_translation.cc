@@ -15,13 +15,13 @@
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_format.h"
 #include "absl/strings/str_join.h"
-#include "sim/expert_rollout.h"
-#include "core/image/camera.h"
-#include "core/data/dataset.h"
 #include "core/base/file_util.h"
 #include "core/base/progress.h"
 #include "core/base/status_macros.h"
+#include "core/data/dataset.h"
+#include "core/image/camera.h"
 #include "core/translator/translator.h"
+#include "sim/expert_rollout.h"
 #include "sim/task_registry.h"
 
 namespace vicx {
@@ -111,8 +111,9 @@ absl::Status EvalEpisode(const Job& job, const Translator& tr, const EvalTransla
       VICX_ASSIGN_OR_RETURN(img, MorphArm(img, o.query_morph));
     }
   }
-  // As the server encodes them (with the arm masks its re-ranking may read).
-  VICX_ASSIGN_OR_RETURN(const std::vector<ImageFeatures> feats, tr.Encode(frames));
+  // As the server encodes them (with the arm masks its re-ranking may read), once for all.
+  VICX_ASSIGN_OR_RETURN(const EncodedVideo video, tr.Encode(std::move(frames)));
+  const bool gated = tr.calibration().gate.enabled;
   TranslateOptions with_refs;
   with_refs.num_refs = o.num_refs;
   with_refs.overlap = o.overlap;
@@ -123,23 +124,20 @@ absl::Status EvalEpisode(const Job& job, const Translator& tr, const EvalTransla
   no_refs.num_refs = 0;
   no_refs.keep_refs = false;
   TranslateOptions ungated = with_refs;
-  ungated.keep_refs = false;
   ungated.context_gate = false;
-  VICX_ASSIGN_OR_RETURN(Translation a, tr.TranslateFeatures(feats, with_refs));
-  VICX_ASSIGN_OR_RETURN(Translation b, tr.TranslateFeatures(feats, no_refs));
-  // TranslateFeatures has no frames to read openings from; the kNN baseline keeps its own.
-  tr.ApplyGripperHead(frames, &a.states);
-  tr.ApplyGripperHead(frames, &b.states);
+  VICX_ASSIGN_OR_RETURN(const Translation a, tr.Translate(video, with_refs));
+  VICX_ASSIGN_OR_RETURN(const Translation b, tr.Translate(video, no_refs));
+  // Without a gate the ungated output is the gated one: no second read of every frame.
   Translation u;
-  if (tr.engine().meta().gate.enabled) {
-    VICX_ASSIGN_OR_RETURN(u, tr.TranslateFeatures(feats, ungated));
-    tr.ApplyGripperHead(frames, &u.states);
-  } else {
-    u.states = a.states;  // the same output: no second read of every frame
+  if (gated) {
+    VICX_ASSIGN_OR_RETURN(u, tr.Translate(video, ungated));
   }
-  const std::vector<RobotState>* nearest = u.knn_states.empty() ? &a.knn_states : &u.knn_states;
-  const std::vector<RobotState>* preds[kMethods] = {&a.states, &u.states, &b.states, nearest,
-                                                    &a.knn_states};
+  // The kNN baseline (the nearest references' mean), and the mean of those the gate re-ranked.
+  const std::vector<RobotState> reranked = tr.KnnStates(a.refs);
+  const std::vector<RobotState> nearest = gated ? tr.KnnStates(u.refs) : reranked;
+  const std::vector<RobotState>& network = gated ? u.states : a.states;
+  const std::vector<RobotState>* preds[kMethods] = {&a.states, &network, &b.states, &nearest,
+                                                    &reranked};
   for (int m = 0; m < kMethods; ++m) {
     for (int i = 0; i < ep.meta.num_frames; ++i) {
       const RobotState& p = (*preds[m])[size_t(i)];
@@ -162,11 +160,11 @@ absl::Status EvalEpisode(const Job& job, const Translator& tr, const EvalTransla
     }
   }
   for (int i = 0; i < ep.meta.num_frames; ++i) {
-    const RobotState& p = u.states[size_t(i)];
-    const RobotState& k = a.knn_states[size_t(i)];
+    const RobotState& p = network[size_t(i)];
+    const RobotState& k = reranked[size_t(i)];
     const double dx = p[0] - k[0], dy = p[1] - k[1], dz = p[2] - k[2];
     out->context.correction_mm.push_back(1000.0 * std::sqrt(dx * dx + dy * dy + dz * dz));
-    out->context.ref_similarity.push_back(MeanSimilarity(a.refs[size_t(i)]));
+    out->context.ref_similarity.push_back(calib::MeanSimilarity(a.refs[size_t(i)]));
   }
   return absl::OkStatus();
 }
@@ -232,6 +230,7 @@ absl::StatusOr<std::string> RunEvalTranslation(const EvalTranslationOptions& o) 
   const Translator& tr = *loaded.translator;
   const ReferenceStore& store = *loaded.store;
   const v2t::ModelMeta& meta = tr.engine().meta();
+  const calib::ContextGate& gate = tr.calibration().gate;
   if (o.num_refs < 1 || o.num_refs > meta.arch.max_refs)
     return absl::InvalidArgumentError(
         absl::StrCat("--refs: must be within 1..", meta.arch.max_refs));
@@ -305,8 +304,8 @@ absl::StatusOr<std::string> RunEvalTranslation(const EvalTranslationOptions& o) 
                     "| across sight median | gripper mean abs |\n",
                     "|---|---|---|---|---|---|---|---|\n");
     for (int m = 0; m < kMethods; ++m) {
-      if (m == kUngated && !meta.gate.enabled) continue;
-      if (m == kReranked && !(meta.gate.enabled && meta.gate.rerank_candidates > 0)) continue;
+      if (m == kUngated && !gate.enabled) continue;
+      if (m == kReranked && !(gate.enabled && gate.rerank_candidates > 0)) continue;
       Errors unseen, trained, all;
       absl::StrAppend(&md, "| **", MethodName(m, o.num_refs), "** | | | | | | | |\n");
       for (const auto& [key, res] : results) {

@@ -8,13 +8,14 @@
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_format.h"
 #include "absl/strings/str_join.h"
-#include "sim/expert_rollout.h"
-#include "core/data/dataset.h"
 #include "core/base/file_util.h"
 #include "core/base/progress.h"
 #include "core/base/rng.h"
 #include "core/base/status_macros.h"
+#include "core/calibration/calibration.h"
+#include "core/data/dataset.h"
 #include "core/v2t/model.h"
+#include "sim/expert_rollout.h"
 #include "sim/renderer.h"
 #include "sim/state_tracker.h"
 
@@ -55,7 +56,7 @@ absl::StatusOr<std::vector<Dataset>> OpenDatasets(const std::vector<std::string>
   return out;
 }
 
-absl::Status Gather(const std::vector<Dataset>& datasets, const v2t::GripperHead& head,
+absl::Status Gather(const std::vector<Dataset>& datasets, const calib::GripperHead& head,
                     const FitGripperOptions& o, Rng& rng, Samples* out) {
   out->dim = head.crop_width * head.crop_height;
   int64_t episodes = 0;
@@ -71,7 +72,7 @@ absl::Status Gather(const std::vector<Dataset>& datasets, const v2t::GripperHead
         const RobotState& s = ep.states[size_t(i)];
         std::array<double, 3> hand;
         for (int k = 0; k < 3; ++k) hand[k] = s[k] + rng.Uniform(-o.jitter_m, o.jitter_m);
-        std::optional<std::vector<float>> crop = v2t::GripperCrop(head, img, hand);
+        std::optional<std::vector<float>> crop = calib::GripperCrop(head, img, hand);
         if (!crop) {
           ++out->skipped;
           continue;
@@ -88,7 +89,7 @@ absl::Status Gather(const std::vector<Dataset>& datasets, const v2t::GripperHead
 }
 
 // Ridge regression with an unpenalised bias, accumulated in double over row blocks.
-void FitRidge(const Samples& s, double ridge, v2t::GripperHead* head) {
+void FitRidge(const Samples& s, double ridge, calib::GripperHead* head) {
   const int d = s.dim;
   Eigen::MatrixXd a = Eigen::MatrixXd::Zero(d + 1, d + 1);
   Eigen::VectorXd b = Eigen::VectorXd::Zero(d + 1);
@@ -111,7 +112,7 @@ void FitRidge(const Samples& s, double ridge, v2t::GripperHead* head) {
   head->bias = w(d);
 }
 
-GripperScore Score(const v2t::GripperHead& head, const Samples& s, std::string name) {
+GripperScore Score(const calib::GripperHead& head, const Samples& s, std::string name) {
   GripperScore out;
   out.datasets = std::move(name);
   out.frames = s.size();
@@ -120,7 +121,7 @@ GripperScore Score(const v2t::GripperHead& head, const Samples& s, std::string n
   double abs_sum = 0;
   int64_t agree = 0;
   for (int64_t r = 0; r < s.size(); ++r) {
-    const double y = v2t::GripperOpeningOfCrop(head, s.crops[size_t(r)]);
+    const double y = calib::GripperOpeningOfCrop(head, s.crops[size_t(r)]);
     abs_sum += std::abs(y - s.openings[size_t(r)]);
     agree += (y < close_below) == (s.openings[size_t(r)] < close_below);
   }
@@ -141,8 +142,9 @@ absl::StatusOr<GripperFit> FitGripper(const FitGripperOptions& o) {
     return absl::InvalidArgumentError("--jitter-mm: must be within 0..100");
   if (!(o.ridge > 0 && std::isfinite(o.ridge)))
     return absl::InvalidArgumentError("--ridge: must be a positive number");
-  const std::string model_json = JoinPath(o.model_dir, v2t::kModelJson);
-  VICX_ASSIGN_OR_RETURN(v2t::ModelMeta meta, v2t::ReadModelJson(model_json));
+  // The model must be one (its calibration readable) before any frame is read; its gate stays.
+  VICX_RETURN_IF_ERROR(v2t::ReadModelJson(JoinPath(o.model_dir, v2t::kModelJson)).status());
+  VICX_ASSIGN_OR_RETURN(calib::Calibration calibration, calib::ReadCalibration(o.model_dir));
   VICX_ASSIGN_OR_RETURN(std::vector<Dataset> fit_sets, OpenDatasets(o.datasets, "--datasets"));
   std::vector<Dataset> val_sets;
   if (!o.val_datasets.empty()) {
@@ -151,7 +153,7 @@ absl::StatusOr<GripperFit> FitGripper(const FitGripperOptions& o) {
   const DatasetManifest& first = fit_sets[0].manifest;
 
   GripperFit fit;
-  v2t::GripperHead& head = fit.head;
+  calib::GripperHead& head = fit.head;
   head.enabled = true;
   head.image_width = first.width;
   head.image_height = first.height;
@@ -185,8 +187,8 @@ absl::StatusOr<GripperFit> FitGripper(const FitGripperOptions& o) {
       o.ridge, (long long)train.size(), o.stride, absl::StrJoin(o.datasets, ","), o.jitter_m * 1000,
       fit.fit.mean_abs);
   if (o.write) {
-    meta.gripper = head;
-    VICX_RETURN_IF_ERROR(v2t::WriteModelJson(model_json, meta));
+    calibration.gripper = head;
+    VICX_RETURN_IF_ERROR(calib::WriteCalibration(o.model_dir, calibration));
   }
   return fit;
 }

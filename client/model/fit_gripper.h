@@ -1,4 +1,4 @@
-// `vicx fit-gripper`: fits a model's gripper head (v2t::GripperHead) on recorded episodes.
+// `vicx fit-gripper`: fits a model's gripper head (calib::GripperHead) on recorded episodes.
 //
 // The head reads the gripper opening from a crop of the arm mask aligned on the fingertips
 // below the translated hand. Fitting it needs frames of the model's camera whose opening is
@@ -8,14 +8,15 @@
 // axis, the size of the translator's position error, so that the head learns to read crops
 // found from translated positions; the weights are the closed-form ridge regression of the
 // recorded opening on the crop. The camera comes from the simulator's camera of the datasets'
-// name and frame size. Only model.json changes (atomically); the network's weights do not.
+// name and frame size. Only the calibration changes (calibration.json and its weights file,
+// atomically; its context gate is kept); model.json and the network's weights do not.
 #pragma once
 
 #include <string>
 #include <vector>
 
 #include "absl/status/statusor.h"
-#include "core/v2t/gripper_head.h"
+#include "core/calibration/gripper_head.h"
 
 namespace vicx {
 
@@ -42,7 +43,7 @@ struct GripperScore {
 };
 
 struct GripperFit {
-  v2t::GripperHead head;
+  calib::GripperHead head;
   GripperScore fit;
   std::vector<GripperScore> val;  // one per validation dataset
 };

@@ -1,6 +1,6 @@
 # client/rpc: the libraries another program links to call VICX's services.
 # TranslatorClient on its own: what the server's tests need, without the simulator.
-add_library(vicx_translator_client translator_client.cc)
+add_library(vicx_translator_client translator_client.cc trajectory_text.cc)
 target_link_libraries(vicx_translator_client
   PUBLIC vicx_proto vicx_wire vicx_data gRPC::grpc++)
 

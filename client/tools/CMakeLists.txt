@@ -3,7 +3,14 @@
 add_library(vicx_cli cli.cc)
 target_link_libraries(vicx_cli PUBLIC vicx_base)
 
-add_executable(vicx vicx_main.cc eval_verbs.cc service_verbs.cc)
+add_executable(vicx
+  vicx_main.cc
+  data_verbs.cc
+  eval_verbs.cc
+  index_verbs.cc
+  model_verbs.cc
+  service_verbs.cc
+)
 target_link_libraries(vicx
   PRIVATE vicx_cli vicx_data_tools vicx_eval vicx_model_tools vicx_ann spdlog::spdlog)
 # User-facing programs go to build/bin.

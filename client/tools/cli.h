@@ -20,11 +20,18 @@ int ParseOrExit(FlagSet& flags, int argc, char** argv, bool allow_positional = f
 
 std::vector<std::string> SplitList(const std::string& s);
 
-// Verbs that talk to a vicx-server (rpc_commands.cc).
-int TranslateCommand(int argc, char** argv);
+// The verbs, one file each group; argv starts after the verb.
+int CollectCommand(int argc, char** argv);  // data_verbs.cc
+int DemoCommand(int argc, char** argv);
+int DatasetCommand(int argc, char** argv);          // dataset verify
+int IndexCommand(int argc, char** argv);            // index_verbs.cc: build, add, info, ann
+int EvalTranslationCommand(int argc, char** argv);  // model_verbs.cc
+int CalibrateGateCommand(int argc, char** argv);
+int FitGripperCommand(int argc, char** argv);
+int ModelCommand(int argc, char** argv);      // model upgrade
+int EvalCommand(int argc, char** argv);       // eval_verbs.cc: eval, eval merge, eval report
+int TranslateCommand(int argc, char** argv);  // service_verbs.cc: talk to a vicx-server
 int BenchCommand(int argc, char** argv);
 int ExecuteCommand(int argc, char** argv);  // open loop, C = 0
-// `vicx eval` and its sub-verbs (eval_command.cc).
-int EvalCommand(int argc, char** argv);
 
 }  // namespace vicx

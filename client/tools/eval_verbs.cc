@@ -4,10 +4,10 @@
 #include <spdlog/spdlog.h>
 
 #include "absl/strings/str_cat.h"
-#include "client/tools/cli.h"
 #include "client/eval/eval_report.h"
 #include "client/eval/eval_run.h"
 #include "client/eval/run_log.h"
+#include "client/tools/cli.h"
 #include "core/base/file_util.h"
 #include "sim/gl_context.h"
 

@@ -8,11 +8,12 @@
 #include "absl/strings/numbers.h"
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_format.h"
-#include "client/tools/cli.h"
-#include "client/loop/closed_loop.h"
 #include "client/eval/load_bench.h"
+#include "client/loop/external_plan.h"
 #include "client/loop/plan_translators.h"
+#include "client/rpc/trajectory_text.h"
 #include "client/rpc/translator_client.h"
+#include "client/tools/cli.h"
 #include "core/base/file_util.h"
 #include "core/base/math_threads.h"
 #include "core/image/video.h"
@@ -68,34 +69,6 @@ absl::StatusOr<pb::TranslateOptions> RequestOptions(int num_refs, const std::str
   return o;
 }
 
-std::string TrajectoryCsv(const pb::TranslateVideoResponse& r) {
-  std::string out = "frame,x,y,z,gripper\n";
-  for (int i = 0; i < r.states_size(); ++i) {
-    const auto& s = r.states(i);
-    absl::StrAppendFormat(&out, "%d,%.6f,%.6f,%.6f,%.6f\n", i, s.x(), s.y(), s.z(), s.gripper());
-  }
-  return out;
-}
-
-std::string TrajectoryJson(const pb::TranslateVideoResponse& r) {
-  std::string out = absl::StrFormat(
-      "{\n  \"model_id\": \"%s\",\n  \"store_id\": \"%s\",\n  \"num_refs\": %d,\n"
-      "  \"units\": \"metres; gripper opening 0..1\",\n  \"states\": [",
-      r.model_id(), r.store_id(), r.num_refs());
-  for (int i = 0; i < r.states_size(); ++i) {
-    const auto& s = r.states(i);
-    absl::StrAppendFormat(&out, "%s\n    [%.6f, %.6f, %.6f, %.6f]", i ? "," : "", s.x(), s.y(),
-                          s.z(), s.gripper());
-  }
-  absl::StrAppendFormat(
-      &out,
-      "\n  ],\n  \"timings_ms\": {\"decode\": %.3f, \"encode\": %.3f, "
-      "\"retrieve\": %.3f, \"queue\": %.3f, \"model\": %.3f, \"total\": %.3f}\n}\n",
-      r.timings().decode_ms(), r.timings().encode_ms(), r.timings().retrieve_ms(),
-      r.timings().queue_ms(), r.timings().model_ms(), r.timings().total_ms());
-  return out;
-}
-
 }  // namespace
 
 int TranslateCommand(int argc, char** argv) {
@@ -103,9 +76,9 @@ int TranslateCommand(int argc, char** argv) {
   std::string out, format, exclude;
   int num_refs = 5, max_frames = 4096;
   FlagSet f("vicx translate",
-            "usage: vicx translate VIDEO.mp4|FRAME_DIR|EPISODE_DIR [--flag value ...]\n"
             "Sends an arm-only video to a vicx-server and prints (or writes) one robot state\n"
             "per frame: x, y, z in metres and the gripper opening.");
+  f.SetArguments("VIDEO.mp4|FRAME_DIR|EPISODE_DIR");
   cf.Register(f);
   f.String("out", &out, "write the trajectory here (.csv or .json) instead of stdout");
   f.String("format", &format, "csv or json (default: from --out's extension, else csv)");
@@ -211,13 +184,7 @@ int BenchCommand(int argc, char** argv) {
   SetMathThreads(1);
   InProcessBaseline base;
   if (!model.empty()) {
-    std::vector<std::string> pngs;
-    for (const Image& img : o.video) {
-      auto png = EncodePng(img, 1);
-      if (!png.ok()) return Fail(png.status());
-      pngs.push_back(std::move(*png));
-    }
-    auto b = MeasureInProcess(model, store, ann, pngs, num_refs, runs);
+    auto b = MeasureInProcess(model, store, ann, o.video, num_refs, runs);
     if (!b.ok()) return Fail(b.status());
     base = *b;
   }
@@ -236,10 +203,10 @@ int ExecuteCommand(int argc, char** argv) {
   int max_frames = 512;
   bool full_scene = false;
   FlagSet f("vicx execute",
-            "usage: vicx execute PLAN_VIDEO --task TASK --seed SEED [--flag value ...]\n"
             "Open loop (Algorithm 2 with C = 0): translates one external plan video (an MP4 or a\n"
             "frame directory, its first frame the scene after reset with SEED) on a vicx-server,\n"
             "executes the states by PID tracking in the simulator and prints the outcome.");
+  f.SetArguments("PLAN_VIDEO --task TASK --seed SEED");
   cf.Register(f);
   f.String("task", &task, "task the plan is for (required)");
   f.Int("seed", &seed, "the episode's reset seed");
@@ -255,38 +222,31 @@ int ExecuteCommand(int argc, char** argv) {
   if (absl::Status st = Required(task, "--task", "a task name"); !st.ok()) return Fail(st);
   if (seed < 0) return Fail(absl::InvalidArgumentError("--seed: must be >= 0"));
   if (max_frames < 2) return Fail(absl::InvalidArgumentError("--max-frames: must be >= 2"));
+  ExternalPlan plan;
+  plan.task = task;
+  plan.seed = uint64_t(seed);
+  plan.full_scene = full_scene;
   auto kind = ParseTranslator(translator);
   if (!kind.ok())
     return Fail(
         absl::InvalidArgumentError(absl::StrCat("--translator: ", kind.status().message())));
-  if (*kind == TranslatorKind::kTrue) {
-    return Fail(absl::InvalidArgumentError("--translator: an external video has no true states"));
-  }
+  plan.translator = *kind;
   auto emb = sim::ParseEmbodiment(embodiment);
   if (!emb.ok())
     return Fail(absl::InvalidArgumentError(absl::StrCat("--embodiment: ", emb.status().message())));
-  sim::EnvOptions eo;
-  eo.task = task;
-  eo.embodiment = *emb;
-  auto env = sim::Env::Create(eo);
-  if (!env.ok())
-    return Fail(absl::InvalidArgumentError(absl::StrCat("--task: ", env.status().message())));
-  PlanVideo plan;
+  plan.embodiment = *emb;
   auto frames = ReadVideoFrames(f.positional()[0], max_frames);
   if (!frames.ok()) return Fail(frames.status());
   plan.frames = std::move(*frames);
-  plan.arm_only = !full_scene;
+  const int plan_frames = int(plan.frames.size());
   auto co = cf.Options(cf.server);
   if (!co.ok()) return Fail(co.status());
   auto client = TranslatorClient::Connect(*co);
   if (!client.ok()) return Fail(client.status());
-  (*env)->Reset(uint64_t(seed));
-  const TranslateFn fn = MakeTranslateFn(*kind, TranslationBackend{nullptr, client->get()},
-                                         SegmentMethod::kColorKey, *emb);
-  auto r = RunOpenLoop(**env, plan, fn, sim::TrackerOptions());
+  auto r = ExecuteExternalPlan(std::move(plan), **client);
   if (!r.ok()) return Fail(r.status());
-  std::printf("open loop: %s, %d plan frames, %d env steps, %s\n", task.c_str(),
-              int(plan.frames.size()), r->steps, r->success ? "success" : "failure");
+  std::printf("open loop: %s, %d plan frames, %d env steps, %s\n", task.c_str(), plan_frames,
+              r->steps, r->success ? "success" : "failure");
   return 0;
 }
 

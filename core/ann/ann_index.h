@@ -74,8 +74,8 @@ class AnnIndex {
   absl::Status Search(const float* queries, int nq, int k, const SearchFilter& filter,
                       std::vector<std::vector<Hit>>* out) const;
 
-  // This index as the translator's reference search (core/translator/translator.h). The index must outlive
-  // the function; searches use the index's thread setting, not the translator's.
+  // This index as the translator's reference search (core/translator/translator.h). The index must
+  // outlive the function; searches use the index's thread setting, not the translator's.
   SearchFn AsSearchFn() const;
 
   const std::string& kind() const { return kind_; }

@@ -178,4 +178,9 @@ FileLock::~FileLock() {
   if (fd_ >= 0) ::close(fd_);  // closing releases the flock
 }
 
+bool IsPlainFileName(absl::string_view s) {
+  return !s.empty() && s != "." && s != ".." && s.find('/') == absl::string_view::npos &&
+         s.find('\0') == absl::string_view::npos;
+}
+
 }  // namespace vicx

@@ -44,6 +44,9 @@ bool IsDirectory(const std::string& path);
 absl::StatusOr<std::vector<std::string>> ListDir(const std::string& dir);
 
 std::string JoinPath(absl::string_view a, absl::string_view b);
+// A bare file name (no directory part, not "." or ".."): what a manifest may name beside itself,
+// so that it cannot point elsewhere.
+bool IsPlainFileName(absl::string_view name);
 
 // Holds an exclusive advisory lock on `path` (created if missing) while alive, so that two
 // processes never write the same output directory at once.

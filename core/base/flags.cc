@@ -33,16 +33,16 @@ void FlagSet::Int(const std::string& name, int64_t* dst, std::string help) {
 
 void FlagSet::Int(const std::string& name, int* dst, std::string help) {
   order_.push_back(name);
-  flags_[name] =
-      Flag{std::move(help), absl::StrCat(*dst), false, [dst](const std::string& v) {
-             int parsed = 0;  // SimpleAtoi clamps on overflow; keep the old value on errors
-             if (!absl::SimpleAtoi(v, &parsed)) {
-               return absl::InvalidArgumentError(
-                   absl::StrCat("'", v, "' is not an integer within the int range"));
-             }
-             *dst = parsed;
-             return absl::OkStatus();
-           }};
+  flags_[name] = Flag{std::move(help), absl::StrCat(*dst), false, [dst](const std::string& v) {
+                        int parsed =
+                            0;  // SimpleAtoi clamps on overflow; keep the old value on errors
+                        if (!absl::SimpleAtoi(v, &parsed)) {
+                          return absl::InvalidArgumentError(
+                              absl::StrCat("'", v, "' is not an integer within the int range"));
+                        }
+                        *dst = parsed;
+                        return absl::OkStatus();
+                      }};
 }
 
 void FlagSet::Double(const std::string& name, double* dst, std::string help) {
@@ -139,8 +139,8 @@ absl::Status FlagSet::Parse(int argc, char** argv, bool allow_positional) {
 }
 
 std::string FlagSet::Usage() const {
-  std::string out =
-      absl::StrCat("usage: ", command_, " [--flag value ...]\n\n", summary_, "\n\nflags:\n");
+  std::string out = absl::StrCat("usage: ", command_, arguments_.empty() ? "" : " ", arguments_,
+                                 " [--flag value ...]\n\n", summary_, "\n\nflags:\n");
   for (const std::string& name : order_) {
     const Flag& f = flags_.at(name);
     absl::StrAppend(&out, "  --", name, f.is_bool ? "" : " VALUE", "\n      ", f.help,

@@ -9,6 +9,7 @@
 #include <functional>
 #include <map>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "absl/status/status.h"
@@ -32,6 +33,9 @@ class FlagSet {
 
   bool help_requested() const { return help_; }
   const std::vector<std::string>& positional() const { return positional_; }
+  // The usage line's arguments before the flags (positional ones, required flags), e.g.
+  // "VIDEO.mp4|FRAME_DIR": "usage: COMMAND VIDEO.mp4|FRAME_DIR [--flag value ...]".
+  void SetArguments(std::string arguments) { arguments_ = std::move(arguments); }
   std::string Usage() const;
 
  private:
@@ -47,6 +51,7 @@ class FlagSet {
   std::map<std::string, Flag> flags_;
   std::vector<std::string> order_;
   std::vector<std::string> positional_;
+  std::string arguments_;
   bool help_ = false;
 };
 

@@ -1,5 +1,6 @@
 #include "core/base/sha256.h"
 
+#include <algorithm>
 #include <cstdio>
 #include <cstring>
 #include <memory>
@@ -113,6 +114,12 @@ absl::StatusOr<std::string> Sha256File(const std::string& path) {
   while ((n = std::fread(buf, 1, sizeof(buf), f.get())) > 0) s.Update(buf, n);
   if (std::ferror(f.get())) return absl::DataLossError(absl::StrCat("read error on '", path, "'"));
   return s.HexDigest();
+}
+
+bool IsLowerHex(absl::string_view s, size_t digits) {
+  return s.size() == digits && std::all_of(s.begin(), s.end(), [](char c) {
+           return (c >= '0' && c <= '9') || (c >= 'a' && c <= 'f');
+         });
 }
 
 }  // namespace vicx

@@ -31,5 +31,8 @@ class Sha256 {
 
 std::string Sha256Hex(absl::string_view data);
 absl::StatusOr<std::string> Sha256File(const std::string& path);
+// Exactly `digits` lower-case hex digits: a sha256 as Sha256Hex writes it (64), or an id cut
+// from one (16).
+bool IsLowerHex(absl::string_view s, size_t digits);
 
 }  // namespace vicx

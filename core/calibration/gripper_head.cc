@@ -1,4 +1,4 @@
-#include "core/v2t/gripper_head.h"
+#include "core/calibration/gripper_head.h"
 
 #include <algorithm>
 #include <cmath>
@@ -6,7 +6,7 @@
 
 #include "absl/strings/str_cat.h"
 
-namespace vicx::v2t {
+namespace vicx::calib {
 namespace {
 
 constexpr int kMaxGeometry = 256;  // px: far beyond a hand's size at any sane resolution
@@ -141,4 +141,4 @@ std::optional<double> ReadGripperOpening(const GripperHead& h, const Image& arm_
   return GripperOpeningOfCrop(h, *crop);
 }
 
-}  // namespace vicx::v2t
+}  // namespace vicx::calib

@@ -10,8 +10,9 @@
 // small crop aligned on them. The mask, not the colours, so that it reads any arm colour and
 // survives the lighting and colour shifts of generated videos.
 //
-// Everything is plain data in model.json ("gripper_head", optional): the camera matrix and
-// frame size, the crop geometry, the weights. Without a head the network's opening is used.
+// Everything is plain data in the model's calibration (calibration.json "gripper_head",
+// optional; the weights in its safetensors file): the camera matrix and frame size, the crop
+// geometry, the weights. Without a head the network's opening is used.
 #pragma once
 
 #include <array>
@@ -23,7 +24,7 @@
 #include "core/image/camera.h"
 #include "core/image/image.h"
 
-namespace vicx::v2t {
+namespace vicx::calib {
 
 struct GripperHead {
   bool enabled = false;
@@ -67,4 +68,4 @@ double GripperOpeningOfCrop(const GripperHead& head, const std::vector<float>& c
 std::optional<double> ReadGripperOpening(const GripperHead& head, const Image& arm_only,
                                          const std::array<double, 3>& hand);
 
-}  // namespace vicx::v2t
+}  // namespace vicx::calib

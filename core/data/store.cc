@@ -18,10 +18,10 @@
 
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_format.h"
-#include "core/encoders/arm_mask.h"
 #include "core/base/file_util.h"
 #include "core/base/sha256.h"
 #include "core/base/status_macros.h"
+#include "core/encoders/arm_mask.h"
 
 namespace vicx {
 namespace {
@@ -367,7 +367,11 @@ int64_t ReferenceStore::shard_size(int s) const { return int64_t(shards_.at(size
 absl::StatusOr<std::unique_ptr<ReferenceStore>> ReferenceStore::Open(const std::string& dir,
                                                                      bool verify_checksums) {
   const std::string path = JoinPath(dir, "manifest.json");
-  VICX_ASSIGN_OR_RETURN(json man, ReadJson(path));
+  VICX_ASSIGN_OR_RETURN(const std::string manifest_text, ReadFile(path));
+  json man = json::parse(manifest_text, nullptr, false);
+  if (man.is_discarded() || !man.is_object()) {
+    return absl::DataLossError(absl::StrCat("'", path, "' is not a valid JSON object"));
+  }
   auto field = [&](const char* key) -> absl::StatusOr<const json*> {
     auto it = man.find(key);
     if (it == man.end())
@@ -379,6 +383,7 @@ absl::StatusOr<std::unique_ptr<ReferenceStore>> ReferenceStore::Open(const std::
   };
   std::unique_ptr<ReferenceStore> st(new ReferenceStore());
   st->dir_ = dir;
+  st->id_ = Sha256Hex(manifest_text).substr(0, 16);
   VICX_ASSIGN_OR_RETURN(const json* format, field("format"));
   if (!format->is_string() || *format != kStoreFormat)
     return bad("field 'format' is not 'vicx-store'");

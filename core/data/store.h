@@ -51,8 +51,8 @@ struct ShardData {
   std::vector<float> states;      // [n x 4]
   std::vector<uint32_t> episode;  // index into the store's episode table
   std::vector<uint32_t> frame;
-  // Arm masks (core/encoders/arm_mask.h), [n x ArmMaskWords(mask_width, mask_height)]; a 0 x 0 grid and
-  // none for a store that keeps no masks.
+  // Arm masks (core/encoders/arm_mask.h), [n x ArmMaskWords(mask_width, mask_height)]; a 0 x 0 grid
+  // and none for a store that keeps no masks.
   int mask_width = 0, mask_height = 0;
   std::vector<uint64_t> masks;
   size_t size() const { return episode.size(); }
@@ -77,6 +77,9 @@ class ReferenceStore {
                                                               bool verify_checksums = true);
   ~ReferenceStore();
 
+  // The store's identity in server info, metrics, run logs and model calibrations: the first 16
+  // hex digits of its manifest's sha256 (the manifest records every shard's sha256).
+  const std::string& id() const { return id_; }
   const std::string& encoder_id() const { return encoder_id_; }
   int dim() const { return dim_; }
   // Length of an entry's flattened patch grid (grid_h * grid_w * patch_dim).
@@ -122,7 +125,7 @@ class ReferenceStore {
   ReferenceStore() = default;
   std::vector<uint8_t> Allowed(int shard, const SearchFilter& f) const;  // per row: passes?
 
-  std::string dir_, encoder_id_;
+  std::string dir_, id_, encoder_id_;
   int dim_ = 0, patch_dim_ = 0, arm_morph_ = 0, mask_width_ = 0, mask_height_ = 0;
   FeatureDtype dtype_ = FeatureDtype::kF32;
   int64_t total_ = 0;
@@ -137,7 +140,6 @@ class ReferenceStore {
 using SearchFn =
     std::function<absl::Status(const float* queries, int nq, int k, const SearchFilter& filter,
                                std::vector<std::vector<Hit>>* out, int threads)>;
-
 
 struct StoreWriteOptions {
   FeatureDtype dtype = FeatureDtype::kF32;

@@ -8,11 +8,11 @@
 #include <thread>
 
 #include "absl/strings/str_cat.h"
-#include "core/encoders/arm_mask.h"
-#include "core/encoders/encoder.h"
 #include "core/base/file_util.h"
 #include "core/base/progress.h"
 #include "core/base/status_macros.h"
+#include "core/encoders/arm_mask.h"
+#include "core/encoders/encoder.h"
 
 namespace vicx {
 namespace {

@@ -5,8 +5,8 @@
 // 224 px) are too coarse to tell a reference a few centimetres farther from the camera, which
 // is a few pixels smaller, from the same pose. A store can keep every entry's mask on a finer
 // grid (`vicx index build --arm-mask-size`), one bit a cell, and a frame's mask is made the same
-// way when it is translated; the re-ranking (core/translator/translator.h) then scores its candidates on
-// these masks instead of the patch grids. Plain data, no allocation per comparison.
+// way when it is translated; the re-ranking (core/translator/translator.h) then scores its
+// candidates on these masks instead of the patch grids. Plain data, no allocation per comparison.
 #pragma once
 
 #include <cstdint>

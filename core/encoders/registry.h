@@ -4,8 +4,8 @@
 #include <memory>
 
 #include "absl/status/status.h"
-#include "core/encoders/encoder.h"
 #include "core/base/status_macros.h"
+#include "core/encoders/encoder.h"
 
 namespace vicx::encoders {
 

@@ -6,12 +6,12 @@
 #include <set>
 
 #include <spdlog/spdlog.h>
-#include <Eigen/Core>
 #include <nlohmann/json.hpp>
 
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_join.h"
 #include "core/base/status_macros.h"
+#include "core/calibration/rerank.h"
 
 namespace vicx {
 namespace {
@@ -32,94 +32,23 @@ double MsSince(std::chrono::steady_clock::time_point t0) {
   return std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
 }
 
-using CellGrid = Eigen::Array<float, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>;
-
-// Coverages with negatives as 0 (an expression over the caller's data).
-auto Positive(absl::Span<const float> v) {
-  return Eigen::Map<const Eigen::ArrayXf>(v.data(), Eigen::Index(v.size())).max(0.0f);
-}
-
-// The re-ranking's two scores of one frame against many candidates (200 per frame): what
-// depends on the frame alone, its coverage total and its sub-cell layout, is computed once, and
-// the candidates' buffers are reused. CoverageOverlap and CoverageSpill are its one-pair forms.
-// Eigen's array expressions vectorise the clamps and the sums; a plain loop did not (a branch
-// per clamp, and Span's operator[] is bounds-checked in Debian's Abseil) and was a seventh of a
-// request's time.
-class CoverageScorer {
- public:
-  // grid_h = grid_w = 0: overlap only (the spill is then 0).
-  CoverageScorer(absl::Span<const float> query, int grid_h, int grid_w)
-      : query_(query),
-        query_total_(Positive(query).sum()),
-        gh_(std::max(grid_h, 0)),
-        gw_(std::max(grid_w, 0)),
-        n_(size_t(gh_) * size_t(gw_) * 4) {
-    if (n_ == 0 || query.size() != n_) return;
-    SubCells(query, &q_);
-    spill_total_ = q_.sum();
-  }
-
-  double Overlap(absl::Span<const float> ref) const {
-    // Over the common length; the frame's total is the cached one when that is all of it.
-    const size_t n = std::min(query_.size(), ref.size());
-    const auto x = Positive(query_.first(n));
-    const auto y = Positive(ref.first(n));
-    const double both = x.min(y).sum();
-    const float query_total = n == query_.size() ? query_total_ : x.sum();
-    const double lesser = std::min(query_total, y.sum());
-    return lesser > 0 ? both / lesser : 0.0;
-  }
-
-  double Spill(absl::Span<const float> ref) {
-    if (!(spill_total_ > 0) || ref.size() != n_) return 0.0;
-    SubCells(ref, &r_);
-    // Grown by one cell: each cell the largest of its 3 x 3 neighbourhood (rows, then columns).
-    const Eigen::Index h = r_.rows(), w = r_.cols();
-    rows_ = r_;
-    if (w > 1) {
-      rows_.rightCols(w - 1) = rows_.rightCols(w - 1).max(r_.leftCols(w - 1));
-      rows_.leftCols(w - 1) = rows_.leftCols(w - 1).max(r_.rightCols(w - 1));
-    }
-    grown_ = rows_;
-    if (h > 1) {
-      grown_.bottomRows(h - 1) = grown_.bottomRows(h - 1).max(rows_.topRows(h - 1));
-      grown_.topRows(h - 1) = grown_.topRows(h - 1).max(rows_.bottomRows(h - 1));
-    }
-    return (q_ - grown_).max(0.f).sum() / spill_total_;
-  }
-
- private:
-  // A silhouette patch grid as its grid of 2 x 2 sub-cells, negatives as 0: patch (y, x) holds
-  // cells (2y, 2x), (2y, 2x + 1) in its first two values and the row below in its last two.
-  void SubCells(absl::Span<const float> patches, CellGrid* g) const {
-    g->resize(2 * gh_, 2 * gw_);
-    const float* p = patches.data();
-    for (int y = 0; y < gh_; ++y) {
-      float* top = g->row(2 * y).data();
-      float* bottom = g->row(2 * y + 1).data();
-      for (int x = 0; x < gw_; ++x, p += 4) {
-        top[2 * x] = std::max(p[0], 0.f);
-        top[2 * x + 1] = std::max(p[1], 0.f);
-        bottom[2 * x] = std::max(p[2], 0.f);
-        bottom[2 * x + 1] = std::max(p[3], 0.f);
-      }
-    }
-  }
-
-  absl::Span<const float> query_;
-  float query_total_;
-  int gh_, gw_;
-  size_t n_;
-  CellGrid q_, r_, rows_, grown_;
-  double spill_total_ = 0;
-};
-
-// The gate re-ranks on arm masks where the store keeps them (v2t::ContextGate::rerank_mask_grow).
-bool ReRanksOnMasks(const v2t::ContextGate& g) {
-  return g.enabled && g.rerank_candidates > 0 && g.rerank_mask_grow > 0;
+// The outputs a runner gave must be one per window it was handed.
+absl::Status CheckOutputs(size_t windows, size_t outputs) {
+  if (windows == outputs) return absl::OkStatus();
+  return absl::InternalError(
+      absl::StrCat("the window runner gave ", outputs, " outputs for ", windows, " windows"));
 }
 
 }  // namespace
+
+absl::Status EngineRunner::Run(std::vector<v2t::Window> windows,
+                               std::vector<std::vector<float>>* outputs,
+                               TranslateTimings* timings) {
+  const auto t0 = std::chrono::steady_clock::now();
+  VICX_RETURN_IF_ERROR(engine_.Forward(windows, outputs));
+  timings->model_ms += MsSince(t0);
+  return absl::OkStatus();
+}
 
 std::vector<float> ImageVector(const ImageFeatures& f) {
   std::vector<float> v(f.patches);
@@ -127,23 +56,16 @@ std::vector<float> ImageVector(const ImageFeatures& f) {
   return v;
 }
 
-double MeanSimilarity(absl::Span<const Hit> refs) {
-  double s = 0;
-  for (const Hit& h : refs) s += double(h.score);
-  return refs.empty() ? 0.0 : s / double(refs.size());
-}
-
-double CoverageOverlap(absl::Span<const float> a, absl::Span<const float> b) {
-  return CoverageScorer(a, 0, 0).Overlap(b);
-}
-
-double CoverageSpill(absl::Span<const float> query, absl::Span<const float> ref, int grid_h,
-                     int grid_w) {
-  return CoverageScorer(query, grid_h, grid_w).Spill(ref);
-}
-
 absl::Span<const Hit> ModelRefs(const std::vector<Hit>& hits, int num_refs) {
   return absl::MakeConstSpan(hits).first(std::min(hits.size(), size_t(std::max(num_refs, 0))));
+}
+
+RobotState MeanState(absl::Span<const RobotState> states) {
+  RobotState mean{0, 0, 0, 0};
+  for (const RobotState& s : states) {
+    for (int d = 0; d < kStateDim; ++d) mean[d] += s[d] / float(states.size());
+  }
+  return mean;
 }
 
 std::vector<std::string> TrainingTasksMissingFromStore(const ReferenceStore& store,
@@ -164,6 +86,7 @@ std::vector<std::string> TrainingTasksMissingFromStore(const ReferenceStore& sto
 
 absl::StatusOr<std::unique_ptr<Translator>> Translator::Create(const ReferenceStore* store,
                                                                const v2t::Engine* engine,
+                                                               calib::Calibration calibration,
                                                                SearchFn search) {
   const v2t::ModelMeta& m = engine->meta();
   if (m.encoder_id != store->encoder_id()) {
@@ -176,6 +99,9 @@ absl::StatusOr<std::unique_ptr<Translator>> Translator::Create(const ReferenceSt
         absl::StrCat("the model reads ", m.arch.image_dim, "-D image vectors, the store holds ",
                      store->image_dim(), "-D (patch_dim ", store->patch_dim(), ")"));
   }
+  VICX_RETURN_IF_ERROR(calib::ValidateCalibration(calibration));
+  VICX_RETURN_IF_ERROR(calib::ValidateSpillLayout(calibration.gate, m.layout));
+  VICX_RETURN_IF_ERROR(calib::CheckCalibrationStore(calibration, *store));
   if (const std::vector<std::string> missing = TrainingTasksMissingFromStore(*store, m);
       !missing.empty()) {
     // Served anyway (a smaller pool is a legitimate experiment), but a pool without the tasks the
@@ -188,19 +114,17 @@ absl::StatusOr<std::unique_ptr<Translator>> Translator::Create(const ReferenceSt
   std::unique_ptr<Translator> t(new Translator());
   t->store_ = store;
   t->engine_ = engine;
+  t->model_id_ = calib::ModelId(m, calibration);
+  t->calibration_ = std::move(calibration);
   t->search_ = std::move(search);
   VICX_ASSIGN_OR_RETURN(t->encoder_, MakeEncoderFor(store->encoder_id()));
-  if (ReRanksOnMasks(m.gate) && store->mask_width() == 0) {
-    spdlog::warn(
-        "the model's context gate re-ranks on arm masks, which the reference store does not "
-        "keep; it re-ranks on the patch grids instead (rebuild the store with `vicx index "
-        "build` to get them)");
-  }
+  spdlog::info("translator: model {} ({}), store {}", t->model_id_,
+               calib::DescribeCalibration(t->calibration_), store->id());
   return t;
 }
 
 bool Translator::uses_masks() const {
-  return ReRanksOnMasks(engine_->meta().gate) && store_->mask_width() > 0;
+  return calib::ReRanksOnMasks(calibration_.gate) && store_->mask_width() > 0;
 }
 
 absl::StatusOr<LoadedTranslator> LoadTranslator(const std::string& model_dir,
@@ -208,49 +132,40 @@ absl::StatusOr<LoadedTranslator> LoadTranslator(const std::string& model_dir,
   LoadedTranslator t;
   VICX_ASSIGN_OR_RETURN(t.store, ReferenceStore::Open(store_dir, /*verify_checksums=*/true));
   VICX_ASSIGN_OR_RETURN(t.engine, v2t::Engine::Load(model_dir, t.store->encoder_id()));
-  VICX_ASSIGN_OR_RETURN(t.translator, Translator::Create(t.store.get(), t.engine.get()));
+  VICX_ASSIGN_OR_RETURN(calib::Calibration c, calib::ReadCalibration(model_dir));
+  VICX_ASSIGN_OR_RETURN(t.translator,
+                        Translator::Create(t.store.get(), t.engine.get(), std::move(c)));
   return t;
 }
 
-absl::StatusOr<std::vector<ImageFeatures>> Translator::Encode(
-    const std::vector<Image>& arm_frames) const {
+absl::StatusOr<EncodedVideo> Translator::Encode(std::vector<Image> arm_frames, int first) const {
   VICX_RETURN_IF_ERROR(CheckFrameCount(arm_frames.size()));
-  std::vector<ImageFeatures> feats(arm_frames.size());
+  const auto t0 = std::chrono::steady_clock::now();
+  EncodedVideo v;
+  v.features.resize(arm_frames.size());
   for (size_t i = 0; i < arm_frames.size(); ++i) {
-    if (absl::Status st = encoder_->Encode(arm_frames[i], &feats[i]); !st.ok()) {
-      return absl::Status(st.code(), absl::StrCat("frames[", i, "]: ", st.message()));
+    const std::string field = absl::StrCat("frames[", first + int(i), "]: ");
+    if (absl::Status st = encoder_->Encode(arm_frames[i], &v.features[i]); !st.ok()) {
+      return absl::Status(st.code(), absl::StrCat(field, st.message()));
     }
     if (uses_masks()) {
       auto mask = MakeArmMask(arm_frames[i], store_->mask_width(), store_->mask_height());
       if (!mask.ok()) {
-        return absl::Status(mask.status().code(),
-                            absl::StrCat("frames[", i, "]: ", mask.status().message()));
+        return absl::Status(mask.status().code(), absl::StrCat(field, mask.status().message()));
       }
-      feats[i].arm_mask = *std::move(mask);
+      v.features[i].arm_mask = *std::move(mask);
     }
   }
-  return feats;
+  if (calibration_.gripper.enabled) v.arm_frames = std::move(arm_frames);
+  v.encode_ms = MsSince(t0);
+  return v;
 }
 
-absl::StatusOr<Translation> Translator::Translate(const std::vector<Image>& arm_frames,
-                                                  const TranslateOptions& options) const {
-  const auto t0 = std::chrono::steady_clock::now();
-  VICX_ASSIGN_OR_RETURN(std::vector<ImageFeatures> feats, Encode(arm_frames));
-  const double encode_ms = MsSince(t0);
-  VICX_ASSIGN_OR_RETURN(Translation out, TranslateFeatures(feats, options));
-  out.timings.encode_ms = encode_ms;
-  ApplyGripperHead(arm_frames, &out.states);
-  return out;
-}
-
-absl::StatusOr<Translation> Translator::TranslateFeatures(const std::vector<ImageFeatures>& frames,
-                                                          const TranslateOptions& o) const {
-  VICX_ASSIGN_OR_RETURN(PreparedVideo p, Prepare(frames, o));
-  const auto t0 = std::chrono::steady_clock::now();
-  std::vector<std::vector<float>> outputs;
-  VICX_RETURN_IF_ERROR(engine_->Forward(p.windows, &outputs));
-  p.timings.model_ms = MsSince(t0);
-  return Finish(std::move(p), outputs, o.keep_refs);
+absl::StatusOr<Translation> Translator::Translate(std::vector<Image> arm_frames,
+                                                  const TranslateOptions& options,
+                                                  WindowRunner* runner) const {
+  VICX_ASSIGN_OR_RETURN(const EncodedVideo video, Encode(std::move(arm_frames)));
+  return Translate(video, options, runner);
 }
 
 absl::Status Translator::CheckOptions(const TranslateOptions& o) const {
@@ -265,9 +180,50 @@ absl::Status Translator::CheckOptions(const TranslateOptions& o) const {
   return absl::OkStatus();
 }
 
-absl::Status Translator::Retrieve(const std::vector<ImageFeatures>& frames, int k,
-                                  const TranslateOptions& o,
-                                  std::vector<std::vector<Hit>>* hits) const {
+absl::StatusOr<Translation> Translator::Translate(const EncodedVideo& video,
+                                                  const TranslateOptions& o,
+                                                  WindowRunner* runner) const {
+  const std::vector<ImageFeatures>& frames = video.features;
+  VICX_RETURN_IF_ERROR(CheckFrameCount(frames.size()));
+  VICX_RETURN_IF_ERROR(CheckOptions(o));
+  EngineRunner local(*engine_);
+  if (runner == nullptr) runner = &local;
+  VICX_RETURN_IF_ERROR(runner->Alive());
+  const v2t::Architecture& arch = engine_->meta().arch;
+  const int n = int(frames.size());
+  Translation out;
+  out.timings.encode_ms = video.encode_ms;
+  // N = 0 needs no search, unless the caller wants references back (then max_refs of them).
+  const int k = o.num_refs > 0 ? o.num_refs : (o.keep_refs ? arch.max_refs : 0);
+  const auto t0 = std::chrono::steady_clock::now();
+  VICX_ASSIGN_OR_RETURN(std::vector<std::vector<Hit>> hits, Retrieve(frames, k, o));
+  out.timings.retrieve_ms = MsSince(t0);
+  VICX_RETURN_IF_ERROR(runner->Alive());
+
+  const std::vector<std::pair<int, int>> spans = v2t::WindowSpans(n, arch.window, o.overlap);
+  std::vector<v2t::Window> windows;
+  for (const auto& [start, len] : spans) {
+    windows.push_back(MakeWindow(frames, hits, start, len, o.num_refs));
+  }
+  std::vector<std::vector<float>> outputs;
+  VICX_RETURN_IF_ERROR(runner->Run(std::move(windows), &outputs, &out.timings));
+  VICX_RETURN_IF_ERROR(CheckOutputs(spans.size(), outputs.size()));
+
+  const std::vector<float> blended = v2t::BlendWindows(n, spans, outputs);
+  out.states.resize(size_t(n));
+  const int gated_refs = o.context_gate ? o.num_refs : 0;
+  for (int i = 0; i < n; ++i) {
+    out.states[size_t(i)] = OutputState(blended, i, ModelRefs(hits[size_t(i)], gated_refs));
+    if (size_t(i) < video.arm_frames.size()) {
+      ApplyGripperHead(video.arm_frames[size_t(i)], &out.states[size_t(i)]);
+    }
+  }
+  if (o.keep_refs) out.refs = std::move(hits);
+  return out;
+}
+
+absl::StatusOr<std::vector<std::vector<Hit>>> Translator::Retrieve(
+    const std::vector<ImageFeatures>& frames, int k, const TranslateOptions& o) const {
   const int n = int(frames.size()), dim = store_->dim(), image_dim = engine_->meta().arch.image_dim;
   std::vector<float> global(size_t(n) * dim);
   for (int i = 0; i < n; ++i) {
@@ -278,65 +234,47 @@ absl::Status Translator::Retrieve(const std::vector<ImageFeatures>& frames, int 
     }
     std::copy(f.global.begin(), f.global.end(), global.begin() + ptrdiff_t(i) * dim);
   }
-  hits->assign(size_t(n), {});
-  if (k <= 0 || n == 0) return absl::OkStatus();
-  auto search = [&](const float* q, int nq, int kk, std::vector<std::vector<Hit>>* out) {
-    return search_ ? search_(q, nq, kk, o.filter, out, o.search_threads)
-                   : store_->Search(q, nq, kk, o.filter, out, o.search_threads);
+  std::vector<std::vector<Hit>> hits(static_cast<size_t>(n));
+  if (k <= 0 || n == 0) return hits;
+  auto search = [&](int kk, std::vector<std::vector<Hit>>* out) {
+    return search_ ? search_(global.data(), n, kk, o.filter, out, o.search_threads)
+                   : store_->Search(global.data(), n, kk, o.filter, out, o.search_threads);
   };
-  const v2t::ContextGate& gate = engine_->meta().gate;
-  const v2t::ImageLayout& layout = engine_->meta().layout;
+  const calib::ContextGate& gate = calibration_.gate;
   const bool rerank = o.context_gate && gate.enabled && gate.rerank_candidates > k;
-  if (!rerank) return search(global.data(), n, k, hits);
-
+  if (!rerank) {
+    VICX_RETURN_IF_ERROR(search(k, &hits));
+    return hits;
+  }
   // One search for the re-ranking's candidates serves every frame: a frame's k nearest are the
   // head of its candidates, and they decide whether the gate trusts it. The frames the gate
-  // hands wholly to their references keep instead the candidates whose coverage overlaps theirs
-  // best, less the weighted spill of theirs beyond the candidate's. (Searching the k nearest first
-  // and the strangers again computed every score twice on an unfamiliar arm, where every frame is a
-  // stranger.)
+  // hands wholly to their references are re-ranked among their candidates. (Searching the k
+  // nearest first and the strangers again computed every score twice on an unfamiliar arm,
+  // where every frame is a stranger.)
   std::vector<std::vector<Hit>> wide;
-  VICX_RETURN_IF_ERROR(search(global.data(), n, gate.rerank_candidates, &wide));
-  // Frames were checked above to have the store's patch length.
-  std::vector<float> ref(static_cast<size_t>(store_->patch_dim()));
-  std::vector<std::pair<double, Hit>> ranked;
-  // Frames without a mask on the store's grid (features encoded elsewhere) use the patch grids.
-  const bool masks = uses_masks();
+  VICX_RETURN_IF_ERROR(search(gate.rerank_candidates, &wide));
   for (int i = 0; i < n; ++i) {
     const std::vector<Hit>& candidates = wide[size_t(i)];
-    std::vector<Hit>& fh = (*hits)[size_t(i)];
+    std::vector<Hit>& fh = hits[size_t(i)];
     fh.assign(candidates.begin(), candidates.begin() + std::min<ptrdiff_t>(k, candidates.size()));
-    if (fh.empty() || MeanSimilarity(fh) > gate.zero_similarity) continue;
-    const ImageFeatures& f = frames[size_t(i)];
-    const bool spill = gate.rerank_spill_weight > 0;
-    ranked.clear();
-    // Each candidate's overlap less the weighted spill, on what `read` gives of it.
-    auto score_all = [&](auto& scorer, auto read) {
-      for (const Hit& h : candidates) {
-        const auto r = read(h);
-        double score = scorer.Overlap(r);
-        if (spill) score -= gate.rerank_spill_weight * scorer.Spill(r);
-        ranked.push_back({score, h});
-      }
-    };
-    if (masks && f.arm_mask.width == store_->mask_width() &&
-        f.arm_mask.height == store_->mask_height() &&
-        f.arm_mask.bits.size() == ArmMaskWords(f.arm_mask.width, f.arm_mask.height)) {
-      ArmMaskScorer scorer(f.arm_mask, gate.rerank_mask_grow);
-      score_all(scorer, [&](const Hit& h) { return store_->mask(h); });
-    } else {
-      CoverageScorer scorer(f.patches, spill ? layout.grid_h : 0, spill ? layout.grid_w : 0);
-      score_all(scorer, [&](const Hit& h) {
-        store_->patches(h, ref.data());
-        return absl::Span<const float>(ref);
-      });
-    }
-    // Stable: equal scores keep their cosine order.
-    std::stable_sort(ranked.begin(), ranked.end(),
-                     [](const auto& a, const auto& b) { return a.first > b.first; });
-    for (size_t j = 0; j < fh.size(); ++j) fh[j] = ranked[j].second;
+    if (fh.empty() || calib::MeanSimilarity(fh) > gate.zero_similarity) continue;
+    fh = calib::ReRank(gate, engine_->meta().layout, *store_, frames[size_t(i)], candidates, k);
   }
-  return absl::OkStatus();
+  return hits;
+}
+
+RobotState Translator::RefMean(absl::Span<const Hit> refs) const {
+  std::vector<RobotState> states;
+  states.reserve(refs.size());
+  for (const Hit& h : refs) states.push_back(store_->state(h));
+  return MeanState(states);
+}
+
+std::vector<RobotState> Translator::KnnStates(const std::vector<std::vector<Hit>>& hits) const {
+  std::vector<RobotState> out;
+  out.reserve(hits.size());
+  for (const std::vector<Hit>& fh : hits) out.push_back(RefMean(fh));
+  return out;
 }
 
 v2t::Window Translator::MakeWindow(const std::vector<ImageFeatures>& frames,
@@ -370,80 +308,103 @@ v2t::Window Translator::MakeWindow(const std::vector<ImageFeatures>& frames,
   return win;
 }
 
-absl::StatusOr<PreparedVideo> Translator::Prepare(const std::vector<ImageFeatures>& frames,
-                                                  const TranslateOptions& o) const {
-  VICX_RETURN_IF_ERROR(CheckFrameCount(frames.size()));
-  VICX_RETURN_IF_ERROR(CheckOptions(o));
-  const v2t::Architecture& arch = engine_->meta().arch;
-  PreparedVideo p;
-  p.num_frames = int(frames.size());
-  p.num_refs = o.num_refs;
-  p.context_gate = o.context_gate;
-  // N = 0 needs no search, unless the caller wants references back (then max_refs of them).
-  const int k = o.num_refs > 0 ? o.num_refs : (o.keep_refs ? arch.max_refs : 0);
-  const auto t0 = std::chrono::steady_clock::now();
-  VICX_RETURN_IF_ERROR(Retrieve(frames, k, o, &p.hits));
-  p.timings.retrieve_ms = MsSince(t0);
-  p.spans = v2t::WindowSpans(p.num_frames, arch.window, o.overlap);
-  for (const auto& [start, len] : p.spans) {
-    p.windows.push_back(MakeWindow(frames, p.hits, start, len, o.num_refs));
-  }
-  return p;
-}
-
 RobotState Translator::OutputState(const std::vector<float>& blended, int row,
                                    absl::Span<const Hit> refs) const {
   std::array<float, kStateDim> s;
   std::copy(blended.begin() + ptrdiff_t(row) * kStateDim,
             blended.begin() + ptrdiff_t(row + 1) * kStateDim, s.begin());
   RobotState x = v2t::DenormalizeState(engine_->meta().bounds, s);
-  const v2t::ContextGate& gate = engine_->meta().gate;
+  const calib::ContextGate& gate = calibration_.gate;
   if (!gate.enabled || refs.empty()) return x;
-  const float w = float(v2t::ContextGateWeight(gate, MeanSimilarity(refs)));
-  const RobotState knn = MeanState(refs);
+  const float w = float(calib::ContextGateWeight(gate, calib::MeanSimilarity(refs)));
+  const RobotState knn = RefMean(refs);
   for (int d = 0; d < kStateDim; ++d) x[d] = knn[d] + w * (x[d] - knn[d]);
   return x;
 }
 
 void Translator::ApplyGripperHead(const Image& arm_frame, RobotState* state) const {
-  const v2t::GripperHead& head = engine_->meta().gripper;
+  const calib::GripperHead& head = calibration_.gripper;
   if (!head.enabled) return;
   const std::optional<double> opening =
-      v2t::ReadGripperOpening(head, arm_frame, {(*state)[0], (*state)[1], (*state)[2]});
+      calib::ReadGripperOpening(head, arm_frame, {(*state)[0], (*state)[1], (*state)[2]});
   if (opening) (*state)[3] = float(*opening);
 }
 
-void Translator::ApplyGripperHead(const std::vector<Image>& arm_frames,
-                                  std::vector<RobotState>* states) const {
-  if (!has_gripper_head()) return;
-  const size_t n = std::min(arm_frames.size(), states->size());
-  for (size_t i = 0; i < n; ++i) ApplyGripperHead(arm_frames[i], &(*states)[i]);
+absl::StatusOr<std::unique_ptr<StreamTranslation>> Translator::StartStream(
+    const TranslateOptions& options, WindowRunner* runner) const {
+  VICX_RETURN_IF_ERROR(CheckOptions(options));
+  return std::unique_ptr<StreamTranslation>(new StreamTranslation(*this, options, runner));
 }
 
-RobotState Translator::MeanState(absl::Span<const Hit> hits) const {
-  RobotState mean{};
-  for (const Hit& h : hits) {
-    const RobotState r = store_->state(h);
-    for (int d = 0; d < kStateDim; ++d) mean[d] += r[d] / float(hits.size());
+absl::Status StreamTranslation::RunWindows(std::vector<std::pair<int, int>> spans) {
+  std::vector<v2t::Window> windows;
+  for (const auto& [start, len] : spans) {
+    windows.push_back(t_.MakeWindow(features_, hits_, start, len, o_.num_refs));
   }
-  return mean;
+  std::vector<std::vector<float>> outputs;
+  TranslateTimings unused;
+  VICX_RETURN_IF_ERROR(runner_->Run(std::move(windows), &outputs, &unused));
+  VICX_RETURN_IF_ERROR(CheckOutputs(spans.size(), outputs.size()));
+  spans_.insert(spans_.end(), spans.begin(), spans.end());
+  std::move(outputs.begin(), outputs.end(), std::back_inserter(outputs_));
+  return absl::OkStatus();
 }
 
-Translation Translator::Finish(PreparedVideo p, const std::vector<std::vector<float>>& outputs,
-                               bool keep_refs) const {
-  const int n = p.num_frames;
-  const std::vector<float> blended = v2t::BlendWindows(n, p.spans, outputs);
-  Translation out;
-  out.timings = p.timings;
-  out.states.resize(size_t(n));
-  out.knn_states.resize(size_t(n));
-  for (int i = 0; i < n; ++i) {
-    out.states[size_t(i)] =
-        OutputState(blended, i, ModelRefs(p.hits[size_t(i)], p.context_gate ? p.num_refs : 0));
-    out.knn_states[size_t(i)] = MeanState(p.hits[size_t(i)]);
+// Frames before `upto` are final: every window that covers them has run.
+std::vector<RobotState> StreamTranslation::Emit(int upto) {
+  std::vector<RobotState> out;
+  if (upto <= emitted_) return out;
+  const std::vector<float> blended = v2t::BlendWindows(upto, spans_, outputs_);
+  const int gated_refs = o_.context_gate ? o_.num_refs : 0;
+  for (int f = emitted_; f < upto; ++f) {
+    RobotState state = t_.OutputState(blended, f, ModelRefs(hits_[size_t(f)], gated_refs));
+    if (size_t(f) < arm_frames_.size()) {
+      t_.ApplyGripperHead(arm_frames_[size_t(f)], &state);
+      arm_frames_[size_t(f)] = Image();
+    }
+    out.push_back(state);
   }
-  if (keep_refs) out.refs = std::move(p.hits);
+  emitted_ = upto;
   return out;
+}
+
+absl::StatusOr<std::vector<RobotState>> StreamTranslation::Push(std::vector<Image> arm_frames) {
+  if (closed_) return absl::FailedPreconditionError("the stream translation is closed");
+  VICX_RETURN_IF_ERROR(runner_->Alive());
+  if (arm_frames.empty()) return std::vector<RobotState>();
+  VICX_RETURN_IF_ERROR(CheckFrameCount(features_.size() + arm_frames.size()));
+  VICX_ASSIGN_OR_RETURN(EncodedVideo v, t_.Encode(std::move(arm_frames), frames()));
+  VICX_ASSIGN_OR_RETURN(std::vector<std::vector<Hit>> hits,
+                        t_.Retrieve(v.features, o_.num_refs, o_));
+  std::move(v.features.begin(), v.features.end(), std::back_inserter(features_));
+  std::move(hits.begin(), hits.end(), std::back_inserter(hits_));
+  // Kept only when the gripper head reads them (Encode keeps them then).
+  if (!v.arm_frames.empty()) {
+    arm_frames_.resize(size_t(frames()) - v.arm_frames.size());
+    std::move(v.arm_frames.begin(), v.arm_frames.end(), std::back_inserter(arm_frames_));
+  }
+  // A window starting at s is one of WindowSpans' full windows once frames beyond s + window
+  // have arrived; run those, then emit what they made final.
+  const int window = t_.engine().meta().arch.window, stride = window - o_.overlap;
+  std::vector<std::pair<int, int>> todo;
+  for (int s = int(spans_.size()) * stride; s + window < frames(); s += stride) {
+    todo.push_back({s, window});
+  }
+  if (todo.empty()) return std::vector<RobotState>();
+  VICX_RETURN_IF_ERROR(RunWindows(std::move(todo)));
+  // The newest window's first frame is final too: the tail window starts after it.
+  return Emit(spans_.back().first + 1);
+}
+
+absl::StatusOr<std::vector<RobotState>> StreamTranslation::Close() {
+  if (closed_) return absl::FailedPreconditionError("the stream translation is closed");
+  closed_ = true;
+  const int n = frames();
+  if (n == 0) return absl::InvalidArgumentError("frames: the stream carried no frames");
+  VICX_RETURN_IF_ERROR(runner_->Alive());
+  const auto all = v2t::WindowSpans(n, t_.engine().meta().arch.window, o_.overlap);
+  VICX_RETURN_IF_ERROR(RunWindows({all.begin() + ptrdiff_t(spans_.size()), all.end()}));
+  return Emit(n);
 }
 
 }  // namespace vicx

@@ -2,21 +2,29 @@
 //
 // This is the whole translation path the server's TranslateVideo runs and the offline
 // evaluation measures: every arm-only frame is encoded, its top-N references are retrieved
-// from the store (cosine on global features, the request's filter applied), the video is cut
-// into model windows, each window runs through the engine with its frames' references, and the
-// window outputs are blended and denormalised into one state per frame (and, for a model with a
-// gripper head, each opening is then read from the frame around the translated hand). The kNN
-// baseline (the mean state of the retrieved references) comes out of the same retrieval.
+// from the store (cosine on global features, the request's filter applied; the context gate
+// re-ranks those of the frames it does not trust), the video is cut into model windows, each
+// window runs through the engine with its frames' references, and the window outputs are
+// blended, denormalised and moved toward the references by the context gate, and each gripper
+// opening is read by the gripper head from the frame around the translated hand (both from the
+// model's calibration, core/calibration/). One call does all of it: Translate for a whole
+// video, StreamTranslation for one that arrives a few frames at a time. Where the windows run is
+// the caller's (WindowRunner): the engine in process, the server's batcher across requests.
+//
+// The kNN baseline, the mean state of each frame's nearest references by cosine, is KnnStates
+// of Retrieve without the gate: the same definition in process and through RetrieveRefs.
 #pragma once
 
 #include <memory>
+#include <string>
 #include <utility>
 #include <vector>
 
 #include "absl/status/statusor.h"
 #include "absl/types/span.h"
-#include "core/encoders/encoder.h"
+#include "core/calibration/calibration.h"
 #include "core/data/store.h"
+#include "core/encoders/encoder.h"
 #include "core/v2t/engine.h"
 
 namespace vicx {
@@ -27,108 +35,158 @@ struct TranslateOptions {
   SearchFilter filter;       // e.g. leave-one-episode-out
   int search_threads = 1;    // a server runs many requests at once: one thread each by default
   bool keep_refs = false;    // return the retrieved references per frame
-  bool context_gate = true;  // apply the model's context gate, if it has one (v2t::ContextGate)
+  bool context_gate = true;  // apply the calibration's context gate, if it has one
 };
 
+// Milliseconds per stage of one translation.
 struct TranslateTimings {
-  double encode_ms = 0, retrieve_ms = 0, model_ms = 0;
-};
-
-// A video cut into model windows with its references filled in: what Prepare hands to the
-// engine (possibly batched with other videos' windows) and Finish turns into states.
-struct PreparedVideo {
-  int num_frames = 0;
-  std::vector<std::pair<int, int>> spans;  // (start, length) per window, as WindowSpans gives
-  std::vector<v2t::Window> windows;
-  std::vector<std::vector<Hit>> hits;  // per frame
-  int num_refs = 0;                    // of each frame's hits, how many the model reads
-  bool context_gate = true;            // TranslateOptions::context_gate
-  TranslateTimings timings;            // retrieve_ms (and what the caller adds)
+  double encode_ms = 0, retrieve_ms = 0, queue_ms = 0, model_ms = 0;
 };
 
 struct Translation {
-  std::vector<RobotState> states;      // one per frame, V2T-ICON
-  std::vector<RobotState> knn_states;  // one per frame: mean of the retrieved references
-  std::vector<std::vector<Hit>> refs;  // per frame, when keep_refs
+  std::vector<RobotState> states;      // one per frame
+  std::vector<std::vector<Hit>> refs;  // per frame, when keep_refs (N = 0: max_refs of them)
   TranslateTimings timings;
 };
 
-// Tasks in the model's training summary ("training.tasks" of model.json) of which `store` holds
-// no episode (empty when the model does not say). Translator::Create warns about them.
-std::vector<std::string> TrainingTasksMissingFromStore(const ReferenceStore& store,
-                                                       const v2t::ModelMeta& meta);
+// Where a translation's model windows run, and whether it may go on.
+class WindowRunner {
+ public:
+  virtual ~WindowRunner() = default;
+  // Runs `windows` on the translator's engine: (*outputs)[i] is windows[i]'s output, as
+  // v2t::Engine::Forward gives it. Adds the time they queued and ran to `timings`.
+  virtual absl::Status Run(std::vector<v2t::Window> windows,
+                           std::vector<std::vector<float>>* outputs, TranslateTimings* timings) = 0;
+  // Asked between stages: an error (the deadline passed, the caller went away) ends the
+  // translation with it.
+  virtual absl::Status Alive() const { return absl::OkStatus(); }
+};
+
+// In process: one engine call per Run.
+class EngineRunner final : public WindowRunner {
+ public:
+  explicit EngineRunner(const v2t::Engine& engine) : engine_(engine) {}
+  absl::Status Run(std::vector<v2t::Window> windows, std::vector<std::vector<float>>* outputs,
+                   TranslateTimings* timings) override;
+
+ private:
+  const v2t::Engine& engine_;
+};
+
+// A video as the translator reads it: the encoder's features of every frame (with the arm mask
+// the re-ranking reads, where it reads them), and the arm-only frames, which the gripper head
+// reads (kept only when the calibration has one; a video without them keeps the network's
+// openings).
+struct EncodedVideo {
+  std::vector<ImageFeatures> features;
+  std::vector<Image> arm_frames;
+  double encode_ms = 0;
+};
+
+class StreamTranslation;
 
 class Translator {
  public:
-  // Both must outlive the translator. Fails unless the model was trained on the store's encoder
-  // and its image vectors have the store's layout.
+  // The store and engine must outlive the translator. Fails unless the model was trained on the
+  // store's encoder and image layout, and the calibration fits both (CheckCalibrationStore).
   static absl::StatusOr<std::unique_ptr<Translator>> Create(const ReferenceStore* store,
                                                             const v2t::Engine* engine,
+                                                            calib::Calibration calibration = {},
                                                             SearchFn search = nullptr);
 
+  // Arm-only frames (RGB, robot on black, any length >= 1) -> one state per frame. Windows run
+  // on `runner` (null: the engine, in this thread).
+  absl::StatusOr<Translation> Translate(std::vector<Image> arm_frames,
+                                        const TranslateOptions& options,
+                                        WindowRunner* runner = nullptr) const;
+  // The same from a video encoded once (to translate it several ways).
+  absl::StatusOr<Translation> Translate(const EncodedVideo& video, const TranslateOptions& options,
+                                        WindowRunner* runner = nullptr) const;
+  // Frames [first, first + n) of a video arrive here in order; see StreamTranslation.
+  absl::StatusOr<std::unique_ptr<StreamTranslation>> StartStream(const TranslateOptions& options,
+                                                                 WindowRunner* runner) const;
+
+  // Encodes arm-only frames, 1..4096 of them (errors name the frame: "frames[first + i]: ...").
+  absl::StatusOr<EncodedVideo> Encode(std::vector<Image> arm_frames, int first = 0) const;
+  // The k references of each frame (k = 0: none), features checked against the store's layout,
+  // with the options' filter and search threads: the k nearest by cosine, except for the frames
+  // the calibration's context gate re-ranks (not when `options.context_gate` is false).
+  absl::StatusOr<std::vector<std::vector<Hit>>> Retrieve(const std::vector<ImageFeatures>& frames,
+                                                         int k,
+                                                         const TranslateOptions& options) const;
+  // The kNN baseline's prediction per frame: the mean state of its `hits` (zeros for none).
+  std::vector<RobotState> KnnStates(const std::vector<std::vector<Hit>>& hits) const;
+
   const ImageEncoder& encoder() const { return *encoder_; }
-  // Whether Encode adds arm masks to the frames: the model's gate re-ranks on them and the store
-  // keeps them (v2t::ContextGate::rerank_mask_grow).
+  // Whether Encode adds arm masks: the gate re-ranks on them and the store keeps them.
   bool uses_masks() const;
+  const v2t::Engine& engine() const { return *engine_; }
+  const ReferenceStore& store() const { return *store_; }
+  const calib::Calibration& calibration() const { return calibration_; }
+  // ModelId of the weights and the calibration.
+  const std::string& model_id() const { return model_id_; }
 
-  // From arm-only frames (RGB, robot on black), any length >= 1.
-  absl::StatusOr<Translation> Translate(const std::vector<Image>& arm_frames,
-                                        const TranslateOptions& options) const;
-  // From frames already encoded with encoder().
-  absl::StatusOr<Translation> TranslateFeatures(const std::vector<ImageFeatures>& frames,
-                                                const TranslateOptions& options) const;
-
-  // The stages of TranslateFeatures, for callers that run the engine themselves (the server
-  // batches windows of concurrent requests): Encode, Prepare (checks, retrieval, windows),
-  // engine().Forward(prepared.windows), Finish.
-  absl::StatusOr<std::vector<ImageFeatures>> Encode(const std::vector<Image>& arm_frames) const;
-  absl::StatusOr<PreparedVideo> Prepare(const std::vector<ImageFeatures>& frames,
-                                        const TranslateOptions& options) const;
-  // `outputs[i]` is the engine's output for prepared.windows[i].
-  Translation Finish(PreparedVideo prepared, const std::vector<std::vector<float>>& outputs,
-                     bool keep_refs) const;
-
-  // Pieces of Prepare for streaming callers, which see a video a few frames at a time.
-  // Checks the options against the model (num_refs, overlap).
+ private:
+  friend class StreamTranslation;
+  Translator() = default;
   absl::Status CheckOptions(const TranslateOptions& options) const;
-  // The k references of each frame (k = 0: none), frames checked against the store's layout,
-  // with the options' filter and search threads: the k nearest by cosine, except where the
-  // model's context gate re-ranks (v2t::ContextGate::rerank_candidates; not when
-  // `options.context_gate` is false).
-  absl::Status Retrieve(const std::vector<ImageFeatures>& frames, int k,
-                        const TranslateOptions& options, std::vector<std::vector<Hit>>* hits) const;
-  // The window of frames [start, start + length) with `num_refs` references per frame.
   v2t::Window MakeWindow(const std::vector<ImageFeatures>& frames,
                          const std::vector<std::vector<Hit>>& hits, int start, int length,
                          int num_refs) const;
-  // The state of frame `row`: blended normalised output row `row` of `blended`, denormalised,
-  // and moved toward the mean state of `refs` (the references the model read for that frame;
-  // empty for N = 0) as far as the model's context gate says for their similarity (see
-  // v2t::ContextGate; unchanged without a gate).
+  // Frame `row`'s state: blended normalised output row `row` of `blended`, denormalised, and moved
+  // toward the mean state of `refs` (those the model read) as far as the context gate says.
   RobotState OutputState(const std::vector<float>& blended, int row,
                          absl::Span<const Hit> refs) const;
-  // Writes into state[3] the opening the model's gripper head reads in `arm_frame` (the frame
-  // `state` was translated from) for a hand at the state's xyz; unchanged without a head, or
-  // where the head finds no hand near that point. Translate does it for every frame; callers
-  // of the other stages (which see features, not frames) call it per frame.
+  // The mean state of `refs` (MeanState of their stored states).
+  RobotState RefMean(absl::Span<const Hit> refs) const;
+  // Writes into state[3] the opening the gripper head reads in `arm_frame` at the state's xyz;
+  // unchanged without a head, or where it finds no hand there.
   void ApplyGripperHead(const Image& arm_frame, RobotState* state) const;
-  // The same for a whole video: `states[i]` was translated from `arm_frames[i]`.
-  void ApplyGripperHead(const std::vector<Image>& arm_frames,
-                        std::vector<RobotState>* states) const;
-  bool has_gripper_head() const { return engine_->meta().gripper.enabled; }
-  // The mean state of `hits` (the kNN baseline's prediction); zeros for no hits.
-  RobotState MeanState(absl::Span<const Hit> hits) const;
 
-  const v2t::Engine& engine() const { return *engine_; }
-  const ReferenceStore& store() const { return *store_; }
-
- private:
-  Translator() = default;
   const ReferenceStore* store_ = nullptr;
   const v2t::Engine* engine_ = nullptr;
+  calib::Calibration calibration_;
+  std::string model_id_;
   std::unique_ptr<ImageEncoder> encoder_;
   SearchFn search_;
 };
+
+// A translation fed a few frames at a time (TranslateStream): each window runs as soon as the
+// frames after it have arrived, and a frame's state is final once every window that covers it
+// has run. Its states equal Translate's for the whole video. Not thread-safe.
+class StreamTranslation {
+ public:
+  // Appends frames; returns the states that became final, those of frames emitted() before the
+  // call onwards.
+  absl::StatusOr<std::vector<RobotState>> Push(std::vector<Image> arm_frames);
+  // No more frames: runs the remaining windows and returns the remaining states.
+  absl::StatusOr<std::vector<RobotState>> Close();
+  int frames() const { return int(features_.size()); }
+  int emitted() const { return emitted_; }
+
+ private:
+  friend class Translator;
+  StreamTranslation(const Translator& t, const TranslateOptions& o, WindowRunner* runner)
+      : t_(t), o_(o), local_(t.engine()), runner_(runner ? runner : &local_) {}
+  absl::Status RunWindows(std::vector<std::pair<int, int>> spans);
+  std::vector<RobotState> Emit(int upto);
+
+  const Translator& t_;
+  const TranslateOptions o_;
+  EngineRunner local_;
+  WindowRunner* const runner_;
+  std::vector<ImageFeatures> features_;
+  std::vector<std::vector<Hit>> hits_;
+  std::vector<Image> arm_frames_;           // not yet emitted (the gripper head reads them)
+  std::vector<std::pair<int, int>> spans_;  // windows run so far
+  std::vector<std::vector<float>> outputs_;
+  int emitted_ = 0;
+  bool closed_ = false;
+};
+
+// The mean of `states` (zeros for none): the kNN baseline's prediction from a frame's reference
+// states, wherever they come from (the store, or RetrieveRefs on the wire).
+RobotState MeanState(absl::Span<const RobotState> states);
 
 // A translator together with the store and engine it reads, as the offline tools open them.
 struct LoadedTranslator {
@@ -136,30 +194,15 @@ struct LoadedTranslator {
   std::unique_ptr<v2t::Engine> engine;
   std::unique_ptr<Translator> translator;
 };
-// Opens the store (every shard's checksum verified), the model for the store's encoder, and the
-// translator over both.
+// Opens the store (every shard's checksum verified), the model for the store's encoder with its
+// calibration, and the translator over them, searching the store exactly.
 absl::StatusOr<LoadedTranslator> LoadTranslator(const std::string& model_dir,
                                                 const std::string& store_dir);
 
-// The mean cosine similarity of a frame's references to it (what the context gate reads); 0 for
-// none.
-double MeanSimilarity(absl::Span<const Hit> refs);
-
-// How well two patch grids of coverages (values in [0, 1]; negatives count as 0) overlap:
-// sum(min(a, b)) / min(sum(a), sum(b)), 1 when the lesser lies wholly inside the greater, 0 when
-// either is empty. What the context gate's re-ranking orders candidates by (less the weighted
-// CoverageSpill below) where it does not read arm masks (ArmMaskScorer in core/encoders/arm_mask.h, for
-// stores that keep them; v2t::ContextGate::rerank_mask_grow).
-double CoverageOverlap(absl::Span<const float> a, absl::Span<const float> b);
-
-// The share of `query`'s coverage that lies outside `ref`'s grown by one cell (each cell the
-// largest of its 3 x 3 neighbourhood), in [0, 1]: sum(max(q - grown(r), 0)) / sum(q), 0 when the
-// query is empty. Both are silhouette patch grids of grid_h x grid_w patches of 2 x 2 sub-cells
-// (patch_dim 4), so the cells are those of a 2 grid_h x 2 grid_w grid; negatives count as 0, and
-// grids of another length give 0. The re-ranking subtracts it, weighted, from the overlap
-// (v2t::ContextGate::rerank_spill_weight).
-double CoverageSpill(absl::Span<const float> query, absl::Span<const float> ref, int grid_h,
-                     int grid_w);
+// Tasks in the model's training summary ("training.tasks" of model.json) of which `store` holds
+// no episode (empty when the model does not say). Translator::Create warns about them.
+std::vector<std::string> TrainingTasksMissingFromStore(const ReferenceStore& store,
+                                                       const v2t::ModelMeta& meta);
 
 // The references the model reads of a frame's `hits`: the first `num_refs` (none for N = 0,
 // even when more were retrieved for the caller).

@@ -1,8 +1,7 @@
 # core/v2t: the V2T-ICON network: model.json and its weights, the Eigen inference engine and
-# its packed matrix kernels, and the gripper head.
+# its packed matrix kernels.
 vicx_core_library(vicx_v2t
   engine.cc
-  gripper_head.cc
   kernels.cc
   model.cc
 )

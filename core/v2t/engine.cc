@@ -402,26 +402,9 @@ absl::StatusOr<std::unique_ptr<Engine>> Engine::Load(const std::string& model_di
   const Architecture& a = meta.arch;
   spdlog::info(
       "v2t: loaded '{}': d={} heads={} layers={}+{} rounds={} window={} refs={} "
-      "image_dim={} kernels {} encoder {}{}{}",
+      "image_dim={} kernels {} encoder {}",
       model_dir, a.hidden, a.heads, a.ref_layers, a.temp_layers, a.rounds, a.window, a.max_refs,
-      a.image_dim, ActiveKernelSet(), meta.encoder_id,
-      meta.gate.enabled
-          ? absl::StrFormat(
-                " context gate %.5f..%.5f (%s)", meta.gate.zero_similarity,
-                meta.gate.full_similarity,
-                meta.gate.rerank_candidates > 0
-                    ? absl::StrFormat("re-ranking %d candidates, spill weight %g, %s",
-                                      meta.gate.rerank_candidates, meta.gate.rerank_spill_weight,
-                                      meta.gate.rerank_mask_grow > 0
-                                          ? absl::StrFormat("arm masks grown %d cells",
-                                                            meta.gate.rerank_mask_grow)
-                                          : std::string("patch grids"))
-                    : std::string("no re-ranking"))
-          : std::string(),
-      meta.gripper.enabled ? absl::StrFormat(" gripper head %dx%d crop for %dx%d frames",
-                                             meta.gripper.crop_width, meta.gripper.crop_height,
-                                             meta.gripper.image_width, meta.gripper.image_height)
-                           : std::string());
+      a.image_dim, ActiveKernelSet(), meta.encoder_id);
   return engine;
 }
 

@@ -11,7 +11,7 @@
 // The kernels are chosen at run time: the build targets baseline x86-64, so the vector code is
 // compiled for its own functions alone (target attributes, no Eigen inside them) and only
 // called on a CPU that has the instructions. Elsewhere, or when the caller asks for it, the
-// same calls are Eigen code on the unpacked weights (OpenBLAS products in vicx_core).
+// same calls are Eigen code on the unpacked weights (OpenBLAS products, as in every core library).
 #pragma once
 
 #include <cstddef>

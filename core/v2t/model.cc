@@ -9,6 +9,7 @@
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_format.h"
 #include "core/base/file_util.h"
+#include "core/base/json_fields.h"
 #include "core/base/sha256.h"
 #include "core/base/status_macros.h"
 
@@ -32,18 +33,6 @@ absl::Status CheckRange(const char* field, int64_t v, int64_t lo, int64_t hi) {
         absl::StrCat("architecture field '", field, "' = ", v, " is outside ", lo, "..", hi));
   }
   return absl::OkStatus();
-}
-
-bool IsSha256Hex(const std::string& s) {
-  return s.size() == 64 && std::all_of(s.begin(), s.end(), [](char c) {
-           return (c >= '0' && c <= '9') || (c >= 'a' && c <= 'f');
-         });
-}
-
-// A bare file name inside the model directory, so model.json cannot point elsewhere.
-bool IsPlainFileName(const std::string& s) {
-  return !s.empty() && s != "." && s != ".." && s.find('/') == std::string::npos &&
-         s.find('\0') == std::string::npos;
 }
 
 absl::Status ValidateLayout(const ImageLayout& l, int image_dim) {
@@ -74,118 +63,9 @@ absl::Status ValidateBounds(const StateBounds& b) {
   return absl::OkStatus();
 }
 
-// Field access for one JSON object; every error names the file and the dotted field path.
-class Fields {
- public:
-  Fields(const json& obj, std::string path, std::string prefix)
-      : obj_(obj), path_(std::move(path)), prefix_(std::move(prefix)) {}
-
-  absl::Status Bad(const std::string& field, const std::string& what) const {
-    return absl::DataLossError(absl::StrCat(path_, ": field '", prefix_, field, "' ", what));
-  }
-  absl::StatusOr<const json*> Get(const std::string& field) const {
-    const auto it = obj_.find(field);
-    if (it == obj_.end()) return Bad(field, "is missing");
-    return &*it;
-  }
-  absl::StatusOr<const json*> Object(const std::string& field) const {
-    VICX_ASSIGN_OR_RETURN(const json* v, Get(field));
-    if (!v->is_object()) return Bad(field, "is not an object");
-    return v;
-  }
-  absl::StatusOr<std::string> String(const std::string& field) const {
-    VICX_ASSIGN_OR_RETURN(const json* v, Get(field));
-    if (!v->is_string()) return Bad(field, "is not a string");
-    return v->get<std::string>();
-  }
-  absl::StatusOr<int64_t> Int(const std::string& field, int64_t lo, int64_t hi) const {
-    VICX_ASSIGN_OR_RETURN(const json* v, Get(field));
-    if (!v->is_number_integer()) return Bad(field, "is not an integer");
-    // Unsigned values above INT64_MAX would wrap in get<int64_t>.
-    if (v->is_number_unsigned() && v->get<uint64_t>() > uint64_t(hi)) {
-      return Bad(field, absl::StrCat("= ", v->get<uint64_t>(), " is outside ", lo, "..", hi));
-    }
-    const int64_t x = v->get<int64_t>();
-    if (x < lo || x > hi) return Bad(field, absl::StrCat("= ", x, " is outside ", lo, "..", hi));
-    return x;
-  }
-  absl::StatusOr<double> Number(const std::string& field) const {
-    VICX_ASSIGN_OR_RETURN(const json* v, Get(field));
-    if (!v->is_number()) return Bad(field, "is not a number");
-    const double x = v->get<double>();
-    if (!std::isfinite(x)) return Bad(field, "is not finite");
-    return x;
-  }
-  absl::StatusOr<std::vector<double>> Numbers(const std::string& field, size_t n) const {
-    VICX_ASSIGN_OR_RETURN(const json* v, Get(field));
-    if (!v->is_array() || v->size() != n) return Bad(field, absl::StrCat("is not a list of ", n));
-    std::vector<double> out;
-    for (const json& e : *v) {
-      if (!e.is_number()) return Bad(field, "holds a non-number");
-      out.push_back(e.get<double>());
-      if (!std::isfinite(out.back())) return Bad(field, "holds a non-finite number");
-    }
-    return out;
-  }
-
- private:
-  const json& obj_;
-  std::string path_, prefix_;
-};
-
-// model.json's "gripper_head"; without the free-text calibration, what ModelId hashes.
-nlohmann::ordered_json GripperHeadJson(const GripperHead& h, bool with_calibration) {
-  nlohmann::ordered_json j = {
-      {"image_width", h.image_width},
-      {"image_height", h.image_height},
-      {"camera", std::vector<double>(h.camera.begin(), h.camera.end())},
-      {"search_half_width", h.search_half_width},
-      {"search_above", h.search_above},
-      {"search_below", h.search_below},
-      {"crop_width", h.crop_width},
-      {"crop_height", h.crop_height},
-      {"foreground_threshold", h.foreground_threshold},
-      {"weights", h.weights},
-      {"bias", h.bias},
-  };
-  if (with_calibration) j["calibration"] = h.calibration;
-  return j;
-}
-
-absl::StatusOr<GripperHead> ParseGripperHead(const json& j, const std::string& path) {
-  const Fields f(j, path, "gripper_head.");
-  GripperHead h;
-  h.enabled = true;
-  for (const auto& [name, dst, lo, hi] :
-       {std::tuple{"image_width", &h.image_width, 1, kMaxImageSide},
-        {"image_height", &h.image_height, 1, kMaxImageSide},
-        {"search_half_width", &h.search_half_width, 1, kMaxImageSide},
-        {"search_above", &h.search_above, 0, kMaxImageSide},
-        {"search_below", &h.search_below, 1, kMaxImageSide},
-        {"crop_width", &h.crop_width, 1, kMaxImageSide},
-        {"crop_height", &h.crop_height, 1, kMaxImageSide},
-        {"foreground_threshold", &h.foreground_threshold, 0, 254}}) {
-    VICX_ASSIGN_OR_RETURN(const int64_t v, f.Int(name, lo, hi));
-    *dst = int(v);
-  }
-  VICX_ASSIGN_OR_RETURN(const std::vector<double> camera, f.Numbers("camera", h.camera.size()));
-  std::copy(camera.begin(), camera.end(), h.camera.begin());
-  VICX_ASSIGN_OR_RETURN(const std::vector<double> weights,
-                        f.Numbers("weights", size_t(h.crop_width) * h.crop_height));
-  h.weights.assign(weights.begin(), weights.end());
-  VICX_ASSIGN_OR_RETURN(h.bias, f.Number("bias"));
-  if (j.contains("calibration")) {
-    VICX_ASSIGN_OR_RETURN(h.calibration, f.String("calibration"));
-  }
-  if (absl::Status st = ValidateGripperHead(h); !st.ok()) {
-    return absl::DataLossError(absl::StrCat(path, ": ", st.message()));
-  }
-  return h;
-}
-
 absl::StatusOr<ModelMeta> ParseModelJson(const json& j, const std::string& path) {
   ModelMeta m;
-  const Fields top(j, path, "");
+  const JsonFields top(j, path, "");
   VICX_ASSIGN_OR_RETURN(const std::string format, top.String("format"));
   if (format != kModelFormat) return top.Bad("format", absl::StrCat("is not '", kModelFormat, "'"));
   VICX_ASSIGN_OR_RETURN(const json* version, top.Get("version"));
@@ -195,8 +75,18 @@ absl::StatusOr<ModelMeta> ParseModelJson(const json& j, const std::string& path)
                                                       kModelVersion, ")"));
   }
 
+  for (const char* moved : {"context_gate", "gripper_head"}) {
+    if (j.contains(moved)) {
+      return absl::FailedPreconditionError(absl::StrCat(
+          path, ": holds '", moved,
+          "', which now lives in calibration.json beside model.json; convert the directory "
+          "with `vicx model upgrade --model DIR --store STORE` (STORE: the store its context gate "
+          "was calibrated on)"));
+    }
+  }
+
   VICX_ASSIGN_OR_RETURN(const json* arch_json, top.Object("architecture"));
-  const Fields a(*arch_json, path, "architecture.");
+  const JsonFields a(*arch_json, path, "architecture.");
   Architecture& arch = m.arch;
   for (const auto& [name, dst, lo, hi] : {std::tuple{"hidden", &arch.hidden, 2, kMaxHidden},
                                           {"heads", &arch.heads, 1, kMaxHidden},
@@ -232,7 +122,7 @@ absl::StatusOr<ModelMeta> ParseModelJson(const json& j, const std::string& path)
   if (m.encoder_id.empty()) return top.Bad("encoder", "is empty");
 
   VICX_ASSIGN_OR_RETURN(const json* layout_json, top.Object("image_layout"));
-  const Fields l(*layout_json, path, "image_layout.");
+  const JsonFields l(*layout_json, path, "image_layout.");
   for (const auto& [name, dst] : {std::pair{"grid_h", &m.layout.grid_h},
                                   {"grid_w", &m.layout.grid_w},
                                   {"patch_dim", &m.layout.patch_dim},
@@ -245,7 +135,7 @@ absl::StatusOr<ModelMeta> ParseModelJson(const json& j, const std::string& path)
   }
 
   VICX_ASSIGN_OR_RETURN(const json* bounds_json, top.Object("state_bounds"));
-  const Fields b(*bounds_json, path, "state_bounds.");
+  const JsonFields b(*bounds_json, path, "state_bounds.");
   VICX_ASSIGN_OR_RETURN(const std::vector<double> lo, b.Numbers("lo", kStateDim));
   VICX_ASSIGN_OR_RETURN(const std::vector<double> hi, b.Numbers("hi", kStateDim));
   for (int k = 0; k < kStateDim; ++k) {
@@ -262,47 +152,14 @@ absl::StatusOr<ModelMeta> ParseModelJson(const json& j, const std::string& path)
   }
 
   VICX_ASSIGN_OR_RETURN(const json* weights_json, top.Object("weights"));
-  const Fields w(*weights_json, path, "weights.");
+  const JsonFields w(*weights_json, path, "weights.");
   VICX_ASSIGN_OR_RETURN(m.weights_file, w.String("file"));
   if (!IsPlainFileName(m.weights_file)) return w.Bad("file", "is not a plain file name");
   VICX_ASSIGN_OR_RETURN(const json* size, w.Get("size"));
   if (!size->is_number_unsigned()) return w.Bad("size", "is not a non-negative integer");
   m.weights_size = size->get<uint64_t>();
   VICX_ASSIGN_OR_RETURN(m.weights_sha256, w.String("sha256"));
-  if (!IsSha256Hex(m.weights_sha256)) return w.Bad("sha256", "is not 64 lower-case hex digits");
-
-  if (j.contains("context_gate")) {  // optional: absent in models without a calibrated gate
-    VICX_ASSIGN_OR_RETURN(const json* gate_json, top.Object("context_gate"));
-    const Fields g(*gate_json, path, "context_gate.");
-    m.gate.enabled = true;
-    VICX_ASSIGN_OR_RETURN(m.gate.zero_similarity, g.Number("zero_similarity"));
-    VICX_ASSIGN_OR_RETURN(m.gate.full_similarity, g.Number("full_similarity"));
-    if (gate_json->contains("rerank_candidates")) {  // optional: absent before re-ranking
-      VICX_ASSIGN_OR_RETURN(const int64_t n, g.Int("rerank_candidates", 0, kMaxRerankCandidates));
-      m.gate.rerank_candidates = int(n);
-    }
-    if (gate_json->contains("rerank_spill_weight")) {  // optional: absent before the spill
-      VICX_ASSIGN_OR_RETURN(m.gate.rerank_spill_weight, g.Number("rerank_spill_weight"));
-    }
-    if (gate_json->contains("rerank_mask_grow")) {  // optional: absent before arm masks
-      VICX_ASSIGN_OR_RETURN(const int64_t g_cells,
-                            g.Int("rerank_mask_grow", 0, kMaxRerankMaskGrow));
-      m.gate.rerank_mask_grow = int(g_cells);
-    }
-    if (gate_json->contains("calibration")) {
-      VICX_ASSIGN_OR_RETURN(m.gate.calibration, g.String("calibration"));
-    }
-    absl::Status st = ValidateContextGate(m.gate);
-    if (st.ok()) st = ValidateSpillLayout(m.gate, m.layout);
-    if (!st.ok()) {
-      return absl::DataLossError(absl::StrCat(path, ": ", st.message()));
-    }
-  }
-
-  if (j.contains("gripper_head")) {  // optional: absent in models without a fitted head
-    VICX_ASSIGN_OR_RETURN(const json* head_json, top.Object("gripper_head"));
-    VICX_ASSIGN_OR_RETURN(m.gripper, ParseGripperHead(*head_json, path));
-  }
+  if (!IsLowerHex(m.weights_sha256, 64)) return w.Bad("sha256", "is not 64 lower-case hex digits");
 
   VICX_ASSIGN_OR_RETURN(const json* training, top.Object("training"));
   m.training_json = training->dump();
@@ -346,71 +203,10 @@ absl::Status ValidateArchitecture(const Architecture& a) {
   return absl::OkStatus();
 }
 
-absl::Status ValidateContextGate(const ContextGate& g) {
-  if (!g.enabled) return absl::OkStatus();
-  if (!std::isfinite(g.zero_similarity) || !std::isfinite(g.full_similarity) ||
-      !(g.zero_similarity >= -1.0) || !(g.full_similarity <= 1.0) ||
-      !(g.zero_similarity < g.full_similarity)) {
-    return absl::InvalidArgumentError(
-        absl::StrCat("context_gate: zero_similarity ", g.zero_similarity, ", full_similarity ",
-                     g.full_similarity, " (need -1 <= zero_similarity < full_similarity <= 1)"));
-  }
-  if (g.rerank_candidates < 0 || g.rerank_candidates > kMaxRerankCandidates) {
-    return absl::InvalidArgumentError(absl::StrCat("context_gate: rerank_candidates ",
-                                                   g.rerank_candidates, " is outside 0..",
-                                                   kMaxRerankCandidates));
-  }
-  if (!(g.rerank_spill_weight >= 0 && g.rerank_spill_weight <= kMaxRerankSpillWeight)) {
-    return absl::InvalidArgumentError(absl::StrCat("context_gate: rerank_spill_weight ",
-                                                   g.rerank_spill_weight, " is outside 0..",
-                                                   kMaxRerankSpillWeight));
-  }
-  if (g.rerank_mask_grow < 0 || g.rerank_mask_grow > kMaxRerankMaskGrow) {
-    return absl::InvalidArgumentError(absl::StrCat("context_gate: rerank_mask_grow ",
-                                                   g.rerank_mask_grow, " is outside 0..",
-                                                   kMaxRerankMaskGrow));
-  }
-  return absl::OkStatus();
-}
-
-absl::Status ValidateSpillLayout(const ContextGate& g, const ImageLayout& l) {
-  if (!g.enabled || g.rerank_spill_weight == 0 || l.patch_dim == 4) return absl::OkStatus();
-  return absl::InvalidArgumentError(
-      absl::StrCat("context_gate: rerank_spill_weight needs patch_dim 4 (2 x 2 coverage "
-                   "sub-cells per patch); the image layout has ",
-                   l.patch_dim));
-}
-
-double ContextGateWeight(const ContextGate& g, double similarity) {
-  if (!g.enabled) return 1.0;
-  const double w = (similarity - g.zero_similarity) / (g.full_similarity - g.zero_similarity);
-  return std::clamp(w, 0.0, 1.0);
-}
-
-std::string ModelId(const ModelMeta& m) {
-  if (!m.gate.enabled && !m.gripper.enabled) return m.weights_sha256.substr(0, 16);
-  // Written so that a gated model without a head keeps the id it had before heads existed.
-  std::string key = m.weights_sha256;
-  if (m.gate.enabled) {
-    absl::StrAppendFormat(&key, " gate %.17g %.17g", m.gate.zero_similarity,
-                          m.gate.full_similarity);
-    if (m.gate.rerank_candidates > 0) absl::StrAppend(&key, " rerank ", m.gate.rerank_candidates);
-    if (m.gate.rerank_spill_weight > 0)
-      absl::StrAppendFormat(&key, " spill %.17g", m.gate.rerank_spill_weight);
-    if (m.gate.rerank_mask_grow > 0) absl::StrAppend(&key, " mask ", m.gate.rerank_mask_grow);
-  }
-  if (m.gripper.enabled)
-    absl::StrAppend(&key, " gripper ", GripperHeadJson(m.gripper, false).dump());
-  return Sha256Hex(key).substr(0, 16);
-}
-
 absl::Status ValidateModelMeta(const ModelMeta& m) {
   VICX_RETURN_IF_ERROR(ValidateArchitecture(m.arch));
-  VICX_RETURN_IF_ERROR(ValidateContextGate(m.gate));
-  VICX_RETURN_IF_ERROR(ValidateGripperHead(m.gripper));
   if (m.encoder_id.empty()) return absl::InvalidArgumentError("model: encoder id is empty");
   VICX_RETURN_IF_ERROR(ValidateLayout(m.layout, m.arch.image_dim));
-  VICX_RETURN_IF_ERROR(ValidateSpillLayout(m.gate, m.layout));
   VICX_RETURN_IF_ERROR(ValidateBounds(m.bounds));
   const std::string training = m.training_json.empty() ? "{}" : m.training_json;
   const json t = json::parse(training, nullptr, false);
@@ -421,16 +217,7 @@ absl::Status ValidateModelMeta(const ModelMeta& m) {
 }
 
 absl::StatusOr<ModelMeta> DecodeModelJson(absl::string_view text, const std::string& path) {
-  const json j = json::parse(text, nullptr, false);
-  if (j.is_discarded() || !j.is_object()) {
-    return absl::DataLossError(absl::StrCat("'", path, "' is not a valid JSON object"));
-  }
-  // Fields checks types before every get<>, but a json exception must never escape regardless.
-  try {
-    return ParseModelJson(j, path);
-  } catch (const json::exception& e) {
-    return absl::DataLossError(absl::StrCat(path, ": malformed model.json (", e.what(), ")"));
-  }
+  return ParseJsonObject(text, path, ParseModelJson);
 }
 
 absl::StatusOr<ModelMeta> ReadModelJson(const std::string& path) {
@@ -444,7 +231,7 @@ absl::Status WriteModelJson(const std::string& path, const ModelMeta& m) {
     st = absl::InvalidArgumentError(
         absl::StrCat("weights file '", m.weights_file, "' is not a plain file name"));
   }
-  if (st.ok() && !IsSha256Hex(m.weights_sha256)) {
+  if (st.ok() && !IsLowerHex(m.weights_sha256, 64)) {
     st = absl::InvalidArgumentError(
         absl::StrCat("weights sha256 '", m.weights_sha256, "' is not 64 lower-case hex digits"));
   }
@@ -485,15 +272,6 @@ absl::Status WriteModelJson(const std::string& path, const ModelMeta& m) {
       {"training", ojson::parse(m.training_json.empty() ? "{}" : m.training_json, nullptr, false)},
       {"git_revision", m.git_revision},
   };
-  if (m.gate.enabled) {
-    j["context_gate"] = {{"zero_similarity", m.gate.zero_similarity},
-                         {"full_similarity", m.gate.full_similarity},
-                         {"rerank_candidates", m.gate.rerank_candidates},
-                         {"rerank_spill_weight", m.gate.rerank_spill_weight},
-                         {"rerank_mask_grow", m.gate.rerank_mask_grow},
-                         {"calibration", m.gate.calibration}};
-  }
-  if (m.gripper.enabled) j["gripper_head"] = GripperHeadJson(m.gripper, true);
   return WriteFileAtomic(path, j.dump(2, ' ', false, ojson::error_handler_t::replace) + "\n");
 }
 

@@ -19,8 +19,8 @@
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_split.h"
 #include "client/rpc/translator_client.h"
-#include "core/encoders/encoder.h"
 #include "core/base/file_util.h"
+#include "core/encoders/encoder.h"
 #include "core/image/segment.h"
 #include "core/testing/test_tmp.h"
 #include "core/translator/translator.h"
@@ -127,15 +127,19 @@ class ServerTest : public ::testing::Test {
 
   // The same translation in process, on the same files.
   Translation InProcess(const std::vector<Image>& frames, const TranslateOptions& o) const {
-    auto store = ReferenceStore::Open(bundle_.store_dir);
-    EXPECT_TRUE(store.ok());
-    auto engine = v2t::Engine::Load(bundle_.model_dir);
-    EXPECT_TRUE(engine.ok());
-    auto tr = Translator::Create(store->get(), engine->get());
-    EXPECT_TRUE(tr.ok());
-    auto t = (*tr)->Translate(frames, o);
+    auto loaded = LoadTranslator(bundle_.model_dir, bundle_.store_dir);
+    EXPECT_TRUE(loaded.ok()) << loaded.status();
+    auto t = loaded->translator->Translate(frames, o);
     EXPECT_TRUE(t.ok()) << t.status();
     return *t;
+  }
+
+  // The model's id as the server should report it: its weights and calibration on disk.
+  std::string ModelIdOnDisk() const {
+    auto meta = v2t::ReadModelJson(JoinPath(bundle_.model_dir, "model.json"));
+    auto c = calib::ReadCalibration(bundle_.model_dir);
+    EXPECT_TRUE(meta.ok() && c.ok());
+    return calib::ModelId(*meta, *c);
   }
 
   std::string Metrics() const { return HttpGet(server_->metrics_port(), "/metrics"); }
@@ -331,15 +335,15 @@ TEST_F(ServerTest, AGatedModelIsGatedInBothCallsAndHasItsOwnId) {
   o.keep_refs = true;
   const Translation plain = InProcess(video, o);
   std::vector<double> sim;
-  for (const auto& fh : plain.refs) sim.push_back(MeanSimilarity(fh));
+  for (const auto& fh : plain.refs) sim.push_back(calib::MeanSimilarity(fh));
   std::sort(sim.begin(), sim.end());
-  const std::string json_path = JoinPath(bundle_.model_dir, "model.json");
-  auto meta = v2t::ReadModelJson(json_path);
-  ASSERT_TRUE(meta.ok()) << meta.status();
+  const std::string plain_id = ModelIdOnDisk();
+  calib::Calibration c;
   // A quarter of the frames below zero_similarity: those also get re-ranked references.
-  meta->gate = {true, sim[sim.size() / 4], sim[3 * sim.size() / 4], "test", 20};
-  ASSERT_LT(meta->gate.zero_similarity, meta->gate.full_similarity);
-  ASSERT_TRUE(v2t::WriteModelJson(json_path, *meta).ok());
+  c.gate = {true, sim[sim.size() / 4], sim[3 * sim.size() / 4], "test", 20};
+  ASSERT_LT(c.gate.zero_similarity, c.gate.full_similarity);
+  calib::SetCalibratedStore(**ReferenceStore::Open(bundle_.store_dir), &c);
+  ASSERT_TRUE(calib::WriteCalibration(bundle_.model_dir, c).ok());
 
   Start();
   auto client = Client();
@@ -351,11 +355,12 @@ TEST_F(ServerTest, AGatedModelIsGatedInBothCallsAndHasItsOwnId) {
   ExpectStatesNear(whole->states(), gated.states);
   // TranslateVideo returns the references the model used (re-ranked for the strangest
   // frames); RetrieveRefs the nearest.
-  const size_t strangest = size_t(std::min_element(plain.refs.begin(), plain.refs.end(),
-                                                   [](const auto& a, const auto& b) {
-                                                     return MeanSimilarity(a) < MeanSimilarity(b);
-                                                   }) -
-                                  plain.refs.begin());
+  const size_t strangest =
+      size_t(std::min_element(plain.refs.begin(), plain.refs.end(),
+                              [](const auto& a, const auto& b) {
+                                return calib::MeanSimilarity(a) < calib::MeanSimilarity(b);
+                              }) -
+             plain.refs.begin());
   ASSERT_EQ(whole->refs_size(), int(video.size()));
   pb::RetrieveRefsRequest near;
   *near.add_frames() = *EncodeFrame(video[strangest], pb::IMAGE_ENCODING_PNG);
@@ -380,8 +385,8 @@ TEST_F(ServerTest, AGatedModelIsGatedInBothCallsAndHasItsOwnId) {
   StreamVideo(*client, video, &states, &messages);
   ExpectStatesNear(states, gated.states);
 
-  EXPECT_EQ(whole->model_id(), v2t::ModelId(*meta));
-  EXPECT_NE(whole->model_id(), meta->weights_sha256.substr(0, 16));
+  EXPECT_EQ(whole->model_id(), ModelIdOnDisk());
+  EXPECT_NE(whole->model_id(), plain_id);
 }
 
 // The head reads each frame's own pixels, in the whole-video call and in the stream (which must
@@ -390,11 +395,9 @@ TEST_F(ServerTest, AGatedModelIsGatedInBothCallsAndHasItsOwnId) {
 TEST_F(ServerTest, AModelsGripperHeadReadsEveryFrameInBothCalls) {
   const std::vector<Image> video = LongVideo(80, 64);
   const Translation plain = InProcess(video, TranslateOptions());
-  const std::string json_path = JoinPath(bundle_.model_dir, "model.json");
-  auto meta = v2t::ReadModelJson(json_path);
-  ASSERT_TRUE(meta.ok()) << meta.status();
-  const std::string plain_id = v2t::ModelId(*meta);
-  v2t::GripperHead& h = meta->gripper;
+  const std::string plain_id = ModelIdOnDisk();
+  calib::Calibration c;
+  calib::GripperHead& h = c.gripper;
   h.enabled = true;
   h.image_width = h.image_height = 64;
   h.camera = {0, 0, 0, 32, 0, 0, 0, 32, 0, 0, 0, 1};  // every point: the frame's centre
@@ -402,7 +405,7 @@ TEST_F(ServerTest, AModelsGripperHeadReadsEveryFrameInBothCalls) {
   h.search_below = 31;
   h.weights.assign(size_t(h.crop_width) * h.crop_height, 0.002f);
   h.bias = 0.1;
-  ASSERT_TRUE(v2t::WriteModelJson(json_path, *meta).ok());
+  ASSERT_TRUE(calib::WriteCalibration(bundle_.model_dir, c).ok());
 
   Start();
   auto client = Client();
@@ -423,7 +426,7 @@ TEST_F(ServerTest, AModelsGripperHeadReadsEveryFrameInBothCalls) {
   EXPECT_GT(messages, 1);
   ExpectStatesNear(states, headed.states);
 
-  EXPECT_EQ(whole->model_id(), v2t::ModelId(*meta));
+  EXPECT_EQ(whole->model_id(), ModelIdOnDisk());
   EXPECT_NE(whole->model_id(), plain_id);
 }
 

@@ -4,10 +4,10 @@
 
 #include <opencv2/imgproc.hpp>
 
-#include "core/encoders/encoder.h"
 #include "core/base/file_util.h"
 #include "core/base/status_macros.h"
 #include "core/data/store.h"
+#include "core/encoders/encoder.h"
 #include "core/testing/v2t_test_util.h"
 #include "core/v2t/model.h"
 

@@ -5,14 +5,14 @@
 // One window of `window` frames with `max_refs` references per frame, at batch 1 and batch 8,
 // timed for the engine (core/v2t) with the vector kernels it picks on this CPU (core/v2t/
 // kernels.h) and with the Eigen code it falls back to elsewhere (OpenBLAS products), and for
-// the LibTorch module (core/train), with the same BLAS thread count. The configurations take turns
-// (InterleavedMedianMs), so that a shared machine's drifting speed falls on all of them alike;
-// medians are reported. Without --model a freshly initialised model of the shipped architecture's
-// shape is used (speed does not depend on the weights' values). Also reported: the achieved GFLOP/s
-// (multiply-adds counted as 2 flops, from the architecture) against this machine's GEMM peak
-// measured here before the forwards (OpenBLAS sgemm 1024^3). The literal LibTorch column is the doc
-// computed as written (the full [query, refs] sequence with its mask, every round): what a direct
-// port of the paper's forward pass costs.
+// the LibTorch module (client/model/train), with the same BLAS thread count. The configurations
+// take turns (InterleavedMedianMs), so that a shared machine's drifting speed falls on all of them
+// alike; medians are reported. Without --model a freshly initialised model of the shipped
+// architecture's shape is used (speed does not depend on the weights' values). Also reported: the
+// achieved GFLOP/s (multiply-adds counted as 2 flops, from the architecture) against this machine's
+// GEMM peak measured here before the forwards (OpenBLAS sgemm 1024^3). The literal LibTorch column
+// is the doc computed as written (the full [query, refs] sequence with its mask, every round): what
+// a direct port of the paper's forward pass costs.
 #include <torch/torch.h>
 
 #include <Eigen/Core>
@@ -22,14 +22,14 @@
 #include <functional>
 #include <vector>
 
+#include "client/model/train/model.h"
 #include "core/base/flags.h"
 #include "core/base/rng.h"
-#include "client/model/train/model.h"
 #include "core/v2t/engine.h"
 #include "core/v2t/kernels.h"
 
 extern "C" void openblas_set_num_threads(int);
-// OpenBLAS's sgemm, the kernel the engine's products run on (vicx_core routes Eigen's large
+// OpenBLAS's sgemm, the kernel the engine's products run on (the core libraries route Eigen's large
 // products to it; this file's own Eigen code does not).
 extern "C" void sgemm_(const char* transa, const char* transb, const int* m, const int* n,
                        const int* k, const float* alpha, const float* a, const int* lda,

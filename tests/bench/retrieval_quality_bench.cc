@@ -14,12 +14,12 @@
 #include <map>
 
 #include "absl/strings/str_split.h"
-#include "core/data/dataset.h"
-#include "core/encoders/encoder.h"
 #include "core/base/file_util.h"
 #include "core/base/flags.h"
 #include "core/base/rng.h"
+#include "core/data/dataset.h"
 #include "core/data/store.h"
+#include "core/encoders/encoder.h"
 
 using namespace vicx;
 

@@ -17,6 +17,7 @@ endfunction()
 
 vicx_fuzz_target(frames vicx_wire)
 vicx_fuzz_target(model vicx_v2t)
+vicx_fuzz_target(calibration vicx_calibration)
 vicx_fuzz_target(store vicx_data)
 vicx_fuzz_target(http_plan vicx_http_wire)
 
@@ -27,6 +28,6 @@ add_custom_target(fuzzers DEPENDS ${fuzz_targets})
 #   build/tests/fuzz/make_fuzz_seeds tests/fuzz/corpus
 if(NOT VICX_FUZZ)
   add_executable(make_fuzz_seeds make_fuzz_seeds.cc)
-  target_link_libraries(make_fuzz_seeds PRIVATE vicx_wire vicx_v2t vicx_testing nlohmann_json::nlohmann_json
+  target_link_libraries(make_fuzz_seeds PRIVATE vicx_wire vicx_calibration vicx_testing nlohmann_json::nlohmann_json
                         opencv_core opencv_imgcodecs)
 endif()

@@ -14,6 +14,7 @@
 #include "core/base/file_util.h"
 #include "core/base/safetensors.h"
 #include "core/base/status_macros.h"
+#include "core/calibration/calibration.h"
 #include "core/data/store.h"
 #include "core/testing/v2t_test_util.h"
 #include "core/v2t/model.h"
@@ -91,8 +92,16 @@ absl::Status Model(const std::string& dir, const std::string& scratch) {
   VICX_ASSIGN_OR_RETURN(std::string json, ReadFile(JoinPath(model_dir, v2t::kModelJson)));
   VICX_ASSIGN_OR_RETURN(std::string weights, ReadFile(JoinPath(model_dir, m.weights_file)));
   VICX_RETURN_IF_ERROR(WriteFileAtomic(JoinPath(dir, "seed-tiny-model"), json + '\0' + weights));
-  // The same with a gripper head (a camera that maps the workspace onto a 16 x 16 frame).
-  v2t::GripperHead& h = m.gripper;
+  return WriteFileAtomic(JoinPath(dir, "seed-tiny-model"), json + '\0' + weights);
+}
+
+absl::Status Calibration(const std::string& dir, const std::string& scratch) {
+  // A gate, and a gripper head (a camera that maps the workspace onto a 16 x 16 frame).
+  calib::Calibration c;
+  c.gate = {true, 0.5, 0.75, "seed", 20, 0.5, 2};
+  c.store_id = "0123456789abcdef";
+  c.store_mask_width = c.store_mask_height = 16;
+  calib::GripperHead& h = c.gripper;
   h.enabled = true;
   h.image_width = h.image_height = 16;
   h.camera = {16, 0, 0, 8, 0, 16, 0, 8, 0, 0, 0, 1};
@@ -102,9 +111,15 @@ absl::Status Model(const std::string& dir, const std::string& scratch) {
   h.crop_width = h.crop_height = 3;
   h.weights.assign(9, -0.1f);
   h.bias = 1;
-  VICX_RETURN_IF_ERROR(testing::WriteModelDir(model_dir, m, testing::RandomTensors(a, 1)));
-  VICX_ASSIGN_OR_RETURN(json, ReadFile(JoinPath(model_dir, v2t::kModelJson)));
-  return WriteFileAtomic(JoinPath(dir, "seed-tiny-model-gripper-head"), json + '\0' + weights);
+  const std::string model_dir = JoinPath(scratch, "calibrated");
+  VICX_RETURN_IF_ERROR(MakeDirs(model_dir));
+  VICX_RETURN_IF_ERROR(calib::WriteCalibration(model_dir, c));
+  VICX_ASSIGN_OR_RETURN(const std::string json,
+                        ReadFile(JoinPath(model_dir, calib::kCalibrationJson)));
+  VICX_ASSIGN_OR_RETURN(const calib::Calibration read, calib::DecodeCalibrationJson(json, "x"));
+  VICX_ASSIGN_OR_RETURN(const std::string tensors,
+                        ReadFile(JoinPath(model_dir, read.tensors_file)));
+  return WriteFileAtomic(JoinPath(dir, "seed-gate-and-gripper-head"), json + '\0' + tensors);
 }
 
 absl::Status Store(const std::string& dir, const std::string& scratch) {
@@ -162,12 +177,13 @@ absl::Status HttpPlan(const std::string& dir) {
 
 absl::Status WriteAllSeeds(const std::string& root) {
   const std::string scratch = JoinPath(root, ".scratch");
-  for (const char* t : {"frames", "model", "store", "http_plan"}) {
+  for (const char* t : {"frames", "model", "calibration", "store", "http_plan"}) {
     VICX_RETURN_IF_ERROR(MakeDirs(JoinPath(root, t)));
   }
   VICX_RETURN_IF_ERROR(MakeDirs(scratch));
   VICX_RETURN_IF_ERROR(Frames(JoinPath(root, "frames")));
   VICX_RETURN_IF_ERROR(Model(JoinPath(root, "model"), scratch));
+  VICX_RETURN_IF_ERROR(Calibration(JoinPath(root, "calibration"), scratch));
   VICX_RETURN_IF_ERROR(Store(JoinPath(root, "store"), scratch));
   VICX_RETURN_IF_ERROR(HttpPlan(JoinPath(root, "http_plan")));
   std::error_code ec;

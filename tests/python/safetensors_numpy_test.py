@@ -6,7 +6,8 @@ reads): an 8-byte little-endian header length, a JSON header mapping each tensor
 dtype, shape and [begin, end) byte offsets into the data block, then the data. This test
 parses it independently of our C++ code, checks the layout rules, the tensor set and shapes
 that docs/v2t-icon-model.md fixes for the architecture recorded in model.json, the size and
-sha256 that model.json records, and that every weight is finite.
+sha256 that model.json records, and that every weight is finite. The model's calibration.json
+(when there is one) names the gripper head's weights file the same way: it is read too.
 
 usage: safetensors_numpy_test.py MODEL_DIR
 """
@@ -47,20 +48,44 @@ def expected_tensors(a):
     return t
 
 
+def read_safetensors(path, record):
+    """The file's header and data block, its size and sha256 checked against `record`."""
+    raw = open(path, "rb").read()
+    assert len(raw) == record["size"], f"{path}: size differs from its record"
+    assert hashlib.sha256(raw).hexdigest() == record["sha256"], f"{path}: sha256 differs"
+    (header_len,) = struct.unpack("<Q", raw[:8])
+    assert 8 + header_len <= len(raw)
+    header = json.loads(raw[8:8 + header_len].decode("utf-8"))
+    header.pop("__metadata__", None)
+    return header, raw[8 + header_len:], len(raw)
+
+
+def check_calibration(model_dir):
+    path = os.path.join(model_dir, "calibration.json")
+    if not os.path.exists(path):
+        return "no calibration"
+    cal = json.load(open(path))
+    assert cal["format"] == "vicx-v2t-calibration" and cal["version"] == 1, cal["format"]
+    if "gripper_head" not in cal:
+        return "calibration without a head"
+    head = cal["gripper_head"]
+    header, data, _ = read_safetensors(os.path.join(model_dir, cal["tensors"]["file"]),
+                                       cal["tensors"])
+    info = header["gripper_head.weights"]
+    assert list(header) == ["gripper_head.weights"], list(header)
+    assert info["dtype"] == "F32" and info["shape"] == [head["crop_height"], head["crop_width"]]
+    begin, end = info["data_offsets"]
+    w = np.frombuffer(data[begin:end], dtype="<f4")
+    assert w.size == head["crop_height"] * head["crop_width"] and np.all(np.isfinite(w))
+    return f"gripper head weights {info['shape']}"
+
+
 def main():
     model_dir = sys.argv[1]
     meta = json.load(open(os.path.join(model_dir, "model.json")))
     assert meta["format"] == "vicx-v2t-icon" and meta["version"] == 1, meta["format"]
-    path = os.path.join(model_dir, meta["weights"]["file"])
-    raw = open(path, "rb").read()
-    assert len(raw) == meta["weights"]["size"], "size differs from model.json"
-    assert hashlib.sha256(raw).hexdigest() == meta["weights"]["sha256"], "sha256 differs"
-
-    (header_len,) = struct.unpack("<Q", raw[:8])
-    assert 8 + header_len <= len(raw)
-    header = json.loads(raw[8:8 + header_len].decode("utf-8"))
-    data = raw[8 + header_len:]
-    header.pop("__metadata__", None)
+    header, data, size = read_safetensors(os.path.join(model_dir, meta["weights"]["file"]),
+                                          meta["weights"])
 
     want = expected_tensors(meta["architecture"])
     assert set(header) == set(want), (sorted(set(header) ^ set(want)))[:5]
@@ -80,7 +105,8 @@ def main():
     # The norms start at ones/zeros and training moves them: a model that never trained fails.
     assert not np.allclose(
         np.frombuffer(data[slice(*header["ref_norm.weight"]["data_offsets"])], "<f4"), 1.0)
-    print(f"ok: {len(header)} tensors, {len(raw)} bytes, architecture {meta['architecture']}")
+    print(f"ok: {len(header)} tensors, {size} bytes, architecture {meta['architecture']}; "
+          f"{check_calibration(model_dir)}")
 
 
 if __name__ == "__main__":

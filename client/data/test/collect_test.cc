@@ -9,8 +9,8 @@
 #include <chrono>
 #include <thread>
 
-#include "core/data/dataset.h"
 #include "core/base/file_util.h"
+#include "core/data/dataset.h"
 #include "core/testing/run_process.h"
 #include "core/testing/test_tmp.h"
 #include "sim/env.h"

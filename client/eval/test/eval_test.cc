@@ -17,9 +17,9 @@
 #include "client/eval/eval_report.h"
 #include "client/eval/run_log.h"
 #include "core/base/file_util.h"
+#include "core/image/video.h"
 #include "core/testing/run_process.h"
 #include "core/testing/test_tmp.h"
-#include "core/image/video.h"
 
 namespace vicx {
 namespace {

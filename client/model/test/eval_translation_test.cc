@@ -16,14 +16,15 @@
 #include <nlohmann/json.hpp>
 
 #include "client/data/collect.h"
-#include "core/encoders/arm_mask.h"
-#include "core/data/dataset.h"
-#include "core/encoders/encoder.h"
 #include "core/base/file_util.h"
 #include "core/base/safetensors.h"
 #include "core/base/sha256.h"
+#include "core/calibration/calibration.h"
+#include "core/data/dataset.h"
 #include "core/data/store.h"
 #include "core/data/store_builder.h"
+#include "core/encoders/arm_mask.h"
+#include "core/encoders/encoder.h"
 #include "core/testing/test_tmp.h"
 #include "core/testing/v2t_test_util.h"
 #include "core/translator/translator.h"
@@ -306,7 +307,7 @@ TEST(EvalTranslation, CommandLine) {
   EXPECT_EQ(json::parse(*text)["refs"], 3);
 }
 
-// A copy of the shared model under `dir`, for tools that rewrite model.json.
+// A copy of the shared model under `dir`, for tools that write its calibration.
 std::string CopyModel(const World& w, const std::string& dir) {
   const std::string model = JoinPath(dir, "model");
   EXPECT_TRUE(MakeDirs(model).ok());
@@ -324,15 +325,16 @@ TEST(EvalTranslation, CalibrateGateWritesTheGateAndTheReportShowsBothOutputs) {
   const std::string dir = testing::ScratchDir();
   const std::string model = CopyModel(w, dir);
   ASSERT_FALSE(::testing::Test::HasFailure());
-  const std::string json_path = JoinPath(model, "model.json");
-  const std::string before = *ReadFile(json_path);
+  const std::string model_json = *ReadFile(JoinPath(model, "model.json"));
+  const std::string json_path = JoinPath(model, "calibration.json");
+  auto gate = [&] { return calib::ReadCalibration(model)->gate; };
   std::string out, err;
   const std::vector<std::string> base = {"calibrate-gate", "--model",    model,     "--store",
                                          w.store,          "--datasets", w.dataset, "--quiet"};
   auto with = [&](const std::vector<std::string>& extra) { return Concat(base, extra); };
   ASSERT_EQ(RunVicx(with({"--dry-run"}), dir, &out, &err), 0) << err;
   EXPECT_TRUE(Has(out, "dry run")) << out;
-  EXPECT_EQ(*ReadFile(json_path), before);
+  EXPECT_FALSE(PathExists(json_path));
   EXPECT_EQ(RunVicx(with({"--zero-percentile", "10", "--full-percentile", "5"}), dir, &out, &err),
             2);
   EXPECT_TRUE(Has(err, "--zero-percentile")) << err;
@@ -340,22 +342,22 @@ TEST(EvalTranslation, CalibrateGateWritesTheGateAndTheReportShowsBothOutputs) {
   EXPECT_TRUE(Has(err, "--refs")) << err;
   EXPECT_EQ(RunVicx({"calibrate-gate", "--model", model, "--store", w.store}, dir, &out, &err), 2);
   EXPECT_TRUE(Has(err, "--datasets")) << err;
-  EXPECT_EQ(*ReadFile(json_path), before);  // nothing written by a refused call
+  EXPECT_FALSE(PathExists(json_path));  // nothing written by a refused call
 
   ASSERT_EQ(RunVicx(base, dir, &out, &err), 0) << err;
-  EXPECT_TRUE(Has(out, "model.json written")) << out;
-  auto meta = v2t::ReadModelJson(json_path);
-  ASSERT_TRUE(meta.ok()) << meta.status();
-  ASSERT_TRUE(meta->gate.enabled);
-  EXPECT_LT(meta->gate.zero_similarity, meta->gate.full_similarity);
-  EXPECT_LE(meta->gate.full_similarity, 1.0);
-  EXPECT_TRUE(Has(meta->gate.calibration, w.dataset)) << meta->gate.calibration;
-  // Everything else of the model is as it was.
-  auto old_meta = v2t::ReadModelJson(JoinPath(w.model, "model.json"));
-  ASSERT_TRUE(old_meta.ok());
-  EXPECT_EQ(meta->weights_sha256, old_meta->weights_sha256);
-  EXPECT_EQ(meta->training_json, old_meta->training_json);
-  EXPECT_EQ(meta->arch.hidden, old_meta->arch.hidden);
+  EXPECT_TRUE(Has(out, "calibration.json written")) << out;
+  auto c = calib::ReadCalibration(model);
+  ASSERT_TRUE(c.ok()) << c.status();
+  ASSERT_TRUE(c->gate.enabled);
+  EXPECT_LT(c->gate.zero_similarity, c->gate.full_similarity);
+  EXPECT_LE(c->gate.full_similarity, 1.0);
+  EXPECT_TRUE(Has(c->gate.calibration, w.dataset)) << c->gate.calibration;
+  // It records the store it was calibrated on; the network is as it was.
+  auto store = ReferenceStore::Open(w.store);
+  ASSERT_TRUE(store.ok());
+  EXPECT_EQ(c->store_id, (*store)->id());
+  EXPECT_EQ(c->store_mask_width, (*store)->mask_width());
+  EXPECT_EQ(*ReadFile(JoinPath(model, "model.json")), model_json);
 
   // The gated model's report has the network's own output beside the gated one.
   EvalTranslationOptions o = Options(w);
@@ -365,9 +367,9 @@ TEST(EvalTranslation, CalibrateGateWritesTheGateAndTheReportShowsBothOutputs) {
   EXPECT_TRUE(Has(*md, "V2T-ICON N=5, no context gate")) << *md;
   EXPECT_TRUE(Has(*md, "| **V2T-ICON N=5** |")) << *md;
   // The gate re-ranks by default, and the report then has the re-ranked references' mean too.
-  EXPECT_EQ(meta->gate.rerank_candidates, 200);
-  EXPECT_EQ(meta->gate.rerank_spill_weight, 0.35);
-  EXPECT_EQ(meta->gate.rerank_mask_grow, 6);  // on the store's arm masks
+  EXPECT_EQ(c->gate.rerank_candidates, 200);
+  EXPECT_EQ(c->gate.rerank_spill_weight, 0.35);
+  EXPECT_EQ(c->gate.rerank_mask_grow, 6);  // on the store's arm masks
   EXPECT_TRUE(Has(*md, "kNN top-5 of the gate's re-ranked references")) << *md;
   for (const char* bad : {"-1", "65", "x"}) {
     EXPECT_EQ(RunVicx(with({"--rerank-mask-grow", bad}), dir, &out, &err), 2) << bad;
@@ -386,7 +388,7 @@ TEST(EvalTranslation, CalibrateGateWritesTheGateAndTheReportShowsBothOutputs) {
   EXPECT_EQ(RunVicx(on_bare, dir, &out, &err), 2);
   EXPECT_TRUE(Has(err, "--rerank-mask-grow: the store keeps no arm masks")) << err;
   ASSERT_EQ(RunVicx(Concat(on_bare, {"--rerank-mask-grow", "0"}), dir, &out, &err), 0) << err;
-  EXPECT_EQ(v2t::ReadModelJson(json_path)->gate.rerank_mask_grow, 0);
+  EXPECT_EQ(gate().rerank_mask_grow, 0);
   EXPECT_EQ(RunVicx(with({"--rerank-candidates", "1025"}), dir, &out, &err), 2);
   EXPECT_TRUE(Has(err, "--rerank-candidates")) << err;
   for (const char* bad : {"-0.1", "11", "nan"}) {
@@ -394,14 +396,16 @@ TEST(EvalTranslation, CalibrateGateWritesTheGateAndTheReportShowsBothOutputs) {
     EXPECT_TRUE(Has(err, "--rerank-spill-weight")) << err;
   }
   ASSERT_EQ(RunVicx(with({"--rerank-spill-weight", "0"}), dir, &out, &err), 0) << err;
-  EXPECT_EQ(v2t::ReadModelJson(json_path)->gate.rerank_spill_weight, 0.0);
+  EXPECT_EQ(gate().rerank_spill_weight, 0.0);
   ASSERT_EQ(RunVicx(with({"--rerank-candidates", "0"}), dir, &out, &err), 0) << err;
-  EXPECT_EQ(v2t::ReadModelJson(json_path)->gate.rerank_candidates, 0);
-  EXPECT_EQ(v2t::ReadModelJson(json_path)->gate.rerank_spill_weight, 0.0);  // nothing to weigh
-  EXPECT_EQ(v2t::ReadModelJson(json_path)->gate.rerank_mask_grow, 0);
+  EXPECT_EQ(gate().rerank_candidates, 0);
+  EXPECT_EQ(gate().rerank_spill_weight, 0.0);  // nothing to weigh
+  EXPECT_EQ(gate().rerank_mask_grow, 0);
   md = RunEvalTranslation(o);
   ASSERT_TRUE(md.ok()) << md.status();
   EXPECT_FALSE(Has(*md, "re-ranked references")) << *md;
+  // The calibrated model loads with the store it was calibrated on.
+  EXPECT_TRUE(LoadTranslator(model, w.store).ok());
 }
 
 // fit-gripper on real renders (reach keeps the gripper open, drawer-close closes it): the
@@ -412,8 +416,8 @@ TEST(EvalTranslation, FitGripperWritesAHeadThatReadsTheOpening) {
   const std::string dir = testing::ScratchDir();
   const std::string model = CopyModel(w, dir);
   ASSERT_FALSE(::testing::Test::HasFailure());
-  const std::string json_path = JoinPath(model, "model.json");
-  const std::string before = *ReadFile(json_path);
+  const std::string model_json = *ReadFile(JoinPath(model, "model.json"));
+  const std::string json_path = JoinPath(model, "calibration.json");
   std::string out, err;
   const std::vector<std::string> base = {"fit-gripper", "--model",     model, "--datasets",
                                          w.dataset,     "--jitter-mm", "1",   "--quiet"};
@@ -429,27 +433,26 @@ TEST(EvalTranslation, FitGripperWritesAHeadThatReadsTheOpening) {
   EXPECT_TRUE(Has(err, "--datasets")) << err;
   ASSERT_EQ(RunVicx(with({"--dry-run"}), dir, &out, &err), 0) << err;
   EXPECT_TRUE(Has(out, "dry run")) << out;
-  EXPECT_EQ(*ReadFile(json_path), before);  // nothing written by a refused or dry call
+  EXPECT_FALSE(PathExists(json_path));  // nothing written by a refused or dry call
 
   ASSERT_EQ(RunVicx(with({"--val", w.dataset}), dir, &out, &err), 0) << err;
-  EXPECT_TRUE(Has(out, "model.json written")) << out;
+  EXPECT_TRUE(Has(out, "calibration.json written")) << out;
   EXPECT_TRUE(Has(out, "val " + w.dataset)) << out;
-  auto meta = v2t::ReadModelJson(json_path);
-  ASSERT_TRUE(meta.ok()) << meta.status();
-  ASSERT_TRUE(meta->gripper.enabled);
-  EXPECT_EQ(meta->gripper.image_width, 64);
-  EXPECT_EQ(meta->gripper.crop_width, 6);  // the 224 px geometry scaled to 64 px
-  EXPECT_TRUE(Has(meta->gripper.calibration, w.dataset)) << meta->gripper.calibration;
-  auto old_meta = v2t::ReadModelJson(JoinPath(w.model, "model.json"));
-  ASSERT_TRUE(old_meta.ok());
-  EXPECT_EQ(meta->weights_sha256, old_meta->weights_sha256);
-  EXPECT_NE(v2t::ModelId(*meta), v2t::ModelId(*old_meta));
-
-  // Through the translator, frame by frame, from a wrong opening.
+  auto c = calib::ReadCalibration(model);
+  ASSERT_TRUE(c.ok()) << c.status();
+  const calib::GripperHead& head = c->gripper;
+  ASSERT_TRUE(head.enabled);
+  EXPECT_EQ(head.image_width, 64);
+  EXPECT_EQ(head.crop_width, 6);  // the 224 px geometry scaled to 64 px
+  EXPECT_TRUE(Has(head.calibration, w.dataset)) << head.calibration;
+  EXPECT_EQ(*ReadFile(JoinPath(model, "model.json")), model_json);
   auto loaded = LoadTranslator(model, w.store);
   ASSERT_TRUE(loaded.ok()) << loaded.status();
-  const Translator& tr = *loaded->translator;
-  ASSERT_TRUE(tr.has_gripper_head());
+  auto plain = LoadTranslator(w.model, w.store);
+  ASSERT_TRUE(plain.ok()) << plain.status();
+  EXPECT_NE(loaded->translator->model_id(), plain->translator->model_id());
+
+  // Frame by frame, from a wrong opening.
   int frames = 0, agree = 0, closed = 0;
   double abs_sum = 0;
   for (const EpisodeMeta& e : w.manifest.episodes) {
@@ -459,18 +462,86 @@ TEST(EvalTranslation, FitGripperWritesAHeadThatReadsTheOpening) {
       auto img = ReadPng(ep->ArmFramePath(i));
       ASSERT_TRUE(img.ok());
       const RobotState truth = ep->states[size_t(i)];
-      RobotState s = truth;
-      s[3] = 0.5f;
-      tr.ApplyGripperHead(*img, &s);
+      const std::optional<double> opening =
+          calib::ReadGripperOpening(head, *img, {truth[0], truth[1], truth[2]});
+      const double s = opening.value_or(0.5);
       ++frames;
-      abs_sum += std::fabs(s[3] - truth[3]);
-      agree += (s[3] < 0.8f) == (truth[3] < 0.8f);
+      abs_sum += std::fabs(s - truth[3]);
+      agree += (s < 0.8) == (truth[3] < 0.8f);
       closed += truth[3] < 0.8f;
     }
   }
   EXPECT_GT(closed, frames / 4);  // both openings are there to be read
   EXPECT_LT(abs_sum / frames, 0.15) << frames << " frames";
   EXPECT_GT(double(agree) / frames, 0.9) << frames << " frames";
+}
+
+// A model directory from before calibration.json held its gate and head in model.json (the
+// head's weights as JSON numbers): refused with the way out, which `vicx model upgrade` is. The
+// converted directory translates as the calibration it held, under the same model id.
+TEST(EvalTranslation, ModelUpgradeMovesAnOldModelsGateAndHeadOut) {
+  const World& w = SharedWorld();
+  ASSERT_FALSE(::testing::Test::HasFailure());
+  const std::string dir = testing::ScratchDir();
+  const std::string model = CopyModel(w, dir);
+  ASSERT_FALSE(::testing::Test::HasFailure());
+  calib::Calibration c;
+  c.gate = {true, 0.5, 0.75, "old", 20, 0.35, 2};
+  calib::SetCalibratedStore(**ReferenceStore::Open(w.store), &c);
+  c.gripper.enabled = true;
+  c.gripper.image_width = c.gripper.image_height = 64;
+  c.gripper.camera = {100, 0, 0, 32, 0, 100, 0, -28, 0, 0, 0, 1};
+  c.gripper.crop_width = c.gripper.crop_height = 3;
+  c.gripper.weights = {0.1f, -0.2f, 0.3f, 1e-7f, -0.123456789f, 2.0f, 0.5f, 0.25f, -1.0f};
+  c.gripper.bias = 0.75;
+  // The old layout: both sections inside model.json.
+  const std::string json_path = JoinPath(model, "model.json");
+  json old = json::parse(*ReadFile(json_path));
+  old["context_gate"] = {{"zero_similarity", 0.5},  {"full_similarity", 0.75},
+                         {"rerank_candidates", 20}, {"rerank_spill_weight", 0.35},
+                         {"rerank_mask_grow", 2},   {"calibration", "old"}};
+  old["gripper_head"] = {{"image_width", 64},
+                         {"image_height", 64},
+                         {"camera", c.gripper.camera},
+                         {"search_half_width", 16},
+                         {"search_above", 8},
+                         {"search_below", 48},
+                         {"crop_width", 3},
+                         {"crop_height", 3},
+                         {"foreground_threshold", 24},
+                         {"weights", c.gripper.weights},
+                         {"bias", 0.75}};
+  ASSERT_TRUE(WriteFileAtomic(json_path, old.dump(2)).ok());
+  const absl::Status refused = LoadTranslator(model, w.store).status();
+  EXPECT_EQ(refused.code(), absl::StatusCode::kFailedPrecondition) << refused;
+  EXPECT_TRUE(Has(std::string(refused.message()), "vicx model upgrade")) << refused;
+
+  std::string out, err;
+  EXPECT_EQ(RunVicx({"model", "upgrade", "--model", model}, dir, &out, &err), 2);
+  EXPECT_TRUE(Has(err, "--store")) << err;
+  EXPECT_EQ(*ReadFile(json_path), old.dump(2));  // nothing written
+  ASSERT_EQ(RunVicx({"model", "upgrade", "--model", model, "--store", w.store}, dir, &out, &err), 0)
+      << err;
+  EXPECT_TRUE(Has(out, "moved its context gate and gripper head")) << out;
+  const json now = json::parse(*ReadFile(json_path));
+  EXPECT_FALSE(now.contains("context_gate"));
+  EXPECT_FALSE(now.contains("gripper_head"));
+  EXPECT_EQ(now["weights"], old["weights"]);  // the network is untouched
+  auto read = calib::ReadCalibration(model);
+  ASSERT_TRUE(read.ok()) << read.status();
+  EXPECT_EQ(read->gate.zero_similarity, 0.5);
+  EXPECT_EQ(read->gate.rerank_mask_grow, 2);
+  EXPECT_EQ(read->store_id, c.store_id);
+  EXPECT_EQ(read->gripper.weights, c.gripper.weights);  // bit for bit
+  auto meta = v2t::ReadModelJson(json_path);
+  ASSERT_TRUE(meta.ok()) << meta.status();
+  EXPECT_EQ(calib::ModelId(*meta, *read), calib::ModelId(*meta, c));
+  auto loaded = LoadTranslator(model, w.store);
+  ASSERT_TRUE(loaded.ok()) << loaded.status();
+  EXPECT_EQ(loaded->translator->model_id(), calib::ModelId(*meta, c));
+  // Again: nothing to do, the same id.
+  ASSERT_EQ(RunVicx({"model", "upgrade", "--model", model}, dir, &out, &err), 0) << err;
+  EXPECT_TRUE(Has(out, "already current (model id " + calib::ModelId(*meta, c))) << out;
 }
 
 TEST(EvalTranslation, IndexBuildWithArmMorph) {

@@ -191,8 +191,7 @@ absl::StatusOr<TrainingData> LoadTrainingData(const ReferenceStore& store,
 }
 
 absl::Status AddAugmentedView(const ReferenceStore& store, const std::string& store_dir,
-                              const std::string& view_dir, const DataOptions& o,
-                              TrainingData* d) {
+                              const std::string& view_dir, const DataOptions& o, TrainingData* d) {
   VICX_ASSIGN_OR_RETURN(auto view, ReferenceStore::Open(view_dir));
   auto mismatch = [&](const std::string& what) {
     return absl::InvalidArgumentError(absl::StrCat("--augment-stores: '", view_dir, "' ", what,
@@ -349,7 +348,8 @@ void WindowSampler::Sample(int batch, Batch* out) {
         const size_t f = size_t(b) * size_t(t_len) + size_t(t);
         ShiftImageVector(shift_, dy, dx, &out->query[f * size_t(dim)]);
         for (int j = 0; j < out->num_valid[f]; ++j)
-          ShiftImageVector(shift_, dy, dx, &out->ref_image[(f * size_t(n) + size_t(j)) * size_t(dim)]);
+          ShiftImageVector(shift_, dy, dx,
+                           &out->ref_image[(f * size_t(n) + size_t(j)) * size_t(dim)]);
       }
     }
   }

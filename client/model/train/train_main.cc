@@ -12,8 +12,8 @@
 
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_split.h"
-#include "core/base/flags.h"
 #include "client/model/train/trainer.h"
+#include "core/base/flags.h"
 
 namespace vicx::train {
 namespace {

@@ -2,10 +2,10 @@
 #include <gtest/gtest.h>
 
 #include "client/data/collect.h"
-#include "core/encoders/encoder.h"
 #include "core/base/file_util.h"
 #include "core/data/store.h"
 #include "core/data/store_builder.h"
+#include "core/encoders/encoder.h"
 #include "core/testing/test_tmp.h"
 
 namespace vicx {

@@ -1,6 +1,6 @@
 // The gripper head's geometry on drawn frames: projection, fingertip alignment, reading, and its
-// validation. (tests/ and client/test fit it on real rendered frames.)
-#include "core/v2t/gripper_head.h"
+// validation. (client/model/test fits it on real rendered frames.)
+#include "core/calibration/gripper_head.h"
 
 #include <gtest/gtest.h>
 
@@ -8,7 +8,7 @@
 
 #include "core/image/camera.h"
 
-namespace vicx::v2t {
+namespace vicx::calib {
 namespace {
 
 // u = 100 x + 50, v = 100 y + 50: the hand at (0.1, 0.1, z) is pixel (60, 60) of 120 x 120.
@@ -176,4 +176,4 @@ TEST(GripperHead, ValidationNamesTheField) {
 }
 
 }  // namespace
-}  // namespace vicx::v2t
+}  // namespace vicx::calib

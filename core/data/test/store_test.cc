@@ -6,10 +6,10 @@
 #include <cmath>
 #include <nlohmann/json.hpp>
 
-#include "core/encoders/arm_mask.h"
-#include "core/encoders/encoder.h"
 #include "core/base/file_util.h"
 #include "core/base/rng.h"
+#include "core/encoders/arm_mask.h"
+#include "core/encoders/encoder.h"
 #include "core/testing/test_tmp.h"
 
 namespace vicx {

@@ -9,10 +9,11 @@
 #include <random>
 #include <set>
 
-#include "core/encoders/encoder.h"
 #include "core/base/file_util.h"
 #include "core/base/safetensors.h"
 #include "core/base/sha256.h"
+#include "core/calibration/rerank.h"
+#include "core/encoders/encoder.h"
 #include "core/testing/test_tmp.h"
 #include "core/testing/v2t_test_util.h"
 #include "core/v2t/model.h"
@@ -41,6 +42,28 @@ std::vector<float> RandomUnit(std::mt19937& rng, int dim) {
 
 bool Contains(const absl::Status& st, const std::string& needle) {
   return std::string(st.message()).find(needle) != std::string::npos;
+}
+
+// Features as a video the translator reads (no frames: no gripper head).
+EncodedVideo Encoded(std::vector<ImageFeatures> features) {
+  EncodedVideo v;
+  v.features = std::move(features);
+  return v;
+}
+
+// Retrieve's answer into `out`.
+bool Got(absl::StatusOr<std::vector<std::vector<Hit>>> hits, std::vector<std::vector<Hit>>* out) {
+  if (!hits.ok()) return false;
+  *out = *std::move(hits);
+  return true;
+}
+
+// A calibration holding `gate`, calibrated on `store`.
+calib::Calibration Gated(const calib::ContextGate& gate, const ReferenceStore& store) {
+  calib::Calibration c;
+  c.gate = gate;
+  calib::SetCalibratedStore(store, &c);
+  return c;
 }
 
 // A store of kEpisodes episodes ("ep0".. ; tasks alternate reach / drawer-open) in two shards,
@@ -250,26 +273,14 @@ TEST_F(TranslatorTest, CreateRefusesAModelOfAnotherImageLayout) {
 
 TEST_F(TranslatorTest, OneStatePerFrameForShortAndLongVideos) {
   const StateBounds& b = engine_->meta().bounds;
-  float lo[kStateDim], hi[kStateDim];
-  for (int k = 0; k < kStateDim; ++k) {
-    lo[k] = 1e9f;
-    hi[k] = -1e9f;
-  }
-  for (const ShardData& d : shards_) {
-    for (size_t i = 0; i < d.states.size(); ++i) {
-      lo[i % kStateDim] = std::min(lo[i % kStateDim], d.states[i]);
-      hi[i % kStateDim] = std::max(hi[i % kStateDim], d.states[i]);
-    }
-  }
   for (int n : {1, 7, 25, 26, 60}) {
     const auto frames = RandomFrames(n, uint32_t(100 + n));
     for (int refs : {0, 5}) {
       TranslateOptions o;
       o.num_refs = refs;
-      auto t = tr_->TranslateFeatures(frames, o);
+      auto t = tr_->Translate(Encoded(frames), o);
       ASSERT_TRUE(t.ok()) << t.status();
       ASSERT_EQ(t->states.size(), size_t(n)) << "n " << n;
-      ASSERT_EQ(t->knn_states.size(), size_t(n));
       EXPECT_TRUE(t->refs.empty());  // not asked for
       for (int i = 0; i < n; ++i) {
         // Denormalised: back in normalised units the random model's outputs are moderate.
@@ -277,10 +288,6 @@ TEST_F(TranslatorTest, OneStatePerFrameForShortAndLongVideos) {
         for (int k = 0; k < kStateDim; ++k) {
           ASSERT_TRUE(std::isfinite(t->states[size_t(i)][k]));
           EXPECT_LT(std::fabs(s[size_t(k)]), 10.f) << "n " << n << " frame " << i;
-          if (refs > 0) {  // a mean of stored states
-            EXPECT_GE(t->knn_states[size_t(i)][k], lo[k] - 1e-5f);
-            EXPECT_LE(t->knn_states[size_t(i)][k], hi[k] + 1e-5f);
-          }
         }
       }
     }
@@ -294,7 +301,7 @@ TEST_F(TranslatorTest, NoReferencesIsTheEngineWithoutContext) {
       TranslateOptions o;
       o.num_refs = 0;
       o.overlap = overlap;
-      auto t = tr_->TranslateFeatures(frames, o);
+      auto t = tr_->Translate(Encoded(frames), o);
       ASSERT_TRUE(t.ok()) << t.status();
       SCOPED_TRACE(::testing::Message() << "n " << n << " overlap " << overlap);
       ExpectStatesNear(t->states, Expected(frames, 0, overlap, {}));
@@ -306,16 +313,16 @@ TEST_F(TranslatorTest, NoReferencesIsTheEngineWithoutContext) {
   a.num_refs = b.num_refs = 0;
   a.overlap = 0;
   b.overlap = 12;
-  EXPECT_NE(tr_->TranslateFeatures(frames, a)->states[30],
-            tr_->TranslateFeatures(frames, b)->states[30]);
+  EXPECT_NE(tr_->Translate(Encoded(frames), a)->states[30],
+            tr_->Translate(Encoded(frames), b)->states[30]);
 }
 
-TEST_F(TranslatorTest, KnnIsTheMeanOfTheKeptReferencesAndTheModelReadsThem) {
+TEST_F(TranslatorTest, TheModelReadsTheKeptReferencesAndKnnIsTheirMean) {
   const auto frames = RandomFrames(40, 5);
   TranslateOptions o;
   o.num_refs = 3;
   o.keep_refs = true;
-  auto t = tr_->TranslateFeatures(frames, o);
+  auto t = tr_->Translate(Encoded(frames), o);
   ASSERT_TRUE(t.ok()) << t.status();
   ASSERT_EQ(t->refs.size(), frames.size());
   for (size_t i = 0; i < frames.size(); ++i) {
@@ -327,34 +334,40 @@ TEST_F(TranslatorTest, KnnIsTheMeanOfTheKeptReferencesAndTheModelReadsThem) {
       EXPECT_EQ(t->refs[i][size_t(j)].shard, want[0][size_t(j)].shard);
       EXPECT_EQ(t->refs[i][size_t(j)].row, want[0][size_t(j)].row);
     }
+    // The kNN baseline is their mean state.
     RobotState mean{};
     for (const Hit& h : t->refs[i]) {
       for (int k = 0; k < kStateDim; ++k) mean[k] += store_->state(h)[k] / 3.f;
     }
-    for (int k = 0; k < kStateDim; ++k) EXPECT_NEAR(t->knn_states[i][k], mean[k], 1e-6f);
+    const RobotState knn = tr_->KnnStates(t->refs)[i];
+    for (int k = 0; k < kStateDim; ++k) EXPECT_NEAR(knn[k], mean[k], 1e-6f);
   }
   ExpectStatesNear(t->states, Expected(frames, 3, o.overlap, t->refs));
   // The references change the output.
   TranslateOptions none;
   none.num_refs = 0;
-  EXPECT_NE(tr_->TranslateFeatures(frames, none)->states[0], t->states[0]);
+  EXPECT_NE(tr_->Translate(Encoded(frames), none)->states[0], t->states[0]);
   // N = 0 with keep_refs still retrieves (max_refs of them) but runs without context.
   none.keep_refs = true;
-  auto z = tr_->TranslateFeatures(frames, none);
+  auto z = tr_->Translate(Encoded(frames), none);
   ASSERT_TRUE(z.ok()) << z.status();
   ASSERT_EQ(z->refs.size(), frames.size());
   EXPECT_EQ(z->refs[0].size(), 5u);
   ExpectStatesNear(z->states, Expected(frames, 0, none.overlap, {}));
 }
 
-TEST(MeanSimilarity, IsTheMeanScoreOfTheReferences) {
-  EXPECT_EQ(MeanSimilarity({}), 0.0);
+TEST(ModelRefs, AreTheFirstNumRefsHits) {
   const std::vector<Hit> hits = {{0, 1, 0.5f}, {1, 2, 1.0f}, {0, 3, 0.75f}};
-  EXPECT_DOUBLE_EQ(MeanSimilarity(hits), 0.75);
-  EXPECT_DOUBLE_EQ(MeanSimilarity(ModelRefs(hits, 2)), 0.75);
   EXPECT_EQ(ModelRefs(hits, 2).size(), 2u);
+  EXPECT_EQ(ModelRefs(hits, 2)[1].row, 2u);
   EXPECT_EQ(ModelRefs(hits, 0).size(), 0u);
   EXPECT_EQ(ModelRefs(hits, 9).size(), 3u);
+}
+
+TEST(MeanState, IsTheMeanOfEachDimension) {
+  EXPECT_EQ(MeanState({}), (RobotState{0, 0, 0, 0}));
+  const std::vector<RobotState> s = {{0, 1, 2, 1}, {0.5f, 0, 1, 0}};
+  EXPECT_EQ(MeanState(s), (RobotState{0.25f, 0.5f, 1.5f, 0.5f}));
 }
 
 TEST_F(TranslatorTest, ContextGateMovesFramesTowardTheirReferencesBySimilarity) {
@@ -363,36 +376,33 @@ TEST_F(TranslatorTest, ContextGateMovesFramesTowardTheirReferencesBySimilarity) 
   o.num_refs = 5;
   o.keep_refs = true;
   o.filter.exclude_episodes = {"ep2"};
-  auto plain = tr_->TranslateFeatures(frames, o);
+  auto plain = tr_->Translate(Encoded(frames), o);
   ASSERT_TRUE(plain.ok()) << plain.status();
   std::vector<double> sim;
-  for (const auto& fh : plain->refs) sim.push_back(MeanSimilarity(fh));
+  for (const auto& fh : plain->refs) sim.push_back(calib::MeanSimilarity(fh));
   std::vector<double> sorted = sim;
   std::sort(sorted.begin(), sorted.end());
   // A gate whose ramp puts a quarter of the frames below it and a quarter above it.
-  v2t::ModelMeta m = engine_->meta();
-  m.gate = {true, sorted[sorted.size() / 4], sorted[3 * sorted.size() / 4], "test"};
-  ASSERT_LT(m.gate.zero_similarity, m.gate.full_similarity);
-  auto gated_engine = v2t::Engine::FromTensors(m, RandomTensors(m.arch, 3));  // the same weights
-  ASSERT_TRUE(gated_engine.ok()) << gated_engine.status();
-  auto gated_tr = Translator::Create(store_.get(), gated_engine->get());
+  const calib::ContextGate gate = {true, sorted[sorted.size() / 4], sorted[3 * sorted.size() / 4],
+                                   "test"};
+  ASSERT_LT(gate.zero_similarity, gate.full_similarity);
+  auto gated_tr = Translator::Create(store_.get(), engine_.get(), Gated(gate, *store_));
   ASSERT_TRUE(gated_tr.ok()) << gated_tr.status();
-  auto gated = (*gated_tr)->TranslateFeatures(frames, o);
+  auto gated = (*gated_tr)->Translate(Encoded(frames), o);
   ASSERT_TRUE(gated.ok()) << gated.status();
   int none = 0, full = 0, between = 0;
   for (size_t i = 0; i < frames.size(); ++i) {
     const double w = std::clamp(
-        (sim[i] - m.gate.zero_similarity) / (m.gate.full_similarity - m.gate.zero_similarity), 0.0,
-        1.0);
+        (sim[i] - gate.zero_similarity) / (gate.full_similarity - gate.zero_similarity), 0.0, 1.0);
     none += w == 0.0;
     full += w == 1.0;
     between += w > 0.0 && w < 1.0;
+    const RobotState knn = tr_->KnnStates(plain->refs)[i];
     for (int k = 0; k < kStateDim; ++k) {
-      const float knn = plain->knn_states[i][k], net = plain->states[i][k];
-      EXPECT_NEAR(gated->states[i][k], knn + float(w) * (net - knn), 1e-5f)
+      const float net = plain->states[i][k];
+      EXPECT_NEAR(gated->states[i][k], knn[k] + float(w) * (net - knn[k]), 1e-5f)
           << "frame " << i << " dim " << k << " w " << w;
     }
-    EXPECT_EQ(gated->knn_states[i], plain->knn_states[i]);  // the baseline is not gated
   }
   EXPECT_GT(none, 0);
   EXPECT_GT(full, 0);
@@ -400,55 +410,16 @@ TEST_F(TranslatorTest, ContextGateMovesFramesTowardTheirReferencesBySimilarity) 
   // Without the gate, and with N = 0 (no references read, even when retrieved), the network's
   // output is what comes back.
   o.context_gate = false;
-  auto off = (*gated_tr)->TranslateFeatures(frames, o);
+  auto off = (*gated_tr)->Translate(Encoded(frames), o);
   ASSERT_TRUE(off.ok()) << off.status();
   ExpectStatesNear(off->states, plain->states);
   TranslateOptions zero = o;
   zero.num_refs = 0;
   zero.context_gate = true;
-  auto z = (*gated_tr)->TranslateFeatures(frames, zero);
+  auto z = (*gated_tr)->Translate(Encoded(frames), zero);
   ASSERT_TRUE(z.ok()) << z.status();
   ASSERT_FALSE(z->refs.empty());
   ExpectStatesNear(z->states, Expected(frames, 0, zero.overlap, {}));
-}
-
-TEST(CoverageSpill, IsTheQuerysCoverageBeyondTheReferenceGrownByOneCell) {
-  // One patch row of two patches: sub-cells 2 x 4, patch (0, x) holds cells (0..1, 2x..2x+1).
-  auto grid = [](std::vector<std::pair<int, float>> cells) {  // cell (r, c) as r * 4 + c
-    std::vector<float> p(8, 0.f);
-    for (const auto& [cell, v] : cells) {
-      const int r = cell / 4, c = cell % 4;
-      p[size_t((c / 2) * 4 + r * 2 + c % 2)] = v;
-    }
-    return p;
-  };
-  const std::vector<float> ref = grid({{0, 1}});  // cell (0, 0)
-  EXPECT_EQ(CoverageSpill(ref, ref, 1, 2), 0.0);
-  EXPECT_EQ(CoverageSpill(grid({{0, 1}, {1, 1}, {5, 1}}), ref, 1, 2), 0.0);  // within one cell
-  // Cells (0, 2) and (1, 3) lie two and three columns off: 2 of the query's 3.
-  EXPECT_DOUBLE_EQ(CoverageSpill(grid({{0, 1}, {2, 1}, {7, 1}}), ref, 1, 2), 2.0 / 3.0);
-  // Fractions: the grown reference covers (0, 1) by 0.25, so 0.75 of the 1 there spills.
-  EXPECT_DOUBLE_EQ(CoverageSpill(grid({{1, 1}}), grid({{0, 0.25f}}), 1, 2), 0.75);
-  // Not symmetric: a query inside a bigger reference does not spill; the other way round it does.
-  EXPECT_EQ(CoverageSpill(ref, grid({{0, 1}, {3, 1}}), 1, 2), 0.0);
-  EXPECT_DOUBLE_EQ(CoverageSpill(grid({{0, 1}, {3, 1}}), ref, 1, 2), 0.5);
-  EXPECT_EQ(CoverageSpill(grid({{0, -1}}), ref, 1, 2), 0.0);         // negatives count as 0
-  EXPECT_DOUBLE_EQ(CoverageSpill(ref, grid({{0, -1}}), 1, 2), 1.0);  // nothing to lie within
-  EXPECT_EQ(CoverageSpill(grid({}), ref, 1, 2), 0.0);                // an empty query
-  EXPECT_EQ(CoverageSpill(ref, {1, 0, 0, 0}, 1, 2), 0.0);            // a grid of another length
-  EXPECT_EQ(CoverageSpill(ref, ref, 0, 2), 0.0);
-}
-
-TEST(CoverageOverlap, IsTheSharedCoverageOverTheLesserOne) {
-  const std::vector<float> arm = {1, 1, 0, 0}, inside = {1, 0, 0, 0}, apart = {0, 0, 1, 1};
-  EXPECT_DOUBLE_EQ(CoverageOverlap(arm, inside), 1.0);  // the thinner wholly inside: 1
-  EXPECT_DOUBLE_EQ(CoverageOverlap(inside, arm), 1.0);  // either way round
-  EXPECT_DOUBLE_EQ(CoverageOverlap(arm, apart), 0.0);
-  const std::vector<float> half = {0.5f, 0.25f, 0.25f, 0}, neg = {-1, 1, 0, 0};
-  EXPECT_DOUBLE_EQ(CoverageOverlap(arm, half), 0.75);  // (0.5 + 0.25) / min(2, 1)
-  EXPECT_DOUBLE_EQ(CoverageOverlap(neg, arm), 1.0);    // negatives count as 0
-  EXPECT_EQ(CoverageOverlap(arm, {0, 0, 0, 0}), 0.0);
-  EXPECT_EQ(CoverageOverlap({}, {}), 0.0);
 }
 
 // Stored frames find themselves (mean similarity of 5 about 0.3); random frames do not (about
@@ -462,22 +433,19 @@ TEST_P(ContextGateReRanking, ReRanksOnlyTheFramesItDoesNotTrust) {
   frames.resize(10);
   const auto strangers = RandomFrames(10, 21);
   frames.insert(frames.end(), strangers.begin(), strangers.end());
-  v2t::ModelMeta m = engine_->meta();
-  m.gate = {true, 0.25, 0.5, "test", 20, spill_weight};
-  auto gated_engine = v2t::Engine::FromTensors(m, RandomTensors(m.arch, 3));
-  ASSERT_TRUE(gated_engine.ok()) << gated_engine.status();
-  auto tr = Translator::Create(store_.get(), gated_engine->get());
+  auto tr = Translator::Create(store_.get(), engine_.get(),
+                               Gated({true, 0.25, 0.5, "test", 20, spill_weight}, *store_));
   ASSERT_TRUE(tr.ok()) << tr.status();
   TranslateOptions o;
   std::vector<std::vector<Hit>> hits;
-  ASSERT_TRUE((*tr)->Retrieve(frames, 5, o, &hits).ok());
+  ASSERT_TRUE(Got((*tr)->Retrieve(frames, 5, o), &hits));
   ASSERT_EQ(hits.size(), frames.size());
   int reranked = 0;
   for (size_t i = 0; i < frames.size(); ++i) {
     std::vector<std::vector<Hit>> near;
     ASSERT_TRUE(store_->Search(frames[i].global.data(), 1, 20, {}, &near, 1).ok());
     std::vector<Hit> want(near[0].begin(), near[0].begin() + 5);
-    if (MeanSimilarity(want) <= 0.25) {
+    if (calib::MeanSimilarity(want) <= 0.25) {
       ++reranked;
       std::vector<float> v(size_t(store_->image_dim()));
       std::vector<std::pair<double, Hit>> by_overlap;
@@ -485,8 +453,8 @@ TEST_P(ContextGateReRanking, ReRanksOnlyTheFramesItDoesNotTrust) {
         store_->image_vector(h, v.data());
         v.resize(size_t(patch_dim_));
         by_overlap.push_back(
-            {CoverageOverlap(frames[i].patches, v) -
-                 spill_weight * CoverageSpill(frames[i].patches, v, grid_h_, grid_w_),
+            {calib::CoverageOverlap(frames[i].patches, v) -
+                 spill_weight * calib::CoverageSpill(frames[i].patches, v, grid_h_, grid_w_),
              h});
         v.resize(size_t(store_->image_dim()));
       }
@@ -503,15 +471,15 @@ TEST_P(ContextGateReRanking, ReRanksOnlyTheFramesItDoesNotTrust) {
   EXPECT_EQ(reranked, 10);  // the strangers, and only they
   // The references the translation reads and averages are those.
   o.keep_refs = true;
-  auto t = (*tr)->TranslateFeatures(frames, o);
+  auto t = (*tr)->Translate(Encoded(frames), o);
   ASSERT_TRUE(t.ok()) << t.status();
   for (size_t i = 0; i < frames.size(); ++i) {
     EXPECT_EQ(t->refs[i].size(), 5u);
-    EXPECT_EQ(t->knn_states[i], (*tr)->MeanState(hits[i]));
+    EXPECT_EQ((*tr)->KnnStates(t->refs)[i], (*tr)->KnnStates({hits[i]})[0]);
   }
   // Without the gate (the network alone), every frame keeps its nearest.
   o.context_gate = false;
-  ASSERT_TRUE((*tr)->Retrieve(frames, 5, o, &hits).ok());
+  ASSERT_TRUE(Got((*tr)->Retrieve(frames, 5, o), &hits));
   for (size_t i = 0; i < frames.size(); ++i) {
     std::vector<std::vector<Hit>> near;
     ASSERT_TRUE(store_->Search(frames[i].global.data(), 1, 5, {}, &near, 1).ok());
@@ -525,13 +493,10 @@ TEST_F(TranslatorTest, TheSpillWeightChangesWhichReferencesStrangersGet) {
   const auto strangers = RandomFrames(10, 21);
   std::vector<std::vector<Hit>> by_weight[2];
   for (int w = 0; w < 2; ++w) {
-    v2t::ModelMeta m = engine_->meta();
-    m.gate = {true, 0.25, 0.5, "test", 20, w == 0 ? 0.0 : 1.0};
-    auto engine = v2t::Engine::FromTensors(m, RandomTensors(m.arch, 3));
-    ASSERT_TRUE(engine.ok()) << engine.status();
-    auto tr = Translator::Create(store_.get(), engine->get());
+    auto tr = Translator::Create(store_.get(), engine_.get(),
+                                 Gated({true, 0.25, 0.5, "test", 20, w == 0 ? 0.0 : 1.0}, *store_));
     ASSERT_TRUE(tr.ok()) << tr.status();
-    ASSERT_TRUE((*tr)->Retrieve(strangers, 5, {}, &by_weight[w]).ok());
+    ASSERT_TRUE(Got((*tr)->Retrieve(strangers, 5, {}), &by_weight[w]));
   }
   int changed = 0;
   for (size_t i = 0; i < strangers.size(); ++i) {
@@ -586,11 +551,7 @@ class ArmMaskReRanking : public TranslatorTest {
     auto store = ReferenceStore::Open(dir);
     ASSERT_TRUE(store.ok()) << store.status();
     mask_store_ = std::move(*store);
-    v2t::ModelMeta m = engine_->meta();
-    m.gate = {true, 0.25, 0.5, "test", 20, 0.5, 2};
-    auto engine = v2t::Engine::FromTensors(m, RandomTensors(m.arch, 3));
-    ASSERT_TRUE(engine.ok()) << engine.status();
-    mask_engine_ = std::move(*engine);
+    mask_gate_ = {true, 0.25, 0.5, "test", 20, 0.5, 2};
   }
   ArmMask RandomMask() {
     ArmMask m;
@@ -606,11 +567,11 @@ class ArmMaskReRanking : public TranslatorTest {
   }
   std::mt19937 rng_{5};
   std::unique_ptr<ReferenceStore> mask_store_;
-  std::unique_ptr<v2t::Engine> mask_engine_;
+  calib::ContextGate mask_gate_;
 };
 
 TEST_F(ArmMaskReRanking, StrangersAreReRankedOnTheStoresMasks) {
-  auto tr = Translator::Create(mask_store_.get(), mask_engine_.get());
+  auto tr = Translator::Create(mask_store_.get(), engine_.get(), Gated(mask_gate_, *mask_store_));
   ASSERT_TRUE(tr.ok()) << tr.status();
   EXPECT_TRUE((*tr)->uses_masks());
   std::vector<ImageFeatures> strangers = RandomFrames(8, 21);
@@ -618,7 +579,7 @@ TEST_F(ArmMaskReRanking, StrangersAreReRankedOnTheStoresMasks) {
   // A frame without a mask (features encoded elsewhere) is re-ranked on its patch grid.
   strangers[7].arm_mask = {};
   std::vector<std::vector<Hit>> hits;
-  ASSERT_TRUE((*tr)->Retrieve(strangers, 5, {}, &hits).ok());
+  ASSERT_TRUE(Got((*tr)->Retrieve(strangers, 5, {}), &hits));
   int differ = 0;
   for (size_t i = 0; i < strangers.size(); ++i) {
     const ImageFeatures& f = strangers[i];
@@ -629,7 +590,8 @@ TEST_F(ArmMaskReRanking, StrangersAreReRankedOnTheStoresMasks) {
     };
     auto on_patches = [&](const Hit& h) {
       mask_store_->patches(h, v.data());
-      return CoverageOverlap(f.patches, v) - 0.5 * CoverageSpill(f.patches, v, grid_h_, grid_w_);
+      return calib::CoverageOverlap(f.patches, v) -
+             0.5 * calib::CoverageSpill(f.patches, v, grid_h_, grid_w_);
     };
     const std::vector<Hit> want =
         i < 7 ? ReRanked(*mask_store_, f, on_masks) : ReRanked(*mask_store_, f, on_patches);
@@ -640,10 +602,10 @@ TEST_F(ArmMaskReRanking, StrangersAreReRankedOnTheStoresMasks) {
   }
   EXPECT_GT(differ, 0);  // else this test could not tell masks from patches
   // Over a store without masks the same model re-ranks on the patch grids (and warns).
-  auto bare = Translator::Create(store_.get(), mask_engine_.get());
+  auto bare = Translator::Create(store_.get(), engine_.get(), Gated(mask_gate_, *store_));
   ASSERT_TRUE(bare.ok()) << bare.status();
   EXPECT_FALSE((*bare)->uses_masks());
-  ASSERT_TRUE((*bare)->Retrieve(strangers, 5, {}, &hits).ok());
+  ASSERT_TRUE(Got((*bare)->Retrieve(strangers, 5, {}), &hits));
   std::vector<float> v(static_cast<size_t>(patch_dim_));
   for (size_t i = 0; i < strangers.size(); ++i) {
     const ImageFeatures& f = strangers[i];
@@ -651,8 +613,8 @@ TEST_F(ArmMaskReRanking, StrangersAreReRankedOnTheStoresMasks) {
                    ReRanked(*store_, f,
                             [&](const Hit& h) {
                               store_->patches(h, v.data());
-                              return CoverageOverlap(f.patches, v) -
-                                     0.5 * CoverageSpill(f.patches, v, grid_h_, grid_w_);
+                              return calib::CoverageOverlap(f.patches, v) -
+                                     0.5 * calib::CoverageSpill(f.patches, v, grid_h_, grid_w_);
                             }),
                    i);
   }
@@ -663,12 +625,12 @@ TEST_F(ArmMaskReRanking, EncodeAddsMasksOnTheStoresGridOnlyWhenTheyAreRead) {
   for (int y = 10; y < 30; ++y) {
     for (int x = 20; x < 60; ++x) img.row(y)[3 * x] = 200;
   }
-  auto tr = Translator::Create(mask_store_.get(), mask_engine_.get());
+  auto tr = Translator::Create(mask_store_.get(), engine_.get(), Gated(mask_gate_, *mask_store_));
   ASSERT_TRUE(tr.ok()) << tr.status();
-  auto feats = (*tr)->Encode({img, img});
-  ASSERT_TRUE(feats.ok()) << feats.status();
+  auto video = (*tr)->Encode({img, img});
+  ASSERT_TRUE(video.ok()) << video.status();
   const ArmMask want = *MakeArmMask(img, kW, kH);
-  for (const ImageFeatures& f : *feats) {
+  for (const ImageFeatures& f : video->features) {
     EXPECT_EQ(f.arm_mask.width, kW);
     EXPECT_EQ(f.arm_mask.height, kH);
     EXPECT_EQ(f.arm_mask.bits, want.bits);
@@ -677,10 +639,10 @@ TEST_F(ArmMaskReRanking, EncodeAddsMasksOnTheStoresGridOnlyWhenTheyAreRead) {
   auto plain = Translator::Create(mask_store_.get(), engine_.get());
   ASSERT_TRUE(plain.ok());
   EXPECT_FALSE((*plain)->uses_masks());
-  EXPECT_TRUE((*(*plain)->Encode({img}))[0].arm_mask.empty());
-  auto bare = Translator::Create(store_.get(), mask_engine_.get());
+  EXPECT_TRUE((*plain)->Encode({img})->features[0].arm_mask.empty());
+  auto bare = Translator::Create(store_.get(), engine_.get(), Gated(mask_gate_, *store_));
   ASSERT_TRUE(bare.ok());
-  EXPECT_TRUE((*(*bare)->Encode({img}))[0].arm_mask.empty());
+  EXPECT_TRUE((*bare)->Encode({img})->features[0].arm_mask.empty());
 }
 
 TEST_F(TranslatorTest, FilterIsHonoured) {
@@ -688,12 +650,12 @@ TEST_F(TranslatorTest, FilterIsHonoured) {
   ASSERT_EQ(frames.size(), size_t(kFramesPerEpisode));
   TranslateOptions o;
   o.keep_refs = true;
-  auto t = tr_->TranslateFeatures(frames, o);
+  auto t = tr_->Translate(Encoded(frames), o);
   ASSERT_TRUE(t.ok()) << t.status();
   // Unfiltered, a stored frame finds itself first.
   for (const auto& hits : t->refs) EXPECT_EQ(store_->episode(hits[0]).id, "ep1");
   o.filter.exclude_episodes = {"ep1"};
-  auto left_out = tr_->TranslateFeatures(frames, o);
+  auto left_out = tr_->Translate(Encoded(frames), o);
   ASSERT_TRUE(left_out.ok()) << left_out.status();
   ASSERT_EQ(left_out->refs.size(), frames.size());
   for (const auto& hits : left_out->refs) {
@@ -703,14 +665,14 @@ TEST_F(TranslatorTest, FilterIsHonoured) {
   ExpectStatesNear(left_out->states, Expected(frames, 5, o.overlap, left_out->refs));
   o.filter = {};
   o.filter.tasks = {"reach"};
-  auto reach_only = tr_->TranslateFeatures(frames, o);
+  auto reach_only = tr_->Translate(Encoded(frames), o);
   ASSERT_TRUE(reach_only.ok());
   for (const auto& hits : reach_only->refs) {
     for (const Hit& h : hits) EXPECT_EQ(store_->episode(h).task, "reach");
   }
   // A filter that leaves nothing: no references, the kNN state is zero, the model still runs.
   o.filter.tasks = {"no-such-task"};
-  auto nothing = tr_->TranslateFeatures(frames, o);
+  auto nothing = tr_->Translate(Encoded(frames), o);
   ASSERT_TRUE(nothing.ok()) << nothing.status();
   for (const auto& hits : nothing->refs) EXPECT_TRUE(hits.empty());
   ExpectStatesNear(nothing->states, Expected(frames, 5, o.overlap, nothing->refs));
@@ -720,22 +682,22 @@ TEST_F(TranslatorTest, RejectsBadOptionsAndInputs) {
   const auto frames = RandomFrames(10, 2);
   TranslateOptions o;
   o.num_refs = 6;  // max_refs is 5
-  auto st = tr_->TranslateFeatures(frames, o).status();
+  auto st = tr_->Translate(Encoded(frames), o).status();
   EXPECT_EQ(st.code(), absl::StatusCode::kInvalidArgument);
   EXPECT_TRUE(Contains(st, "num_refs")) << st;
   o.num_refs = -1;
-  st = tr_->TranslateFeatures(frames, o).status();
+  st = tr_->Translate(Encoded(frames), o).status();
   EXPECT_EQ(st.code(), absl::StatusCode::kInvalidArgument);
   EXPECT_TRUE(Contains(st, "num_refs")) << st;
   o = {};
   o.overlap = 25;  // the window
-  st = tr_->TranslateFeatures(frames, o).status();
+  st = tr_->Translate(Encoded(frames), o).status();
   EXPECT_EQ(st.code(), absl::StatusCode::kInvalidArgument);
   EXPECT_TRUE(Contains(st, "overlap")) << st;
   o.overlap = -1;
-  EXPECT_TRUE(Contains(tr_->TranslateFeatures(frames, o).status(), "overlap"));
+  EXPECT_TRUE(Contains(tr_->Translate(Encoded(frames), o).status(), "overlap"));
   o = {};
-  st = tr_->TranslateFeatures({}, o).status();
+  st = tr_->Translate(Encoded({}), o).status();
   EXPECT_EQ(st.code(), absl::StatusCode::kInvalidArgument);
   EXPECT_TRUE(Contains(st, "frames")) << st;
   st = tr_->Translate(std::vector<Image>{}, o).status();
@@ -743,12 +705,12 @@ TEST_F(TranslatorTest, RejectsBadOptionsAndInputs) {
   EXPECT_TRUE(Contains(st, "frames")) << st;
   auto bad = frames;
   bad[3].global.pop_back();
-  st = tr_->TranslateFeatures(bad, o).status();
+  st = tr_->Translate(Encoded(bad), o).status();
   EXPECT_EQ(st.code(), absl::StatusCode::kInvalidArgument);
   EXPECT_TRUE(Contains(st, "frames[3]")) << st;
   bad = frames;
   bad[7].patches.resize(bad[7].patches.size() + 4);
-  st = tr_->TranslateFeatures(bad, o).status();
+  st = tr_->Translate(Encoded(bad), o).status();
   EXPECT_TRUE(Contains(st, "frames[7]")) << st;
   // An image the encoder refuses is named by its index.
   std::vector<Image> images(3, Image(64, 64, 3));
@@ -758,16 +720,22 @@ TEST_F(TranslatorTest, RejectsBadOptionsAndInputs) {
   EXPECT_TRUE(Contains(st, "frames[1]")) << st;
 }
 
-TEST_F(TranslatorTest, TranslateEncodesImagesLikeTranslateFeatures) {
+// A bar moving across 64 x 64 arm-only frames.
+std::vector<Image> MovingBar(int n) {
   std::vector<Image> images;
-  for (int i = 0; i < 30; ++i) {
+  for (int i = 0; i < n; ++i) {
     Image img(64, 64, 3);
-    const int x0 = 8 + i, y0 = 10 + i / 2;
+    const int x0 = 8 + i % 40, y0 = 10 + (i / 2) % 20;
     for (int y = y0; y < y0 + 20; ++y) {
       for (int x = x0; x < x0 + 8; ++x) std::fill_n(img.row(y) + 3 * x, 3, uint8_t(255));
     }
     images.push_back(std::move(img));
   }
+  return images;
+}
+
+TEST_F(TranslatorTest, TranslatingImagesIsTranslatingTheirFeatures) {
+  const std::vector<Image> images = MovingBar(30);
   TranslateOptions o;
   o.num_refs = 4;
   o.keep_refs = true;
@@ -780,10 +748,10 @@ TEST_F(TranslatorTest, TranslateEncodesImagesLikeTranslateFeatures) {
   for (size_t i = 0; i < images.size(); ++i) {
     ASSERT_TRUE(tr_->encoder().Encode(images[i], &feats[i]).ok());
   }
-  auto f = tr_->TranslateFeatures(feats, o);
+  auto f = tr_->Translate(Encoded(feats), o);
   ASSERT_TRUE(f.ok()) << f.status();
   EXPECT_EQ(t->states, f->states);
-  EXPECT_EQ(t->knn_states, f->knn_states);
+  EXPECT_EQ(tr_->KnnStates(t->refs), tr_->KnnStates(f->refs));
   ASSERT_EQ(t->refs.size(), f->refs.size());
   for (size_t i = 0; i < t->refs.size(); ++i) {
     ASSERT_EQ(t->refs[i].size(), f->refs[i].size());
@@ -794,6 +762,94 @@ TEST_F(TranslatorTest, TranslateEncodesImagesLikeTranslateFeatures) {
   }
   // Different arm poses give different states.
   EXPECT_NE(t->states.front(), t->states.back());
+}
+
+// A video streamed in pieces of every size gives Translate's states, the gate and the gripper
+// head included, each state once and in order.
+TEST_F(TranslatorTest, AStreamGivesTheWholeVideosStates) {
+  calib::Calibration c = Gated({true, 0.1, 0.3, "test", 20, 0.5}, *store_);
+  c.gripper.enabled = true;
+  c.gripper.image_width = c.gripper.image_height = 64;
+  // The hand's x, y in metres onto pixels: a head that finds the bar wherever it is.
+  c.gripper.camera = {100, 0, 0, 32, 0, 100, 0, -28, 0, 0, 0, 1};
+  c.gripper.search_half_width = 32;
+  c.gripper.search_below = 64;
+  c.gripper.crop_width = c.gripper.crop_height = 4;
+  c.gripper.weights.assign(16, 0.05f);
+  c.gripper.bias = 0.1;
+  auto tr = Translator::Create(store_.get(), engine_.get(), c);
+  ASSERT_TRUE(tr.ok()) << tr.status();
+  for (int n : {1, 24, 26, 61}) {
+    const std::vector<Image> video = MovingBar(n);
+    TranslateOptions o;
+    auto whole = (*tr)->Translate(video, o);
+    ASSERT_TRUE(whole.ok()) << whole.status();
+    for (int piece : {1, 7, 30}) {
+      SCOPED_TRACE(::testing::Message() << "n " << n << " pieces of " << piece);
+      auto stream = (*tr)->StartStream(o, nullptr);
+      ASSERT_TRUE(stream.ok()) << stream.status();
+      std::vector<RobotState> got;
+      int finals = 0;
+      for (int i = 0; i < n; i += piece) {
+        const std::vector<Image> part(video.begin() + i, video.begin() + std::min(n, i + piece));
+        EXPECT_EQ((*stream)->emitted(), int(got.size()));
+        auto states = (*stream)->Push(part);
+        ASSERT_TRUE(states.ok()) << states.status();
+        finals += !states->empty();
+        got.insert(got.end(), states->begin(), states->end());
+      }
+      auto rest = (*stream)->Close();
+      ASSERT_TRUE(rest.ok()) << rest.status();
+      got.insert(got.end(), rest->begin(), rest->end());
+      ExpectStatesNear(got, whole->states);
+      if (n > 50) {
+        EXPECT_GT(finals, 0) << "states arrive before the stream ends";
+      }
+      EXPECT_FALSE((*stream)->Push({video[0]}).ok()) << "closed";
+    }
+  }
+  auto empty = (*tr)->StartStream({}, nullptr);
+  ASSERT_TRUE(empty.ok());
+  ASSERT_TRUE((*empty)->Push({}).ok());
+  EXPECT_TRUE(Contains((*empty)->Close().status(), "no frames"));
+  TranslateOptions bad;
+  bad.num_refs = 6;
+  EXPECT_TRUE(Contains((*tr)->StartStream(bad, nullptr).status(), "num_refs"));
+}
+
+// A runner that counts what it ran and stops the translation when told to.
+class CountingRunner : public WindowRunner {
+ public:
+  explicit CountingRunner(const v2t::Engine& e) : engine_(e) {}
+  absl::Status Run(std::vector<v2t::Window> windows, std::vector<std::vector<float>>* outputs,
+                   TranslateTimings* timings) override {
+    ++calls;
+    runs += int(windows.size());
+    timings->queue_ms += 1;
+    return engine_.Run(std::move(windows), outputs, timings);
+  }
+  absl::Status Alive() const override {
+    return stop ? absl::DeadlineExceededError("stopped") : absl::OkStatus();
+  }
+  EngineRunner engine_;
+  int calls = 0, runs = 0;
+  bool stop = false;
+};
+
+TEST_F(TranslatorTest, WindowsRunOnTheCallersRunner) {
+  CountingRunner runner(*engine_);
+  const auto frames = RandomFrames(60, 3);
+  TranslateOptions o;
+  auto t = tr_->Translate(Encoded(frames), o, &runner);
+  ASSERT_TRUE(t.ok()) << t.status();
+  EXPECT_EQ(runner.calls, 1);  // a video's windows go together
+  EXPECT_EQ(runner.runs, int(v2t::WindowSpans(60, 25, o.overlap).size()));
+  EXPECT_EQ(t->timings.queue_ms, 1);
+  ExpectStatesNear(t->states, tr_->Translate(Encoded(frames), o)->states);
+  runner.stop = true;
+  EXPECT_EQ(tr_->Translate(Encoded(frames), o, &runner).status().code(),
+            absl::StatusCode::kDeadlineExceeded);
+  EXPECT_EQ(runner.calls, 1);
 }
 
 }  // namespace

@@ -49,30 +49,6 @@ ModelMeta TinyMeta(const Architecture& a = TinyArch()) {
   return m;
 }
 
-// A valid gripper head with a 3 x 2 crop, and its model.json object.
-GripperHead TinyHead() {
-  GripperHead h;
-  h.enabled = true;
-  h.image_width = 64;
-  h.image_height = 48;
-  h.camera = {1.5, 0.25, -3, 32, 0, 2, 0.125, 24, 0, 0, 0.001, 1};
-  h.search_half_width = 4;
-  h.search_above = 0;
-  h.search_below = 9;
-  h.crop_width = 3;
-  h.crop_height = 2;
-  h.weights = {0.1f, -0.2f, 0.3f, 1e-7f, -0.123456789f, 2.0f};
-  h.bias = 0.75;
-  h.calibration = "drawn";
-  return h;
-}
-nlohmann::json HeadJson() {
-  return nlohmann::json::parse(R"({"image_width": 64, "image_height": 48,
-      "camera": [1, 0, 0, 0, 0, 1, 0, 0, 0, 0, 0, 1], "search_half_width": 4, "search_above": 1,
-      "search_below": 9, "crop_width": 3, "crop_height": 2, "foreground_threshold": 24,
-      "weights": [0, 0, 0, 0, 0, 0], "bias": 1})");
-}
-
 // Random weights of the right shapes: LayerNorm gains near 1, the rest small and uniform.
 // A window with random inputs; slots past num_valid hold large garbage the model must ignore.
 Window RandomWindow(const Architecture& a, int frames, int slots, const std::vector<int>& valid,
@@ -595,69 +571,6 @@ TEST(V2tModel, JsonRoundTrip) {
   EXPECT_EQ(ReadModelJson(path)->arch.decoder_anchor, DecoderAnchor::kNone);
   m.arch.decoder_anchor = DecoderAnchor::kNone;
 
-  // No gate: no "context_gate" in the file, and it reads back off. A gate round-trips.
-  EXPECT_FALSE(json::parse(*ReadFile(path)).contains("context_gate"));
-  EXPECT_FALSE(ReadModelJson(path)->gate.enabled);
-  m.gate = {true, 0.8125, 0.9375, "by hand"};
-  ASSERT_TRUE(WriteModelJson(path, m).ok());
-  const ContextGate g = ReadModelJson(path)->gate;
-  EXPECT_TRUE(g.enabled);
-  EXPECT_EQ(g.zero_similarity, 0.8125);
-  EXPECT_EQ(g.full_similarity, 0.9375);
-  EXPECT_EQ(g.calibration, "by hand");
-  EXPECT_EQ(g.rerank_candidates, 0);
-  // Re-ranking round-trips; a model.json written before it existed reads as none.
-  m.gate.rerank_candidates = 200;
-  ASSERT_TRUE(WriteModelJson(path, m).ok());
-  EXPECT_EQ(ReadModelJson(path)->gate.rerank_candidates, 200);
-  json before = json::parse(*ReadFile(path));
-  before["context_gate"].erase("rerank_candidates");
-  ASSERT_TRUE(WriteFileAtomic(path, before.dump()).ok());
-  EXPECT_EQ(ReadModelJson(path)->gate.rerank_candidates, 0);
-  // So does the spill weight, which needs the silhouette's 4-D patches; before it: none.
-  m.gate.rerank_spill_weight = 0.35;
-  const auto refused = WriteModelJson(path, m);  // TinyMeta's patches are 2-D
-  EXPECT_TRUE(Contains(refused, "rerank_spill_weight needs patch_dim 4")) << refused;
-  const ImageLayout tiny_layout = m.layout;
-  m.layout = {2, 1, 4, m.layout.global_dim};
-  ASSERT_TRUE(WriteModelJson(path, m).ok());
-  EXPECT_EQ(ReadModelJson(path)->gate.rerank_spill_weight, 0.35);
-  before = json::parse(*ReadFile(path));
-  before["context_gate"].erase("rerank_spill_weight");
-  ASSERT_TRUE(WriteFileAtomic(path, before.dump()).ok());
-  EXPECT_EQ(ReadModelJson(path)->gate.rerank_spill_weight, 0.0);
-  m.layout = tiny_layout;
-  // And the arm masks' grow; before it: the patch grids.
-  m.gate.rerank_spill_weight = 0;
-  m.gate.rerank_mask_grow = 6;
-  ASSERT_TRUE(WriteModelJson(path, m).ok());
-  EXPECT_EQ(ReadModelJson(path)->gate.rerank_mask_grow, 6);
-  before = json::parse(*ReadFile(path));
-  before["context_gate"].erase("rerank_mask_grow");
-  ASSERT_TRUE(WriteFileAtomic(path, before.dump()).ok());
-  EXPECT_EQ(ReadModelJson(path)->gate.rerank_mask_grow, 0);
-  m.gate.rerank_mask_grow = 65;
-  EXPECT_TRUE(Contains(WriteModelJson(path, m), "rerank_mask_grow 65 is outside 0..64"));
-  m.gate = {};
-
-  // No head: no "gripper_head". A head round-trips, weights bit for bit.
-  EXPECT_FALSE(json::parse(*ReadFile(path)).contains("gripper_head"));
-  EXPECT_FALSE(ReadModelJson(path)->gripper.enabled);
-  m.gripper = TinyHead();
-  ASSERT_TRUE(WriteModelJson(path, m).ok());
-  const GripperHead h = ReadModelJson(path)->gripper;
-  EXPECT_TRUE(h.enabled);
-  EXPECT_EQ(h.image_width, 64);
-  EXPECT_EQ(h.image_height, 48);
-  EXPECT_EQ(h.camera, m.gripper.camera);
-  EXPECT_EQ(h.crop_width, 3);
-  EXPECT_EQ(h.crop_height, 2);
-  EXPECT_EQ(h.search_above, 0);
-  EXPECT_EQ(h.weights, m.gripper.weights);
-  EXPECT_EQ(h.bias, m.gripper.bias);
-  EXPECT_EQ(h.calibration, "drawn");
-  m.gripper = {};
-
   // Empty training text is written as {}.
   m.training_json = "";
   ASSERT_TRUE(WriteModelJson(path, m).ok());
@@ -681,60 +594,7 @@ TEST(V2tModel, WriteRejectsInvalidMeta) {
   m = TinyMeta();
   m.bounds.hi[2] = m.bounds.lo[2];
   EXPECT_FALSE(WriteModelJson(path, m).ok());
-  m = TinyMeta();
-  m.gate = {true, 0.9, 0.9, ""};
-  EXPECT_FALSE(WriteModelJson(path, m).ok());
   EXPECT_FALSE(PathExists(path));
-}
-
-TEST(V2tModel, ContextGateWeightRampsFromZeroToFull) {
-  EXPECT_EQ(ContextGateWeight({}, -1.0), 1.0);  // no gate: the network's output
-  const ContextGate g{true, 0.5, 0.75, ""};
-  EXPECT_EQ(ContextGateWeight(g, 0.2), 0.0);
-  EXPECT_EQ(ContextGateWeight(g, 0.5), 0.0);
-  EXPECT_DOUBLE_EQ(ContextGateWeight(g, 0.5625), 0.25);
-  EXPECT_DOUBLE_EQ(ContextGateWeight(g, 0.625), 0.5);
-  EXPECT_EQ(ContextGateWeight(g, 0.75), 1.0);
-  EXPECT_EQ(ContextGateWeight(g, 1.0), 1.0);
-}
-
-TEST(V2tModel, ModelIdIsTheWeightsOrTheWeightsAndTheGate) {
-  ModelMeta m = TinyMeta();
-  EXPECT_EQ(ModelId(m), m.weights_sha256.substr(0, 16));
-  m.gate = {true, 0.5, 0.75, "a"};
-  const std::string gated = ModelId(m);
-  EXPECT_EQ(gated.size(), 16u);
-  EXPECT_NE(gated, m.weights_sha256.substr(0, 16));
-  m.gate.calibration = "b";  // a note, not a change of outputs
-  EXPECT_EQ(ModelId(m), gated);
-  m.gate.full_similarity = 0.8;
-  EXPECT_NE(ModelId(m), gated);
-  const std::string no_rerank = ModelId(m);
-  m.gate.rerank_candidates = 200;  // other references, other outputs
-  EXPECT_NE(ModelId(m), no_rerank);
-  const std::string no_spill = ModelId(m);
-  m.gate.rerank_spill_weight = 0.35;  // again
-  EXPECT_NE(ModelId(m), no_spill);
-  const std::string patch_grids = ModelId(m);
-  m.gate.rerank_mask_grow = 6;  // again
-  EXPECT_NE(ModelId(m), patch_grids);
-}
-
-TEST(V2tModel, ModelIdCoversTheGripperHead) {
-  ModelMeta m = TinyMeta();
-  m.gate = {true, 0.5, 0.75, "a"};
-  const std::string gated = ModelId(m);
-  // A gated model keeps the id it had before heads existed.
-  EXPECT_EQ(gated, Sha256Hex(m.weights_sha256 + " gate 0.5 0.75").substr(0, 16));
-  m.gripper = TinyHead();
-  const std::string headed = ModelId(m);
-  EXPECT_NE(headed, gated);
-  m.gripper.calibration = "other";  // a note
-  EXPECT_EQ(ModelId(m), headed);
-  m.gripper.weights[5] += 0.25f;
-  EXPECT_NE(ModelId(m), headed);
-  m.gate = {};
-  EXPECT_NE(ModelId(m), m.weights_sha256.substr(0, 16));
 }
 
 TEST(V2tModel, ReadRejectsBadFields) {
@@ -766,88 +626,6 @@ TEST(V2tModel, ReadRejectsBadFields) {
       {[](json* j) { (*j)["architecture"]["decoder_anchor"] = "ref_median"; }, "decoder_anchor"},
       {[](json* j) { (*j)["architecture"]["decoder_anchor"] = 1; }, "decoder_anchor"},
       {[](json* j) { (*j)["architecture"]["hidden"] = 1e30; }, "hidden"},
-      {[](json* j) { (*j)["context_gate"] = 0.5; }, "'context_gate' is not an object"},
-      {[](json* j) { (*j)["gripper_head"] = "yes"; }, "'gripper_head' is not an object"},
-      {[](json* j) {
-         (*j)["gripper_head"] = HeadJson();
-         (*j)["gripper_head"].erase("camera");
-       },
-       "'gripper_head.camera' is missing"},
-      {[](json* j) {
-         (*j)["gripper_head"] = HeadJson();
-         (*j)["gripper_head"]["weights"].push_back(1.0);
-       },
-       "'gripper_head.weights' is not a list of 6"},
-      {[](json* j) {
-         (*j)["gripper_head"] = HeadJson();
-         (*j)["gripper_head"]["crop_width"] = 0;
-       },
-       "'gripper_head.crop_width' = 0 is outside"},
-      {[](json* j) {
-         (*j)["gripper_head"] = HeadJson();
-         (*j)["gripper_head"]["search_below"] = 300;
-       },
-       "search_below = 300 is outside"},
-      {[](json* j) {
-         (*j)["gripper_head"] = HeadJson();
-         (*j)["gripper_head"]["foreground_threshold"] = 255;
-       },
-       "'gripper_head.foreground_threshold' = 255 is outside 0..254"},
-      {[](json* j) {
-         (*j)["gripper_head"] = HeadJson();
-         (*j)["gripper_head"]["bias"] = "1";
-       },
-       "'gripper_head.bias' is not a number"},
-      {[](json* j) { (*j)["context_gate"] = json::parse(R"({"zero_similarity": 0.5})"); },
-       "'context_gate.full_similarity' is missing"},
-      {[](json* j) {
-         (*j)["context_gate"] = json::parse(R"({"zero_similarity": 0.9, "full_similarity": 0.8})");
-       },
-       "zero_similarity < full_similarity"},
-      {[](json* j) {
-         (*j)["context_gate"] = json::parse(R"({"zero_similarity": -2, "full_similarity": 0.8})");
-       },
-       "-1 <= zero_similarity"},
-      {[](json* j) {
-         (*j)["context_gate"] =
-             json::parse(R"({"zero_similarity": 0.1, "full_similarity": 0.8, "calibration": 3})");
-       },
-       "'context_gate.calibration' is not a string"},
-      {[](json* j) {
-         (*j)["context_gate"] = json::parse(
-             R"({"zero_similarity": 0.1, "full_similarity": 0.8, "rerank_candidates": 1025})");
-       },
-       "'context_gate.rerank_candidates' = 1025 is outside 0..1024"},
-      {[](json* j) {
-         (*j)["context_gate"] = json::parse(
-             R"({"zero_similarity": 0.1, "full_similarity": 0.8, "rerank_candidates": 2.5})");
-       },
-       "'context_gate.rerank_candidates' is not an integer"},
-      {[](json* j) {
-         (*j)["context_gate"] = json::parse(
-             R"({"zero_similarity": 0.1, "full_similarity": 0.8, "rerank_spill_weight": -1})");
-       },
-       "rerank_spill_weight -1 is outside 0..10"},
-      {[](json* j) {
-         (*j)["context_gate"] = json::parse(
-             R"({"zero_similarity": 0.1, "full_similarity": 0.8, "rerank_spill_weight": "a"})");
-       },
-       "'context_gate.rerank_spill_weight' is not a number"},
-      {[](json* j) {  // the cases' layout has 2-D patches
-         (*j)["context_gate"] = json::parse(
-             R"({"zero_similarity": 0.1, "full_similarity": 0.8, "rerank_spill_weight": 0.5})");
-       },
-       "rerank_spill_weight needs patch_dim 4"},
-      {[](json* j) {
-         (*j)["context_gate"] = json::parse(
-             R"({"zero_similarity": 0.1, "full_similarity": 0.8, "rerank_mask_grow": 65})");
-       },
-       "'context_gate.rerank_mask_grow' = 65 is outside 0..64"},
-      {[](json* j) {
-         (*j)["context_gate"] = json::parse(
-             R"({"zero_similarity": 0.1, "full_similarity": 0.8, "rerank_mask_grow": 1.5})");
-       },
-       "'context_gate.rerank_mask_grow' is not an integer"},
       {[](json* j) { (*j)["encoder"] = ""; }, "'encoder'"},
       {[](json* j) { (*j)["encoder"] = 5; }, "'encoder'"},
       {[](json* j) { (*j)["image_layout"]["global_dim"] = 5; }, "disagrees with architecture"},
@@ -873,14 +651,17 @@ TEST(V2tModel, ReadRejectsBadFields) {
     EXPECT_TRUE(Contains(r.status(), cases[i].needle)) << "case " << i << ": " << r.status();
     EXPECT_TRUE(Contains(r.status(), path)) << r.status();
   }
-  {  // The cases' head is valid as it stands.
+  // A model.json from before calibration.json held the gate and the head: refused, saying how
+  // to convert it.
+  for (const char* moved : {"context_gate", "gripper_head"}) {
     json j = good;
-    j["gripper_head"] = HeadJson();
-    const std::string path = JoinPath(dir, "head.json");
+    j[moved] = json::object();
+    const std::string path = JoinPath(dir, std::string(moved) + ".json");
     ASSERT_TRUE(WriteFileAtomic(path, j.dump()).ok());
     auto r = ReadModelJson(path);
-    ASSERT_TRUE(r.ok()) << r.status();
-    EXPECT_TRUE(r->gripper.enabled);
+    EXPECT_EQ(r.status().code(), absl::StatusCode::kFailedPrecondition) << r.status();
+    EXPECT_TRUE(Contains(r.status(), moved)) << r.status();
+    EXPECT_TRUE(Contains(r.status(), "vicx model upgrade")) << r.status();
   }
   const std::string junk = JoinPath(dir, "junk.json");
   ASSERT_TRUE(WriteFileAtomic(junk, "{not json").ok());

@@ -13,13 +13,13 @@
 #include "absl/strings/numbers.h"
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_split.h"
-#include "core/encoders/encoder.h"
+#include "client/model/train/data.h"
 #include "core/base/file_util.h"
 #include "core/base/rng.h"
 #include "core/base/safetensors.h"
 #include "core/data/store.h"
+#include "core/encoders/encoder.h"
 #include "core/testing/test_tmp.h"
-#include "client/model/train/data.h"
 #include "core/v2t/engine.h"
 #include "core/v2t/model.h"
 
@@ -232,8 +232,9 @@ TEST(TrainData, AugmentedViewsGiveQueriesFromTheViewAndItsOwnNeighbours) {
   for (size_t f = 0; f < 4 * 25; ++f) {
     bool in_view = false;
     for (int64_t r = 0; r < data->rows && !in_view; ++r) {
-      in_view = std::equal(b.query.begin() + ptrdiff_t(f * d), b.query.begin() + ptrdiff_t(f * d + d),
-                           v.images.begin() + ptrdiff_t(size_t(r) * d));
+      in_view =
+          std::equal(b.query.begin() + ptrdiff_t(f * d), b.query.begin() + ptrdiff_t(f * d + d),
+                     v.images.begin() + ptrdiff_t(size_t(r) * d));
     }
     EXPECT_TRUE(in_view) << "frame " << f;
   }
@@ -295,7 +296,8 @@ TEST(TrainData, ShiftedWindowsMoveQueriesAndReferencesTogether) {
       Batch c = a;
       for (size_t f = 0; f < 25; ++f) {
         ShiftImageVector(always, dy, dx, &c.query[f * d]);
-        for (size_t j = 0; j < 2; ++j) ShiftImageVector(always, dy, dx, &c.ref_image[(f * 2 + j) * d]);
+        for (size_t j = 0; j < 2; ++j)
+          ShiftImageVector(always, dy, dx, &c.ref_image[(f * 2 + j) * d]);
       }
       found += c.query == b.query && c.ref_image == b.ref_image;
     }

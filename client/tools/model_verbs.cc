@@ -1,0 +1,206 @@
+// `vicx eval-translation`, `vicx calibrate-gate`, `vicx fit-gripper`, `vicx model upgrade`:
+// flags -> client/model/.
+#include <cstdio>
+#include <string>
+#include <tuple>
+
+#include "absl/strings/str_cat.h"
+#include "client/model/calibrate_gate.h"
+#include "client/model/eval_translation.h"
+#include "client/model/fit_gripper.h"
+#include "client/model/upgrade_model.h"
+#include "client/tools/cli.h"
+
+namespace vicx {
+namespace {}  // namespace
+
+int EvalTranslationCommand(int argc, char** argv) {
+  EvalTranslationOptions o;
+  std::string datasets, tasks, report;
+  bool quiet = false;
+  FlagSet f("vicx eval-translation",
+            "Translates held-out expert videos with V2T-ICON (N references and N = 0) and the\n"
+            "kNN baseline, and reports xyz and gripper errors per task and embodiment.");
+  f.String("model", &o.model_dir, "model directory with model.json + model.safetensors (required)");
+  f.String("store", &o.store_dir, "reference store (required)");
+  f.String("datasets", &datasets, "comma-separated held-out dataset directories (required)");
+  f.String("tasks", &tasks, "only these tasks (comma-separated; default all)");
+  f.Int("refs", &o.num_refs, "references per frame (N)");
+  f.Int("overlap", &o.overlap, "frames shared by consecutive model windows");
+  f.Int("threads", &o.threads, "episodes evaluated in parallel");
+  f.Int("query-morph", &o.query_morph,
+        "grow (> 0) or shrink (< 0) the arm in the query frames by this many pixels before "
+        "encoding (a diagnostic of the embodiment gap)");
+  f.String("report", &report, "also write the figures as JSON to this file");
+  f.Bool("quiet", &quiet, "no progress bar");
+  if (int rc = ParseOrExit(f, argc, argv); rc >= 0) return rc;
+  if (absl::Status st = Required(o.model_dir, "--model", "a model directory"); !st.ok())
+    return Fail(st);
+  if (absl::Status st = Required(o.store_dir, "--store", "a store directory"); !st.ok())
+    return Fail(st);
+  if (absl::Status st = Required(datasets, "--datasets", "a dataset directory"); !st.ok())
+    return Fail(st);
+  if (o.num_refs < 0 || o.num_refs > 32)
+    return Fail(absl::InvalidArgumentError("--refs: must be within 0..32"));
+  if (o.overlap < 0 || o.overlap > 1000)
+    return Fail(absl::InvalidArgumentError("--overlap: must be within 0..1000"));
+  if (o.threads < 1 || o.threads > 64)
+    return Fail(absl::InvalidArgumentError("--threads: must be within 1..64"));
+  if (o.query_morph < -16 || o.query_morph > 16)
+    return Fail(absl::InvalidArgumentError("--query-morph: must be within -16..16"));
+  o.datasets = SplitList(datasets);
+  o.tasks = SplitList(tasks);
+  o.report_json = report;
+  o.progress = !quiet;
+  auto md = RunEvalTranslation(o);
+  if (!md.ok()) return Fail(md.status());
+  std::fputs(md->c_str(), stdout);
+  return 0;
+}
+
+int CalibrateGateCommand(int argc, char** argv) {
+  CalibrateGateOptions o;
+  std::string datasets;
+  bool dry_run = false, quiet = false;
+  FlagSet f("vicx calibrate-gate",
+            "Measures how similar validation frames of the model's training embodiment are to\n"
+            "their references, and writes the model's context gate (calibration.json) from two\n"
+            "percentiles of it: see docs/v2t-icon-model.md.");
+  f.String("model", &o.model_dir,
+           "model directory whose calibration.json gets the gate (required)");
+  f.String("store", &o.store_dir, "reference store the model is served with (required)");
+  f.String("datasets", &datasets,
+           "comma-separated validation datasets: held-out episodes of the training tasks and "
+           "embodiment (required)");
+  f.Int("refs", &o.num_refs, "references per frame (N)");
+  f.Double("full-percentile", &o.full_percentile,
+           "similarity percentile at and above which the network's output is kept whole");
+  f.Double("zero-percentile", &o.zero_percentile,
+           "similarity percentile at and below which the references' mean state is used");
+  f.Int("rerank-candidates", &o.rerank_candidates,
+        "frames at or below the zero-output similarity get the references, among this many "
+        "nearest, whose silhouettes overlap theirs best (0: their nearest)");
+  f.Double("rerank-spill-weight", &o.rerank_spill_weight,
+           "the re-ranking subtracts this many times the share of the frame's silhouette lying "
+           "beyond a candidate's from the overlap (0: the overlap alone)");
+  f.Int("rerank-mask-grow", &o.rerank_mask_grow,
+        "re-rank on the store's arm masks, a candidate grown by this many mask cells for the "
+        "spill (0: on the patch grids)");
+  f.Int("threads", &o.threads, "search threads");
+  f.Bool("dry-run", &dry_run, "print the thresholds, leave calibration.json as it is");
+  f.Bool("quiet", &quiet, "no progress bar");
+  if (int rc = ParseOrExit(f, argc, argv); rc >= 0) return rc;
+  for (const auto& [value, flag, what] : {std::tuple{&o.model_dir, "--model", "a model directory"},
+                                          {&o.store_dir, "--store", "a store directory"},
+                                          {&datasets, "--datasets", "a dataset directory"}}) {
+    if (absl::Status st = Required(*value, flag, what); !st.ok()) return Fail(st);
+  }
+  o.datasets = SplitList(datasets);
+  o.write = !dry_run;
+  o.progress = !quiet;
+  auto c = CalibrateGate(o);
+  if (!c.ok()) return Fail(c.status());
+  std::printf(
+      "context gate: zero_similarity %.5f (p%g), full_similarity %.5f (p%g), re-ranking %d "
+      "candidates (spill weight %g, mask grow %d); median %.5f over %lld frames%s\n",
+      c->gate.zero_similarity, o.zero_percentile, c->gate.full_similarity, o.full_percentile,
+      c->gate.rerank_candidates, c->gate.rerank_spill_weight, c->gate.rerank_mask_grow,
+      c->median_similarity, (long long)c->frames,
+      dry_run ? " (dry run: calibration.json unchanged)" : "; calibration.json written");
+  return 0;
+}
+
+namespace {
+
+void PrintGripperScore(const char* what, const GripperScore& s) {
+  std::printf(
+      "%s %s: %lld frames (%lld without a hand found), mean abs %.4f, open/closed "
+      "agreement %.2f%%\n",
+      what, s.datasets.c_str(), (long long)s.frames, (long long)s.skipped, s.mean_abs,
+      100.0 * s.decision_agreement);
+}
+
+}  // namespace
+
+int FitGripperCommand(int argc, char** argv) {
+  FitGripperOptions o;
+  std::string datasets, val;
+  int64_t seed = 0;
+  double jitter_mm = o.jitter_m * 1000;
+  bool dry_run = false, quiet = false;
+  FlagSet f("vicx fit-gripper",
+            "Fits the model's gripper head, which reads the gripper opening from the arm mask\n"
+            "around the translated hand, on recorded episodes of the model's camera, and writes\n"
+            "it into calibration.json: see docs/v2t-icon-model.md.");
+  f.String("model", &o.model_dir,
+           "model directory whose calibration.json gets the head (required)");
+  f.String("datasets", &datasets,
+           "comma-separated datasets to fit on, e.g. the training dataset and gripper-sweep "
+           "episodes (required)");
+  f.String("val", &val, "comma-separated datasets to report the head's accuracy on");
+  f.Int("stride", &o.stride, "use every stride-th frame of each episode");
+  f.Double("jitter-mm", &jitter_mm,
+           "crop centres are the true hand moved by up to this much per axis (mm)");
+  f.Double("ridge", &o.ridge, "L2 penalty of the ridge regression");
+  f.Int("seed", &seed, "seed of the jitter");
+  f.Bool("dry-run", &dry_run, "print the fit, leave calibration.json as it is");
+  f.Bool("quiet", &quiet, "no progress bar");
+  if (int rc = ParseOrExit(f, argc, argv); rc >= 0) return rc;
+  for (const auto& [value, flag, what] : {std::tuple{&o.model_dir, "--model", "a model directory"},
+                                          {&datasets, "--datasets", "a dataset directory"}}) {
+    if (absl::Status st = Required(*value, flag, what); !st.ok()) return Fail(st);
+  }
+  if (seed < 0) return Fail(absl::InvalidArgumentError("--seed: must be >= 0"));
+  o.datasets = SplitList(datasets);
+  o.val_datasets = SplitList(val);
+  o.jitter_m = jitter_mm / 1000;
+  o.seed = uint64_t(seed);
+  o.write = !dry_run;
+  o.progress = !quiet;
+  auto fit = FitGripper(o);
+  if (!fit.ok()) return Fail(fit.status());
+  PrintGripperScore("fit", fit->fit);
+  for (const GripperScore& s : fit->val) PrintGripperScore("val", s);
+  std::printf("gripper head: %dx%d crop, bias %.4f; %s\n", fit->head.crop_width,
+              fit->head.crop_height, fit->head.bias,
+              dry_run ? "dry run: calibration.json unchanged" : "calibration.json written");
+  return 0;
+}
+
+namespace {
+
+int ModelUpgrade(int argc, char** argv) {
+  UpgradeModelOptions o;
+  FlagSet f("vicx model upgrade",
+            "Converts a model directory whose model.json still holds the context gate and the\n"
+            "gripper head into model.json + calibration.json (the head's weights in safetensors);\n"
+            "the weights and the model id do not change. Already current: nothing is written.");
+  f.String("model", &o.model_dir, "model directory (required)");
+  f.String("store", &o.store_dir,
+           "the store the model's context gate was calibrated on (required with a gate)");
+  if (int rc = ParseOrExit(f, argc, argv); rc >= 0) return rc;
+  if (absl::Status st = Required(o.model_dir, "--model", "a model directory"); !st.ok())
+    return Fail(st);
+  auto r = UpgradeModel(o);
+  if (!r.ok()) return Fail(r.status());
+  if (!r->converted) {
+    std::printf("model %s: already current (model id %s)\n", o.model_dir.c_str(),
+                r->model_id.c_str());
+  } else {
+    const std::string moved = r->gate && r->gripper_head ? "context gate and gripper head"
+                              : r->gate                  ? "context gate"
+                                                         : "gripper head";
+    std::printf("model %s: moved its %s into calibration.json (model id %s)\n", o.model_dir.c_str(),
+                moved.c_str(), r->model_id.c_str());
+  }
+  return 0;
+}
+
+}  // namespace
+
+int ModelCommand(int argc, char** argv) {
+  if (argc >= 1 && std::string(argv[0]) == "upgrade") return ModelUpgrade(argc - 1, argv + 1);
+  return Fail(absl::InvalidArgumentError("model: the only sub-verb is `vicx model upgrade`"));
+}
+
+}  // namespace vicx
