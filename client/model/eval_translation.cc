@@ -258,7 +258,9 @@ absl::StatusOr<std::string> RunEvalTranslation(const EvalTranslationOptions& o) 
   }
   if (jobs.empty()) return absl::InvalidArgumentError("--datasets: no episodes to evaluate");
 
-  Results results;
+  // Each episode's errors are kept apart and joined in job order once all are done, so that
+  // the sums behind the means do not depend on which thread finished first.
+  std::vector<TaskResult> per_job(jobs.size());
   std::mutex mu;
   absl::Status error;
   std::atomic<size_t> next{0};
@@ -266,18 +268,14 @@ absl::StatusOr<std::string> RunEvalTranslation(const EvalTranslationOptions& o) 
   if (o.progress) progress = std::make_unique<Progress>("eval", int64_t(jobs.size()), 0);
   auto work = [&] {
     for (size_t i; (i = next++) < jobs.size();) {
-      TaskResult res;
-      absl::Status st = EvalEpisode(jobs[i], tr, o, &res);
+      absl::Status st = EvalEpisode(jobs[i], tr, o, &per_job[i]);
       std::lock_guard<std::mutex> lock(mu);
       if (!st.ok()) {
         if (error.ok())
           error = absl::Status(st.code(), absl::StrCat(jobs[i].episode, ": ", st.message()));
         return;
       }
-      TaskResult& dst = results[{jobs[i].embodiment, jobs[i].task}];
-      for (int m = 0; m < kMethods; ++m) dst.errors[size_t(m)].Add(res.errors[size_t(m)]);
-      dst.context.Add(res.context);
-      if (progress) progress->Advance(1, int64_t(res.errors[0].xyz_mm.size()));
+      if (progress) progress->Advance(1, int64_t(per_job[i].errors[0].xyz_mm.size()));
     }
   };
   std::vector<std::thread> pool;
@@ -285,6 +283,12 @@ absl::StatusOr<std::string> RunEvalTranslation(const EvalTranslationOptions& o) 
   for (auto& th : pool) th.join();
   VICX_RETURN_IF_ERROR(error);
   if (progress) progress->Finish();
+  Results results;
+  for (size_t i = 0; i < jobs.size(); ++i) {
+    TaskResult& dst = results[{jobs[i].embodiment, jobs[i].task}];
+    for (int m = 0; m < kMethods; ++m) dst.errors[size_t(m)].Add(per_job[i].errors[size_t(m)]);
+    dst.context.Add(per_job[i].context);
+  }
 
   const std::vector<std::string> train_list = sim::TrainingTaskNames();
   const std::set<std::string> training(train_list.begin(), train_list.end());
