@@ -91,45 +91,6 @@ void SetRefs(const ReferenceStore& store, const std::vector<Hit>& hits, pb::Fram
   }
 }
 
-}  // namespace
-
-absl::StatusOr<TranslateOptions> TranslatorService::ParseOptions(const pb::TranslateOptions& o,
-                                                                 const ServingBundle& b) const {
-  switch (o.input_kind()) {
-    case pb::INPUT_KIND_UNSPECIFIED:
-    case pb::INPUT_KIND_ARM_ONLY:
-      break;
-    case pb::INPUT_KIND_FULL_SCENE:  // Segmenter::FromOptions checks its segmentation
-      break;
-    default:
-      return absl::InvalidArgumentError(
-          absl::StrCat("options.input_kind: unknown value ", int(o.input_kind())));
-  }
-  TranslateOptions t;
-  const int max_refs = b.engine->meta().arch.max_refs;
-  if (o.has_num_refs() && o.num_refs() > uint32_t(max_refs)) {
-    return absl::InvalidArgumentError(absl::StrCat("options.num_refs: ", o.num_refs(),
-                                                   " is outside 0..", max_refs,
-                                                   " (the model's context size)"));
-  }
-  t.num_refs = o.has_num_refs() ? int(o.num_refs()) : std::min(kDefaultRefs, max_refs);
-  t.overlap = options_.overlap;
-  t.search_threads = options_.search_threads;
-  t.keep_refs = o.return_refs();
-  for (int i = 0; i < o.exclude_episodes_size(); ++i) {
-    if (o.exclude_episodes(i).empty()) {
-      return absl::InvalidArgumentError(
-          absl::StrCat("options.exclude_episodes[", i, "]: empty episode id"));
-    }
-  }
-  t.filter.exclude_episodes.assign(o.exclude_episodes().begin(), o.exclude_episodes().end());
-  t.filter.tasks.assign(o.tasks().begin(), o.tasks().end());
-  t.filter.embodiments.assign(o.embodiments().begin(), o.embodiments().end());
-  return t;
-}
-
-namespace {
-
 // The query vectors of a RetrieveRefsRequest's embeddings: `dim` values each, finite,
 // L2-normalised; at most `max` of them.
 absl::StatusOr<std::vector<float>> Embeddings(const pb::RetrieveRefsRequest& req, int dim,
@@ -173,6 +134,41 @@ void SetTimings(const TranslateTimings& t, pb::StageTimings* tm) {
 }
 
 }  // namespace
+
+absl::StatusOr<TranslateOptions> TranslatorService::ParseOptions(const pb::TranslateOptions& o,
+                                                                 const ServingBundle& b) const {
+  switch (o.input_kind()) {
+    case pb::INPUT_KIND_UNSPECIFIED:
+    case pb::INPUT_KIND_ARM_ONLY:
+      break;
+    case pb::INPUT_KIND_FULL_SCENE:  // Segmenter::FromOptions checks its segmentation
+      break;
+    default:
+      return absl::InvalidArgumentError(
+          absl::StrCat("options.input_kind: unknown value ", int(o.input_kind())));
+  }
+  TranslateOptions t;
+  const int max_refs = b.engine->meta().arch.max_refs;
+  if (o.has_num_refs() && o.num_refs() > uint32_t(max_refs)) {
+    return absl::InvalidArgumentError(absl::StrCat("options.num_refs: ", o.num_refs(),
+                                                   " is outside 0..", max_refs,
+                                                   " (the model's context size)"));
+  }
+  t.num_refs = o.has_num_refs() ? int(o.num_refs()) : std::min(kDefaultRefs, max_refs);
+  t.overlap = options_.overlap;
+  t.search_threads = options_.search_threads;
+  t.keep_refs = o.return_refs();
+  for (int i = 0; i < o.exclude_episodes_size(); ++i) {
+    if (o.exclude_episodes(i).empty()) {
+      return absl::InvalidArgumentError(
+          absl::StrCat("options.exclude_episodes[", i, "]: empty episode id"));
+    }
+  }
+  t.filter.exclude_episodes.assign(o.exclude_episodes().begin(), o.exclude_episodes().end());
+  t.filter.tasks.assign(o.tasks().begin(), o.tasks().end());
+  t.filter.embodiments.assign(o.embodiments().begin(), o.embodiments().end());
+  return t;
+}
 
 // One RPC from admission to its log line. Finish() records the status; the destructor records
 // metrics and logs.

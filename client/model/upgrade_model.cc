@@ -21,8 +21,7 @@ struct Split {
   calib::Calibration calibration;
 };
 
-absl::StatusOr<Split> SplitModelJson(const json& j, const std::string& path,
-                                     const std::string& store_dir) {
+absl::StatusOr<Split> SplitModelJson(const json& j, const std::string& path) {
   Split s;
   s.network = j;
   s.network.erase("context_gate");
@@ -30,15 +29,8 @@ absl::StatusOr<Split> SplitModelJson(const json& j, const std::string& path,
   const JsonFields top(j, path, "");
   calib::Calibration& c = s.calibration;
   if (top.Has("context_gate")) {
-    if (store_dir.empty()) {
-      return absl::InvalidArgumentError(
-          "--store: the model has a context gate; name the store it was calibrated on");
-    }
     VICX_ASSIGN_OR_RETURN(const json* g, top.Object("context_gate"));
     VICX_ASSIGN_OR_RETURN(c.gate, calib::ContextGateFromJson(*g, path, "context_gate."));
-    VICX_ASSIGN_OR_RETURN(const std::unique_ptr<ReferenceStore> store,
-                          ReferenceStore::Open(store_dir, /*verify_checksums=*/false));
-    calib::SetCalibratedStore(*store, &c);
   }
   if (top.Has("gripper_head")) {
     VICX_ASSIGN_OR_RETURN(const json* h, top.Object("gripper_head"));
@@ -57,10 +49,7 @@ absl::StatusOr<Split> SplitModelJson(const json& j, const std::string& path,
 absl::StatusOr<UpgradeModelResult> UpgradeModel(const UpgradeModelOptions& o) {
   const std::string path = JoinPath(o.model_dir, v2t::kModelJson);
   VICX_ASSIGN_OR_RETURN(const std::string text, ReadFile(path));
-  VICX_ASSIGN_OR_RETURN(const Split split,
-                        ParseJsonObject(text, path, [&](const json& j, const std::string& p) {
-                          return SplitModelJson(j, p, o.store_dir);
-                        }));
+  VICX_ASSIGN_OR_RETURN(Split split, ParseJsonObject(text, path, SplitModelJson));
   UpgradeModelResult r;
   r.gate = split.calibration.gate.enabled;
   r.gripper_head = split.calibration.gripper.enabled;
@@ -72,6 +61,19 @@ absl::StatusOr<UpgradeModelResult> UpgradeModel(const UpgradeModelOptions& o) {
   }
   VICX_ASSIGN_OR_RETURN(const v2t::ModelMeta meta,
                         v2t::DecodeModelJson(split.network.dump(), path));
+  if (r.gate) {
+    if (o.store_dir.empty()) {
+      return absl::InvalidArgumentError(
+          "--store: the model has a context gate; name the store it was calibrated on");
+    }
+    if (absl::Status st = calib::ValidateSpillLayout(split.calibration.gate, meta.layout);
+        !st.ok()) {
+      return absl::DataLossError(absl::StrCat(path, ": ", st.message()));
+    }
+    VICX_ASSIGN_OR_RETURN(const std::unique_ptr<ReferenceStore> store,
+                          ReferenceStore::Open(o.store_dir, /*verify_checksums=*/false));
+    calib::SetCalibratedStore(*store, &split.calibration);
+  }
   VICX_RETURN_IF_ERROR(calib::WriteCalibration(o.model_dir, split.calibration));
   VICX_RETURN_IF_ERROR(v2t::WriteModelJson(path, meta));
   r.converted = true;

@@ -6,8 +6,9 @@
 // without them; the weights file is not touched and the model id stays what it was. A gate's
 // thresholds were calibrated on a store that the old file does not record: `store` names it
 // (required when the model has a gate), and its id and arm-mask grid are recorded.
-// calibration.json is written before model.json, so an interrupted upgrade is finished by running
-// it again.
+// calibration.json is written before model.json (replacing any calibration.json there: the old
+// model.json's sections are what the model was served with), so an interrupted upgrade is
+// finished by running it again.
 #pragma once
 
 #include <string>

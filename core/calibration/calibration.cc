@@ -2,6 +2,8 @@
 
 #include <unistd.h>
 
+#include <filesystem>
+#include <system_error>
 #include <tuple>
 #include <vector>
 
@@ -76,8 +78,13 @@ absl::StatusOr<Calibration> ParseCalibration(const json& j, const std::string& p
     const JsonFields g2(*grid, path, "store.arm_mask.");
     VICX_ASSIGN_OR_RETURN(const int64_t w, g2.Int("width", 0, kMaxArmMaskSize));
     VICX_ASSIGN_OR_RETURN(const int64_t h, g2.Int("height", 0, kMaxArmMaskSize));
+    if ((w == 0) != (h == 0)) {
+      return g2.Bad("width", "and 'height' must both be 0 (a store without masks) or both not");
+    }
     c.store_mask_width = int(w);
     c.store_mask_height = int(h);
+  } else if (top.Has("store")) {
+    return top.Bad("store", "is there without a 'context_gate' (it records the gate's store)");
   }
   if (top.Has("gripper_head")) {
     VICX_ASSIGN_OR_RETURN(const json* h, top.Object("gripper_head"));
@@ -96,6 +103,8 @@ absl::StatusOr<Calibration> ParseCalibration(const json& j, const std::string& p
     if (!IsLowerHex(c.tensors_sha256, 64)) {
       return tf.Bad("sha256", "is not 64 lower-case hex digits");
     }
+  } else if (top.Has("tensors")) {
+    return top.Bad("tensors", "is there without a 'gripper_head' (it holds the head's weights)");
   }
   return c;
 }
@@ -161,11 +170,11 @@ absl::StatusOr<GripperHead> GripperHeadGeometryFromJson(const json& j, const std
   for (const auto& [name, dst, lo, hi] :
        {std::tuple{"image_width", &h.image_width, 1, kMaxImageSide},
         {"image_height", &h.image_height, 1, kMaxImageSide},
-        {"search_half_width", &h.search_half_width, 1, kMaxImageSide},
-        {"search_above", &h.search_above, 0, kMaxImageSide},
-        {"search_below", &h.search_below, 1, kMaxImageSide},
-        {"crop_width", &h.crop_width, 1, kMaxImageSide},
-        {"crop_height", &h.crop_height, 1, kMaxImageSide},
+        {"search_half_width", &h.search_half_width, 1, kMaxHeadGeometry},
+        {"search_above", &h.search_above, 0, kMaxHeadGeometry},
+        {"search_below", &h.search_below, 1, kMaxHeadGeometry},
+        {"crop_width", &h.crop_width, 1, kMaxHeadGeometry},
+        {"crop_height", &h.crop_height, 1, kMaxHeadGeometry},
         {"foreground_threshold", &h.foreground_threshold, 0, 254}}) {
     VICX_ASSIGN_OR_RETURN(const int64_t v, f.Int(name, lo, hi));
     *dst = int(v);
@@ -220,8 +229,18 @@ absl::StatusOr<Calibration> ReadCalibration(const std::string& model_dir) {
   VICX_ASSIGN_OR_RETURN(Calibration c, DecodeCalibrationJson(text, path));
   if (c.gripper.enabled) {
     const std::string tensors = JoinPath(model_dir, c.tensors_file);
+    std::error_code ec;
+    const uintmax_t size = std::filesystem::file_size(tensors, ec);
+    if (!ec && size != c.tensors_size) {  // refused unread; an unreadable file fails below
+      return absl::DataLossError(absl::StrCat("'", tensors, "' is ", size,
+                                              " bytes but calibration.json records ",
+                                              c.tensors_size, " (truncated or replaced?)"));
+    }
     VICX_ASSIGN_OR_RETURN(const std::string bytes, ReadFile(tensors));
     VICX_RETURN_IF_ERROR(DecodeCalibrationTensors(bytes, tensors, &c));
+  }
+  if (absl::Status st = ValidateCalibration(c); !st.ok()) {
+    return absl::DataLossError(absl::StrCat(path, ": ", st.message()));
   }
   return c;
 }

@@ -9,8 +9,7 @@
 namespace vicx::calib {
 namespace {
 
-constexpr int kMaxGeometry = 256;  // px: far beyond a hand's size at any sane resolution
-constexpr int kAlignRows = 4;      // the fingertips' column is the arm's centre over these
+constexpr int kAlignRows = 4;  // the fingertips' column is the arm's centre over these
 
 // The arm mask of a frame, addressed in the head's pixels: a frame of another size is sampled
 // (nearest) as if it had been resized to image_width x image_height.
@@ -54,8 +53,8 @@ absl::Status ValidateGripperHead(const GripperHead& h) {
                                     {"search_below", h.search_below, 1},
                                     {"crop_width", h.crop_width, 1},
                                     {"crop_height", h.crop_height, 1}}) {
-    if (v < lo || v > kMaxGeometry) {
-      return bad(absl::StrCat(name, " = ", v, " is outside ", lo, "..", kMaxGeometry));
+    if (v < lo || v > kMaxHeadGeometry) {
+      return bad(absl::StrCat(name, " = ", v, " is outside ", lo, "..", kMaxHeadGeometry));
     }
   }
   if (h.foreground_threshold < 0 || h.foreground_threshold > 254) {

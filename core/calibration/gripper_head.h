@@ -26,6 +26,9 @@
 
 namespace vicx::calib {
 
+// Bound of every geometry field (pixels): far beyond a hand's size at any sane resolution.
+inline constexpr int kMaxHeadGeometry = 256;
+
 struct GripperHead {
   bool enabled = false;
   int image_width = 0, image_height = 0;  // the frames `camera` projects into
