@@ -62,9 +62,11 @@ absl::Span<const Hit> ModelRefs(const std::vector<Hit>& hits, int num_refs) {
 
 RobotState MeanState(absl::Span<const RobotState> states) {
   RobotState mean{0, 0, 0, 0};
+  if (states.empty()) return mean;
   for (const RobotState& s : states) {
-    for (int d = 0; d < kStateDim; ++d) mean[d] += s[d] / float(states.size());
+    for (int d = 0; d < kStateDim; ++d) mean[d] += s[d];
   }
+  for (float& v : mean) v /= float(states.size());
   return mean;
 }
 
@@ -263,17 +265,14 @@ absl::StatusOr<std::vector<std::vector<Hit>>> Translator::Retrieve(
   return hits;
 }
 
-RobotState Translator::RefMean(absl::Span<const Hit> refs) const {
-  std::vector<RobotState> states;
-  states.reserve(refs.size());
-  for (const Hit& h : refs) states.push_back(store_->state(h));
-  return MeanState(states);
-}
-
 std::vector<RobotState> Translator::KnnStates(const std::vector<std::vector<Hit>>& hits) const {
   std::vector<RobotState> out;
-  out.reserve(hits.size());
-  for (const std::vector<Hit>& fh : hits) out.push_back(RefMean(fh));
+  std::vector<RobotState> states;
+  for (const std::vector<Hit>& fh : hits) {
+    states.clear();
+    for (const Hit& h : fh) states.push_back(store_->state(h));
+    out.push_back(MeanState(states));
+  }
   return out;
 }
 
@@ -317,8 +316,15 @@ RobotState Translator::OutputState(const std::vector<float>& blended, int row,
   const calib::ContextGate& gate = calibration_.gate;
   if (!gate.enabled || refs.empty()) return x;
   const float w = float(calib::ContextGateWeight(gate, calib::MeanSimilarity(refs)));
-  const RobotState knn = RefMean(refs);
-  for (int d = 0; d < kStateDim; ++d) x[d] = knn[d] + w * (x[d] - knn[d]);
+  // The references' mean, summed as x / n per reference: it rounds differently from MeanState,
+  // and the closed loop amplifies rounding, so the gate keeps the arithmetic its thresholds were
+  // calibrated and its figures measured with.
+  RobotState target{};
+  for (const Hit& h : refs) {
+    const RobotState r = store_->state(h);
+    for (int d = 0; d < kStateDim; ++d) target[d] += r[d] / float(refs.size());
+  }
+  for (int d = 0; d < kStateDim; ++d) x[d] = target[d] + w * (x[d] - target[d]);
   return x;
 }
 

@@ -137,8 +137,6 @@ class Translator {
   // toward the mean state of `refs` (those the model read) as far as the context gate says.
   RobotState OutputState(const std::vector<float>& blended, int row,
                          absl::Span<const Hit> refs) const;
-  // The mean state of `refs` (MeanState of their stored states).
-  RobotState RefMean(absl::Span<const Hit> refs) const;
   // Writes into state[3] the opening the gripper head reads in `arm_frame` at the state's xyz;
   // unchanged without a head, or where it finds no hand there.
   void ApplyGripperHead(const Image& arm_frame, RobotState* state) const;
@@ -156,6 +154,8 @@ class Translator {
 // has run. Its states equal Translate's for the whole video. Not thread-safe.
 class StreamTranslation {
  public:
+  StreamTranslation(const StreamTranslation&) = delete;  // its runner may be its own member
+  StreamTranslation& operator=(const StreamTranslation&) = delete;
   // Appends frames; returns the states that became final, those of frames emitted() before the
   // call onwards.
   absl::StatusOr<std::vector<RobotState>> Push(std::vector<Image> arm_frames);
@@ -184,8 +184,8 @@ class StreamTranslation {
   bool closed_ = false;
 };
 
-// The mean of `states` (zeros for none): the kNN baseline's prediction from a frame's reference
-// states, wherever they come from (the store, or RetrieveRefs on the wire).
+// The mean of `states` (zeros for none), summed then divided: the kNN baseline's prediction from
+// a frame's reference states, wherever they come from (the store, or RetrieveRefs on the wire).
 RobotState MeanState(absl::Span<const RobotState> states);
 
 // A translator together with the store and engine it reads, as the offline tools open them.
