@@ -3,7 +3,8 @@ project(vicx VERSION 0.1.0 LANGUAGES C CXX)
 
 # VICX: generated robot videos -> executable robot trajectories.
 # Folders are libraries; dependencies point one way:
-#   proto <- server, client;  core <- server, client, train;  sim <- client.
+#   proto <- server, client;  core <- server, client;  sim <- client (the trainer is
+#   client/model/train/). core/CMakeLists.txt and client/CMakeLists.txt list their folders.
 
 set(CMAKE_CXX_STANDARD 20)
 set(CMAKE_CXX_STANDARD_REQUIRED ON)

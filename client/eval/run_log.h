@@ -27,8 +27,8 @@ struct RunRecord {
   int steps = 0;   // env steps executed
   double seconds = 0;
   std::vector<int> cycle_steps;  // env steps per cycle
-  // sha256 of every state the translator gave, all cycles in order (PlanStatesDigest), so that
-  // two evaluations can be checked to have translated alike; empty in logs from before it.
+  // sha256 of every state the translator gave (their float32 bytes), all cycles in order, so that
+  // two evaluations can be checked to have translated alike; optional (empty when absent).
   std::string states_sha256;
 };
 
