@@ -4,7 +4,9 @@ add_library(vicx_server
   metrics.cc
   metrics_http.cc
   segmenter.cc
+  service_call.cc
   serving_bundle.cc
+  translate_stream.cc
   translator_service.cc
   vicx_server.cc
   window_batcher.cc

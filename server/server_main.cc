@@ -39,7 +39,7 @@ int Main(int argc, char** argv) {
   ServerOptions o;
   o.bundle.model_dir = "models/v2t-icon-cpu";
   std::string token_file, log_level = "info";
-  int max_delay_us = 2000, max_request_ms = 30000, max_message_mb = 64;
+  int max_delay_us = 2000, max_request_ms = 30000, max_message_mb = 64, stream_idle_ms = 10000;
   int grace_ms = 10000, drain_ms = 0;
   FlagSet f("vicx-server",
             "Serves V2T-ICON translation (vicx.v1.Translator) over gRPC with health, reflection\n"
@@ -66,6 +66,8 @@ int Main(int argc, char** argv) {
   f.Int("max-in-flight", &o.service.max_in_flight,
         "RPCs served at once (more: RESOURCE_EXHAUSTED)");
   f.Int("max-request-ms", &max_request_ms, "longest time any request may take in the server");
+  f.Int("stream-idle-ms", &stream_idle_ms,
+        "longest a TranslateStream waits for the client's next message");
   f.Int("max-message-mb", &max_message_mb, "largest request or response message, MiB");
   f.Int("search-threads", &o.service.search_threads, "store search threads per request");
   f.Int("overlap", &o.service.overlap, "frames shared by consecutive model windows");
@@ -90,6 +92,7 @@ int Main(int argc, char** argv) {
            {o.batcher.workers, "--model-threads"},
            {o.service.max_in_flight, "--max-in-flight"},
            {max_request_ms, "--max-request-ms"},
+           {stream_idle_ms, "--stream-idle-ms"},
            {max_message_mb, "--max-message-mb"},
            {o.service.search_threads, "--search-threads"},
            {o.bundle.ann_ef_search, "--ann-ef-search"}}) {
@@ -103,6 +106,7 @@ int Main(int argc, char** argv) {
   }
   o.batcher.max_delay = std::chrono::microseconds(max_delay_us);
   o.service.max_request_time = std::chrono::milliseconds(max_request_ms);
+  o.service.stream_idle_time = std::chrono::milliseconds(stream_idle_ms);
   o.max_message_bytes = max_message_mb << 20;
   if (!token_file.empty()) {
     auto token = ReadFile(token_file);

@@ -9,73 +9,15 @@
 #include "core/base/status_macros.h"
 #include "server/auth.h"
 #include "server/segmenter.h"
+#include "server/service_call.h"
 
 namespace vicx::server {
 namespace {
 
 namespace pb = vicx::v1;
-using Clock = std::chrono::system_clock;
 
 constexpr int kDefaultRefs = 5;
 constexpr int kMaxRetrieveK = 64;
-
-grpc::Status ToGrpc(const absl::Status& st) {
-  if (st.ok()) return grpc::Status::OK;
-  // absl and gRPC share the canonical code numbering.
-  return grpc::Status(static_cast<grpc::StatusCode>(st.code()), std::string(st.message()));
-}
-
-double MsSince(std::chrono::steady_clock::time_point t0) {
-  return std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
-}
-
-const char* CodeName(grpc::StatusCode c) {
-  switch (c) {
-    case grpc::OK:
-      return "OK";
-    case grpc::CANCELLED:
-      return "CANCELLED";
-    case grpc::UNKNOWN:
-      return "UNKNOWN";
-    case grpc::INVALID_ARGUMENT:
-      return "INVALID_ARGUMENT";
-    case grpc::DEADLINE_EXCEEDED:
-      return "DEADLINE_EXCEEDED";
-    case grpc::NOT_FOUND:
-      return "NOT_FOUND";
-    case grpc::ALREADY_EXISTS:
-      return "ALREADY_EXISTS";
-    case grpc::PERMISSION_DENIED:
-      return "PERMISSION_DENIED";
-    case grpc::RESOURCE_EXHAUSTED:
-      return "RESOURCE_EXHAUSTED";
-    case grpc::FAILED_PRECONDITION:
-      return "FAILED_PRECONDITION";
-    case grpc::ABORTED:
-      return "ABORTED";
-    case grpc::OUT_OF_RANGE:
-      return "OUT_OF_RANGE";
-    case grpc::UNIMPLEMENTED:
-      return "UNIMPLEMENTED";
-    case grpc::INTERNAL:
-      return "INTERNAL";
-    case grpc::UNAVAILABLE:
-      return "UNAVAILABLE";
-    case grpc::DATA_LOSS:
-      return "DATA_LOSS";
-    case grpc::UNAUTHENTICATED:
-      return "UNAUTHENTICATED";
-    default:
-      return "UNKNOWN";
-  }
-}
-
-void SetState(const RobotState& s, pb::RobotState* out) {
-  out->set_x(s[0]);
-  out->set_y(s[1]);
-  out->set_z(s[2]);
-  out->set_gripper(s[3]);
-}
 
 void SetRefs(const ReferenceStore& store, const std::vector<Hit>& hits, pb::FrameRefs* out) {
   for (const Hit& h : hits) {
@@ -170,120 +112,6 @@ absl::StatusOr<TranslateOptions> TranslatorService::ParseOptions(const pb::Trans
   return t;
 }
 
-// One RPC from admission to its log line. Finish() records the status; the destructor records
-// metrics and logs.
-class TranslatorService::Call {
- public:
-  Call(TranslatorService* svc, grpc::ServerContext* ctx, const char* method)
-      : svc_(svc), ctx_(ctx), method_(method), start_(std::chrono::steady_clock::now()) {
-    const auto cap = Clock::now() + svc->options_.max_request_time;
-    deadline_ = std::min(ctx->deadline(), cap);
-    admitted_ = svc_->in_flight_.fetch_add(1) < svc_->options_.max_in_flight;
-    svc_->metrics_->InFlight(1);
-  }
-  ~Call() {
-    svc_->in_flight_.fetch_sub(1);
-    svc_->metrics_->InFlight(-1);
-    const double ms = MsSince(start_);
-    const char* code = CodeName(status_.error_code());
-    svc_->metrics_->Request(method_, code, ms / 1000.0);
-    if (status_.ok()) {
-      spdlog::info("{} peer={} frames={} refs={} status=OK ms={:.2f}", method_, ctx_->peer(),
-                   frames_, refs_, ms);
-    } else {
-      spdlog::info("{} peer={} frames={} refs={} status={} ms={:.2f} error=\"{}\"", method_,
-                   ctx_->peer(), frames_, refs_, code, ms, status_.error_message());
-    }
-  }
-
-  // Authentication, admission and a loaded bundle; OK or why not.
-  absl::Status Begin() {
-    const std::string& token = svc_->options_.auth_token;
-    if (!token.empty()) {
-      const auto& md = ctx_->client_metadata();
-      auto it = md.find("authorization");
-      const bool ok =
-          it != md.end() &&
-          BearerTokenMatches(absl::string_view(it->second.data(), it->second.size()), token);
-      if (!ok) {
-        return absl::UnauthenticatedError(
-            "a valid 'authorization: Bearer <token>' metadata entry is required");
-      }
-    }
-    if (!admitted_) {
-      return absl::ResourceExhaustedError(absl::StrCat("the server is serving its limit of ",
-                                                       svc_->options_.max_in_flight,
-                                                       " requests; retry later"));
-    }
-    bundle_ = svc_->bundle();
-    if (bundle_ == nullptr) {
-      return absl::UnavailableError("the model and store are still loading");
-    }
-    return Alive();
-  }
-
-  // DEADLINE_EXCEEDED or CANCELLED once the caller's time is up or it went away.
-  absl::Status Alive() const {
-    if (Clock::now() >= deadline_) {
-      return absl::DeadlineExceededError(absl::StrCat(method_, ": deadline exceeded"));
-    }
-    if (ctx_->IsCancelled()) return absl::CancelledError(absl::StrCat(method_, ": cancelled"));
-    return absl::OkStatus();
-  }
-
-  grpc::Status Finish(const absl::Status& st) {
-    status_ = ToGrpc(st);
-    return status_;
-  }
-
-  const ServingBundle& bundle() const { return *bundle_; }
-  Clock::time_point deadline() const { return deadline_; }
-  grpc::ServerContext* context() const { return ctx_; }
-  void Note(int frames, int refs) {
-    frames_ = frames;
-    refs_ = refs;
-  }
-
- private:
-  TranslatorService* svc_;
-  grpc::ServerContext* ctx_;
-  const char* method_;
-  std::chrono::steady_clock::time_point start_;
-  Clock::time_point deadline_;
-  bool admitted_ = false;
-  std::shared_ptr<const ServingBundle> bundle_;
-  grpc::Status status_;
-  int frames_ = 0, refs_ = -1;
-};
-
-// A request's model windows on the server's batcher, with the request's deadline and caller:
-// what the translator runs its windows on.
-class TranslatorService::BatchRunner final : public WindowRunner {
- public:
-  BatchRunner(WindowBatcher* batcher, const Call& call,
-              WindowBatcher::Announcement coming = WindowBatcher::Announcement())
-      : batcher_(batcher), call_(call), coming_(std::move(coming)) {}
-
-  absl::Status Run(std::vector<v2t::Window> windows, std::vector<std::vector<float>>* outputs,
-                   TranslateTimings* timings) override {
-    BatchResult r;
-    grpc::ServerContext* ctx = call_.context();
-    VICX_RETURN_IF_ERROR(batcher_->Run(
-        call_.bundle().engine, std::move(windows), call_.deadline(),
-        [ctx] { return ctx->IsCancelled(); }, &r, &coming_));
-    *outputs = std::move(r.outputs);
-    timings->queue_ms += r.queue_ms;
-    timings->model_ms += r.model_ms;
-    return absl::OkStatus();
-  }
-  absl::Status Alive() const override { return call_.Alive(); }
-
- private:
-  WindowBatcher* const batcher_;
-  const Call& call_;
-  WindowBatcher::Announcement coming_;
-};
-
 absl::StatusOr<std::vector<Image>> TranslatorService::ArmOnlyFrames(
     const google::protobuf::RepeatedPtrField<pb::Frame>& wire, const Segmenter& seg,
     const FrameLimits& limits, const Call& call, pb::StageTimings* tm) {
@@ -354,70 +182,6 @@ grpc::Status TranslatorService::TranslateVideo(grpc::ServerContext* ctx,
     SetTimings(tr.timings, tm);
     RecordStages(*tm, seg.active());
     return absl::OkStatus();
-  };
-  return call.Finish(run());
-}
-
-grpc::Status TranslatorService::TranslateStream(
-    grpc::ServerContext* ctx,
-    grpc::ServerReaderWriter<pb::TranslateStreamResponse, pb::TranslateStreamRequest>* stream) {
-  Call call(this, ctx, "TranslateStream");
-  auto run = [&]() -> absl::Status {
-    VICX_RETURN_IF_ERROR(call.Begin());
-    const ServingBundle& b = call.bundle();
-    pb::TranslateStreamRequest msg;
-    if (!stream->Read(&msg)) {
-      return absl::InvalidArgumentError("frames: the stream has no messages");
-    }
-    VICX_ASSIGN_OR_RETURN(const TranslateOptions opts, ParseOptions(msg.options(), b));
-    VICX_ASSIGN_OR_RETURN(const Segmenter seg, Segmenter::FromOptions(msg.options(), limits()));
-    BatchRunner runner(batcher_, call);
-    VICX_ASSIGN_OR_RETURN(std::unique_ptr<StreamTranslation> translation,
-                          b.translator->StartStream(opts, &runner));
-    // The states that became final, as one message.
-    auto send = [&](int first, const std::vector<RobotState>& states) -> absl::Status {
-      if (states.empty()) return absl::OkStatus();
-      pb::TranslateStreamResponse out;
-      out.set_first_frame(uint32_t(first));
-      out.set_model_id(b.model_id);
-      for (const RobotState& s : states) SetState(s, out.add_states());
-      if (!stream->Write(out)) return absl::CancelledError("TranslateStream: the caller went away");
-      return absl::OkStatus();
-    };
-    int width = 0, height = 0;
-    do {
-      VICX_RETURN_IF_ERROR(call.Alive());
-      const int first = translation->frames();
-      if (first + msg.frames_size() > options_.frames.max_frames) {
-        return absl::InvalidArgumentError(
-            absl::StrCat("frames: more than ", options_.frames.max_frames,
-                         " frames in the stream (the server's limit)"));
-      }
-      std::vector<Image> frames;
-      for (int i = 0; i < msg.frames_size(); ++i) {
-        const std::string field = absl::StrCat("frames[", first + i, "]");
-        VICX_ASSIGN_OR_RETURN(Image img, DecodeFrame(msg.frames(i), limits().max_side, field));
-        if (width == 0) {
-          width = img.width;
-          height = img.height;
-        } else if (img.width != width || img.height != height) {
-          return absl::InvalidArgumentError(absl::StrCat(field, ": is ", img.width, "x", img.height,
-                                                         " but frames[0] is ", width, "x", height,
-                                                         " (mixed resolutions)"));
-        }
-        VICX_ASSIGN_OR_RETURN(Image arm, seg.Apply(img, field));
-        frames.push_back(std::move(arm));
-      }
-      const int emitted = translation->emitted();
-      VICX_ASSIGN_OR_RETURN(const std::vector<RobotState> final_states,
-                            translation->Push(std::move(frames)));
-      VICX_RETURN_IF_ERROR(send(emitted, final_states));
-    } while (stream->Read(&msg));
-
-    call.Note(translation->frames(), opts.num_refs);
-    const int emitted = translation->emitted();
-    VICX_ASSIGN_OR_RETURN(const std::vector<RobotState> rest, translation->Close());
-    return send(emitted, rest);
   };
   return call.Finish(run());
 }

@@ -5,6 +5,11 @@
 // segment full scenes), then hand them to the translator (core/translator/translator.h), whose
 // model windows run on the WindowBatcher with those of concurrent requests; the deadline and the
 // caller are checked between stages. One log line and metrics per RPC.
+//
+// TranslateStream runs on gRPC's callback API (its reads arrive as callbacks, with the work on
+// the stream's own thread), so that the server, not the client, decides when a stream ends: a
+// stream still open at the request cap, or whose client sends nothing for the idle limit, is
+// ended with DEADLINE_EXCEEDED and frees its admission slot, whatever the client does.
 #pragma once
 
 #include <atomic>
@@ -34,9 +39,12 @@ struct ServiceOptions {
   int max_in_flight = 64;  // RPCs served at once; more get RESOURCE_EXHAUSTED
   // Upper bound on any request's time in the server, whatever deadline the caller set.
   std::chrono::milliseconds max_request_time{30000};
+  // Longest a TranslateStream waits for the client's next message.
+  std::chrono::milliseconds stream_idle_time{10000};
 };
 
-class TranslatorService final : public vicx::v1::Translator::Service {
+class TranslatorService final : public vicx::v1::Translator::WithCallbackMethod_TranslateStream<
+                                    vicx::v1::Translator::Service> {
  public:
   // `batcher` and `metrics` must outlive the service; `reload` re-reads model and store.
   TranslatorService(ServiceOptions options, WindowBatcher* batcher, ServerMetrics* metrics,
@@ -47,10 +55,8 @@ class TranslatorService final : public vicx::v1::Translator::Service {
 
   grpc::Status TranslateVideo(grpc::ServerContext* ctx, const vicx::v1::TranslateVideoRequest* req,
                               vicx::v1::TranslateVideoResponse* resp) override;
-  grpc::Status TranslateStream(
-      grpc::ServerContext* ctx,
-      grpc::ServerReaderWriter<vicx::v1::TranslateStreamResponse, vicx::v1::TranslateStreamRequest>*
-          stream) override;
+  grpc::ServerBidiReactor<vicx::v1::TranslateStreamRequest, vicx::v1::TranslateStreamResponse>*
+  TranslateStream(grpc::CallbackServerContext* ctx) override;
   grpc::Status RetrieveRefs(grpc::ServerContext* ctx, const vicx::v1::RetrieveRefsRequest* req,
                             vicx::v1::RetrieveRefsResponse* resp) override;
   grpc::Status GetInfo(grpc::ServerContext* ctx, const vicx::v1::GetInfoRequest* req,
@@ -59,8 +65,9 @@ class TranslatorService final : public vicx::v1::Translator::Service {
                       vicx::v1::ReloadResponse* resp) override;
 
  private:
-  class Call;         // one RPC's admission, timing, metrics and log line
-  class BatchRunner;  // a request's model windows on the batcher
+  class Call;           // one RPC's admission, timing, metrics and log line (service_call.h)
+  class BatchRunner;    // a request's model windows on the batcher (service_call.h)
+  class StreamReactor;  // one TranslateStream (translate_stream.cc)
 
   // The request's options as the translator's, checked against the model.
   absl::StatusOr<TranslateOptions> ParseOptions(const vicx::v1::TranslateOptions& o,

@@ -636,6 +636,105 @@ TEST_F(ServerTest, RequestsBeyondTheLimitAreResourceExhausted) {
   EXPECT_TRUE(slow.ok()) << slow;
 }
 
+// A client that sends one message and then nothing, never half-closing and with a generous
+// deadline of its own. What the server ends such a stream with, and after how long.
+struct QuietStream {
+  std::unique_ptr<grpc::ClientContext> ctx;
+  std::unique_ptr<grpc::ClientReaderWriter<pb::TranslateStreamRequest, pb::TranslateStreamResponse>>
+      stream;
+};
+QuietStream OpenQuietStream(TranslatorClient& client, const Image& frame) {
+  QuietStream q;
+  q.ctx = client.NewContext();
+  q.ctx->set_deadline(std::chrono::system_clock::now() + std::chrono::seconds(60));
+  q.stream = client.stub()->TranslateStream(q.ctx.get());
+  pb::TranslateStreamRequest msg;
+  *msg.add_frames() = *EncodeFrame(frame, pb::IMAGE_ENCODING_PNG);
+  q.stream->Write(msg);  // refused streams may already be closed
+  return q;
+}
+grpc::Status AwaitEnd(QuietStream& q) {
+  pb::TranslateStreamResponse resp;
+  while (q.stream->Read(&resp)) {
+  }
+  return q.stream->Finish();
+}
+
+TEST_F(ServerTest, AQuietStreamEndsAtTheIdleLimitAndFreesItsSlot) {
+  ServerOptions o = Options();
+  o.service.max_in_flight = 1;
+  o.service.stream_idle_time = std::chrono::milliseconds(300);
+  Start(o);
+  auto client = Client();
+  const auto t0 = std::chrono::steady_clock::now();
+  QuietStream q = OpenQuietStream(*client, bundle_.videos[0][0]);
+  const grpc::Status st = AwaitEnd(q);
+  const double s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  EXPECT_EQ(st.error_code(), grpc::StatusCode::DEADLINE_EXCEEDED) << st.error_message();
+  EXPECT_NE(st.error_message().find("idle limit"), std::string::npos) << st.error_message();
+  EXPECT_GE(s, 0.3);
+  EXPECT_LT(s, 10.0) << "ended by the server, not the client's 60 s";
+  // Its slot (the only one) is free again.
+  for (int i = 0; i < 50 && Metric(Metrics(), "vicx_requests_in_flight") != 0; ++i) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(20));
+  }
+  auto r = client->TranslateVideo(VideoRequest(LongVideo(10, 64)));
+  EXPECT_TRUE(r.ok()) << r.status();
+}
+
+TEST_F(ServerTest, TheRequestCapEndsAStreamThatKeepsSending) {
+  ServerOptions o = Options();
+  o.service.max_request_time = std::chrono::milliseconds(1000);
+  o.service.stream_idle_time = std::chrono::milliseconds(5000);
+  Start(o);
+  auto client = Client();
+  auto ctx = client->NewContext();
+  ctx->set_deadline(std::chrono::system_clock::now() + std::chrono::seconds(60));
+  auto stream = client->stub()->TranslateStream(ctx.get());
+  const auto t0 = std::chrono::steady_clock::now();
+  pb::TranslateStreamRequest msg;
+  *msg.add_frames() = *EncodeFrame(bundle_.videos[0][0], pb::IMAGE_ENCODING_PNG);
+  // A frame every 100 ms, well within the idle limit, for as long as the server takes them.
+  while (stream->Write(msg) && std::chrono::steady_clock::now() - t0 < std::chrono::seconds(20)) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(100));
+  }
+  pb::TranslateStreamResponse resp;
+  while (stream->Read(&resp)) {
+  }
+  const grpc::Status st = stream->Finish();
+  const double s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  EXPECT_EQ(st.error_code(), grpc::StatusCode::DEADLINE_EXCEEDED) << st.error_message();
+  EXPECT_GE(s, 0.9);
+  EXPECT_LT(s, 10.0);
+}
+
+TEST_F(ServerTest, ABurstOfQuietStreamsDoesNotLockOutTranslateVideo) {
+  ServerOptions o = Options();
+  o.service.max_in_flight = 3;
+  o.service.stream_idle_time = std::chrono::milliseconds(500);
+  Start(o);
+  auto client = Client();
+  std::vector<QuietStream> quiet;
+  for (int i = 0; i < 8; ++i) quiet.push_back(OpenQuietStream(*client, bundle_.videos[0][0]));
+  // While they hold the slots a TranslateVideo is refused; within about the idle limit it is
+  // served.
+  const auto t0 = std::chrono::steady_clock::now();
+  absl::StatusOr<pb::TranslateVideoResponse> r;
+  do {
+    r = client->TranslateVideo(VideoRequest(LongVideo(10, 64)));
+    if (!r.ok()) std::this_thread::sleep_for(std::chrono::milliseconds(50));
+  } while (!r.ok() && std::chrono::steady_clock::now() - t0 < std::chrono::seconds(20));
+  const double s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  ASSERT_TRUE(r.ok()) << r.status();
+  EXPECT_LT(s, 10.0);
+  for (QuietStream& q : quiet) {
+    const grpc::Status st = AwaitEnd(q);
+    EXPECT_TRUE(st.error_code() == grpc::StatusCode::DEADLINE_EXCEEDED ||
+                st.error_code() == grpc::StatusCode::RESOURCE_EXHAUSTED)
+        << st.error_code() << " " << st.error_message();
+  }
+}
+
 TEST_F(ServerTest, MessagesOverTheSizeLimitAreRefused) {
   ServerOptions o = Options();
   o.max_message_bytes = 256 << 10;
