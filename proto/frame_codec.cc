@@ -1,7 +1,10 @@
 #include "proto/frame_codec.h"
 
+#include <algorithm>
+
 #include "absl/strings/str_cat.h"
 #include "absl/strings/string_view.h"
+#include "core/base/status_macros.h"
 
 namespace vicx {
 namespace {
@@ -21,17 +24,20 @@ absl::Status Invalid(const std::string& field, absl::string_view why) {
   return absl::InvalidArgumentError(absl::StrCat(field, ": ", why));
 }
 
+absl::Status TooLarge(const std::string& field, int width, int height, int max_side) {
+  return Invalid(field, absl::StrCat(width, "x", height, " is larger than the server's limit of ",
+                                     max_side, " pixels a side"));
+}
+
 }  // namespace
 
-absl::StatusOr<Image> DecodeFrame(const Frame& frame, int max_side, const std::string& field) {
+absl::StatusOr<ImageSize> FrameSize(const Frame& frame, int max_side, const std::string& field) {
   const absl::string_view data = frame.data();
   if (data.empty()) return Invalid(field + ".data", "empty");
   if (frame.width() > uint32_t(max_side) || frame.height() > uint32_t(max_side)) {
-    return Invalid(
-        field, absl::StrCat(frame.width(), "x", frame.height(),
-                            " is larger than the server's limit of ", max_side, " pixels a side"));
+    return TooLarge(field, int(std::min<uint32_t>(frame.width(), 1u << 30)),
+                    int(std::min<uint32_t>(frame.height(), 1u << 30)), max_side);
   }
-  Image img;
   switch (frame.encoding()) {
     case vicx::v1::IMAGE_ENCODING_PNG:
     case vicx::v1::IMAGE_ENCODING_JPEG: {
@@ -44,24 +50,14 @@ absl::StatusOr<Image> DecodeFrame(const Frame& frame, int max_side, const std::s
       auto size = PeekImageSize(data);
       if (!size.ok()) return Invalid(field + ".data", size.status().message());
       if (size->width > max_side || size->height > max_side) {
-        return Invalid(field, absl::StrCat(size->width, "x", size->height,
-                                           " is larger than the server's limit of ", max_side,
-                                           " pixels a side"));
+        return TooLarge(field, size->width, size->height, max_side);
       }
-      auto decoded = DecodePng(data, max_side);
-      if (!decoded.ok()) return Invalid(field + ".data", decoded.status().message());
-      img = std::move(*decoded);
-      if (img.width > max_side || img.height > max_side) {
-        return Invalid(field, absl::StrCat(img.width, "x", img.height,
-                                           " is larger than the server's limit of ", max_side,
-                                           " pixels a side"));
-      }
-      if ((frame.width() != 0 && int(frame.width()) != img.width) ||
-          (frame.height() != 0 && int(frame.height()) != img.height)) {
+      if ((frame.width() != 0 && int(frame.width()) != size->width) ||
+          (frame.height() != 0 && int(frame.height()) != size->height)) {
         return Invalid(field, absl::StrCat("width/height say ", frame.width(), "x", frame.height(),
-                                           " but the image is ", img.width, "x", img.height));
+                                           " but the image is ", size->width, "x", size->height));
       }
-      break;
+      return *size;
     }
     case vicx::v1::IMAGE_ENCODING_RAW_RGB8: {
       if (frame.width() == 0 || frame.height() == 0) {
@@ -72,14 +68,29 @@ absl::StatusOr<Image> DecodeFrame(const Frame& frame, int max_side, const std::s
         return Invalid(field + ".data", absl::StrCat(data.size(), " bytes, but ", frame.width(),
                                                      "x", frame.height(), " RGB8 is ", want));
       }
-      img = Image(int(frame.width()), int(frame.height()), 3);
-      std::copy(data.begin(), data.end(), img.pixels.begin());
-      break;
+      return ImageSize{int(frame.width()), int(frame.height())};
     }
     case vicx::v1::IMAGE_ENCODING_UNSPECIFIED:
       return Invalid(field + ".encoding", "unspecified (PNG, JPEG or RAW_RGB8)");
     default:
       return Invalid(field + ".encoding", absl::StrCat("unknown value ", int(frame.encoding())));
+  }
+}
+
+absl::StatusOr<Image> DecodeFrame(const Frame& frame, int max_side, const std::string& field) {
+  VICX_ASSIGN_OR_RETURN(const ImageSize size, FrameSize(frame, max_side, field));
+  Image img;
+  if (frame.encoding() == vicx::v1::IMAGE_ENCODING_RAW_RGB8) {
+    img = Image(size.width, size.height, 3);
+    std::copy(frame.data().begin(), frame.data().end(), img.pixels.begin());
+    return img;
+  }
+  auto decoded = DecodePng(frame.data(), max_side);
+  if (!decoded.ok()) return Invalid(field + ".data", decoded.status().message());
+  img = std::move(*decoded);
+  if (img.width != size.width || img.height != size.height) {
+    return Invalid(field, absl::StrCat("the image decodes to ", img.width, "x", img.height,
+                                       " but its header says ", size.width, "x", size.height));
   }
   if (img.channels != 3) {
     return Invalid(field + ".data", absl::StrCat("has ", img.channels, " channels, RGB wanted"));

@@ -30,6 +30,12 @@ absl::StatusOr<std::vector<Image>> DecodeFrames(
 absl::StatusOr<Image> DecodeFrame(const vicx::v1::Frame& frame, int max_side,
                                   const std::string& field);
 
+// A frame's size from its header (PNG, JPEG) or its fields (RAW_RGB8), with every check
+// DecodeFrame makes before decoding (encoding, signature, the side limit, the declared size):
+// what the frame will cost, before anything is decoded.
+absl::StatusOr<ImageSize> FrameSize(const vicx::v1::Frame& frame, int max_side,
+                                    const std::string& field);
+
 // PNG (lossless, compact for arm-only frames) or raw RGB8. Fails only on an empty image or a
 // PNG encoder error.
 absl::StatusOr<vicx::v1::Frame> EncodeFrame(const Image& image, vicx::v1::ImageEncoding encoding);

@@ -1,6 +1,7 @@
 # server: gRPC services over core (vicx-server). core never sees gRPC; this folder adapts.
 add_library(vicx_server
   auth.cc
+  decode_budget.cc
   metrics.cc
   metrics_http.cc
   segmenter.cc

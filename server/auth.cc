@@ -23,4 +23,23 @@ bool BearerTokenMatches(absl::string_view authorization, absl::string_view token
   return ConstantTimeEquals(authorization.substr(kScheme.size()), token);
 }
 
+int MatchingToken(absl::string_view authorization, const std::vector<std::string>& tokens) {
+  int found = -1;
+  for (size_t i = 0; i < tokens.size(); ++i) {
+    if (BearerTokenMatches(authorization, tokens[i]) && found < 0) found = int(i);
+  }
+  return found;
+}
+
+std::string PeerHost(absl::string_view peer) {
+  // The port follows the last colon; an IPv6 address is bracketed, so its colons come before.
+  const size_t colon = peer.rfind(':');
+  const size_t bracket = peer.rfind(']');
+  if (colon == absl::string_view::npos || (bracket != absl::string_view::npos && colon < bracket) ||
+      colon == peer.find(':')) {
+    return std::string(peer);  // no port ("unix:/path")
+  }
+  return std::string(peer.substr(0, colon));
+}
+
 }  // namespace vicx::server

@@ -12,6 +12,7 @@
 
 #include "absl/strings/ascii.h"
 #include "absl/strings/str_cat.h"
+#include "absl/strings/str_split.h"
 #include "core/base/file_util.h"
 #include "core/base/flags.h"
 #include "core/base/math_threads.h"
@@ -40,6 +41,7 @@ int Main(int argc, char** argv) {
   o.bundle.model_dir = "models/v2t-icon-cpu";
   std::string token_file, log_level = "info";
   int max_delay_us = 2000, max_request_ms = 30000, max_message_mb = 64, stream_idle_ms = 10000;
+  int max_decoded_mb = 1024;
   int grace_ms = 10000, drain_ms = 0;
   FlagSet f("vicx-server",
             "Serves V2T-ICON translation (vicx.v1.Translator) over gRPC with health, reflection\n"
@@ -54,9 +56,14 @@ int Main(int argc, char** argv) {
   f.String("tls-cert", &o.tls_cert_file, "PEM certificate chain (TLS on when set with --tls-key)");
   f.String("tls-key", &o.tls_key_file, "PEM private key");
   f.String("auth-token-file", &token_file,
-           "file holding the bearer token every RPC must carry (empty: no authentication)");
+           "file of bearer tokens, one client's a line; every RPC must carry one (empty: no\n"
+           "      authentication)");
   f.Int("max-frames", &o.service.frames.max_frames, "frames per request at most");
   f.Int("max-frame-side", &o.service.frames.max_side, "pixels per frame side at most");
+  f.Int("frame-side", &o.service.frame_side,
+        "frames with a longer side are shrunk to it as they are decoded (aspect kept)");
+  f.Int("max-decoded-mb", &max_decoded_mb,
+        "decoded frames held across all requests at once, MiB (more: RESOURCE_EXHAUSTED)");
   f.Int("max-batch-windows", &o.batcher.max_batch_windows,
         "model windows per engine call (1: no dynamic batching)");
   f.Int("max-delay-us", &max_delay_us, "longest wait for a model batch to fill, microseconds");
@@ -65,6 +72,9 @@ int Main(int argc, char** argv) {
   f.Int("model-threads", &o.batcher.workers, "engine calls running at once");
   f.Int("max-in-flight", &o.service.max_in_flight,
         "RPCs served at once (more: RESOURCE_EXHAUSTED)");
+  f.Int("max-in-flight-per-client", &o.service.max_in_flight_per_client,
+        "RPCs one client (its token, else its address) may have in flight (0: no limit of its "
+        "own)");
   f.Int("max-request-ms", &max_request_ms, "longest time any request may take in the server");
   f.Int("stream-idle-ms", &stream_idle_ms,
         "longest a TranslateStream waits for the client's next message");
@@ -93,10 +103,15 @@ int Main(int argc, char** argv) {
            {o.service.max_in_flight, "--max-in-flight"},
            {max_request_ms, "--max-request-ms"},
            {stream_idle_ms, "--stream-idle-ms"},
+           {o.service.frame_side, "--frame-side"},
+           {max_decoded_mb, "--max-decoded-mb"},
            {max_message_mb, "--max-message-mb"},
            {o.service.search_threads, "--search-threads"},
            {o.bundle.ann_ef_search, "--ann-ef-search"}}) {
     if (absl::Status st = Positive(v, name); !st.ok()) return Fail(st);
+  }
+  if (o.service.max_in_flight_per_client < 0) {
+    return Fail(absl::InvalidArgumentError("--max-in-flight-per-client: must be >= 0"));
   }
   if (max_message_mb > 1024)
     return Fail(absl::InvalidArgumentError("--max-message-mb: at most 1024"));
@@ -107,14 +122,18 @@ int Main(int argc, char** argv) {
   o.batcher.max_delay = std::chrono::microseconds(max_delay_us);
   o.service.max_request_time = std::chrono::milliseconds(max_request_ms);
   o.service.stream_idle_time = std::chrono::milliseconds(stream_idle_ms);
+  o.service.max_decoded_bytes = int64_t(max_decoded_mb) << 20;
   o.max_message_bytes = max_message_mb << 20;
   if (!token_file.empty()) {
     auto token = ReadFile(token_file);
     if (!token.ok())
       return Fail(absl::InvalidArgumentError("--auth-token-file: " +
                                              std::string(token.status().message())));
-    o.service.auth_token = std::string(absl::StripAsciiWhitespace(*token));
-    if (o.service.auth_token.empty()) {
+    for (absl::string_view line : absl::StrSplit(*token, '\n')) {
+      const absl::string_view t = absl::StripAsciiWhitespace(line);
+      if (!t.empty()) o.service.auth_tokens.emplace_back(t);
+    }
+    if (o.service.auth_tokens.empty()) {
       return Fail(absl::InvalidArgumentError("--auth-token-file: the file holds no token"));
     }
   }

@@ -77,13 +77,31 @@ void SetState(const RobotState& s, vicx::v1::RobotState* out) {
 TranslatorService::Call::Call(TranslatorService* svc, grpc::ServerContextBase* ctx,
                               const char* method)
     : svc_(svc), ctx_(ctx), method_(method), start_(std::chrono::steady_clock::now()) {
-  const auto cap = Clock::now() + svc->options_.max_request_time;
+  const ServiceOptions& o = svc_->options_;
+  const auto cap = Clock::now() + o.max_request_time;
   deadline_ = std::min(ctx->deadline(), cap);
-  admitted_ = svc_->in_flight_.fetch_add(1) < svc_->options_.max_in_flight;
+  if (!o.auth_tokens.empty()) {
+    const auto& md = ctx_->client_metadata();
+    const auto it = md.find("authorization");
+    if (it != md.end()) {
+      token_ =
+          MatchingToken(absl::string_view(it->second.data(), it->second.size()), o.auth_tokens);
+    }
+  }
+  admitted_ = svc_->in_flight_.fetch_add(1) < o.max_in_flight;
   svc_->metrics_->InFlight(1);
+  if (o.max_in_flight_per_client > 0 && (o.auth_tokens.empty() || token_ >= 0)) {
+    client_ = token_ >= 0 ? absl::StrCat("token #", token_ + 1) : PeerHost(ctx_->peer());
+    std::lock_guard<std::mutex> lock(svc_->clients_mu_);
+    within_share_ = ++svc_->in_flight_by_client_[client_] <= o.max_in_flight_per_client;
+  }
 }
 
 TranslatorService::Call::~Call() {
+  if (!client_.empty()) {
+    std::lock_guard<std::mutex> lock(svc_->clients_mu_);
+    if (--svc_->in_flight_by_client_[client_] == 0) svc_->in_flight_by_client_.erase(client_);
+  }
   svc_->in_flight_.fetch_sub(1);
   svc_->metrics_->InFlight(-1);
   const double ms = MsSince(start_);
@@ -99,22 +117,19 @@ TranslatorService::Call::~Call() {
 }
 
 absl::Status TranslatorService::Call::Begin() {
-  const std::string& token = svc_->options_.auth_token;
-  if (!token.empty()) {
-    const auto& md = ctx_->client_metadata();
-    auto it = md.find("authorization");
-    const bool ok =
-        it != md.end() &&
-        BearerTokenMatches(absl::string_view(it->second.data(), it->second.size()), token);
-    if (!ok) {
-      return absl::UnauthenticatedError(
-          "a valid 'authorization: Bearer <token>' metadata entry is required");
-    }
+  const ServiceOptions& o = svc_->options_;
+  if (!o.auth_tokens.empty() && token_ < 0) {
+    return absl::UnauthenticatedError(
+        "a valid 'authorization: Bearer <token>' metadata entry is required");
   }
   if (!admitted_) {
     return absl::ResourceExhaustedError(absl::StrCat("the server is serving its limit of ",
-                                                     svc_->options_.max_in_flight,
-                                                     " requests; retry later"));
+                                                     o.max_in_flight, " requests; retry later"));
+  }
+  if (!within_share_) {
+    return absl::ResourceExhaustedError(absl::StrCat(
+        "this client (", client_, ") has its share of ", o.max_in_flight_per_client, " of the ",
+        o.max_in_flight, " requests the server serves at once in flight; retry later"));
   }
   bundle_ = svc_->bundle();
   if (bundle_ == nullptr) return absl::UnavailableError("the model and store are still loading");

@@ -54,7 +54,9 @@ class TranslatorService::Call {
   const char* method_;
   std::chrono::steady_clock::time_point start_;
   Clock::time_point deadline_;
-  bool admitted_ = false;
+  int token_ = -1;      // which of the server's tokens the caller sent (-1: none matched)
+  std::string client_;  // what the per-client share counts by; empty: not counted
+  bool admitted_ = false, within_share_ = true;
   std::shared_ptr<const ServingBundle> bundle_;
   grpc::Status status_;
   int frames_ = 0, refs_ = -1;

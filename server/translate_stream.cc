@@ -76,7 +76,8 @@ class TranslatorService::StreamReactor final
     BatchRunner runner(svc_->batcher_, call_);
     VICX_ASSIGN_OR_RETURN(std::unique_ptr<StreamTranslation> translation,
                           b.translator->StartStream(opts, &runner));
-    int width = 0, height = 0;
+    std::optional<ImageSize> size;   // of frames[0]: every frame's
+    DecodeBudget::Reservation held;  // grows with the frames the stream keeps
     while (msg) {
       VICX_RETURN_IF_ERROR(call_.Alive());
       const int first = translation->frames();
@@ -85,21 +86,28 @@ class TranslatorService::StreamReactor final
         return absl::InvalidArgumentError(absl::StrCat(
             "frames: more than ", max_frames, " frames in the stream (the server's limit)"));
       }
+      if (!size && msg->frames_size() > 0) {
+        VICX_ASSIGN_OR_RETURN(size, FrameSize(msg->frames(0), svc_->limits().max_side,
+                                              absl::StrCat("frames[", first, "]")));
+        VICX_ASSIGN_OR_RETURN(held,
+                              svc_->decoded_.Reserve(svc_->DecodedBytes(*size, 0, seg.active())));
+      }
+      if (size) {
+        VICX_RETURN_IF_ERROR(held.Grow(svc_->KeptBytes(*size, msg->frames_size())));
+      }
       std::vector<Image> frames;
       for (int i = 0; i < msg->frames_size(); ++i) {
         const std::string field = absl::StrCat("frames[", first + i, "]");
         VICX_ASSIGN_OR_RETURN(Image img,
                               DecodeFrame(msg->frames(i), svc_->limits().max_side, field));
-        if (width == 0) {
-          width = img.width;
-          height = img.height;
-        } else if (img.width != width || img.height != height) {
+        if (img.width != size->width || img.height != size->height) {
           return absl::InvalidArgumentError(absl::StrCat(field, ": is ", img.width, "x", img.height,
-                                                         " but frames[0] is ", width, "x", height,
-                                                         " (mixed resolutions)"));
+                                                         " but frames[0] is ", size->width, "x",
+                                                         size->height, " (mixed resolutions)"));
         }
-        VICX_ASSIGN_OR_RETURN(Image arm, seg.Apply(img, field));
-        frames.push_back(std::move(arm));
+        VICX_ASSIGN_OR_RETURN(img, seg.Apply(img, field));
+        VICX_ASSIGN_OR_RETURN(img, ShrinkToFit(std::move(img), svc_->options_.frame_side));
+        frames.push_back(std::move(img));
       }
       const int emitted = translation->emitted();
       VICX_ASSIGN_OR_RETURN(const std::vector<RobotState> states,

@@ -112,19 +112,53 @@ absl::StatusOr<TranslateOptions> TranslatorService::ParseOptions(const pb::Trans
   return t;
 }
 
+int64_t TranslatorService::KeptBytes(ImageSize size, int frames) const {
+  const ImageSize kept = FitWithin(size, options_.frame_side);
+  return int64_t(frames) * kept.width * kept.height * 3;
+}
+
+int64_t TranslatorService::DecodedBytes(ImageSize size, int frames, bool segmented) const {
+  return int64_t(size.width) * size.height * 3 * (segmented ? 2 : 1) + KeptBytes(size, frames);
+}
+
 absl::StatusOr<std::vector<Image>> TranslatorService::ArmOnlyFrames(
     const google::protobuf::RepeatedPtrField<pb::Frame>& wire, const Segmenter& seg,
-    const FrameLimits& limits, const Call& call, pb::StageTimings* tm) {
-  auto t0 = std::chrono::steady_clock::now();
-  VICX_ASSIGN_OR_RETURN(std::vector<Image> frames, DecodeFrames(wire, limits));
-  tm->set_decode_ms(MsSince(t0));
-  VICX_RETURN_IF_ERROR(call.Alive());
-  if (!seg.active()) return frames;
-  t0 = std::chrono::steady_clock::now();
-  for (size_t i = 0; i < frames.size(); ++i) {
-    VICX_ASSIGN_OR_RETURN(frames[i], seg.Apply(frames[i], absl::StrCat("frames[", i, "]")));
+    const Call& call, pb::StageTimings* tm, DecodeBudget::Reservation* held) {
+  const FrameLimits& limits = options_.frames;
+  if (wire.empty()) return absl::InvalidArgumentError("frames: the video has no frames");
+  if (wire.size() > limits.max_frames) {
+    return absl::InvalidArgumentError(absl::StrCat("frames: ", wire.size(),
+                                                   " frames, the server takes at most ",
+                                                   limits.max_frames, " per request"));
   }
-  tm->set_segment_ms(MsSince(t0));
+  VICX_ASSIGN_OR_RETURN(const ImageSize size, FrameSize(wire[0], limits.max_side, "frames[0]"));
+  VICX_ASSIGN_OR_RETURN(*held, decoded_.Reserve(DecodedBytes(size, wire.size(), seg.active())));
+  std::vector<Image> frames;
+  frames.reserve(size_t(wire.size()));
+  double decode_ms = 0, segment_ms = 0;
+  for (int i = 0; i < wire.size(); ++i) {
+    const std::string field = absl::StrCat("frames[", i, "]");
+    auto t0 = std::chrono::steady_clock::now();
+    VICX_ASSIGN_OR_RETURN(Image img, DecodeFrame(wire[i], limits.max_side, field));
+    if (img.width != size.width || img.height != size.height) {
+      return absl::InvalidArgumentError(absl::StrCat(field, ": is ", img.width, "x", img.height,
+                                                     " but frames[0] is ", size.width, "x",
+                                                     size.height, " (mixed resolutions)"));
+    }
+    decode_ms += MsSince(t0);
+    if (seg.active()) {
+      t0 = std::chrono::steady_clock::now();
+      VICX_ASSIGN_OR_RETURN(img, seg.Apply(img, field));
+      segment_ms += MsSince(t0);
+    }
+    t0 = std::chrono::steady_clock::now();
+    VICX_ASSIGN_OR_RETURN(img, ShrinkToFit(std::move(img), options_.frame_side));
+    decode_ms += MsSince(t0);
+    frames.push_back(std::move(img));
+    if (i % 32 == 31) VICX_RETURN_IF_ERROR(call.Alive());  // a long request stops at its cap
+  }
+  tm->set_decode_ms(decode_ms);
+  if (seg.active()) tm->set_segment_ms(segment_ms);
   VICX_RETURN_IF_ERROR(call.Alive());
   return frames;
 }
@@ -132,6 +166,7 @@ absl::StatusOr<std::vector<Image>> TranslatorService::ArmOnlyFrames(
 TranslatorService::TranslatorService(ServiceOptions options, WindowBatcher* batcher,
                                      ServerMetrics* metrics, std::function<absl::Status()> reload)
     : options_(std::move(options)),
+      decoded_(options_.max_decoded_bytes),
       batcher_(batcher),
       metrics_(metrics),
       reload_(std::move(reload)) {}
@@ -169,8 +204,9 @@ grpc::Status TranslatorService::TranslateVideo(grpc::ServerContext* ctx,
     call.Note(req->frames_size(), opts.num_refs);
     VICX_ASSIGN_OR_RETURN(const Segmenter seg, Segmenter::FromOptions(req->options(), limits()));
     pb::StageTimings* tm = resp->mutable_timings();
+    DecodeBudget::Reservation held;
     VICX_ASSIGN_OR_RETURN(std::vector<Image> frames,
-                          ArmOnlyFrames(req->frames(), seg, limits(), call, tm));
+                          ArmOnlyFrames(req->frames(), seg, call, tm, &held));
     VICX_ASSIGN_OR_RETURN(const Translation tr,
                           b.translator->Translate(std::move(frames), opts, &runner));
 
@@ -211,8 +247,9 @@ grpc::Status TranslatorService::RetrieveRefs(grpc::ServerContext* ctx,
     if (have_frames) {
       call.Note(req->frames_size(), k);
       VICX_ASSIGN_OR_RETURN(const Segmenter seg, Segmenter::FromOptions(req->options(), limits()));
+      DecodeBudget::Reservation held;
       VICX_ASSIGN_OR_RETURN(std::vector<Image> frames,
-                            ArmOnlyFrames(req->frames(), seg, limits(), call, tm));
+                            ArmOnlyFrames(req->frames(), seg, call, tm, &held));
       VICX_ASSIGN_OR_RETURN(const EncodedVideo video, b.translator->Encode(std::move(frames)));
       tm->set_encode_ms(video.encode_ms);
       VICX_RETURN_IF_ERROR(call.Alive());

@@ -15,14 +15,17 @@
 #include <atomic>
 #include <chrono>
 #include <functional>
+#include <map>
 #include <memory>
 #include <mutex>
 #include <string>
+#include <vector>
 
 #include <grpcpp/grpcpp.h>
 
 #include "absl/status/status.h"
 #include "proto/frame_codec.h"
+#include "server/decode_budget.h"
 #include "server/metrics.h"
 #include "server/segmenter.h"
 #include "server/serving_bundle.h"
@@ -33,14 +36,22 @@ namespace vicx::server {
 
 struct ServiceOptions {
   FrameLimits frames;
-  std::string auth_token;  // empty: no authentication
+  // Bearer tokens, one per client; empty: no authentication.
+  std::vector<std::string> auth_tokens;
   int search_threads = 1;  // per request
   int overlap = 5;         // frames shared by consecutive model windows
   int max_in_flight = 64;  // RPCs served at once; more get RESOURCE_EXHAUSTED
+  // RPCs one client may have in flight (by token, else by address); 0: no share of its own.
+  int max_in_flight_per_client = 0;
   // Upper bound on any request's time in the server, whatever deadline the caller set.
   std::chrono::milliseconds max_request_time{30000};
   // Longest a TranslateStream waits for the client's next message.
   std::chrono::milliseconds stream_idle_time{10000};
+  // Frames with a longer side are shrunk to it (aspect kept) as they are decoded: the side the
+  // translator reads (the store's arm masks and the gripper head are 224 px).
+  int frame_side = 224;
+  // Bytes of decoded frames held across all requests at once (DecodeBudget).
+  int64_t max_decoded_bytes = int64_t(1) << 30;
 };
 
 class TranslatorService final : public vicx::v1::Translator::WithCallbackMethod_TranslateStream<
@@ -72,18 +83,27 @@ class TranslatorService final : public vicx::v1::Translator::WithCallbackMethod_
   // The request's options as the translator's, checked against the model.
   absl::StatusOr<TranslateOptions> ParseOptions(const vicx::v1::TranslateOptions& o,
                                                 const ServingBundle& b) const;
-  // The request's frames decoded and, for full scenes, segmented to arm-only (both timed).
-  static absl::StatusOr<std::vector<Image>> ArmOnlyFrames(
+  // The request's frames decoded one at a time, full scenes segmented to arm-only, each shrunk
+  // to frame_side (decoding and segmenting timed); what they take is reserved in `held` first.
+  absl::StatusOr<std::vector<Image>> ArmOnlyFrames(
       const google::protobuf::RepeatedPtrField<vicx::v1::Frame>& frames, const Segmenter& seg,
-      const FrameLimits& limits, const Call& call, vicx::v1::StageTimings* tm);
+      const Call& call, vicx::v1::StageTimings* tm, DecodeBudget::Reservation* held);
+  // What `frames` frames of `size` take while a request decodes them: one at full size (and a
+  // full-size background when segmenting), and KeptBytes.
+  int64_t DecodedBytes(ImageSize size, int frames, bool segmented) const;
+  // What `frames` frames of `size` take once shrunk to frame_side.
+  int64_t KeptBytes(ImageSize size, int frames) const;
   void RecordStages(const vicx::v1::StageTimings& tm, bool segmented) const;
   const FrameLimits& limits() const { return options_.frames; }
 
   const ServiceOptions options_;
+  DecodeBudget decoded_;
   WindowBatcher* const batcher_;
   ServerMetrics* const metrics_;
   const std::function<absl::Status()> reload_;
   std::atomic<int> in_flight_{0};
+  std::mutex clients_mu_;
+  std::map<std::string, int> in_flight_by_client_;  // only with max_in_flight_per_client
   mutable std::mutex mu_;
   std::shared_ptr<const ServingBundle> bundle_;
 };

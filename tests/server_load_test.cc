@@ -11,6 +11,7 @@
 #include <map>
 #include <mutex>
 #include <thread>
+#include <vector>
 
 #include "absl/strings/numbers.h"
 #include "client/eval/service_process.h"
@@ -23,12 +24,13 @@
 namespace vicx {
 namespace {
 
-// VmRSS of a process, KiB (-1 if unreadable).
-int64_t RssKiB(pid_t pid) {
+// A "Vm...:" figure of a process's status (VmRSS: resident now, VmHWM: its peak), KiB; -1 if
+// unreadable.
+int64_t StatusKiB(pid_t pid, const std::string& field = "VmRSS:") {
   std::ifstream in("/proc/" + std::to_string(pid) + "/status");
   std::string line;
   while (std::getline(in, line)) {
-    if (line.rfind("VmRSS:", 0) == 0) {
+    if (line.rfind(field, 0) == 0) {
       int64_t kib = -1;
       std::string digits;
       for (char c : line) {
@@ -92,7 +94,7 @@ TEST(ServerLoad, AtItsLimitsEveryRequestIsAnsweredAndMemoryStaysFlat) {
       });
     }
     for (auto& t : threads) t.join();
-    rss.push_back(RssKiB((*server)->pid()));
+    rss.push_back(StatusKiB((*server)->pid()));
   }
   int total = 0;
   for (const auto& [code, n] : codes) {
@@ -128,6 +130,72 @@ TEST(ServerLoad, AtItsLimitsEveryRequestIsAnsweredAndMemoryStaysFlat) {
   if (!kAddressSanitizer) {
     EXPECT_LT(rss.back() - rss[3], 8 * 1024)
         << "RSS grew from " << rss[3] << " to " << rss.back() << " KiB";
+  }
+}
+
+// Small requests of large frames, at once: 6 requests of 256 black 1024 x 1024 PNGs, 3 KB each on
+// the wire and 3 MiB decoded (768 MiB a request decoded whole, 4.6 GiB in all). The server
+// decodes one frame at a time, keeps each shrunk to 224 px, and holds at most --max-decoded-mb
+// of them across requests: every request is answered OK or RESOURCE_EXHAUSTED, the server lives,
+// and its peak RSS stays within what it held before plus the budget and a margin.
+TEST(ServerLoad, ABurstOfLargeFramesStaysWithinTheDecodedFramesBudget) {
+  const std::string dir = testing::ScratchDir();
+  auto bundle = server::testing::MakeTinyBundle(JoinPath(dir, "bundle"));
+  ASSERT_TRUE(bundle.ok()) << bundle.status();
+  ::setenv("MALLOC_ARENA_MAX", "2", 1);
+  auto server = ServiceProcess::Start(
+      VICX_SERVER,
+      {"--store", bundle->store_dir, "--model", bundle->model_dir, "--max-decoded-mb", "128",
+       "--max-request-ms", "240000", "--metrics-listen", ""},
+      JoinPath(dir, "server.log"), std::chrono::seconds(60));
+  ASSERT_TRUE(server.ok()) << server.status();
+  ClientOptions co;
+  co.address = (*server)->address();
+  co.max_attempts = 1;
+  co.deadline = std::chrono::seconds(240);
+  v1::TranslateVideoRequest small;
+  ASSERT_TRUE(EncodeFrames(bundle->videos[0], v1::IMAGE_ENCODING_PNG, small.mutable_frames()).ok());
+  {
+    auto c = TranslatorClient::Connect(co);
+    ASSERT_TRUE(c.ok());
+    ASSERT_TRUE((*c)->TranslateVideo(small).ok());  // warm
+  }
+  const int64_t before = StatusKiB((*server)->pid(), "VmHWM:");
+  ASSERT_GT(before, 0);
+
+  v1::TranslateVideoRequest big;
+  const v1::Frame black = *EncodeFrame(Image(1024, 1024, 3), v1::IMAGE_ENCODING_PNG);
+  for (int i = 0; i < 256; ++i) *big.add_frames() = black;
+  EXPECT_LT(big.ByteSizeLong(), 4u << 20);
+  constexpr int kRequests = 6;
+  std::vector<absl::StatusCode> codes(kRequests);
+  std::vector<std::thread> threads;
+  for (int r = 0; r < kRequests; ++r) {
+    threads.emplace_back([&, r] {
+      auto c = TranslatorClient::Connect(co);
+      codes[size_t(r)] = c.ok() ? (*c)->TranslateVideo(big).status().code() : c.status().code();
+    });
+  }
+  for (auto& t : threads) t.join();
+  int ok = 0;
+  for (absl::StatusCode c : codes) {
+    EXPECT_TRUE(c == absl::StatusCode::kOk || c == absl::StatusCode::kResourceExhausted)
+        << absl::StatusCodeToString(c);
+    ok += c == absl::StatusCode::kOk;
+  }
+  EXPECT_GT(ok, 0) << "a request within the budget is served";
+  const int64_t peak = StatusKiB((*server)->pid(), "VmHWM:");
+  std::printf("ServerLoad: %d of %d large-frame requests served; peak RSS %lld KiB (%lld before)\n",
+              ok, kRequests, static_cast<long long>(peak), static_cast<long long>(before));
+  EXPECT_EQ(::kill((*server)->pid(), 0), 0) << "the server died";
+  auto c = TranslatorClient::Connect(co);
+  ASSERT_TRUE(c.ok());
+  EXPECT_TRUE((*c)->TranslateVideo(small).ok()) << "the server does not answer after the burst";
+  // The budget (128 MiB) and a margin for what decoding and translating need besides the frames
+  // (one full frame per request, features, buffers); ASan's shadow memory and quarantine would
+  // not fit it.
+  if (!kAddressSanitizer) {
+    EXPECT_LT(peak - before, 384 * 1024) << "peak RSS " << peak << " KiB, " << before << " before";
   }
 }
 

@@ -1,5 +1,8 @@
 #include "core/image/image.h"
 
+#include <algorithm>
+#include <cmath>
+
 #include <opencv2/core.hpp>
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
@@ -172,6 +175,31 @@ absl::StatusOr<Image> MorphArm(const Image& img, int radius) {
     } else {
       cv::erode(in, dst, kernel);
     }
+    return out;
+  });
+}
+
+ImageSize FitWithin(ImageSize size, int max_side) {
+  const int longer = std::max(size.width, size.height);
+  if (max_side <= 0 || longer <= max_side) return size;
+  const double scale = double(max_side) / double(longer);
+  return {std::max(1, int(std::lround(size.width * scale))),
+          std::max(1, int(std::lround(size.height * scale)))};
+}
+
+absl::StatusOr<Image> ShrinkToFit(Image img, int max_side) {
+  if (img.width <= 0 || img.height <= 0 || (img.channels != 1 && img.channels != 3) ||
+      img.pixels.size() != size_t(img.width) * img.height * img.channels) {
+    return absl::InvalidArgumentError("ShrinkToFit: image has inconsistent size or channels");
+  }
+  const ImageSize to = FitWithin({img.width, img.height}, max_side);
+  if (to.width == img.width && to.height == img.height) return img;
+  return CatchCv("ShrinkToFit", [&]() -> absl::StatusOr<Image> {
+    Image out(to.width, to.height, img.channels);
+    const int type = img.channels == 3 ? CV_8UC3 : CV_8UC1;
+    const cv::Mat in(img.height, img.width, type, img.pixels.data());
+    cv::Mat dst(to.height, to.width, type, out.pixels.data());
+    cv::resize(in, dst, dst.size(), 0, 0, cv::INTER_AREA);
     return out;
   });
 }

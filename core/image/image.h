@@ -45,6 +45,13 @@ absl::StatusOr<ImageSize> PeekImageSize(absl::string_view bytes);
 absl::StatusOr<Image> ReadPng(const std::string& path);
 absl::Status WritePngAtomic(const std::string& path, const Image& img, int compression = 3);
 
+// The size `size` takes scaled down (aspect kept, rounded, at least 1) so that neither side
+// exceeds `max_side`; unchanged when it fits.
+ImageSize FitWithin(ImageSize size, int max_side);
+// `img` at FitWithin's size, each pixel the mean of those it covers (area averaging), or as it is
+// when it fits: what a server keeps of a frame larger than the translator reads.
+absl::StatusOr<Image> ShrinkToFit(Image img, int max_side);
+
 // Grows (radius > 0) or shrinks (radius < 0) the non-black pixels of an arm-only frame by
 // |radius| pixels (elliptical kernel). Training augments with it so that a model learns poses
 // rather than one arm's link thickness.

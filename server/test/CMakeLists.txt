@@ -8,6 +8,7 @@ target_link_libraries(make_tiny_bundle PRIVATE vicx_server_testing)
 
 add_executable(vicx_server_test
   auth_test.cc
+  decode_budget_test.cc
   frame_codec_test.cc
   server_test.cc
   window_batcher_test.cc

@@ -735,6 +735,69 @@ TEST_F(ServerTest, ABurstOfQuietStreamsDoesNotLockOutTranslateVideo) {
   }
 }
 
+// Each pixel of `img` as a 2 x 2 block: area averaging it back to the original size is exact.
+Image Doubled(const Image& img) {
+  Image out(2 * img.width, 2 * img.height, 3);
+  for (int y = 0; y < out.height; ++y) {
+    for (int x = 0; x < out.width; ++x) {
+      std::copy_n(img.row(y / 2) + 3 * (x / 2), 3, out.row(y) + 3 * x);
+    }
+  }
+  return out;
+}
+
+// Frames larger than --frame-side are shrunk as they are decoded: frames of twice the side
+// translate as the originals do, whole and streamed.
+TEST_F(ServerTest, FramesLargerThanTheFrameSideAreShrunkAsTheyAreDecoded) {
+  ServerOptions o = Options();
+  o.service.frame_side = 64;
+  Start(o);
+  auto client = Client();
+  const std::vector<Image> video = LongVideo(40, 64);
+  std::vector<Image> large;
+  for (const Image& f : video) large.push_back(Doubled(f));
+  auto small = client->TranslateVideo(VideoRequest(video));
+  auto big = client->TranslateVideo(VideoRequest(large));
+  ASSERT_TRUE(small.ok() && big.ok()) << small.status() << big.status();
+  ASSERT_EQ(big->states_size(), 40);
+  for (int i = 0; i < 40; ++i) {
+    EXPECT_EQ(big->states(i).x(), small->states(i).x()) << i;
+    EXPECT_EQ(big->states(i).z(), small->states(i).z()) << i;
+  }
+  google::protobuf::RepeatedPtrField<pb::RobotState> streamed;
+  int messages = 0;
+  StreamVideo(*client, large, &streamed, &messages);
+  ASSERT_EQ(streamed.size(), 40);
+  for (int i = 0; i < 40; ++i) EXPECT_NEAR(streamed[i].y(), small->states(i).y(), 1e-5) << i;
+}
+
+// A small request of large frames is refused before anything is decoded once what its frames
+// would take exceeds the budget; what others hold is given back when they end.
+TEST_F(ServerTest, RequestsPastTheDecodedFramesBudgetAreRefused) {
+  ServerOptions o = Options();
+  o.service.max_decoded_bytes = 4 << 20;
+  Start(o);
+  auto client = Client();
+  // 512 x 512 black frames: 768 KiB decoded each, 147 KiB once shrunk to 224; 40 of them need
+  // about 6.5 MiB, 140 KiB on the wire.
+  pb::TranslateVideoRequest big;
+  const pb::Frame black = *EncodeFrame(Image(512, 512, 3), pb::IMAGE_ENCODING_PNG);
+  for (int i = 0; i < 40; ++i) *big.add_frames() = black;
+  EXPECT_LT(big.ByteSizeLong(), 200u << 10);
+  auto refused = client->TranslateVideo(big);
+  EXPECT_EQ(refused.status().code(), absl::StatusCode::kResourceExhausted) << refused.status();
+  EXPECT_NE(refused.status().message().find("--max-decoded-mb"), absl::string_view::npos)
+      << refused.status();
+  const std::string m = Metrics();
+  EXPECT_LE(Metric(m, R"(vicx_stage_seconds_count{stage="decode"})"), 0) << "nothing decoded";
+  // Within the budget the same frames are served, again and again (nothing is kept held).
+  big.mutable_frames()->DeleteSubrange(10, 30);
+  for (int i = 0; i < 3; ++i) {
+    auto ok = client->TranslateVideo(big);
+    EXPECT_TRUE(ok.ok()) << ok.status();
+  }
+}
+
 TEST_F(ServerTest, MessagesOverTheSizeLimitAreRefused) {
   ServerOptions o = Options();
   o.max_message_bytes = 256 << 10;
@@ -752,7 +815,7 @@ TEST_F(ServerTest, MessagesOverTheSizeLimitAreRefused) {
 
 TEST_F(ServerTest, BearerTokenIsRequiredWhenConfigured) {
   ServerOptions o = Options();
-  o.service.auth_token = "s3cret-token";
+  o.service.auth_tokens = {"s3cret-token"};
   Start(o);
   const auto req = VideoRequest(bundle_.videos[0]);
   EXPECT_EQ(Client()->TranslateVideo(req).status().code(), absl::StatusCode::kUnauthenticated);
@@ -762,6 +825,37 @@ TEST_F(ServerTest, BearerTokenIsRequiredWhenConfigured) {
   EXPECT_TRUE(Client("s3cret-token")->TranslateVideo(req).ok());
   // Health needs no token: probes are not clients.
   EXPECT_TRUE(Client()->WaitForServing(std::chrono::seconds(5)).ok());
+}
+
+// Two clients, each with its own token: one that keeps more requests in flight than its share is
+// refused past the share, while the other is still served.
+TEST_F(ServerTest, OneClientCannotTakeMoreThanItsShareOfTheSlots) {
+  ServerOptions o = Options();
+  o.service.auth_tokens = {"alpha-token", "beta-token"};
+  o.service.max_in_flight = 4;
+  o.service.max_in_flight_per_client = 2;
+  Start(o);
+  auto greedy = Client("alpha-token");
+  std::vector<std::thread> slow;
+  std::vector<absl::Status> slow_status(2);
+  for (int i = 0; i < 2; ++i) {
+    slow.emplace_back(
+        [&, i] { slow_status[size_t(i)] = greedy->TranslateVideo(SlowRequest()).status(); });
+  }
+  while (Metric(Metrics(), "vicx_requests_in_flight") != 2) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(2));
+  }
+  auto third = greedy->GetInfo();
+  EXPECT_EQ(third.status().code(), absl::StatusCode::kResourceExhausted) << third.status();
+  EXPECT_NE(std::string(third.status().message()).find("this client (token #1) has its share of 2"),
+            std::string::npos)
+      << third.status();
+  // The other client is served meanwhile (2 of the 4 slots are still free).
+  auto other = Client("beta-token")->TranslateVideo(VideoRequest(bundle_.videos[0]));
+  EXPECT_TRUE(other.ok()) << other.status();
+  for (auto& t : slow) t.join();
+  for (const absl::Status& st : slow_status) EXPECT_TRUE(st.ok()) << st;
+  EXPECT_TRUE(greedy->GetInfo().ok()) << "its share is free again";
 }
 
 TEST_F(ServerTest, TlsWithASelfSignedCertificate) {
