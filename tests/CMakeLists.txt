@@ -56,6 +56,13 @@ if(VICX_WITH_TRAINER)
   target_link_libraries(engine_speed_bench PRIVATE vicx_train ${OPENBLAS_LIBRARY})
 endif()
 
+# Benchmark program (not a test): vicx-server under mixed, hostile load for 10 minutes,
+# `build/tests/server_soak_bench [--seconds 600]`.
+add_executable(server_soak_bench bench/server_soak_bench.cc)
+target_link_libraries(server_soak_bench PRIVATE vicx_eval vicx_server_testing)
+target_compile_definitions(server_soak_bench PRIVATE VICX_SERVER="$<TARGET_FILE:vicx-server>")
+add_dependencies(server_soak_bench vicx-server)
+
 # End to end: vicx eval with vicx-server and vicx-videogen as separate processes on loopback;
 # the server under load at its limits.
 add_executable(vicx_e2e_test eval_e2e_test.cc server_load_test.cc)
