@@ -11,5 +11,9 @@ data:
   VICX_MAX_BATCH_WINDOWS: "8"
   VICX_MODEL_THREADS: "2"
   VICX_MAX_IN_FLIGHT: "64"
+  # One evaluation pod (one address) at most a quarter of the slots; decoded frames within 1 GiB
+  # of the pod's 4 GiB limit.
+  VICX_MAX_IN_FLIGHT_PER_CLIENT: "16"
+  VICX_MAX_DECODED_MB: "1024"
   VICX_DRAIN_MS: "5000"
   VICX_GRACE_MS: "10000"

@@ -76,8 +76,13 @@ struct Tally {
 
 class Soak {
  public:
-  Soak(std::string address, int seconds, int clients, int cap_ms)
-      : address_(std::move(address)), seconds_(seconds), clients_(clients), cap_ms_(cap_ms) {}
+  Soak(std::string address, int seconds, int clients, int cap_ms, int quiet, int burst)
+      : address_(std::move(address)),
+        seconds_(seconds),
+        clients_(clients),
+        cap_ms_(cap_ms),
+        quiet_(quiet),
+        burst_(burst) {}
 
   // Three clients: the normal calls, the quiet streams, the large-frame bursts.
   static constexpr char kNormal[] = "normal-client-token", kQuiet[] = "quiet-client-token",
@@ -135,6 +140,7 @@ class Soak {
 
   const std::string address_;
   const int seconds_, clients_, cap_ms_;
+  const int quiet_, burst_;  // quiet streams open at a time; large-frame requests per burst
   pb::TranslateVideoRequest video_req_, big_req_;
   pb::RetrieveRefsRequest refs_req_;
   std::mutex mu_;
@@ -183,11 +189,11 @@ int Soak::Run(const std::vector<Image>& video, pid_t server_pid) {
       }
     });
   }
-  threads.emplace_back([&] {  // quiet streams, 8 at a time
+  threads.emplace_back([&] {  // quiet streams, quiet_ at a time
     auto c = Connect(kQuiet);
-    while (!stop) {
+    while (!stop && quiet_ > 0) {
       std::vector<std::thread> quiet;
-      for (int q = 0; q < 8; ++q) {
+      for (int q = 0; q < quiet_; ++q) {
         quiet.emplace_back([&] {
           const auto t0 = Steady::now();
           auto ctx = c->NewContext();
@@ -205,11 +211,11 @@ int Soak::Run(const std::vector<Image>& video, pid_t server_pid) {
       for (auto& q : quiet) q.join();
     }
   });
-  threads.emplace_back([&] {  // bursts of 4 small requests of large frames, every 20 s
+  threads.emplace_back([&] {  // bursts of burst_ small requests of large frames, every 20 s
     auto c = Connect(kBulk);
-    while (!stop) {
+    while (!stop && burst_ > 0) {
       std::vector<std::thread> burst;
-      for (int b = 0; b < 4; ++b) {
+      for (int b = 0; b < burst_; ++b) {
         burst.emplace_back([&] {
           const auto t0 = Steady::now();
           Record("large-frame TranslateVideo",
@@ -364,7 +370,7 @@ int main(int argc, char** argv) {
   using namespace vicx;
   int64_t seconds = 600, clients = 24, max_in_flight = 6, per_client = 2, cap_ms = 30000,
           idle_ms = 10000;
-  int64_t attack_quiet = 0, attack_large = 14;
+  int64_t attack_quiet = 0, attack_large = 14, quiet = 8, burst = 4;
   std::string model, store, server_bin = VICX_SERVER, work = "/tmp/vicx-soak";
   FlagSet f("server_soak_bench",
             "A real vicx-server under mixed, hostile load for a fixed time (see the file's top).");
@@ -377,6 +383,8 @@ int main(int argc, char** argv) {
   f.String("model", &model, "model directory (default: a tiny generated one)");
   f.String("store", &store, "reference store (default: a tiny generated one)");
   f.String("work", &work, "scratch directory (the tiny bundle, the server's log)");
+  f.Int("quiet-streams", &quiet, "quiet streams the soak keeps open at a time (0: none)");
+  f.Int("burst", &burst, "large-frame requests per burst, a burst every 20 s (0: none)");
   f.Int("attack-quiet-streams", &attack_quiet,
         "instead of the soak: this many quiet streams, then another client's TranslateVideo, then "
         "--attack-large-requests requests of 512 large frames at once");
@@ -429,7 +437,7 @@ int main(int argc, char** argv) {
     std::fprintf(stderr, "%s\n", std::string(server.status().message()).c_str());
     return 1;
   }
-  Soak soak((*server)->address(), int(seconds), int(clients), int(cap_ms));
+  Soak soak((*server)->address(), int(seconds), int(clients), int(cap_ms), int(quiet), int(burst));
   if (attack_quiet > 0) {
     return soak.Attacks(video, (*server)->pid(), int(attack_quiet), int(attack_large));
   }
