@@ -7,6 +7,7 @@ add_library(vicx_server
   segmenter.cc
   service_call.cc
   serving_bundle.cc
+  stream_workers.cc
   translate_stream.cc
   translator_service.cc
   vicx_server.cc

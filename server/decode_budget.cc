@@ -1,5 +1,7 @@
 #include "server/decode_budget.h"
 
+#include <malloc.h>
+
 #include "absl/strings/str_cat.h"
 
 namespace vicx::server {
@@ -53,8 +55,13 @@ absl::Status DecodeBudget::Take(int64_t bytes) {
 }
 
 void DecodeBudget::Give(int64_t bytes) {
-  std::lock_guard<std::mutex> lock(mu_);
-  in_use_ -= bytes;
+  {
+    std::lock_guard<std::mutex> lock(mu_);
+    in_use_ -= bytes;
+  }
+  // A large request's frames were freed as many blocks in the arenas of several threads, which
+  // glibc keeps for reuse; handing their pages back keeps the RSS to what the server holds.
+  if (bytes >= kTrimAfterBytes) malloc_trim(0);
 }
 
 }  // namespace vicx::server

@@ -4,6 +4,8 @@
 // frame, 3 MB), so the admission limit alone does not bound memory. Each request reserves what
 // its frames will take once decoded, computed from their headers before any is decoded, and
 // gives it back when it ends; a reservation past the budget is refused with RESOURCE_EXHAUSTED.
+// Giving back a large reservation returns the free heap pages to the system (malloc_trim), so
+// the server's RSS does not stay at the high-water mark of its largest requests.
 #pragma once
 
 #include <cstdint>
@@ -46,6 +48,8 @@ class DecodeBudget {
  private:
   absl::Status Take(int64_t bytes);
   void Give(int64_t bytes);
+
+  static constexpr int64_t kTrimAfterBytes = int64_t(32) << 20;
 
   const int64_t limit_;
   mutable std::mutex mu_;

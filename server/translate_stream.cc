@@ -1,14 +1,15 @@
 // TranslateStream on gRPC's callback API. Reads and writes complete as callbacks; the stream's
-// work (decoding, the translation, which waits on the batcher) runs on its own thread, which
+// work (decoding, the translation, which waits on the batcher) runs on a thread of its own (one
+// of the service's StreamWorkers), which
 // waits for each message and each write with a timeout. So a client that goes quiet, or stops
 // reading its answers, cannot hold the stream: at the request cap, or after the idle limit
 // without a message, the stream is finished with DEADLINE_EXCEEDED and its admission slot is
 // freed when gRPC reports it done.
 #include <chrono>
 #include <condition_variable>
+#include <future>
 #include <mutex>
 #include <optional>
-#include <thread>
 #include <utility>
 
 #include "absl/strings/str_cat.h"
@@ -31,7 +32,7 @@ class TranslatorService::StreamReactor final
       Finish(call_.Finish(st));
       return;
     }
-    worker_ = std::thread([this] { Finish(call_.Finish(Run())); });
+    work_ = svc_->stream_workers_.Run([this] { Finish(call_.Finish(Run())); });
   }
 
   void OnReadDone(bool ok) override {
@@ -56,9 +57,9 @@ class TranslatorService::StreamReactor final
     }
     cv_.notify_all();
   }
-  // Every operation has completed, Finish included: the worker has returned or is returning.
+  // Every operation has completed, Finish included: the work has returned or is returning.
   void OnDone() override {
-    if (worker_.joinable()) worker_.join();
+    if (work_.valid()) work_.wait();
     delete this;
   }
 
@@ -73,11 +74,11 @@ class TranslatorService::StreamReactor final
     VICX_ASSIGN_OR_RETURN(const TranslateOptions opts, svc_->ParseOptions(msg->options(), b));
     VICX_ASSIGN_OR_RETURN(const Segmenter seg,
                           Segmenter::FromOptions(msg->options(), svc_->limits()));
+    std::optional<ImageSize> size;   // of frames[0]: every frame's
+    DecodeBudget::Reservation held;  // grows with the frames the stream keeps; given back last
     BatchRunner runner(svc_->batcher_, call_);
     VICX_ASSIGN_OR_RETURN(std::unique_ptr<StreamTranslation> translation,
                           b.translator->StartStream(opts, &runner));
-    std::optional<ImageSize> size;   // of frames[0]: every frame's
-    DecodeBudget::Reservation held;  // grows with the frames the stream keeps
     while (msg) {
       VICX_RETURN_IF_ERROR(call_.Alive());
       const int first = translation->frames();
@@ -178,7 +179,7 @@ class TranslatorService::StreamReactor final
 
   TranslatorService* const svc_;
   Call call_;
-  std::thread worker_;
+  std::future<void> work_;  // ready once the work has returned
   std::mutex mu_;
   std::condition_variable cv_;
   // Each read and write completes before the next starts; the buffers are gRPC's meanwhile.

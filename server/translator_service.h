@@ -7,7 +7,7 @@
 // caller are checked between stages. One log line and metrics per RPC.
 //
 // TranslateStream runs on gRPC's callback API (its reads arrive as callbacks, with the work on
-// the stream's own thread), so that the server, not the client, decides when a stream ends: a
+// a thread of the stream's own), so that the server, not the client, decides when a stream ends: a
 // stream still open at the request cap, or whose client sends nothing for the idle limit, is
 // ended with DEADLINE_EXCEEDED and frees its admission slot, whatever the client does.
 #pragma once
@@ -29,6 +29,7 @@
 #include "server/metrics.h"
 #include "server/segmenter.h"
 #include "server/serving_bundle.h"
+#include "server/stream_workers.h"
 #include "server/window_batcher.h"
 #include "vicx/v1/translator.grpc.pb.h"
 
@@ -106,6 +107,7 @@ class TranslatorService final : public vicx::v1::Translator::WithCallbackMethod_
   std::map<std::string, int> in_flight_by_client_;  // only with max_in_flight_per_client
   mutable std::mutex mu_;
   std::shared_ptr<const ServingBundle> bundle_;
+  StreamWorkers stream_workers_;  // last: its threads stop before the rest goes
 };
 
 }  // namespace vicx::server

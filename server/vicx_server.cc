@@ -76,8 +76,16 @@ absl::StatusOr<std::unique_ptr<VicxServer>> VicxServer::Start(ServerOptions opti
   grpc::ResourceQuota quota("vicx-server");
   quota.SetMaxThreads(options.service.max_in_flight + 2 * kPollers + 2);
   builder.SetResourceQuota(quota);
+  // gRPC starts a thread for each RPC that finds no idle one and ends threads that poll without
+  // work; OpenCV's thread-local buffers, made by each thread that decodes, are not freed when a
+  // thread ends. So the threads are kept: a thread that finishes an RPC polls again (up to one
+  // per admitted RPC) and a polling thread does not time out, and the threads stay at the most
+  // ever needed at once instead of being started anew for every burst.
   builder.SetSyncServerOption(grpc::ServerBuilder::SyncServerOption::MIN_POLLERS, 1);
-  builder.SetSyncServerOption(grpc::ServerBuilder::SyncServerOption::MAX_POLLERS, kPollers);
+  builder.SetSyncServerOption(grpc::ServerBuilder::SyncServerOption::MAX_POLLERS,
+                              options.service.max_in_flight + kPollers);
+  builder.SetSyncServerOption(grpc::ServerBuilder::SyncServerOption::CQ_TIMEOUT_MSEC,
+                              24 * 3600 * 1000);
   s->server_ = builder.BuildAndStart();
   if (s->server_ == nullptr || s->port_ == 0) {
     return absl::UnavailableError(absl::StrCat("--listen: cannot listen on ", options.listen));

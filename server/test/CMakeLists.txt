@@ -11,6 +11,7 @@ add_executable(vicx_server_test
   decode_budget_test.cc
   frame_codec_test.cc
   server_test.cc
+  stream_workers_test.cc
   window_batcher_test.cc
 )
 target_link_libraries(vicx_server_test PRIVATE vicx_server vicx_server_testing vicx_translator_client

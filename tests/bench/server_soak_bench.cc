@@ -2,27 +2,31 @@
 // fixed time, then its figures.
 //
 //   build/tests/server_soak_bench [--seconds 600] [--clients 24] [--max-in-flight 6]
+//   [--retry-pause-ms 10]
 //
 // The server (vicx-server of this build, on a tiny generated model and store, or --model/--store)
 // is held beyond its admission limit by --clients threads of normal calls (TranslateVideo,
-// TranslateStream, RetrieveRefs of 25-frame 64 px videos), while another client keeps opening
+// TranslateStream, RetrieveRefs of 25-frame 64 px videos; each pauses --retry-pause-ms after a
+// RESOURCE_EXHAUSTED, as the README asks of callers), while another client keeps opening
 // quiet streams (one message, then nothing) and a third sends bursts of small requests of large
 // frames (256 black 1024 x 1024 PNGs); each has its own token, and so its share of the slots
 // (--max-in-flight-per-client). It reports, per kind of call, how each was
 // answered and the p50/p95/p99 latency of the answers, against the same normal calls made alone
 // before the load; the server's RSS over time; and the checks: no crash, every call answered
-// OK, RESOURCE_EXHAUSTED or DEADLINE_EXCEEDED within the cap (plus 2 s), RSS growth after the
-// first fifth (the warm-up) under 5%, the normal calls' loaded p50 within 1.5x of alone (of the
-// calls that were served).
+// OK, RESOURCE_EXHAUSTED or DEADLINE_EXCEEDED within the cap (plus 2 s), RSS growth under 5%
+// (the least RSS in the last fifth of the run against that in the second, after the warm-up), the
+// normal calls' loaded p50 within 1.5x of alone (of the calls that were served).
 #include <signal.h>
 
 #include <algorithm>
 #include <atomic>
 #include <chrono>
+#include <climits>
 #include <cstdio>
 #include <fstream>
 #include <map>
 #include <mutex>
+#include <random>
 #include <string>
 #include <thread>
 #include <vector>
@@ -76,13 +80,15 @@ struct Tally {
 
 class Soak {
  public:
-  Soak(std::string address, int seconds, int clients, int cap_ms, int quiet, int burst)
+  Soak(std::string address, int seconds, int clients, int cap_ms, int quiet, int burst,
+       int retry_pause_ms)
       : address_(std::move(address)),
         seconds_(seconds),
         clients_(clients),
         cap_ms_(cap_ms),
         quiet_(quiet),
-        burst_(burst) {}
+        burst_(burst),
+        retry_pause_ms_(retry_pause_ms) {}
 
   // Three clients: the normal calls, the quiet streams, the large-frame bursts.
   static constexpr char kNormal[] = "normal-client-token", kQuiet[] = "quiet-client-token",
@@ -140,7 +146,8 @@ class Soak {
 
   const std::string address_;
   const int seconds_, clients_, cap_ms_;
-  const int quiet_, burst_;  // quiet streams open at a time; large-frame requests per burst
+  const int quiet_, burst_;   // quiet streams open at a time; large-frame requests per burst
+  const int retry_pause_ms_;  // a normal client's mean pause after RESOURCE_EXHAUSTED
   pb::TranslateVideoRequest video_req_, big_req_;
   pb::RetrieveRefsRequest refs_req_;
   std::mutex mu_;
@@ -174,17 +181,18 @@ int Soak::Run(const std::vector<Image>& video, pid_t server_pid) {
   for (int t = 0; t < clients_; ++t) {
     threads.emplace_back([&, t] {
       auto c = Connect(kNormal);
+      std::mt19937 rng{uint32_t(t)};
       for (int i = t; !stop; ++i) {
         const auto t0 = Steady::now();
-        switch (i % 3) {
-          case 0:
-            Record("TranslateVideo", Video(*c), t0);
-            break;
-          case 1:
-            Record("TranslateStream", Stream(*c), t0);
-            break;
-          default:
-            Record("RetrieveRefs", Refs(*c), t0);
+        const char* kind = i % 3 == 0   ? "TranslateVideo"
+                           : i % 3 == 1 ? "TranslateStream"
+                                        : "RetrieveRefs";
+        const grpc::StatusCode code = i % 3 == 0 ? Video(*c) : i % 3 == 1 ? Stream(*c) : Refs(*c);
+        Record(kind, code, t0);
+        // As the README asks of callers: after RESOURCE_EXHAUSTED, a pause (jittered) first.
+        if (code == grpc::StatusCode::RESOURCE_EXHAUSTED && retry_pause_ms_ > 0) {
+          std::uniform_int_distribution<int> pause(retry_pause_ms_ / 2, retry_pause_ms_ * 3 / 2);
+          std::this_thread::sleep_for(std::chrono::milliseconds(pause(rng)));
         }
       }
     });
@@ -272,18 +280,27 @@ int Soak::Run(const std::vector<Image>& video, pid_t server_pid) {
                 t.ok_ms.empty() ? 0 : SortedLinearQuantile(t.ok_ms, 0.99), t.worst_ms,
                 alone_p50.c_str());
   }
-  const size_t warm = rss.size() / 5;
-  const int64_t after_warm = rss.empty() ? 0 : rss[warm].second;
+  // Growth is measured on the floor, the least RSS over a fifth of the run: the RSS the server
+  // comes back to between bursts. A single sample says only whether a burst was under way.
+  const size_t fifth = rss.size() / 5;
+  auto floor_kib = [&](size_t from, size_t to) {
+    int64_t m = INT64_MAX;
+    for (size_t i = from; i < to && i < rss.size(); ++i) m = std::min(m, rss[i].second);
+    return m == INT64_MAX ? int64_t(0) : m;
+  };
+  const int64_t floor_early = floor_kib(fifth, 2 * fifth),
+                floor_late = floor_kib(4 * fifth, rss.size());
   const int64_t last = rss.empty() ? 0 : rss.back().second;
   int64_t peak = 0;
   for (const auto& [_, kib] : rss) peak = std::max(peak, kib);
-  const double growth = after_warm > 0 ? double(last - after_warm) / double(after_warm) : 0;
+  const double growth =
+      floor_early > 0 ? double(floor_late - floor_early) / double(floor_early) : 0;
   std::printf("\nserver RSS (MiB) every 5 s:");
   for (const auto& [s, kib] : rss) std::printf(" %.0f", kib / 1024.0);
   std::printf(
-      "\nRSS after warm-up (%.0f s) %.1f MiB, at the end %.1f MiB (%+.1f%%), peak %.1f MiB\n",
-      rss.empty() ? 0 : rss[warm].first, after_warm / 1024.0, last / 1024.0, 100 * growth,
-      peak / 1024.0);
+      "\nRSS floor after warm-up (the 2nd fifth of the run) %.1f MiB, in the last fifth %.1f MiB "
+      "(%+.1f%%); at the end %.1f MiB, peak %.1f MiB\n",
+      floor_early / 1024.0, floor_late / 1024.0, 100 * growth, last / 1024.0, peak / 1024.0);
   const bool rss_ok = growth < 0.05;
   std::printf(
       "\nchecks: server alive %s; every answer OK/RESOURCE_EXHAUSTED/DEADLINE_EXCEEDED %s; "
@@ -370,7 +387,7 @@ int main(int argc, char** argv) {
   using namespace vicx;
   int64_t seconds = 600, clients = 24, max_in_flight = 6, per_client = 2, cap_ms = 30000,
           idle_ms = 10000;
-  int64_t attack_quiet = 0, attack_large = 14, quiet = 8, burst = 4;
+  int64_t attack_quiet = 0, attack_large = 14, quiet = 8, burst = 4, retry_pause = 10;
   std::string model, store, server_bin = VICX_SERVER, work = "/tmp/vicx-soak";
   FlagSet f("server_soak_bench",
             "A real vicx-server under mixed, hostile load for a fixed time (see the file's top).");
@@ -382,9 +399,12 @@ int main(int argc, char** argv) {
   f.Int("stream-idle-ms", &idle_ms, "the server's --stream-idle-ms");
   f.String("model", &model, "model directory (default: a tiny generated one)");
   f.String("store", &store, "reference store (default: a tiny generated one)");
+  f.String("server", &server_bin, "the vicx-server binary (e.g. a wrapper that profiles it)");
   f.String("work", &work, "scratch directory (the tiny bundle, the server's log)");
   f.Int("quiet-streams", &quiet, "quiet streams the soak keeps open at a time (0: none)");
   f.Int("burst", &burst, "large-frame requests per burst, a burst every 20 s (0: none)");
+  f.Int("retry-pause-ms", &retry_pause,
+        "a normal client's mean pause after RESOURCE_EXHAUSTED (jittered 0.5x-1.5x; 0: none)");
   f.Int("attack-quiet-streams", &attack_quiet,
         "instead of the soak: this many quiet streams, then another client's TranslateVideo, then "
         "--attack-large-requests requests of 512 large frames at once");
@@ -397,10 +417,12 @@ int main(int argc, char** argv) {
     std::fputs(f.Usage().c_str(), stdout);
     return 0;
   }
-  if (seconds < 10 || clients < 1 || max_in_flight < 1 || cap_ms < 1000 || idle_ms < 1) {
+  if (seconds < 10 || clients < 1 || max_in_flight < 1 || cap_ms < 1000 || idle_ms < 1 ||
+      quiet < 0 || burst < 0 || retry_pause < 0) {
     std::fprintf(stderr,
-                 "server_soak_bench: --seconds >= 10, --clients and --max-in-flight >= "
-                 "1, --max-request-ms >= 1000\n");
+                 "server_soak_bench: --seconds >= 10, --clients and --max-in-flight >= 1, "
+                 "--max-request-ms >= 1000, --stream-idle-ms >= 1, --quiet-streams, --burst and "
+                 "--retry-pause-ms >= 0\n");
     return 2;
   }
   if (!RemoveAll(JoinPath(work, "bundle")).ok() || !MakeDirs(work).ok()) return 1;
@@ -437,7 +459,8 @@ int main(int argc, char** argv) {
     std::fprintf(stderr, "%s\n", std::string(server.status().message()).c_str());
     return 1;
   }
-  Soak soak((*server)->address(), int(seconds), int(clients), int(cap_ms), int(quiet), int(burst));
+  Soak soak((*server)->address(), int(seconds), int(clients), int(cap_ms), int(quiet), int(burst),
+            int(retry_pause));
   if (attack_quiet > 0) {
     return soak.Attacks(video, (*server)->pid(), int(attack_quiet), int(attack_large));
   }
