@@ -69,6 +69,21 @@ absl::StatusOr<mjModel*> LoadModelFromString(const std::string& xml) {
   return m;
 }
 
+absl::StatusOr<std::string> MetaWorldScenePath(const std::string& scene_dir,
+                                               const std::string& task) {
+  VICX_ASSIGN_OR_RETURN(std::unique_ptr<Task> t, MakeTask(task));
+  if (t->info().metaworld_xml.empty()) {
+    return absl::InvalidArgumentError(
+        absl::StrCat("--scene-dir: task '", task, "' is our own scene, with no Meta-World file"));
+  }
+  std::string path = JoinPath(scene_dir, t->info().metaworld_xml);
+  if (!PathExists(path)) {
+    return absl::NotFoundError(
+        absl::StrCat("--scene-dir: no file '", path, "' for task '", task, "'"));
+  }
+  return path;
+}
+
 absl::StatusOr<std::unique_ptr<Env>> Env::Create(const EnvOptions& options) {
   std::unique_ptr<Env> env(new Env());
   env->options_ = options;
@@ -77,21 +92,20 @@ absl::StatusOr<std::unique_ptr<Env>> Env::Create(const EnvOptions& options) {
       options.offheight > 8192) {
     return absl::InvalidArgumentError("offscreen size must be within 1..8192");
   }
-  if (!options.scene_dir.empty() && env->task_->info().metaworld_xml.empty()) {
-    return absl::InvalidArgumentError(absl::StrCat(
-        "--scene-dir: task '", options.task, "' is our own scene and has no Meta-World file"));
-  }
   if (options.scene_dir.empty()) {
     const std::string xml =
         BuildSceneXml(StyleFor(options.embodiment), env->task_->Parts(StyleFor(options.embodiment)),
                       options.offwidth, options.offheight);
     VICX_ASSIGN_OR_RETURN(env->m_, LoadModelFromString(xml));
   } else {
-    const std::string path = JoinPath(options.scene_dir, env->task_->info().metaworld_xml);
-    if (!PathExists(path)) {
-      return absl::NotFoundError(
-          absl::StrCat("--scene-dir: no file '", path, "' for task '", options.task, "'"));
+    if (options.embodiment != Embodiment::kCanonical) {
+      return absl::InvalidArgumentError(absl::StrCat(
+          "--embodiment: '", EmbodimentName(options.embodiment),
+          "' restyles our own scene; Meta-World's scenes (--scene-dir) draw their own arm, so "
+          "use canonical with them"));
     }
+    VICX_ASSIGN_OR_RETURN(const std::string path,
+                          MetaWorldScenePath(options.scene_dir, options.task));
     char err[1024] = {0};
     env->m_ = mj_loadXML(path.c_str(), nullptr, err, sizeof(err));
     if (!env->m_) return absl::InvalidArgumentError(absl::StrCat("'", path, "': ", err));

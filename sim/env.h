@@ -28,12 +28,18 @@ struct EnvOptions {
   std::string task = "reach";
   Embodiment embodiment = Embodiment::kCanonical;
   // When set, load Meta-World's own MJCF from this directory (the task's metaworld_xml file)
-  // instead of generating our scene.
+  // instead of generating our scene. Its arm is Meta-World's Sawyer, so the embodiment must be
+  // canonical (the only one that does not restyle our scene).
   std::string scene_dir;
   // Offscreen buffer size the model is compiled with (must cover the render resolution).
   int offwidth = 640;
   int offheight = 480;
 };
+
+// The file of `task`'s scene in Meta-World's assets directory `scene_dir`. Errors name
+// --scene-dir: the task has no Meta-World scene (our own stress task), or the file is missing.
+absl::StatusOr<std::string> MetaWorldScenePath(const std::string& scene_dir,
+                                               const std::string& task);
 
 // Everything needed to continue a rollout bit-identically from this point.
 struct Snapshot {

@@ -10,6 +10,7 @@
 
 #include <nlohmann/json.hpp>
 
+#include "absl/strings/match.h"
 #include "absl/strings/numbers.h"
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_join.h"
@@ -134,9 +135,9 @@ absl::Status ValidateOptions(const CollectOptions& o) {
     eo.scene_dir = o.scene_dir;
     auto env = sim::Env::Create(eo);
     if (!env.ok()) {
+      if (absl::StartsWith(env.status().message(), "--")) return env.status();  // names its flag
       return absl::InvalidArgumentError(
-          absl::StrCat(o.scene_dir.empty() ? "--tasks" : "--scene-dir", ": task '", t,
-                       "': ", env.status().message()));
+          absl::StrCat("--tasks: task '", t, "': ", env.status().message()));
     }
     if (mj_name2id((*env)->model(), mjOBJ_CAMERA, o.camera.c_str()) < 0) {
       return absl::InvalidArgumentError(

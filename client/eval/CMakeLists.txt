@@ -12,7 +12,7 @@ add_library(vicx_eval
 )
 target_link_libraries(vicx_eval
   PUBLIC vicx_loop vicx_ann nlohmann_json::nlohmann_json
-  PRIVATE opencv_core opencv_imgproc spdlog::spdlog absl::str_format)
+  PRIVATE vicx_cli opencv_core opencv_imgproc spdlog::spdlog absl::str_format)
 
 if(VICX_BUILD_TESTS)
   add_subdirectory(test)

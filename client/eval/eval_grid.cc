@@ -31,6 +31,15 @@ EvalGrid QuickGrid() {
   return g;
 }
 
+EvalGrid OnMetaWorldScenes(EvalGrid g) {
+  std::erase_if(g.tasks, [](const std::string& t) {
+    auto task = sim::MakeTask(t);
+    return task.ok() && (*task)->info().metaworld_xml.empty();
+  });
+  g.embodiments = {sim::Embodiment::kCanonical};
+  return g;
+}
+
 absl::StatusOr<std::vector<EvalRun>> ExpandGrid(const EvalGrid& g) {
   if (g.tasks.empty()) return absl::InvalidArgumentError("--tasks: no tasks");
   if (g.embodiments.empty()) return absl::InvalidArgumentError("--embodiments: no embodiments");

@@ -40,6 +40,9 @@ struct EvalGrid {
 EvalGrid DefaultGrid();
 // A few minutes on two cores: 3 tasks, 2 seeds, canonical, true-state replay and V2T-ICON N = 5.
 EvalGrid QuickGrid();
+// `g` as it applies to Meta-World's scenes: without the tasks they have no file for (our stress
+// task), on the canonical embodiment only (their arm is Meta-World's own Sawyer).
+EvalGrid OnMetaWorldScenes(EvalGrid g);
 
 // Every run, in a fixed order (embodiment, task, seed, translator). Errors on an empty axis.
 absl::StatusOr<std::vector<EvalRun>> ExpandGrid(const EvalGrid& grid);

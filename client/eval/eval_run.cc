@@ -106,6 +106,7 @@ absl::StatusOr<std::unique_ptr<VideoPlanner>> MakePlanner(const EvalOptions& o,
     oo.profile = o.profile;
     oo.full_scene = o.full_scene;
     oo.render = o.render;
+    oo.scene_dir = o.scene_dir;
     VICX_ASSIGN_OR_RETURN(std::unique_ptr<OraclePlanner> p, OraclePlanner::Create(oo));
     return std::unique_ptr<VideoPlanner>(std::move(p));
   }
@@ -189,7 +190,7 @@ class EvalWorker {
   }
 
  private:
-  explicit EvalWorker(const EvalOptions& o) : o_(o), sims_("", o.render) {}
+  explicit EvalWorker(const EvalOptions& o) : o_(o), sims_(o.scene_dir, o.render) {}
   const EvalOptions& o_;
   std::unique_ptr<Backend> backend_;
   std::unique_ptr<VideoPlanner> planner_;
@@ -213,6 +214,19 @@ absl::Status Validate(const EvalOptions& o) {
   }
   if (!o.server.empty() && o.in_process) {
     return absl::InvalidArgumentError("--in-process: not with --server");
+  }
+  if (!o.scene_dir.empty()) {
+    for (const std::string& task : o.grid.tasks) {
+      VICX_RETURN_IF_ERROR(sim::MetaWorldScenePath(o.scene_dir, task).status());
+    }
+    for (sim::Embodiment e : o.grid.embodiments) {
+      if (e != sim::Embodiment::kCanonical) {
+        return absl::InvalidArgumentError(absl::StrCat(
+            "--embodiments: '", sim::EmbodimentName(e),
+            "' restyles our own scene; Meta-World's scenes (--scene-dir) draw their own arm, "
+            "so use --embodiments canonical with them"));
+      }
+    }
   }
   return absl::OkStatus();
 }
@@ -293,6 +307,7 @@ absl::StatusOr<EvalSummary> RunEval(const EvalOptions& o) {
                 {"--width", absl::StrCat(o.render.width), "--height", absl::StrCat(o.render.height),
                  "--camera", o.render.camera, "--max-concurrent", absl::StrCat(o.workers)});
     if (o.full_scene) args.push_back("--full-scene");
+    if (!o.scene_dir.empty()) args.insert(args.end(), {"--scene-dir", o.scene_dir});
     VICX_ASSIGN_OR_RETURN(
         videogen, ServiceProcess::Start(bin, args, JoinPath(o.out_dir, "logs/vicx-videogen.log"),
                                         std::chrono::seconds(60)));
@@ -332,6 +347,7 @@ absl::StatusOr<EvalSummary> RunEval(const EvalOptions& o) {
                          {"full_scene", o.full_scene},
                          {"segment", o.segment == SegmentMethod::kMask ? "mask" : "color-key"},
                          {"render", {o.render.width, o.render.height, o.render.camera}},
+                         {"scenes", o.scene_dir.empty() ? "vicx" : "metaworld"},
                          {"model_id", id.value("model_id", "")},
                          {"store_id", id.value("store_id", "")}};
   const std::string log_path = JoinPath(o.out_dir, "runs.jsonl");

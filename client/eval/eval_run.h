@@ -40,6 +40,8 @@ struct EvalOptions {
   bool full_scene = false;           // oracle frames as full scene + masks
   SegmentMethod segment = SegmentMethod::kMask;
   std::string prompts_dir = "models/prompts";
+  // Meta-World's own scene files (--scene-dir), for the simulator and the planner; empty: ours.
+  std::string scene_dir;
   sim::RenderOptions render;
   bool videos = false;  // OUT/videos/<run>.mp4 per run (client/eval/run_video.h)
 };

@@ -132,6 +132,9 @@ int EvalCommand(int argc, char** argv) {
   f.String("segment", &segment,
            "full-scene frames -> arm-only: mask (oracle's masks) or color-key");
   f.String("prompts", &o.prompts_dir, "directory of TASK.txt prompts");
+  f.String("scene-dir", &o.scene_dir,
+           "load Meta-World's own MJCF files from this directory (the grid's defaults then leave "
+           "out our stress task and the industrial arm)");
   f.Int("width", &o.render.width, "render width");
   f.Int("height", &o.render.height, "render height");
   f.String("camera", &o.render.camera, "camera name");
@@ -142,8 +145,9 @@ int EvalCommand(int argc, char** argv) {
   f.Bool("quiet", &quiet, "no progress bar");
   deg.Register(f);
   if (int rc = ParseOrExit(f, argc, argv); rc >= 0) return rc;
-  if (absl::Status st = GridFromFlags(quick ? QuickGrid() : DefaultGrid(), tasks, embodiments,
-                                      translators, &o.grid);
+  const EvalGrid defaults = quick ? QuickGrid() : DefaultGrid();
+  if (absl::Status st = GridFromFlags(o.scene_dir.empty() ? defaults : OnMetaWorldScenes(defaults),
+                                      tasks, embodiments, translators, &o.grid);
       !st.ok())
     return Fail(st);
   if (seeds >= 0) o.grid.seeds = seeds;

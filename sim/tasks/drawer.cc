@@ -4,10 +4,10 @@
 //
 // Geometry, in the `drawer` (cabinet) frame: the cabinet is an open-fronted green box
 // (x +-0.125, y -0.11..0.09, z 0..0.155); `drawer_link` slides along y from (0, -0.025, 0.08),
-// with its centre of mass at its origin so that COM + (0, -0.16, 0) is the centre of the white
-// handle bar (z 0.08), which stands 7.5 cm proud of the drawer front. The drawer_link height and
-// y offset are chosen so that one model serves both tasks: open succeeds from slide -0.147
-// (range -0.16) and close up to slide -0.013 (range 0), with the facts' targets (open: drawer +
+// its origin placed so that origin + (0, -0.16, 0) is the centre of the white handle bar
+// (z 0.08), which stands 7.5 cm proud of the drawer front. The drawer_link height and y offset
+// are chosen so that one model serves both tasks: open succeeds from slide -0.147 (range -0.16)
+// and close up to slide -0.026 (range 0), with the facts' targets (open: drawer +
 // (0, -0.36, 0.09); close: drawer + (0, -0.16, 0.09)).
 //
 // drawer-open: obs is the bar's centre. The stand-off leaves room for the open gripper's back
@@ -16,7 +16,7 @@
 //
 // drawer-close: the drawer starts pulled out to -0.15. obs sits 5 cm above the bar, so the
 // expert's push height (obs - 2 cm) puts the closed fingers (hand z -+0.045) across the bar with
-// the palm above it. Success (|obs - target| <= 0.055) holds from slide -0.013 to fully shut.
+// the palm above it. Success (|obs - target| <= 0.065) holds from slide -0.026 to fully shut.
 #include <cmath>
 
 #include "core/base/status_macros.h"
@@ -73,7 +73,9 @@ constexpr DrawerSpec kCloseSpec{.name = "drawer-close",
                                 .target_offset = {0, -0.16, 0.09},
                                 .default_target = {0, 0.74, 0.09},
                                 .obs_z = 0.05,
-                                .success_dist = 0.055};
+                                // Meta-World's TARGET_RADIUS (0.05) + 0.015; the class's own
+                                // _TARGET_RADIUS (0.04) is not what its success test reads.
+                                .success_dist = 0.065};
 
 class Drawer : public Task {
  public:
@@ -118,9 +120,10 @@ class Drawer : public Task {
   }
 
  protected:
-  // Meta-World reads the drawer's centre of mass (get_body_com), not its frame origin.
+  // Meta-World's get_body_com is the body's frame origin (xpos), not its centre of mass: in its
+  // scene the two are 6 cm apart, as the collision geoms alone set the link's inertia.
   Vec3 Obs(const SimView& v) const {
-    const double* c = v.d->xipos + 3 * link_body_;
+    const double* c = v.d->xpos + 3 * link_body_;
     return {c[0], c[1] - 0.16, c[2] + spec_.obs_z};
   }
 

@@ -176,7 +176,13 @@ TEST(Env, BadOptionsAreClearErrors) {
   o.task = "sweep-soccer-into-hole";  // our own scene: no Meta-World file to load
   o.scene_dir = "/tmp";
   e = Env::Create(o);
-  EXPECT_NE(e.status().message().find("has no Meta-World file"), absl::string_view::npos);
+  EXPECT_NE(e.status().message().find("our own scene, with no Meta-World file"),
+            absl::string_view::npos);
+  o.task = "reach";
+  o.embodiment = Embodiment::kIndustrial;  // restyles our scene only: refused, not ignored
+  e = Env::Create(o);
+  EXPECT_EQ(e.status().code(), absl::StatusCode::kInvalidArgument);
+  EXPECT_NE(e.status().message().find("--embodiment: 'industrial'"), absl::string_view::npos);
 }
 
 TEST(Env, LoadsMjcfFromStringWithClearErrors) {

@@ -2,7 +2,9 @@
 // expert's rollout is recorded as robot states (one per env step, as plan videos have one frame
 // per step), the scene is restored to its start, and the states are executed by PID tracking
 // (sim/state_tracker.h). Prints the success rate per task and the steps taken.
-//   replay_bench [--tasks all|a,b] [--seeds 20] [--embodiment canonical] [--kp 1 ...]
+//   replay_bench [--tasks all|a,b] [--seeds 20] [--seed-start 0] [--embodiment canonical]
+//                [--scene-dir ../shared/metaworld-assets] [--kp 1 ...]
+// With --scene-dir, "all" is the tasks Meta-World has scenes for (not our stress task).
 #include <cstdio>
 #include <string>
 #include <vector>
@@ -18,12 +20,17 @@ using namespace vicx;
 using namespace vicx::sim;
 
 int main(int argc, char** argv) {
-  std::string tasks = "all", emb = "canonical";
+  std::string tasks = "all", emb = "canonical", scene_dir;
   int seeds = 20;
+  int64_t seed_start = 0;
   TrackerOptions t;
   FlagSet f("replay_bench", "PID replay of the expert's true states, per task.");
   f.String("tasks", &tasks, "comma-separated tasks or 'all'");
-  f.Int("seeds", &seeds, "seeds per task (0..seeds-1)");
+  f.Int("seeds", &seeds, "seeds per task");
+  f.Int("seed-start", &seed_start,
+        "first seed (collect's default range starts at 0, eval's at "
+        "100000)");
+  f.String("scene-dir", &scene_dir, "load Meta-World's own MJCF files from this directory");
   f.String("embodiment", &emb, "canonical or industrial");
   f.Double("kp", &t.kp, "proportional gain (action per cm)");
   f.Double("ki", &t.ki, "integral gain");
@@ -37,22 +44,36 @@ int main(int argc, char** argv) {
   if (int rc = ParseOrExit(f, argc - 1, argv + 1); rc >= 0) return rc;
   auto embodiment = ParseEmbodiment(emb);
   if (!embodiment.ok()) return Fail(embodiment.status());
-  std::vector<std::string> names =
-      tasks == "all" ? AllTaskNames() : std::vector<std::string>(absl::StrSplit(tasks, ','));
+  if (seeds < 1 || seed_start < 0) {
+    return Fail(absl::InvalidArgumentError("--seeds: must be >= 1, --seed-start >= 0"));
+  }
+  std::vector<std::string> names;
+  if (tasks != "all") {
+    names = absl::StrSplit(tasks, ',');
+  } else {
+    for (const std::string& name : AllTaskNames()) {
+      if (scene_dir.empty() || !(*MakeTask(name))->info().metaworld_xml.empty()) {
+        names.push_back(name);
+      }
+    }
+  }
+  std::printf("%s scenes, %s, seeds %lld..%lld\n\n", scene_dir.empty() ? "our" : "Meta-World's",
+              emb.c_str(), (long long)seed_start, (long long)(seed_start + seeds - 1));
   std::printf("| task | expert SR | replay SR | expert steps (mean) | replay steps (mean) |\n");
   std::printf("|---|---|---|---|---|\n");
-  int total = 0, total_ok = 0;
+  int total = 0, total_ok = 0, total_expert = 0;
   for (const std::string& name : names) {
     EnvOptions o;
     o.task = name;
     o.embodiment = *embodiment;
+    o.scene_dir = scene_dir;
     auto env = Env::Create(o);
     if (!env.ok()) return Fail(env.status());
     int expert_ok = 0, replay_ok = 0;
     double expert_steps = 0, replay_steps = 0;
     for (int s = 0; s < seeds; ++s) {
       Env& e = **env;
-      e.Reset(uint64_t(s));
+      e.Reset(uint64_t(seed_start + s));
       const Snapshot start = e.Save();
       const std::vector<RobotState> plan = RecordExpertStates(e);
       expert_ok += e.succeeded();
@@ -64,9 +85,12 @@ int main(int argc, char** argv) {
     }
     total += seeds;
     total_ok += replay_ok;
+    total_expert += expert_ok;
     std::printf("| %s | %.0f%% | %.0f%% | %.0f | %.0f |\n", name.c_str(), 100.0 * expert_ok / seeds,
                 100.0 * replay_ok / seeds, expert_steps / seeds, replay_steps / seeds);
   }
-  std::printf("\nreplay overall: %d / %d (%.1f%%)\n", total_ok, total, 100.0 * total_ok / total);
+  std::printf("\nexpert overall: %d / %d (%.1f%%)\n", total_expert, total,
+              100.0 * total_expert / total);
+  std::printf("replay overall: %d / %d (%.1f%%)\n", total_ok, total, 100.0 * total_ok / total);
   return 0;
 }

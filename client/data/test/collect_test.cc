@@ -168,6 +168,16 @@ TEST(Collect, ValidatesOptions) {
   o.camera = "corner5";
   EXPECT_NE(RunCollect(o).status().message().find("--camera"), absl::string_view::npos);
   EXPECT_FALSE(PathExists(JoinPath(o.out_dir, "collect.json")));  // a typo does not stick
+  o = Tiny(o.out_dir);
+  o.tasks = {{"sweep-soccer-into-hole", 2}};  // our own stress scene: Meta-World has none
+  o.scene_dir = "/tmp";
+  EXPECT_EQ(RunCollect(o).status().message(),
+            "--scene-dir: task 'sweep-soccer-into-hole' is our own scene, with no Meta-World file");
+  o = Tiny(o.out_dir);
+  o.scene_dir = "/tmp";
+  o.embodiment = "industrial";
+  EXPECT_NE(RunCollect(o).status().message().find("--embodiment: 'industrial' restyles our own"),
+            absl::string_view::npos);
   o = Tiny("");
   EXPECT_NE(RunCollect(o).status().message().find("--out"), absl::string_view::npos);
   EXPECT_FALSE(ParseTaskCounts("reach:x", 5).ok());

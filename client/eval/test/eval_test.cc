@@ -15,11 +15,13 @@
 #include "absl/strings/str_split.h"
 #include "client/eval/eval_grid.h"
 #include "client/eval/eval_report.h"
+#include "client/eval/eval_run.h"
 #include "client/eval/run_log.h"
 #include "core/base/file_util.h"
 #include "core/image/video.h"
 #include "core/testing/run_process.h"
 #include "core/testing/test_tmp.h"
+#include "sim/task_registry.h"
 
 namespace vicx {
 namespace {
@@ -60,6 +62,28 @@ TEST(EvalGrid, DefaultIsThePapersProtocolAndShardsPartitionIt) {
   EvalGrid g = QuickGrid();
   g.tasks = {"no-such-task"};
   EXPECT_NE(ExpandGrid(g).status().message().find("--tasks"), absl::string_view::npos);
+}
+
+TEST(EvalGrid, OnMetaWorldScenesLeavesOutWhatTheyCannotRun) {
+  const EvalGrid g = OnMetaWorldScenes(DefaultGrid());
+  EXPECT_EQ(g.tasks, sim::EvaluationTaskNames());  // the stress task is ours alone
+  EXPECT_EQ(g.embodiments, std::vector<sim::Embodiment>{sim::Embodiment::kCanonical});
+  EXPECT_EQ(g.translators, DefaultGrid().translators);
+}
+
+TEST(EvalCommand, SceneDirRefusesWhatItCannotRunBeforeAnyFile) {
+  const std::string dir = testing::ScratchDir();
+  EvalOptions o;
+  o.out_dir = JoinPath(dir, "eval");
+  o.grid = QuickGrid();
+  o.grid.translators = {TranslatorKind::kTrue};
+  o.scene_dir = "/nonexistent-metaworld";
+  EXPECT_EQ(RunEval(o).status().code(), absl::StatusCode::kNotFound);
+  o.scene_dir = dir;
+  o.grid.tasks = {std::string(kStressTask)};
+  EXPECT_EQ(RunEval(o).status().message(),
+            "--scene-dir: task 'sweep-soccer-into-hole' is our own scene, with no Meta-World file");
+  EXPECT_FALSE(PathExists(o.out_dir));
 }
 
 TEST(RunLog, AppendsResumesDropsATornLineAndRefusesMixing) {

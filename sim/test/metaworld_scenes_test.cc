@@ -1,0 +1,60 @@
+// Meta-World's own scene files, the benchmark behind --scene-dir: each one loads and its task's
+// scripted expert solves it. They are read from Meta-World's assets beside the repository
+// (../shared/metaworld-assets, or $VICX_METAWORLD_ASSETS); without them the tests are skipped.
+#include <cstdlib>
+#include <string>
+
+#include <gtest/gtest.h>
+
+#include "core/base/file_util.h"
+#include "sim/env.h"
+#include "sim/task_registry.h"
+
+namespace vicx::sim {
+namespace {
+
+std::string AssetsDir() {
+  const char* env = std::getenv("VICX_METAWORLD_ASSETS");
+  return env != nullptr && *env != '\0' ? env : VICX_METAWORLD_ASSETS;
+}
+
+std::vector<std::string> TasksWithMetaWorldScenes() {
+  std::vector<std::string> out;
+  for (const std::string& t : AllTaskNames()) {
+    if (!(*MakeTask(t))->info().metaworld_xml.empty()) out.push_back(t);
+  }
+  return out;
+}
+
+TEST(MetaWorldScenes, ElevenTasksHaveThem) { EXPECT_EQ(TasksWithMetaWorldScenes().size(), 11u); }
+
+class MetaWorldSceneTest : public testing::TestWithParam<std::string> {};
+
+TEST_P(MetaWorldSceneTest, LoadsAndItsExpertSucceeds) {
+  const std::string dir = AssetsDir();
+  if (!PathExists(dir)) {
+    GTEST_SKIP() << "Meta-World's assets are not at " << dir
+                 << " (set VICX_METAWORLD_ASSETS to test them)";
+  }
+  EnvOptions o;
+  o.task = GetParam();
+  o.scene_dir = dir;
+  auto env = Env::Create(o);
+  ASSERT_TRUE(env.ok()) << env.status();
+  (*env)->Reset(0);  // the first seed of a collection
+  StepResult r;
+  do {
+    r = (*env)->Step((*env)->ExpertAction());
+  } while (!r.success && !r.truncated);
+  EXPECT_TRUE(r.success) << GetParam() << ": the expert did not succeed in " << r.step << " steps";
+}
+
+INSTANTIATE_TEST_SUITE_P(Tasks, MetaWorldSceneTest, testing::ValuesIn(TasksWithMetaWorldScenes()),
+                         [](const testing::TestParamInfo<std::string>& p) {
+                           std::string name = p.param;
+                           for (char& c : name) c = c == '-' ? '_' : c;
+                           return name;
+                         });
+
+}  // namespace
+}  // namespace vicx::sim
