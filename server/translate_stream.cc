@@ -1,10 +1,9 @@
 // TranslateStream on gRPC's callback API. Reads and writes complete as callbacks; the stream's
-// work (decoding, the translation, which waits on the batcher) runs on a thread of its own (one
-// of the service's StreamWorkers), which
-// waits for each message and each write with a timeout. So a client that goes quiet, or stops
-// reading its answers, cannot hold the stream: at the request cap, or after the idle limit
-// without a message, the stream is finished with DEADLINE_EXCEEDED and its admission slot is
-// freed when gRPC reports it done.
+// work (decoding, the translation, which waits on the batcher) runs on a thread of its own, one
+// of the service's StreamWorkers, which waits for each message and each write with a timeout.
+// So a client that goes quiet, or stops reading its answers, cannot hold the stream: at the
+// request cap, or after the idle limit without a message, the stream is finished with
+// DEADLINE_EXCEEDED and its admission slot is freed when gRPC reports it done.
 #include <chrono>
 #include <condition_variable>
 #include <future>
