@@ -28,7 +28,7 @@ for arg in "$@"; do
       targets=(vicx_server_test)
       # The deadline and cancel tests are left out: they count on the server seeing a call
       # within 30 ms, which TSan's slowdown does not leave (they run in the other two builds).
-      tests=(-R "^(WindowBatcherTest|ServerTest\\.(Concurrent|Streaming|HotReload|Shutdown|RequestsBeyond|HealthIsServing|ACorrupt|AQuietStream|ABurstOfQuietStreams))")
+      tests=(-R "^(WindowBatcherTest|StreamWorkersTest|ServerTest\\.(Concurrent|Streaming|HotReload|Shutdown|RequestsBeyond|HealthIsServing|ACorrupt|AQuietStream|ABurstOfQuietStreams))")
       # Debian's gRPC, protobuf and Abseil are not instrumented: TSan cannot see their
       # synchronisation, so reports from inside them are suppressed (tests/tsan.supp).
       export TSAN_OPTIONS="suppressions=$PWD/tests/tsan.supp halt_on_error=1 second_deadlock_stack=1"
