@@ -98,26 +98,37 @@ absl::StatusOr<Image> DecodeFrame(const Frame& frame, int max_side, const std::s
   return img;
 }
 
+absl::Status CheckFrameCount(int count, const FrameLimits& limits, const std::string& field) {
+  if (count <= 0) return Invalid(field, "the video has no frames");
+  if (count > limits.max_frames) {
+    return Invalid(field, absl::StrCat(count, " frames, the server takes at most ",
+                                       limits.max_frames, " per request"));
+  }
+  return absl::OkStatus();
+}
+
+absl::StatusOr<Image> DecodeFrameOf(const Frame& frame, int index, ImageSize first, int max_side,
+                                    const std::string& field) {
+  const std::string name = absl::StrCat(field, "[", index, "]");
+  VICX_ASSIGN_OR_RETURN(Image img, DecodeFrame(frame, max_side, name));
+  if (img.width != first.width || img.height != first.height) {
+    return Invalid(name, absl::StrCat("is ", img.width, "x", img.height, " but ", field, "[0] is ",
+                                      first.width, "x", first.height, " (mixed resolutions)"));
+  }
+  return img;
+}
+
 absl::StatusOr<std::vector<Image>> DecodeFrames(
     const google::protobuf::RepeatedPtrField<Frame>& frames, const FrameLimits& limits,
     const std::string& field) {
-  if (frames.empty()) return Invalid(field, "the video has no frames");
-  if (frames.size() > limits.max_frames) {
-    return Invalid(field, absl::StrCat(frames.size(), " frames, the server takes at most ",
-                                       limits.max_frames, " per request"));
-  }
+  VICX_RETURN_IF_ERROR(CheckFrameCount(frames.size(), limits, field));
+  VICX_ASSIGN_OR_RETURN(const ImageSize first,
+                        FrameSize(frames[0], limits.max_side, absl::StrCat(field, "[0]")));
   std::vector<Image> out;
   out.reserve(size_t(frames.size()));
   for (int i = 0; i < frames.size(); ++i) {
-    const std::string name = absl::StrCat(field, "[", i, "]");
-    auto img = DecodeFrame(frames[i], limits.max_side, name);
-    if (!img.ok()) return img.status();
-    if (!out.empty() && (img->width != out.front().width || img->height != out.front().height)) {
-      return Invalid(
-          name, absl::StrCat("is ", img->width, "x", img->height, " but ", field, "[0] is ",
-                             out.front().width, "x", out.front().height, " (mixed resolutions)"));
-    }
-    out.push_back(std::move(*img));
+    VICX_ASSIGN_OR_RETURN(Image img, DecodeFrameOf(frames[i], i, first, limits.max_side, field));
+    out.push_back(std::move(img));
   }
   return out;
 }

@@ -22,13 +22,24 @@ struct FrameLimits {
   int max_side = 1024;  // pixels, width and height
 };
 
-// `field` names the repeated field in errors ("frames").
+// `field` names the repeated field in errors ("frames"). A server decodes a request's frames
+// one at a time instead (a whole request decoded at once can take gigabytes): CheckFrameCount,
+// then DecodeFrameOf for each, which is what DecodeFrames does.
+
+// At least one frame, at most limits.max_frames.
+absl::Status CheckFrameCount(int count, const FrameLimits& limits,
+                             const std::string& field = "frames");
+
 absl::StatusOr<std::vector<Image>> DecodeFrames(
     const google::protobuf::RepeatedPtrField<vicx::v1::Frame>& frames, const FrameLimits& limits,
     const std::string& field = "frames");
 
 absl::StatusOr<Image> DecodeFrame(const vicx::v1::Frame& frame, int max_side,
                                   const std::string& field);
+
+// field[index] decoded; it must have the size of field[0], `first` (one resolution a video).
+absl::StatusOr<Image> DecodeFrameOf(const vicx::v1::Frame& frame, int index, ImageSize first,
+                                    int max_side, const std::string& field = "frames");
 
 // A frame's size from its header (PNG, JPEG) or its fields (RAW_RGB8), with every check
 // DecodeFrame makes before decoding (encoding, signature, the side limit, the declared size):

@@ -96,17 +96,10 @@ class TranslatorService::StreamReactor final
         VICX_RETURN_IF_ERROR(held.Grow(svc_->KeptBytes(*size, msg->frames_size())));
       }
       std::vector<Image> frames;
+      double decode_ms = 0, segment_ms = 0;  // not reported: a stream's answers carry no timings
       for (int i = 0; i < msg->frames_size(); ++i) {
-        const std::string field = absl::StrCat("frames[", first + i, "]");
-        VICX_ASSIGN_OR_RETURN(Image img,
-                              DecodeFrame(msg->frames(i), svc_->limits().max_side, field));
-        if (img.width != size->width || img.height != size->height) {
-          return absl::InvalidArgumentError(absl::StrCat(field, ": is ", img.width, "x", img.height,
-                                                         " but frames[0] is ", size->width, "x",
-                                                         size->height, " (mixed resolutions)"));
-        }
-        VICX_ASSIGN_OR_RETURN(img, seg.Apply(img, field));
-        VICX_ASSIGN_OR_RETURN(img, ShrinkToFit(std::move(img), svc_->options_.frame_side));
+        VICX_ASSIGN_OR_RETURN(Image img, svc_->ArmOnlyFrame(msg->frames(i), first + i, *size, seg,
+                                                            &decode_ms, &segment_ms));
         frames.push_back(std::move(img));
       }
       const int emitted = translation->emitted();

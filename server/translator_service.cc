@@ -121,39 +121,35 @@ int64_t TranslatorService::DecodedBytes(ImageSize size, int frames, bool segment
   return int64_t(size.width) * size.height * 3 * (segmented ? 2 : 1) + KeptBytes(size, frames);
 }
 
+absl::StatusOr<Image> TranslatorService::ArmOnlyFrame(const pb::Frame& frame, int index,
+                                                      ImageSize first, const Segmenter& seg,
+                                                      double* decode_ms, double* segment_ms) const {
+  auto t0 = std::chrono::steady_clock::now();
+  VICX_ASSIGN_OR_RETURN(Image img, DecodeFrameOf(frame, index, first, options_.frames.max_side));
+  *decode_ms += MsSince(t0);
+  if (seg.active()) {
+    t0 = std::chrono::steady_clock::now();
+    VICX_ASSIGN_OR_RETURN(img, seg.Apply(img, absl::StrCat("frames[", index, "]")));
+    *segment_ms += MsSince(t0);
+  }
+  t0 = std::chrono::steady_clock::now();
+  VICX_ASSIGN_OR_RETURN(img, ShrinkToFit(std::move(img), options_.frame_side));
+  *decode_ms += MsSince(t0);
+  return img;
+}
+
 absl::StatusOr<std::vector<Image>> TranslatorService::ArmOnlyFrames(
     const google::protobuf::RepeatedPtrField<pb::Frame>& wire, const Segmenter& seg,
     const Call& call, pb::StageTimings* tm, DecodeBudget::Reservation* held) {
   const FrameLimits& limits = options_.frames;
-  if (wire.empty()) return absl::InvalidArgumentError("frames: the video has no frames");
-  if (wire.size() > limits.max_frames) {
-    return absl::InvalidArgumentError(absl::StrCat("frames: ", wire.size(),
-                                                   " frames, the server takes at most ",
-                                                   limits.max_frames, " per request"));
-  }
+  VICX_RETURN_IF_ERROR(CheckFrameCount(wire.size(), limits));
   VICX_ASSIGN_OR_RETURN(const ImageSize size, FrameSize(wire[0], limits.max_side, "frames[0]"));
   VICX_ASSIGN_OR_RETURN(*held, decoded_.Reserve(DecodedBytes(size, wire.size(), seg.active())));
   std::vector<Image> frames;
   frames.reserve(size_t(wire.size()));
   double decode_ms = 0, segment_ms = 0;
   for (int i = 0; i < wire.size(); ++i) {
-    const std::string field = absl::StrCat("frames[", i, "]");
-    auto t0 = std::chrono::steady_clock::now();
-    VICX_ASSIGN_OR_RETURN(Image img, DecodeFrame(wire[i], limits.max_side, field));
-    if (img.width != size.width || img.height != size.height) {
-      return absl::InvalidArgumentError(absl::StrCat(field, ": is ", img.width, "x", img.height,
-                                                     " but frames[0] is ", size.width, "x",
-                                                     size.height, " (mixed resolutions)"));
-    }
-    decode_ms += MsSince(t0);
-    if (seg.active()) {
-      t0 = std::chrono::steady_clock::now();
-      VICX_ASSIGN_OR_RETURN(img, seg.Apply(img, field));
-      segment_ms += MsSince(t0);
-    }
-    t0 = std::chrono::steady_clock::now();
-    VICX_ASSIGN_OR_RETURN(img, ShrinkToFit(std::move(img), options_.frame_side));
-    decode_ms += MsSince(t0);
+    VICX_ASSIGN_OR_RETURN(Image img, ArmOnlyFrame(wire[i], i, size, seg, &decode_ms, &segment_ms));
     frames.push_back(std::move(img));
     if (i % 32 == 31) VICX_RETURN_IF_ERROR(call.Alive());  // a long request stops at its cap
   }

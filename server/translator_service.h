@@ -84,8 +84,14 @@ class TranslatorService final : public vicx::v1::Translator::WithCallbackMethod_
   // The request's options as the translator's, checked against the model.
   absl::StatusOr<TranslateOptions> ParseOptions(const vicx::v1::TranslateOptions& o,
                                                 const ServingBundle& b) const;
-  // The request's frames decoded one at a time, full scenes segmented to arm-only, each shrunk
-  // to frame_side (decoding and segmenting timed); what they take is reserved in `held` first.
+  // Wire frame `index` as the translator reads it: decoded (it must have frames[0]'s size,
+  // `first`), segmented to arm-only when `seg` is active, shrunk to frame_side. The time each
+  // part took is added to the sums.
+  absl::StatusOr<Image> ArmOnlyFrame(const vicx::v1::Frame& frame, int index, ImageSize first,
+                                     const Segmenter& seg, double* decode_ms,
+                                     double* segment_ms) const;
+  // The request's frames, one ArmOnlyFrame at a time (decoding and segmenting timed); what they
+  // take is reserved in `held` first.
   absl::StatusOr<std::vector<Image>> ArmOnlyFrames(
       const google::protobuf::RepeatedPtrField<vicx::v1::Frame>& frames, const Segmenter& seg,
       const Call& call, vicx::v1::StageTimings* tm, DecodeBudget::Reservation* held);

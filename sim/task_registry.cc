@@ -38,6 +38,14 @@ std::vector<std::string> AllTaskNames() {
   return out;
 }
 
+std::vector<std::string> MetaWorldTaskNames() {
+  std::vector<std::string> out;
+  for (const Entry& e : kTasks) {
+    if (!e.make()->info().metaworld_xml.empty()) out.push_back(e.name);
+  }
+  return out;
+}
+
 std::vector<std::string> TrainingTaskNames() {
   std::vector<std::string> out;
   for (const Entry& e : kTasks) {

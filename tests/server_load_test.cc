@@ -7,16 +7,15 @@
 #include <gtest/gtest.h>
 
 #include <cstdlib>
-#include <fstream>
 #include <map>
 #include <mutex>
 #include <thread>
 #include <vector>
 
-#include "absl/strings/numbers.h"
 #include "client/eval/service_process.h"
 #include "client/rpc/translator_client.h"
 #include "core/base/file_util.h"
+#include "core/testing/process_status.h"
 #include "core/testing/test_tmp.h"
 #include "proto/frame_codec.h"
 #include "server/test/tiny_bundle.h"
@@ -24,44 +23,35 @@
 namespace vicx {
 namespace {
 
-// A "Vm...:" figure of a process's status (VmRSS: resident now, VmHWM: its peak), KiB; -1 if
-// unreadable.
-int64_t StatusKiB(pid_t pid, const std::string& field = "VmRSS:") {
-  std::ifstream in("/proc/" + std::to_string(pid) + "/status");
-  std::string line;
-  while (std::getline(in, line)) {
-    if (line.rfind(field, 0) == 0) {
-      int64_t kib = -1;
-      std::string digits;
-      for (char c : line) {
-        if (c >= '0' && c <= '9') digits += c;
-      }
-      return absl::SimpleAtoi(digits, &kib) ? kib : -1;
-    }
-  }
-  return -1;
-}
-
 #if defined(__SANITIZE_ADDRESS__)
 constexpr bool kAddressSanitizer = true;  // its quarantine holds freed memory: RSS grows
 #else
 constexpr bool kAddressSanitizer = false;
 #endif
 
+// vicx-server on the tiny bundle with `flags` added, without /metrics (no port to collide), its
+// log in `dir`. glibc's default of up to 8 malloc arenas per core spreads 16 threads'
+// allocations over many heaps that each keep their high-water mark, so RSS creeps for
+// thousands of requests without a leak; two arenas (a common production setting) make RSS a
+// usable leak signal.
+absl::StatusOr<std::unique_ptr<ServiceProcess>> StartServer(const server::testing::TinyBundle& b,
+                                                            const std::string& dir,
+                                                            std::vector<std::string> flags) {
+  ::setenv("MALLOC_ARENA_MAX", "2", 1);
+  flags.insert(flags.begin(),
+               {"--store", b.store_dir, "--model", b.model_dir, "--metrics-listen", ""});
+  return ServiceProcess::Start(VICX_SERVER, flags, JoinPath(dir, "server.log"),
+                               std::chrono::seconds(60));
+}
+
 TEST(ServerLoad, AtItsLimitsEveryRequestIsAnsweredAndMemoryStaysFlat) {
   const std::string dir = testing::ScratchDir();
   auto bundle = server::testing::MakeTinyBundle(JoinPath(dir, "bundle"));
   ASSERT_TRUE(bundle.ok()) << bundle.status();
-  // glibc's default of up to 8 malloc arenas per core spreads 16 threads' allocations over
-  // many heaps that each keep their high-water mark, so RSS creeps for thousands of requests
-  // without a leak; two arenas (a common production setting) make RSS a usable leak signal.
-  ::setenv("MALLOC_ARENA_MAX", "2", 1);
-  auto server = ServiceProcess::Start(
-      VICX_SERVER,
-      {"--store", bundle->store_dir, "--model", bundle->model_dir, "--max-in-flight", "6",
-       "--max-queue-windows", "4", "--max-batch-windows", "4", "--model-threads", "1", "--drain-ms",
-       "0", "--grace-ms", "2000", "--metrics-listen", ""},  // no /metrics: no port to collide
-      JoinPath(dir, "server.log"), std::chrono::seconds(60));
+  auto server =
+      StartServer(*bundle, dir,
+                  {"--max-in-flight", "6", "--max-queue-windows", "4", "--max-batch-windows", "4",
+                   "--model-threads", "1", "--drain-ms", "0", "--grace-ms", "2000"});
   ASSERT_TRUE(server.ok()) << server.status();
 
   v1::TranslateVideoRequest req;
@@ -94,7 +84,7 @@ TEST(ServerLoad, AtItsLimitsEveryRequestIsAnsweredAndMemoryStaysFlat) {
       });
     }
     for (auto& t : threads) t.join();
-    rss.push_back(StatusKiB((*server)->pid()));
+    rss.push_back(testing::ProcessStatusKiB((*server)->pid()));
   }
   int total = 0;
   for (const auto& [code, n] : codes) {
@@ -142,12 +132,8 @@ TEST(ServerLoad, ABurstOfLargeFramesStaysWithinTheDecodedFramesBudget) {
   const std::string dir = testing::ScratchDir();
   auto bundle = server::testing::MakeTinyBundle(JoinPath(dir, "bundle"));
   ASSERT_TRUE(bundle.ok()) << bundle.status();
-  ::setenv("MALLOC_ARENA_MAX", "2", 1);
-  auto server = ServiceProcess::Start(
-      VICX_SERVER,
-      {"--store", bundle->store_dir, "--model", bundle->model_dir, "--max-decoded-mb", "128",
-       "--max-request-ms", "240000", "--metrics-listen", ""},
-      JoinPath(dir, "server.log"), std::chrono::seconds(60));
+  auto server =
+      StartServer(*bundle, dir, {"--max-decoded-mb", "128", "--max-request-ms", "240000"});
   ASSERT_TRUE(server.ok()) << server.status();
   ClientOptions co;
   co.address = (*server)->address();
@@ -160,7 +146,7 @@ TEST(ServerLoad, ABurstOfLargeFramesStaysWithinTheDecodedFramesBudget) {
     ASSERT_TRUE(c.ok());
     ASSERT_TRUE((*c)->TranslateVideo(small).ok());  // warm
   }
-  const int64_t before = StatusKiB((*server)->pid(), "VmHWM:");
+  const int64_t before = testing::ProcessStatusKiB((*server)->pid(), "VmHWM:");
   ASSERT_GT(before, 0);
 
   v1::TranslateVideoRequest big;
@@ -184,7 +170,7 @@ TEST(ServerLoad, ABurstOfLargeFramesStaysWithinTheDecodedFramesBudget) {
     ok += c == absl::StatusCode::kOk;
   }
   EXPECT_GT(ok, 0) << "a request within the budget is served";
-  const int64_t peak = StatusKiB((*server)->pid(), "VmHWM:");
+  const int64_t peak = testing::ProcessStatusKiB((*server)->pid(), "VmHWM:");
   std::printf("ServerLoad: %d of %d large-frame requests served; peak RSS %lld KiB (%lld before)\n",
               ok, kRequests, static_cast<long long>(peak), static_cast<long long>(before));
   EXPECT_EQ(::kill((*server)->pid(), 0), 0) << "the server died";

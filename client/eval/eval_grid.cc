@@ -1,5 +1,7 @@
 #include "client/eval/eval_grid.h"
 
+#include <algorithm>
+
 #include "absl/strings/numbers.h"
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_split.h"
@@ -32,9 +34,9 @@ EvalGrid QuickGrid() {
 }
 
 EvalGrid OnMetaWorldScenes(EvalGrid g) {
-  std::erase_if(g.tasks, [](const std::string& t) {
-    auto task = sim::MakeTask(t);
-    return task.ok() && (*task)->info().metaworld_xml.empty();
+  const std::vector<std::string> theirs = sim::MetaWorldTaskNames();
+  std::erase_if(g.tasks, [&](const std::string& t) {
+    return std::find(theirs.begin(), theirs.end(), t) == theirs.end();
   });
   g.embodiments = {sim::Embodiment::kCanonical};
   return g;

@@ -3,6 +3,7 @@
 // (../shared/metaworld-assets, or $VICX_METAWORLD_ASSETS); without them the tests are skipped.
 #include <cstdlib>
 #include <string>
+#include <vector>
 
 #include <gtest/gtest.h>
 
@@ -18,15 +19,7 @@ std::string AssetsDir() {
   return env != nullptr && *env != '\0' ? env : VICX_METAWORLD_ASSETS;
 }
 
-std::vector<std::string> TasksWithMetaWorldScenes() {
-  std::vector<std::string> out;
-  for (const std::string& t : AllTaskNames()) {
-    if (!(*MakeTask(t))->info().metaworld_xml.empty()) out.push_back(t);
-  }
-  return out;
-}
-
-TEST(MetaWorldScenes, ElevenTasksHaveThem) { EXPECT_EQ(TasksWithMetaWorldScenes().size(), 11u); }
+TEST(MetaWorldScenes, ElevenTasksHaveThem) { EXPECT_EQ(MetaWorldTaskNames().size(), 11u); }
 
 class MetaWorldSceneTest : public testing::TestWithParam<std::string> {};
 
@@ -49,7 +42,7 @@ TEST_P(MetaWorldSceneTest, LoadsAndItsExpertSucceeds) {
   EXPECT_TRUE(r.success) << GetParam() << ": the expert did not succeed in " << r.step << " steps";
 }
 
-INSTANTIATE_TEST_SUITE_P(Tasks, MetaWorldSceneTest, testing::ValuesIn(TasksWithMetaWorldScenes()),
+INSTANTIATE_TEST_SUITE_P(Tasks, MetaWorldSceneTest, testing::ValuesIn(MetaWorldTaskNames()),
                          [](const testing::TestParamInfo<std::string>& p) {
                            std::string name = p.param;
                            for (char& c : name) c = c == '-' ? '_' : c;

@@ -47,16 +47,10 @@ int main(int argc, char** argv) {
   if (seeds < 1 || seed_start < 0) {
     return Fail(absl::InvalidArgumentError("--seeds: must be >= 1, --seed-start >= 0"));
   }
-  std::vector<std::string> names;
-  if (tasks != "all") {
-    names = absl::StrSplit(tasks, ',');
-  } else {
-    for (const std::string& name : AllTaskNames()) {
-      if (scene_dir.empty() || !(*MakeTask(name))->info().metaworld_xml.empty()) {
-        names.push_back(name);
-      }
-    }
-  }
+  const std::vector<std::string> names = tasks != "all"
+                                             ? std::vector<std::string>(absl::StrSplit(tasks, ','))
+                                         : scene_dir.empty() ? AllTaskNames()
+                                                             : MetaWorldTaskNames();
   std::printf("%s scenes, %s, seeds %lld..%lld\n\n", scene_dir.empty() ? "our" : "Meta-World's",
               emb.c_str(), (long long)seed_start, (long long)(seed_start + seeds - 1));
   std::printf("| task | expert SR | replay SR | expert steps (mean) | replay steps (mean) |\n");

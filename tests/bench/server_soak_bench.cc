@@ -23,7 +23,6 @@
 #include <chrono>
 #include <climits>
 #include <cstdio>
-#include <fstream>
 #include <map>
 #include <mutex>
 #include <random>
@@ -31,13 +30,13 @@
 #include <thread>
 #include <vector>
 
-#include "absl/strings/numbers.h"
 #include "absl/strings/str_cat.h"
 #include "client/eval/service_process.h"
 #include "client/rpc/translator_client.h"
 #include "core/base/file_util.h"
 #include "core/base/flags.h"
 #include "core/base/stats.h"
+#include "core/testing/process_status.h"
 #include "proto/frame_codec.h"
 #include "server/test/tiny_bundle.h"
 
@@ -46,22 +45,6 @@ namespace {
 
 namespace pb = vicx::v1;
 using Steady = std::chrono::steady_clock;
-
-int64_t StatusKiB(pid_t pid, const std::string& field) {
-  std::ifstream in("/proc/" + std::to_string(pid) + "/status");
-  std::string line;
-  while (std::getline(in, line)) {
-    if (line.rfind(field, 0) == 0) {
-      std::string digits;
-      for (char c : line) {
-        if (c >= '0' && c <= '9') digits += c;
-      }
-      int64_t kib = -1;
-      return absl::SimpleAtoi(digits, &kib) ? kib : -1;
-    }
-  }
-  return -1;
-}
 
 double Ms(Steady::duration d) { return std::chrono::duration<double, std::milli>(d).count(); }
 
@@ -240,7 +223,7 @@ int Soak::Run(const std::vector<Image>& video, pid_t server_pid) {
   while (Steady::now() < end) {
     std::this_thread::sleep_for(std::chrono::seconds(5));
     rss.push_back({std::chrono::duration<double>(Steady::now() - start).count(),
-                   StatusKiB(server_pid, "VmRSS:")});
+                   testing::ProcessStatusKiB(server_pid, "VmRSS:")});
   }
   stop = true;
   for (auto& t : threads) t.join();
@@ -358,7 +341,7 @@ int Soak::Attacks(const std::vector<Image>& video, pid_t server_pid, int quiet, 
   pb::TranslateVideoRequest big;
   const pb::Frame black = *EncodeFrame(Image(1024, 1024, 3), pb::IMAGE_ENCODING_PNG);
   for (int i = 0; i < 512; ++i) *big.add_frames() = black;
-  const int64_t before = StatusKiB(server_pid, "VmHWM:");
+  const int64_t before = testing::ProcessStatusKiB(server_pid, "VmHWM:");
   std::vector<grpc::StatusCode> big_codes(static_cast<size_t>(large));
   std::vector<std::thread> threads;
   const auto t2 = Steady::now();
@@ -376,7 +359,8 @@ int Soak::Attacks(const std::vector<Image>& video, pid_t server_pid, int quiet, 
               large, big.ByteSizeLong() / 1e6, Ms(Steady::now() - t2) / 1000);
   for (const auto& [code, n] : bc) std::printf(" %d with code %d", n, int(code));
   std::printf("; peak RSS %.0f MiB (%.0f before); server alive and answering: %s\n",
-              StatusKiB(server_pid, "VmHWM:") / 1024.0, before / 1024.0, alive ? "yes" : "NO");
+              testing::ProcessStatusKiB(server_pid, "VmHWM:") / 1024.0, before / 1024.0,
+              alive ? "yes" : "NO");
   return first.ok() && alive ? 0 : 1;
 }
 

@@ -236,10 +236,11 @@ int main(int argc, char** argv) {
     std::printf("| task | canonical | industrial | mean steps |%s\n|---|---|---|---|%s\n",
                 mw ? " Meta-World's scenes | their mean steps |" : "", mw ? "---|---|" : "");
     int total_ok = 0, total = 0, mw_ok = 0, mw_total = 0;
+    const std::vector<std::string> theirs = MetaWorldTaskNames();
     for (const std::string& task : AllTaskNames()) {
       int ok[3] = {0, 0, 0};
       double steps = 0, mw_steps = 0;
-      const bool has_mw = mw && MetaWorldScenePath(scene_dir, task).ok();
+      const bool has_mw = mw && std::find(theirs.begin(), theirs.end(), task) != theirs.end();
       for (int e = 0; e < (has_mw ? 3 : 2); ++e) {
         auto env = e == 2   ? MakeEnv(task, Embodiment::kCanonical, scene_dir)
                    : e == 0 ? MakeEnv(task, Embodiment::kCanonical)
