@@ -1,5 +1,6 @@
 #include "sim/renderer.h"
 
+#include <algorithm>
 #include <cmath>
 #include <cstring>
 
@@ -7,6 +8,13 @@
 #include "core/base/status_macros.h"
 
 namespace vicx::sim {
+
+int ShadowMapSize(int model_size, int width, int height) {
+  const int wanted = kShadowTexelsPerPixel * std::max(width, height);
+  int size = 1;
+  while (size < wanted) size *= 2;
+  return std::min(model_size, size);
+}
 
 absl::StatusOr<std::unique_ptr<Renderer>> Renderer::Create(const mjModel* m,
                                                            const RenderOptions& o) {
@@ -42,7 +50,10 @@ absl::StatusOr<std::unique_ptr<Renderer>> Renderer::Create(const mjModel* m,
   mjv_makeScene(m, &r->scn_, 2000);
   r->scene_made_ = true;
   mjr_defaultContext(&r->con_);
-  mjr_makeContext(m, &r->con_, mjFONTSCALE_100);
+  // mjr_makeContext sizes the shadow map from the model; a shallow copy changes only that.
+  mjModel sized = *m;
+  sized.vis.quality.shadowsize = ShadowMapSize(m->vis.quality.shadowsize, o.width, o.height);
+  mjr_makeContext(&sized, &r->con_, mjFONTSCALE_100);
   r->context_made_ = true;
   mjr_setBuffer(mjFB_OFFSCREEN, &r->con_);
   if (r->con_.currentBuffer != mjFB_OFFSCREEN) {

@@ -15,7 +15,7 @@ namespace vicx::sim {
 std::vector<std::string> AllTaskNames();
 std::vector<std::string> TrainingTaskNames();    // reach, drawer-open, basketball
 std::vector<std::string> EvaluationTaskNames();  // the paper's Table 1
-std::vector<std::string> MetaWorldTaskNames();   // those with a Meta-World scene (--scene-dir)
+std::vector<std::string> MetaWorldTaskNames();   // all but our stress scene (--scene-dir)
 absl::StatusOr<std::unique_ptr<Task>> MakeTask(const std::string& name);
 
 }  // namespace vicx::sim

@@ -102,7 +102,10 @@ class WorkspaceSweep : public Task {
   }
 
   bool random_grip_;
-  TaskInfo info_{.name = "", .metaworld_xml = "", .hand_init = {0, 0.6, 0.2}};
+  // On Meta-World's scenes the sweeps run in reach's file: the one with least in it (a puck
+  // and an invisible goal), so the pool holds Meta-World's arm over its whole workspace.
+  TaskInfo info_{
+      .name = "", .metaworld_xml = "sawyer_xyz/sawyer_reach_v3.xml", .hand_init = {0, 0.6, 0.2}};
   std::array<double, 3 * kLegs> params_{};  // the waypoints
   std::array<double, kLegs> grips_{};       // per leg: -1 open, +1 close
   double t0_ = 0;

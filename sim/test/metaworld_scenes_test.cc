@@ -19,7 +19,9 @@ std::string AssetsDir() {
   return env != nullptr && *env != '\0' ? env : VICX_METAWORLD_ASSETS;
 }
 
-TEST(MetaWorldScenes, ElevenTasksHaveThem) { EXPECT_EQ(MetaWorldTaskNames().size(), 11u); }
+TEST(MetaWorldScenes, ElevenTasksAndTheTwoSweepsHaveThem) {
+  EXPECT_EQ(MetaWorldTaskNames().size(), 13u);
+}
 
 class MetaWorldSceneTest : public testing::TestWithParam<std::string> {};
 

@@ -201,5 +201,12 @@ TEST_F(RenderTest, BadOptionsAreRefused) {
   EXPECT_FALSE(Renderer::Create(env_->model(), ro).ok());
 }
 
+TEST(ShadowMap, CappedAtFourTexelsPerPixelNeverGrown) {
+  EXPECT_EQ(ShadowMapSize(4096, 224, 224), 1024);  // Meta-World's scenes at our render size
+  EXPECT_EQ(ShadowMapSize(4096, 1024, 512), 4096);
+  EXPECT_EQ(ShadowMapSize(2048, 640, 480), 2048);  // 2560 wanted: the model's is smaller
+  EXPECT_EQ(ShadowMapSize(0, 224, 224), 0);        // our scenes cast no shadows
+}
+
 }  // namespace
 }  // namespace vicx::sim
