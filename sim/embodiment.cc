@@ -1,24 +1,58 @@
 #include "sim/embodiment.h"
 
 #include "absl/strings/str_cat.h"
+#include "core/base/status_macros.h"
 
 namespace vicx::sim {
 
 const char* EmbodimentName(Embodiment e) {
-  return e == Embodiment::kCanonical ? "canonical" : "industrial";
+  switch (e) {
+    case Embodiment::kCanonical:
+      return "canonical";
+    case Embodiment::kIndustrial:
+      return "industrial";
+    case Embodiment::kMetaWorld:
+      return "metaworld";
+  }
+  return "canonical";
 }
 
 absl::StatusOr<Embodiment> ParseEmbodiment(const std::string& name) {
-  if (name == "canonical") return Embodiment::kCanonical;
-  if (name == "industrial") return Embodiment::kIndustrial;
+  for (Embodiment e : {Embodiment::kCanonical, Embodiment::kIndustrial, Embodiment::kMetaWorld}) {
+    if (name == EmbodimentName(e)) return e;
+  }
   return absl::InvalidArgumentError(
-      absl::StrCat("unknown embodiment '", name, "' (known: canonical, industrial)"));
+      absl::StrCat("unknown embodiment '", name, "' (known: canonical, industrial, metaworld)"));
+}
+
+absl::Status CheckSceneKind(Embodiment e, bool metaworld_scenes, const std::string& flag) {
+  if (metaworld_scenes && e != Embodiment::kMetaWorld) {
+    return absl::InvalidArgumentError(absl::StrCat(
+        flag, ": '", EmbodimentName(e),
+        "' is drawn in our own scenes; Meta-World's scenes (--scene-dir) draw their own arm: "
+        "use metaworld, or leave ",
+        flag, " out"));
+  }
+  if (!metaworld_scenes && e == Embodiment::kMetaWorld) {
+    return absl::InvalidArgumentError(absl::StrCat(
+        flag, ": 'metaworld' is the arm of Meta-World's own scene files: give --scene-dir"));
+  }
+  return absl::OkStatus();
+}
+
+absl::StatusOr<Embodiment> ResolveEmbodiment(const std::string& name, bool metaworld_scenes,
+                                             const std::string& flag) {
+  if (name.empty()) return metaworld_scenes ? Embodiment::kMetaWorld : Embodiment::kCanonical;
+  auto e = ParseEmbodiment(name);
+  if (!e.ok()) return absl::InvalidArgumentError(absl::StrCat(flag, ": ", e.status().message()));
+  VICX_RETURN_IF_ERROR(CheckSceneKind(*e, metaworld_scenes, flag));
+  return *e;
 }
 
 SceneStyle StyleFor(Embodiment e) {
   SceneStyle s;
   s.embodiment = e;
-  if (e == Embodiment::kCanonical) {
+  if (e != Embodiment::kIndustrial) {
     s.arm_rgba = "0.62 0.07 0.07 1";
     s.joint_rgba = "0.12 0.12 0.12 1";
     s.gripper_rgba = "0.35 0.35 0.37 1";

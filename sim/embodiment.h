@@ -5,6 +5,10 @@
 // table; `industrial` is a boxier orange arm with other table and floor textures and lighting.
 // Only visual geoms differ between the two; every body carries explicit inertia and the
 // colliding geoms are shared, so the same seed and actions give the same states on both.
+//
+// `metaworld` is Meta-World's own Sawyer, drawn from its meshes in its own scene files
+// (--scene-dir): the other two exist only in our generated scenes, and it only in those files.
+// Naming it apart keeps its episodes, references and runs from ever passing for canonical ones.
 #pragma once
 
 #include <string>
@@ -14,7 +18,7 @@
 
 namespace vicx::sim {
 
-enum class Embodiment { kCanonical, kIndustrial };
+enum class Embodiment { kCanonical, kIndustrial, kMetaWorld };
 
 struct SceneStyle {
   Embodiment embodiment = Embodiment::kCanonical;
@@ -30,6 +34,14 @@ struct SceneStyle {
 
 const char* EmbodimentName(Embodiment e);
 absl::StatusOr<Embodiment> ParseEmbodiment(const std::string& name);
+// Our scenes' look for canonical and industrial (metaworld has no style of ours: canonical's).
 SceneStyle StyleFor(Embodiment e);
+
+// OK when `e` is drawn in the scenes chosen: Meta-World's files (metaworld_scenes) or ours.
+// The error names `flag`, the option that chose `e`.
+absl::Status CheckSceneKind(Embodiment e, bool metaworld_scenes, const std::string& flag);
+// A flag's embodiment: empty means canonical on our scenes, metaworld on Meta-World's.
+absl::StatusOr<Embodiment> ResolveEmbodiment(const std::string& name, bool metaworld_scenes,
+                                             const std::string& flag);
 
 }  // namespace vicx::sim

@@ -92,18 +92,14 @@ absl::StatusOr<std::unique_ptr<Env>> Env::Create(const EnvOptions& options) {
       options.offheight > 8192) {
     return absl::InvalidArgumentError("offscreen size must be within 1..8192");
   }
+  VICX_RETURN_IF_ERROR(
+      CheckSceneKind(options.embodiment, !options.scene_dir.empty(), "--embodiment"));
   if (options.scene_dir.empty()) {
     const std::string xml =
         BuildSceneXml(StyleFor(options.embodiment), env->task_->Parts(StyleFor(options.embodiment)),
                       options.offwidth, options.offheight);
     VICX_ASSIGN_OR_RETURN(env->m_, LoadModelFromString(xml));
   } else {
-    if (options.embodiment != Embodiment::kCanonical) {
-      return absl::InvalidArgumentError(absl::StrCat(
-          "--embodiment: '", EmbodimentName(options.embodiment),
-          "' restyles our own scene; Meta-World's scenes (--scene-dir) draw their own arm, so "
-          "use canonical with them"));
-    }
     VICX_ASSIGN_OR_RETURN(const std::string path,
                           MetaWorldScenePath(options.scene_dir, options.task));
     char err[1024] = {0};

@@ -29,7 +29,7 @@ struct EnvOptions {
   Embodiment embodiment = Embodiment::kCanonical;
   // When set, load Meta-World's own MJCF from this directory (the task's metaworld_xml file)
   // instead of generating our scene. Its arm is Meta-World's Sawyer, so the embodiment must be
-  // canonical (the only one that does not restyle our scene).
+  // metaworld, and metaworld needs this set (CheckSceneKind).
   std::string scene_dir;
   // Offscreen buffer size the model is compiled with (must cover the render resolution).
   int offwidth = 640;

@@ -14,12 +14,13 @@ namespace vicx {
 absl::StatusOr<std::vector<DemoRow>> RunDemo(const DemoOptions& o) {
   VICX_ASSIGN_OR_RETURN(sim::GlBackend gl, sim::ParseGlBackend(o.gl));
   VICX_RETURN_IF_ERROR(MakeDirs(o.out_dir));
-  const std::vector<std::string> tasks = o.tasks.empty() ? sim::AllTaskNames() : o.tasks;
+  const bool metaworld = !o.scene_dir.empty();
+  const std::vector<std::string> tasks = !o.tasks.empty() ? o.tasks
+                                         : metaworld      ? sim::MetaWorldTaskNames()
+                                                          : sim::AllTaskNames();
   if (o.embodiments.empty()) return absl::InvalidArgumentError("--embodiment: no embodiment given");
   for (const std::string& e : o.embodiments) {
-    if (auto p = sim::ParseEmbodiment(e); !p.ok()) {
-      return absl::InvalidArgumentError(absl::StrCat("--embodiment: ", p.status().message()));
-    }
+    VICX_RETURN_IF_ERROR(sim::ResolveEmbodiment(e, metaworld, "--embodiment").status());
   }
   for (const std::string& t : tasks) {
     if (auto made = sim::MakeTask(t); !made.ok()) {

@@ -285,14 +285,16 @@ absl::StatusOr<std::string> WriteEvalReport(const RunLogContents& log, const std
   absl::StrAppend(&md, "\n## Table 1: success rate per task and translator\n", sr.md);
   VICX_RETURN_IF_ERROR(WriteFileAtomic(JoinPath(dir, "table1-sr.md"), sr.md));
   VICX_RETURN_IF_ERROR(WriteFileAtomic(JoinPath(dir, "table1-sr.csv"), sr.csv));
-  const std::pair<Embodiment, const char*> ctx[] = {
-      {Embodiment::kCanonical, "table2-context-canonical"},
-      {Embodiment::kIndustrial, "table3-context-industrial"}};
-  for (const auto& [e, name] : ctx) {
+  // Meta-World's arm is the training embodiment's Table 2 measured on Meta-World's scenes.
+  const std::tuple<Embodiment, const char*, const char*> ctx[] = {
+      {Embodiment::kCanonical, "Table 2", "table2-context-canonical"},
+      {Embodiment::kIndustrial, "Table 3", "table3-context-industrial"},
+      {Embodiment::kMetaWorld, "Table 2 on Meta-World's scenes", "table2-context-metaworld"}};
+  for (const auto& [e, title, name] : ctx) {
     if (std::find(t.embodiments.begin(), t.embodiments.end(), e) == t.embodiments.end()) continue;
     const Table c = ContextTable(t, e);
-    absl::StrAppend(&md, "\n## ", e == Embodiment::kCanonical ? "Table 2" : "Table 3",
-                    ": in-context references (", sim::EmbodimentName(e), ")\n", c.md);
+    absl::StrAppend(&md, "\n## ", title, ": in-context references (", sim::EmbodimentName(e), ")\n",
+                    c.md);
     VICX_RETURN_IF_ERROR(WriteFileAtomic(JoinPath(dir, absl::StrCat(name, ".md")), c.md));
     VICX_RETURN_IF_ERROR(WriteFileAtomic(JoinPath(dir, absl::StrCat(name, ".csv")), c.csv));
   }

@@ -215,17 +215,12 @@ absl::Status Validate(const EvalOptions& o) {
   if (!o.server.empty() && o.in_process) {
     return absl::InvalidArgumentError("--in-process: not with --server");
   }
+  for (sim::Embodiment e : o.grid.embodiments) {
+    VICX_RETURN_IF_ERROR(sim::CheckSceneKind(e, !o.scene_dir.empty(), "--embodiments"));
+  }
   if (!o.scene_dir.empty()) {
     for (const std::string& task : o.grid.tasks) {
       VICX_RETURN_IF_ERROR(sim::MetaWorldScenePath(o.scene_dir, task).status());
-    }
-    for (sim::Embodiment e : o.grid.embodiments) {
-      if (e != sim::Embodiment::kCanonical) {
-        return absl::InvalidArgumentError(absl::StrCat(
-            "--embodiments: '", sim::EmbodimentName(e),
-            "' restyles our own scene; Meta-World's scenes (--scene-dir) draw their own arm, "
-            "so use --embodiments canonical with them"));
-      }
     }
   }
   return absl::OkStatus();
@@ -257,14 +252,16 @@ absl::StatusOr<std::string> LoadPrompt(const std::string& dir, const std::string
     return absl::NotFoundError(absl::StrCat("prompt for '", task, "': ", text.status().message(),
                                             " (--prompts DIR holds one TASK.txt per task)"));
   }
-  const bool canonical = embodiment == sim::Embodiment::kCanonical;
-  return absl::StrReplaceAll(
-      *text, {{"{robot}", canonical ? "a red Sawyer-style robot arm with a parallel-jaw gripper"
-                                    : "a boxy orange industrial robot arm with a parallel-jaw "
-                                      "gripper"},
-              {"{scene}", canonical ? "a wooden tabletop"
-                                    : "a grey checkered tabletop under "
-                                      "cooler lighting"}});
+  const char* robot = "a red Sawyer-style robot arm with a parallel-jaw gripper";
+  const char* scene = "a wooden tabletop";
+  if (embodiment == sim::Embodiment::kIndustrial) {
+    robot = "a boxy orange industrial robot arm with a parallel-jaw gripper";
+    scene = "a grey checkered tabletop under cooler lighting";
+  } else if (embodiment == sim::Embodiment::kMetaWorld) {
+    robot = "a red Sawyer robot arm with a two-finger gripper";
+    scene = "a grey tabletop in a simulated lab";
+  }
+  return absl::StrReplaceAll(*text, {{"{robot}", robot}, {"{scene}", scene}});
 }
 
 absl::StatusOr<EvalSummary> RunEval(const EvalOptions& o) {

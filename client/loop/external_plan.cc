@@ -2,6 +2,7 @@
 
 #include <utility>
 
+#include "absl/strings/match.h"
 #include "absl/strings/str_cat.h"
 #include "core/base/status_macros.h"
 #include "sim/env.h"
@@ -15,8 +16,10 @@ absl::StatusOr<ClosedLoopResult> ExecuteExternalPlan(ExternalPlan plan, Translat
   sim::EnvOptions eo;
   eo.task = plan.task;
   eo.embodiment = plan.embodiment;
+  eo.scene_dir = plan.scene_dir;
   auto env = sim::Env::Create(eo);
   if (!env.ok()) {
+    if (absl::StartsWith(env.status().message(), "--")) return env.status();  // names its flag
     return absl::InvalidArgumentError(absl::StrCat("--task: ", env.status().message()));
   }
   PlanVideo video;

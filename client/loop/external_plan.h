@@ -22,6 +22,7 @@ struct ExternalPlan {
   TranslatorKind translator = TranslatorKind::kV2t5;  // not kTrue: no true states come with it
   std::vector<Image> frames;
   bool full_scene = false;  // segmented by a colour key on the embodiment's robot colours
+  std::string scene_dir;    // Meta-World's scene files (sim::EnvOptions::scene_dir)
 };
 
 absl::StatusOr<ClosedLoopResult> ExecuteExternalPlan(ExternalPlan plan, TranslatorClient& client);

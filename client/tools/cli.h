@@ -20,6 +20,10 @@ int ParseOrExit(FlagSet& flags, int argc, char** argv, bool allow_positional = f
 
 std::vector<std::string> SplitList(const std::string& s);
 
+// The help of every --embodiment flag (resolved by sim::ResolveEmbodiment).
+inline constexpr char kEmbodimentHelp[] =
+    "canonical, industrial or metaworld (empty: canonical; metaworld with --scene-dir)";
+
 // The verbs, one file each group; argv starts after the verb.
 int CollectCommand(int argc, char** argv);  // data_verbs.cc
 int DemoCommand(int argc, char** argv);

@@ -11,6 +11,7 @@
 #include "client/tools/cli.h"
 #include "core/base/file_util.h"
 #include "core/data/dataset.h"
+#include "sim/embodiment.h"
 
 namespace vicx {
 namespace {
@@ -40,7 +41,8 @@ int CollectCommand(int argc, char** argv) {
            "comma-separated TASK or TASK:EPISODES (default: the paper's training split and the "
            "workspace-sweep calibration)");
   f.Int("episodes", &episodes, "episodes for tasks given without :EPISODES");
-  f.String("embodiment", &o.embodiment, "canonical or industrial");
+  std::string embodiment;
+  f.String("embodiment", &embodiment, kEmbodimentHelp);
   f.Int("seed-start", &seed, "seed of each task's first episode; episode i uses seed-start + i");
   f.Int("width", &width, "frame width in pixels");
   f.Int("height", &height, "frame height in pixels");
@@ -54,6 +56,9 @@ int CollectCommand(int argc, char** argv) {
   if (int rc = ParseOrExit(f, argc, argv); rc >= 0) return rc;
   auto parsed = ParseTaskCounts(tasks, episodes);
   if (!parsed.ok()) return Fail(parsed.status());
+  auto emb = sim::ResolveEmbodiment(embodiment, !o.scene_dir.empty(), "--embodiment");
+  if (!emb.ok()) return Fail(emb.status());
+  o.embodiment = sim::EmbodimentName(*emb);
   // Range-check before narrowing to int, so 2^32 + 224 is refused rather than read as 224.
   if (seed < 0) return Fail(absl::InvalidArgumentError("--seed-start: must be >= 0"));
   if (absl::Status st = CheckSize(width, height); !st.ok()) return Fail(st);
@@ -84,14 +89,15 @@ int CollectCommand(int argc, char** argv) {
 
 int DemoCommand(int argc, char** argv) {
   DemoOptions o;
-  std::string tasks = "all", embodiments = "canonical";
+  std::string tasks = "all", embodiments;
   int64_t seed = 0, width = o.width, height = o.height;
   FlagSet f("vicx demo",
             "Runs one scripted-expert episode per task and writes MP4 videos of the\n"
             "RGB frames beside the arm-only frames, plus PNG contact strips.");
   f.String("out", &o.out_dir, "output directory");
   f.String("tasks", &tasks, "comma-separated task names, or 'all'");
-  f.String("embodiment", &embodiments, "canonical, industrial, or both (comma-separated)");
+  f.String("embodiment", &embodiments,
+           absl::StrCat(kEmbodimentHelp, "; comma-separated for several"));
   f.Int("seed", &seed, "episode seed");
   f.Int("width", &width, "frame width in pixels");
   f.Int("height", &height, "frame height in pixels");
@@ -104,6 +110,9 @@ int DemoCommand(int argc, char** argv) {
     if (o.tasks.empty()) return Fail(absl::InvalidArgumentError("--tasks: no task given"));
   }
   o.embodiments = SplitList(embodiments);
+  if (o.embodiments.empty()) {
+    o.embodiments = {sim::EmbodimentName(*sim::ResolveEmbodiment("", !o.scene_dir.empty(), ""))};
+  }
   if (seed < 0) return Fail(absl::InvalidArgumentError("--seed: must be >= 0"));
   if (absl::Status st = CheckSize(width, height); !st.ok()) return Fail(st);
   o.seed = uint64_t(seed);

@@ -9,6 +9,7 @@
 #include "client/eval/run_log.h"
 #include "client/tools/cli.h"
 #include "core/base/file_util.h"
+#include "core/base/status_macros.h"
 #include "sim/gl_context.h"
 
 namespace vicx {
@@ -17,16 +18,15 @@ namespace {
 // The grid: `fallback` with the axes given on the command line replaced.
 absl::Status GridFromFlags(const EvalGrid& fallback, const std::string& tasks,
                            const std::string& embodiments, const std::string& translators,
-                           EvalGrid* grid) {
+                           bool metaworld_scenes, EvalGrid* grid) {
   *grid = fallback;
   if (!tasks.empty()) grid->tasks = SplitList(tasks);
   if (!embodiments.empty()) {
     grid->embodiments.clear();
     for (const std::string& e : SplitList(embodiments)) {
-      auto p = sim::ParseEmbodiment(e);
-      if (!p.ok())
-        return absl::InvalidArgumentError(absl::StrCat("--embodiments: ", p.status().message()));
-      grid->embodiments.push_back(*p);
+      VICX_ASSIGN_OR_RETURN(sim::Embodiment p,
+                            sim::ResolveEmbodiment(e, metaworld_scenes, "--embodiments"));
+      grid->embodiments.push_back(p);
     }
   }
   if (!translators.empty()) {
@@ -112,7 +112,8 @@ int EvalCommand(int argc, char** argv) {
   f.String("tasks", &tasks, "comma-separated tasks (empty: the 9 evaluation tasks + sweep-soccer)");
   f.Int("seeds", &seeds, "seeds per task (-1: 20, or 2 with --quick)");
   f.Int("seed-start", &seed_start, "first seed");
-  f.String("embodiments", &embodiments, "comma-separated: canonical, industrial (empty: both)");
+  f.String("embodiments", &embodiments,
+           "comma-separated: canonical, industrial (empty: both; metaworld with --scene-dir)");
   f.String("translators", &translators, "comma-separated: true, v2t5, v2t0, knn (empty: all)");
   f.Int("budget", &o.budget, "planning cycles C");
   f.Int("horizon", &o.horizon, "plan frames after the first");
@@ -133,8 +134,8 @@ int EvalCommand(int argc, char** argv) {
            "full-scene frames -> arm-only: mask (oracle's masks) or color-key");
   f.String("prompts", &o.prompts_dir, "directory of TASK.txt prompts");
   f.String("scene-dir", &o.scene_dir,
-           "load Meta-World's own MJCF files from this directory (the grid's defaults then leave "
-           "out our stress task and the industrial arm)");
+           "load Meta-World's own MJCF files from this directory (the grid's defaults are then "
+           "Meta-World's arm, metaworld, on every task but our stress task)");
   f.Int("width", &o.render.width, "render width");
   f.Int("height", &o.render.height, "render height");
   f.String("camera", &o.render.camera, "camera name");
@@ -146,8 +147,9 @@ int EvalCommand(int argc, char** argv) {
   deg.Register(f);
   if (int rc = ParseOrExit(f, argc, argv); rc >= 0) return rc;
   const EvalGrid defaults = quick ? QuickGrid() : DefaultGrid();
-  if (absl::Status st = GridFromFlags(o.scene_dir.empty() ? defaults : OnMetaWorldScenes(defaults),
-                                      tasks, embodiments, translators, &o.grid);
+  if (absl::Status st =
+          GridFromFlags(o.scene_dir.empty() ? defaults : OnMetaWorldScenes(defaults), tasks,
+                        embodiments, translators, !o.scene_dir.empty(), &o.grid);
       !st.ok())
     return Fail(st);
   if (seeds >= 0) o.grid.seeds = seeds;

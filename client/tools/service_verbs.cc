@@ -198,7 +198,7 @@ int BenchCommand(int argc, char** argv) {
 
 int ExecuteCommand(int argc, char** argv) {
   ConnectFlags cf;
-  std::string task, embodiment = "canonical", translator = "v2t5";
+  std::string task, embodiment, translator = "v2t5", scene_dir;
   int64_t seed = int64_t(100000);
   int max_frames = 512;
   bool full_scene = false;
@@ -210,7 +210,8 @@ int ExecuteCommand(int argc, char** argv) {
   cf.Register(f);
   f.String("task", &task, "task the plan is for (required)");
   f.Int("seed", &seed, "the episode's reset seed");
-  f.String("embodiment", &embodiment, "canonical or industrial");
+  f.String("embodiment", &embodiment, kEmbodimentHelp);
+  f.String("scene-dir", &scene_dir, "load Meta-World's own MJCF files from this directory");
   f.String("translator", &translator, "v2t5, v2t0 or knn");
   f.Bool("full-scene", &full_scene, "the video shows the full scene: segment it by colour key");
   f.Int("max-frames", &max_frames, "refuse longer videos");
@@ -231,10 +232,10 @@ int ExecuteCommand(int argc, char** argv) {
     return Fail(
         absl::InvalidArgumentError(absl::StrCat("--translator: ", kind.status().message())));
   plan.translator = *kind;
-  auto emb = sim::ParseEmbodiment(embodiment);
-  if (!emb.ok())
-    return Fail(absl::InvalidArgumentError(absl::StrCat("--embodiment: ", emb.status().message())));
+  auto emb = sim::ResolveEmbodiment(embodiment, !scene_dir.empty(), "--embodiment");
+  if (!emb.ok()) return Fail(emb.status());
   plan.embodiment = *emb;
+  plan.scene_dir = scene_dir;
   auto frames = ReadVideoFrames(f.positional()[0], max_frames);
   if (!frames.ok()) return Fail(frames.status());
   plan.frames = std::move(*frames);

@@ -5,6 +5,7 @@
 
 #include <cstring>
 
+#include "absl/strings/str_cat.h"
 #include "sim/task_registry.h"
 
 namespace vicx::sim {
@@ -169,6 +170,7 @@ TEST(Env, BadOptionsAreClearErrors) {
   EXPECT_NE(e.status().message().find("unknown task 'no-such-task'"), absl::string_view::npos);
   o.task = "reach";
   o.scene_dir = "/nonexistent-metaworld";
+  o.embodiment = Embodiment::kMetaWorld;
   e = Env::Create(o);
   EXPECT_EQ(e.status().code(), absl::StatusCode::kNotFound);
   EXPECT_NE(e.status().message().find("sawyer_reach_v3.xml"), absl::string_view::npos);
@@ -179,10 +181,31 @@ TEST(Env, BadOptionsAreClearErrors) {
   EXPECT_NE(e.status().message().find("our own scene, with no Meta-World file"),
             absl::string_view::npos);
   o.task = "reach";
-  o.embodiment = Embodiment::kIndustrial;  // restyles our scene only: refused, not ignored
+  for (Embodiment ours : {Embodiment::kCanonical, Embodiment::kIndustrial}) {
+    o.embodiment = ours;  // drawn in our scenes only: refused, not ignored
+    e = Env::Create(o);
+    EXPECT_EQ(e.status().code(), absl::StatusCode::kInvalidArgument);
+    EXPECT_NE(e.status().message().find(absl::StrCat("--embodiment: '", EmbodimentName(ours))),
+              absl::string_view::npos)
+        << e.status();
+  }
+  o.scene_dir.clear();
+  o.embodiment = Embodiment::kMetaWorld;  // Meta-World's arm exists only in its own files
   e = Env::Create(o);
-  EXPECT_EQ(e.status().code(), absl::StatusCode::kInvalidArgument);
-  EXPECT_NE(e.status().message().find("--embodiment: 'industrial'"), absl::string_view::npos);
+  EXPECT_NE(e.status().message().find("give --scene-dir"), absl::string_view::npos) << e.status();
+}
+
+TEST(Env, AnEmptyEmbodimentFlagMeansTheScenesOwnArm) {
+  EXPECT_EQ(*ResolveEmbodiment("", false, "--embodiment"), Embodiment::kCanonical);
+  EXPECT_EQ(*ResolveEmbodiment("", true, "--embodiment"), Embodiment::kMetaWorld);
+  EXPECT_EQ(*ResolveEmbodiment("industrial", false, "--embodiment"), Embodiment::kIndustrial);
+  EXPECT_EQ(*ParseEmbodiment(EmbodimentName(Embodiment::kMetaWorld)), Embodiment::kMetaWorld);
+  auto bad = ResolveEmbodiment("canonical", true, "--embodiments");
+  ASSERT_FALSE(bad.ok());
+  EXPECT_NE(bad.status().message().find("--embodiments: 'canonical'"), absl::string_view::npos);
+  bad = ResolveEmbodiment("purple", false, "--embodiment");
+  EXPECT_NE(bad.status().message().find("--embodiment: unknown embodiment 'purple'"),
+            absl::string_view::npos);
 }
 
 TEST(Env, LoadsMjcfFromStringWithClearErrors) {

@@ -34,6 +34,7 @@ TEST_P(MetaWorldSceneTest, LoadsAndItsExpertSucceeds) {
   EnvOptions o;
   o.task = GetParam();
   o.scene_dir = dir;
+  o.embodiment = Embodiment::kMetaWorld;
   auto env = Env::Create(o);
   ASSERT_TRUE(env.ok()) << env.status();
   (*env)->Reset(0);  // the first seed of a collection

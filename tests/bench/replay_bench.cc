@@ -2,7 +2,8 @@
 // expert's rollout is recorded as robot states (one per env step, as plan videos have one frame
 // per step), the scene is restored to its start, and the states are executed by PID tracking
 // (sim/state_tracker.h). Prints the success rate per task and the steps taken.
-//   replay_bench [--tasks all|a,b] [--seeds 20] [--seed-start 0] [--embodiment canonical]
+//   replay_bench [--tasks all|a,b] [--seeds 20] [--seed-start 0] [--embodiment
+//   canonical|industrial]
 //                [--scene-dir ../shared/metaworld-assets] [--kp 1 ...]
 // With --scene-dir, "all" is the tasks Meta-World has scenes for (not our stress task).
 #include <cstdio>
@@ -20,7 +21,7 @@ using namespace vicx;
 using namespace vicx::sim;
 
 int main(int argc, char** argv) {
-  std::string tasks = "all", emb = "canonical", scene_dir;
+  std::string tasks = "all", emb, scene_dir;
   int seeds = 20;
   int64_t seed_start = 0;
   TrackerOptions t;
@@ -31,7 +32,7 @@ int main(int argc, char** argv) {
         "first seed (collect's default range starts at 0, eval's at "
         "100000)");
   f.String("scene-dir", &scene_dir, "load Meta-World's own MJCF files from this directory");
-  f.String("embodiment", &emb, "canonical or industrial");
+  f.String("embodiment", &emb, kEmbodimentHelp);
   f.Double("kp", &t.kp, "proportional gain (action per cm)");
   f.Double("ki", &t.ki, "integral gain");
   f.Double("kd", &t.kd, "derivative gain");
@@ -42,7 +43,7 @@ int main(int argc, char** argv) {
   f.Double("close-below", &t.close_below, "plan opening under which the gripper closes");
   f.Int("final-hold-steps", &t.final_hold_steps, "extra steps on the last waypoint");
   if (int rc = ParseOrExit(f, argc - 1, argv + 1); rc >= 0) return rc;
-  auto embodiment = ParseEmbodiment(emb);
+  auto embodiment = ResolveEmbodiment(emb, !scene_dir.empty(), "--embodiment");
   if (!embodiment.ok()) return Fail(embodiment.status());
   if (seeds < 1 || seed_start < 0) {
     return Fail(absl::InvalidArgumentError("--seeds: must be >= 1, --seed-start >= 0"));
@@ -52,7 +53,8 @@ int main(int argc, char** argv) {
                                          : scene_dir.empty() ? AllTaskNames()
                                                              : MetaWorldTaskNames();
   std::printf("%s scenes, %s, seeds %lld..%lld\n\n", scene_dir.empty() ? "our" : "Meta-World's",
-              emb.c_str(), (long long)seed_start, (long long)(seed_start + seeds - 1));
+              EmbodimentName(*embodiment), (long long)seed_start,
+              (long long)(seed_start + seeds - 1));
   std::printf("| task | expert SR | replay SR | expert steps (mean) | replay steps (mean) |\n");
   std::printf("|---|---|---|---|---|\n");
   int total = 0, total_ok = 0, total_expert = 0;

@@ -51,11 +51,12 @@ struct Scenes {
   std::string dir;  // empty: ours
 };
 
+// With `scene_dir`, Meta-World's scene and arm (`e` is then not read).
 std::unique_ptr<Env> MakeEnv(const std::string& task, Embodiment e = Embodiment::kCanonical,
                              const std::string& scene_dir = "") {
   EnvOptions o;
   o.task = task;
-  o.embodiment = e;
+  o.embodiment = scene_dir.empty() ? e : Embodiment::kMetaWorld;
   o.scene_dir = scene_dir;
   auto env = Env::Create(o);
   if (!env.ok()) {
@@ -160,6 +161,7 @@ int main(int argc, char** argv) {
       o.workers = workers;
       o.progress = false;
       o.scene_dir = scene_sets[k].dir;
+      if (!o.scene_dir.empty()) o.embodiment = EmbodimentName(Embodiment::kMetaWorld);
       std::filesystem::remove_all(o.out_dir);
       auto sum = RunCollect(o);
       if (!sum.ok()) {

@@ -171,13 +171,20 @@ TEST(Collect, ValidatesOptions) {
   o = Tiny(o.out_dir);
   o.tasks = {{"sweep-soccer-into-hole", 2}};  // our own stress scene: Meta-World has none
   o.scene_dir = "/tmp";
+  o.embodiment = "metaworld";
   EXPECT_EQ(RunCollect(o).status().message(),
             "--scene-dir: task 'sweep-soccer-into-hole' is our own scene, with no Meta-World file");
   o = Tiny(o.out_dir);
   o.scene_dir = "/tmp";
-  o.embodiment = "industrial";
-  EXPECT_NE(RunCollect(o).status().message().find("--embodiment: 'industrial' restyles our own"),
-            absl::string_view::npos);
+  for (const char* ours : {"canonical", "industrial"}) {
+    o.embodiment = ours;  // drawn in our scenes: Meta-World's files draw their own arm
+    EXPECT_NE(RunCollect(o).status().message().find(
+                  absl::StrCat("--embodiment: '", ours, "' is drawn in our own scenes")),
+              absl::string_view::npos);
+  }
+  o = Tiny(o.out_dir);
+  o.embodiment = "metaworld";  // Meta-World's arm without its scene files
+  EXPECT_NE(RunCollect(o).status().message().find("give --scene-dir"), absl::string_view::npos);
   o = Tiny("");
   EXPECT_NE(RunCollect(o).status().message().find("--out"), absl::string_view::npos);
   EXPECT_FALSE(ParseTaskCounts("reach:x", 5).ok());

@@ -67,7 +67,7 @@ TEST(EvalGrid, DefaultIsThePapersProtocolAndShardsPartitionIt) {
 TEST(EvalGrid, OnMetaWorldScenesLeavesOutWhatTheyCannotRun) {
   const EvalGrid g = OnMetaWorldScenes(DefaultGrid());
   EXPECT_EQ(g.tasks, sim::EvaluationTaskNames());  // the stress task is ours alone
-  EXPECT_EQ(g.embodiments, std::vector<sim::Embodiment>{sim::Embodiment::kCanonical});
+  EXPECT_EQ(g.embodiments, std::vector<sim::Embodiment>{sim::Embodiment::kMetaWorld});
   EXPECT_EQ(g.translators, DefaultGrid().translators);
 }
 
@@ -77,12 +77,21 @@ TEST(EvalCommand, SceneDirRefusesWhatItCannotRunBeforeAnyFile) {
   o.out_dir = JoinPath(dir, "eval");
   o.grid = QuickGrid();
   o.grid.translators = {TranslatorKind::kTrue};
+  o.grid.embodiments = {sim::Embodiment::kMetaWorld};
   o.scene_dir = "/nonexistent-metaworld";
   EXPECT_EQ(RunEval(o).status().code(), absl::StatusCode::kNotFound);
   o.scene_dir = dir;
   o.grid.tasks = {std::string(kStressTask)};
   EXPECT_EQ(RunEval(o).status().message(),
             "--scene-dir: task 'sweep-soccer-into-hole' is our own scene, with no Meta-World file");
+  o.grid.tasks = QuickGrid().tasks;
+  o.grid.embodiments = {sim::Embodiment::kCanonical};  // our arm is not in Meta-World's files
+  EXPECT_NE(RunEval(o).status().message().find("--embodiments: 'canonical' is drawn in our own"),
+            absl::string_view::npos);
+  o.scene_dir.clear();
+  o.grid.embodiments = {sim::Embodiment::kMetaWorld};  // nor Meta-World's arm in ours
+  EXPECT_NE(RunEval(o).status().message().find("--embodiments: 'metaworld' is the arm of"),
+            absl::string_view::npos);
   EXPECT_FALSE(PathExists(o.out_dir));
 }
 
