@@ -40,9 +40,13 @@ absl::Status CheckSceneKind(Embodiment e, bool metaworld_scenes, const std::stri
   return absl::OkStatus();
 }
 
+Embodiment DefaultEmbodiment(bool metaworld_scenes) {
+  return metaworld_scenes ? Embodiment::kMetaWorld : Embodiment::kCanonical;
+}
+
 absl::StatusOr<Embodiment> ResolveEmbodiment(const std::string& name, bool metaworld_scenes,
                                              const std::string& flag) {
-  if (name.empty()) return metaworld_scenes ? Embodiment::kMetaWorld : Embodiment::kCanonical;
+  if (name.empty()) return DefaultEmbodiment(metaworld_scenes);
   auto e = ParseEmbodiment(name);
   if (!e.ok()) return absl::InvalidArgumentError(absl::StrCat(flag, ": ", e.status().message()));
   VICX_RETURN_IF_ERROR(CheckSceneKind(*e, metaworld_scenes, flag));

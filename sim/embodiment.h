@@ -40,7 +40,9 @@ SceneStyle StyleFor(Embodiment e);
 // OK when `e` is drawn in the scenes chosen: Meta-World's files (metaworld_scenes) or ours.
 // The error names `flag`, the option that chose `e`.
 absl::Status CheckSceneKind(Embodiment e, bool metaworld_scenes, const std::string& flag);
-// A flag's embodiment: empty means canonical on our scenes, metaworld on Meta-World's.
+// The scenes' own arm: canonical on our scenes, metaworld on Meta-World's.
+Embodiment DefaultEmbodiment(bool metaworld_scenes);
+// A flag's embodiment: empty means DefaultEmbodiment.
 absl::StatusOr<Embodiment> ResolveEmbodiment(const std::string& name, bool metaworld_scenes,
                                              const std::string& flag);
 

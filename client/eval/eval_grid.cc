@@ -38,7 +38,7 @@ EvalGrid OnMetaWorldScenes(EvalGrid g) {
   std::erase_if(g.tasks, [&](const std::string& t) {
     return std::find(theirs.begin(), theirs.end(), t) == theirs.end();
   });
-  g.embodiments = {sim::Embodiment::kMetaWorld};
+  g.embodiments = {sim::DefaultEmbodiment(/*metaworld_scenes=*/true)};
   return g;
 }
 

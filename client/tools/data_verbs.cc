@@ -111,7 +111,7 @@ int DemoCommand(int argc, char** argv) {
   }
   o.embodiments = SplitList(embodiments);
   if (o.embodiments.empty()) {
-    o.embodiments = {sim::EmbodimentName(*sim::ResolveEmbodiment("", !o.scene_dir.empty(), ""))};
+    o.embodiments = {sim::EmbodimentName(sim::DefaultEmbodiment(!o.scene_dir.empty()))};
   }
   if (seed < 0) return Fail(absl::InvalidArgumentError("--seed: must be >= 0"));
   if (absl::Status st = CheckSize(width, height); !st.ok()) return Fail(st);
