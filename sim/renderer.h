@@ -39,7 +39,8 @@ struct RenderOptions {
 // The side of the shadow map a renderer of width x height allocates: the model's, but no more
 // than the power of two that gives kShadowTexelsPerPixel texels per rendered pixel. Meta-World's
 // scenes ask for 4096, whose software rasterization is a third of each 224 px frame; at 1024 the
-// arm-only frames differ from 4096's by under one grey level (PSNR 50 dB, sim_bench).
+// arm-only frames differ from 4096's by under one grey level (PSNR 50 dB on a button-press
+// episode).
 inline constexpr int kShadowTexelsPerPixel = 4;
 int ShadowMapSize(int model_size, int width, int height);
 
