@@ -2,10 +2,11 @@
 // expert's rollout is recorded as robot states (one per env step, as plan videos have one frame
 // per step), the scene is restored to its start, and the states are executed by PID tracking
 // (sim/state_tracker.h). Prints the success rate per task and the steps taken.
-//   replay_bench [--tasks all|a,b] [--seeds 20] [--seed-start 0] [--embodiment
-//   canonical|industrial]
-//                [--scene-dir ../shared/metaworld-assets] [--kp 1 ...]
-// With --scene-dir, "all" is the tasks Meta-World has scenes for (not our stress task).
+//   replay_bench [--tasks all|a,b] [--seeds 20] [--seed-start 0]
+//                [--embodiment canonical|industrial] [--scene-dir ../shared/metaworld-assets]
+//                [--kp 1 ...]
+// With --scene-dir, "all" is the tasks that run on Meta-World's scenes (not our stress task),
+// and the arm is theirs (metaworld).
 #include <cstdio>
 #include <string>
 #include <vector>
