@@ -10,12 +10,12 @@
 
 #include <nlohmann/json.hpp>
 
-#include "absl/strings/match.h"
 #include "absl/strings/numbers.h"
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_join.h"
 #include "absl/strings/str_split.h"
 #include "core/base/file_util.h"
+#include "core/base/flags.h"
 #include "core/base/forked_workers.h"
 #include "core/base/progress.h"
 #include "core/base/status_macros.h"
@@ -134,11 +134,7 @@ absl::Status ValidateOptions(const CollectOptions& o) {
     eo.embodiment = *sim::ParseEmbodiment(o.embodiment);
     eo.scene_dir = o.scene_dir;
     auto env = sim::Env::Create(eo);
-    if (!env.ok()) {
-      if (absl::StartsWith(env.status().message(), "--")) return env.status();  // names its flag
-      return absl::InvalidArgumentError(
-          absl::StrCat("--tasks: task '", t, "': ", env.status().message()));
-    }
+    if (!env.ok()) return UnderFlag(env.status(), absl::StrCat("--tasks: task '", t, "'"));
     if (mj_name2id((*env)->model(), mjOBJ_CAMERA, o.camera.c_str()) < 0) {
       return absl::InvalidArgumentError(
           absl::StrCat("--camera: the scene of task '", t, "' has no camera '", o.camera, "'"));

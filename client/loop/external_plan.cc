@@ -2,8 +2,7 @@
 
 #include <utility>
 
-#include "absl/strings/match.h"
-#include "absl/strings/str_cat.h"
+#include "core/base/flags.h"
 #include "core/base/status_macros.h"
 #include "sim/env.h"
 
@@ -18,10 +17,7 @@ absl::StatusOr<ClosedLoopResult> ExecuteExternalPlan(ExternalPlan plan, Translat
   eo.embodiment = plan.embodiment;
   eo.scene_dir = plan.scene_dir;
   auto env = sim::Env::Create(eo);
-  if (!env.ok()) {
-    if (absl::StartsWith(env.status().message(), "--")) return env.status();  // names its flag
-    return absl::InvalidArgumentError(absl::StrCat("--task: ", env.status().message()));
-  }
+  if (!env.ok()) return UnderFlag(env.status(), "--task");
   PlanVideo video;
   video.frames = std::move(plan.frames);
   video.arm_only = !plan.full_scene;

@@ -50,7 +50,7 @@ int CollectCommand(int argc, char** argv) {
   f.Bool("rgb", &o.rgb, "also store the full RGB frames");
   f.Int("workers", &workers, "parallel worker processes");
   f.String("gl", &o.gl, "offscreen GL backend: osmesa or egl");
-  f.String("scene-dir", &o.scene_dir, "load Meta-World's own MJCF files from this directory");
+  f.String("scene-dir", &o.scene_dir, kSceneDirHelp);
   f.Int("max-new-episodes", &max_new, "stop after this many new episodes (-1: no limit)");
   f.Bool("quiet", &quiet, "no progress bar");
   if (int rc = ParseOrExit(f, argc, argv); rc >= 0) return rc;
@@ -103,7 +103,7 @@ int DemoCommand(int argc, char** argv) {
   f.Int("height", &height, "frame height in pixels");
   f.String("camera", &o.camera, "camera name");
   f.String("gl", &o.gl, "offscreen GL backend: osmesa or egl");
-  f.String("scene-dir", &o.scene_dir, "load Meta-World's own MJCF files from this directory");
+  f.String("scene-dir", &o.scene_dir, kSceneDirHelp);
   if (int rc = ParseOrExit(f, argc, argv); rc >= 0) return rc;
   if (tasks != "all") {
     o.tasks = SplitList(tasks);

@@ -9,7 +9,6 @@
 #include "client/eval/run_log.h"
 #include "client/tools/cli.h"
 #include "core/base/file_util.h"
-#include "core/base/status_macros.h"
 #include "sim/gl_context.h"
 
 namespace vicx {
@@ -18,15 +17,16 @@ namespace {
 // The grid: `fallback` with the axes given on the command line replaced.
 absl::Status GridFromFlags(const EvalGrid& fallback, const std::string& tasks,
                            const std::string& embodiments, const std::string& translators,
-                           bool metaworld_scenes, EvalGrid* grid) {
+                           EvalGrid* grid) {
   *grid = fallback;
   if (!tasks.empty()) grid->tasks = SplitList(tasks);
   if (!embodiments.empty()) {
     grid->embodiments.clear();
     for (const std::string& e : SplitList(embodiments)) {
-      VICX_ASSIGN_OR_RETURN(sim::Embodiment p,
-                            sim::ResolveEmbodiment(e, metaworld_scenes, "--embodiments"));
-      grid->embodiments.push_back(p);
+      auto p = sim::ParseEmbodiment(e);
+      if (!p.ok())
+        return absl::InvalidArgumentError(absl::StrCat("--embodiments: ", p.status().message()));
+      grid->embodiments.push_back(*p);
     }
   }
   if (!translators.empty()) {
@@ -147,9 +147,8 @@ int EvalCommand(int argc, char** argv) {
   deg.Register(f);
   if (int rc = ParseOrExit(f, argc, argv); rc >= 0) return rc;
   const EvalGrid defaults = quick ? QuickGrid() : DefaultGrid();
-  if (absl::Status st =
-          GridFromFlags(o.scene_dir.empty() ? defaults : OnMetaWorldScenes(defaults), tasks,
-                        embodiments, translators, !o.scene_dir.empty(), &o.grid);
+  if (absl::Status st = GridFromFlags(o.scene_dir.empty() ? defaults : OnMetaWorldScenes(defaults),
+                                      tasks, embodiments, translators, &o.grid);
       !st.ok())
     return Fail(st);
   if (seeds >= 0) o.grid.seeds = seeds;

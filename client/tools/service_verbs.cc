@@ -211,7 +211,7 @@ int ExecuteCommand(int argc, char** argv) {
   f.String("task", &task, "task the plan is for (required)");
   f.Int("seed", &seed, "the episode's reset seed");
   f.String("embodiment", &embodiment, kEmbodimentHelp);
-  f.String("scene-dir", &scene_dir, "load Meta-World's own MJCF files from this directory");
+  f.String("scene-dir", &scene_dir, kSceneDirHelp);
   f.String("translator", &translator, "v2t5, v2t0 or knn");
   f.Bool("full-scene", &full_scene, "the video shows the full scene: segment it by colour key");
   f.Int("max-frames", &max_frames, "refuse longer videos");

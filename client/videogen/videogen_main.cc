@@ -36,7 +36,7 @@ int Main(int argc, char** argv) {
   f.Int("height", &height, "frame height in pixels");
   f.String("camera", &camera, "camera name");
   f.String("gl", &gl, "offscreen GL backend: osmesa or egl");
-  f.String("scene-dir", &scene_dir, "load Meta-World's own MJCF files from this directory");
+  f.String("scene-dir", &scene_dir, kSceneDirHelp);
   f.Bool("full-scene", &full_scene, "send full-scene frames with render masks, not arm-only ones");
   f.Int("max-concurrent", &max_concurrent, "requests planned at once (one oracle each)");
   f.Int("grace-ms", &grace_ms, "on SIGTERM: time in-flight requests get to finish");

@@ -3,6 +3,7 @@
 #include <cstdlib>
 
 #include "absl/strings/ascii.h"
+#include "absl/strings/match.h"
 #include "absl/strings/numbers.h"
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_replace.h"
@@ -150,6 +151,11 @@ std::string FlagSet::Usage() const {
                   "\nEvery flag can also be set as environment variable VICX_<NAME> "
                   "(upper case, dashes as underscores); flags win.\n");
   return out;
+}
+
+absl::Status UnderFlag(const absl::Status& st, const std::string& prefix) {
+  if (st.ok() || absl::StartsWith(st.message(), "--")) return st;
+  return absl::InvalidArgumentError(absl::StrCat(prefix, ": ", st.message()));
 }
 
 }  // namespace vicx

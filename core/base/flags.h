@@ -55,4 +55,8 @@ class FlagSet {
   bool help_ = false;
 };
 
+// `st` as an invalid-argument error under `prefix` ("--tasks: task 'reach'"), unless its message
+// already names a flag (starts with "--"): then it is returned as it is.
+absl::Status UnderFlag(const absl::Status& st, const std::string& prefix);
+
 }  // namespace vicx

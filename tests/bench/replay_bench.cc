@@ -32,7 +32,7 @@ int main(int argc, char** argv) {
   f.Int("seed-start", &seed_start,
         "first seed (collect's default range starts at 0, eval's at "
         "100000)");
-  f.String("scene-dir", &scene_dir, "load Meta-World's own MJCF files from this directory");
+  f.String("scene-dir", &scene_dir, kSceneDirHelp);
   f.String("embodiment", &emb, kEmbodimentHelp);
   f.Double("kp", &t.kp, "proportional gain (action per cm)");
   f.Double("ki", &t.ki, "integral gain");

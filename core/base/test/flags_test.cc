@@ -105,5 +105,15 @@ TEST(Flags, HelpListsFlagsWithDefaults) {
   EXPECT_NE(f.Usage().find("(default: 7)"), std::string::npos);
 }
 
+TEST(UnderFlag, PrefixesAnErrorUnlessItNamesItsOwnFlag) {
+  EXPECT_EQ(UnderFlag(absl::NotFoundError("no file 'x'"), "--task").message(),
+            "--task: no file 'x'");
+  EXPECT_EQ(UnderFlag(absl::NotFoundError("no file 'x'"), "--task").code(),
+            absl::StatusCode::kInvalidArgument);
+  const absl::Status own = absl::NotFoundError("--scene-dir: no file 'x'");
+  EXPECT_EQ(UnderFlag(own, "--task"), own);
+  EXPECT_TRUE(UnderFlag(absl::OkStatus(), "--task").ok());
+}
+
 }  // namespace
 }  // namespace vicx
