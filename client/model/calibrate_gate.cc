@@ -22,6 +22,13 @@ absl::StatusOr<GateCalibration> CalibrateGate(const CalibrateGateOptions& o) {
                                                    ", --full-percentile ", o.full_percentile,
                                                    ": need 0 <= zero < full <= 100"));
   }
+  if (!(o.full_distance_percentile >= 0 &&
+        o.full_distance_percentile < o.zero_distance_percentile &&
+        o.zero_distance_percentile <= 100)) {
+    return absl::InvalidArgumentError(absl::StrCat(
+        "--full-distance-percentile ", o.full_distance_percentile, ", --zero-distance-percentile ",
+        o.zero_distance_percentile, ": need 0 <= full < zero <= 100"));
+  }
   if (o.threads < 1 || o.threads > 64)
     return absl::InvalidArgumentError("--threads: must be within 1..64");
   if (o.rerank_candidates < 0 || o.rerank_candidates > calib::kMaxRerankCandidates) {
@@ -76,7 +83,7 @@ absl::StatusOr<GateCalibration> CalibrateGate(const CalibrateGateOptions& o) {
 
   std::unique_ptr<Progress> progress;
   if (o.progress) progress = std::make_unique<Progress>("calibrate", int64_t(jobs.size()), 0);
-  std::vector<double> similarity;
+  std::vector<double> similarity, distance;
   for (const Job& job : jobs) {
     VICX_ASSIGN_OR_RETURN(Episode ep,
                           ReadEpisode(JoinPath(JoinPath(job.dataset, "episodes"), job.episode)));
@@ -86,14 +93,18 @@ absl::StatusOr<GateCalibration> CalibrateGate(const CalibrateGateOptions& o) {
       frames.push_back(std::move(img));
     }
     VICX_ASSIGN_OR_RETURN(const EncodedVideo video, tr.Encode(std::move(frames)));
-    TranslateOptions retrieval;
-    retrieval.filter.exclude_episodes = {job.episode};  // should the episode be in the store
-    retrieval.search_threads = o.threads;
-    retrieval.context_gate = false;  // the nearest references: what the thresholds are made of
-    VICX_ASSIGN_OR_RETURN(const std::vector<std::vector<Hit>> hits,
-                          tr.Retrieve(video.features, o.num_refs, retrieval));
-    for (const std::vector<Hit>& fh : hits) {
-      if (!fh.empty()) similarity.push_back(calib::MeanSimilarity(fh));
+    TranslateOptions ungated;
+    ungated.num_refs = o.num_refs;
+    ungated.filter.exclude_episodes = {job.episode};  // should the episode be in the store
+    ungated.search_threads = o.threads;
+    ungated.keep_refs = true;
+    ungated.context_gate = false;  // the nearest references and the network's own output
+    VICX_ASSIGN_OR_RETURN(const Translation t, tr.Translate(video, ungated));
+    const std::vector<RobotState> knn = tr.KnnStates(t.refs);
+    for (size_t i = 0; i < t.refs.size(); ++i) {
+      if (t.refs[i].empty()) continue;
+      similarity.push_back(calib::MeanSimilarity(t.refs[i]));
+      distance.push_back(HandDistance(t.states[i], knn[i]));
     }
     if (progress) progress->Advance(1, ep.meta.num_frames);
   }
@@ -101,6 +112,7 @@ absl::StatusOr<GateCalibration> CalibrateGate(const CalibrateGateOptions& o) {
   if (similarity.empty())
     return absl::InvalidArgumentError("--datasets: no frame found references");
   std::sort(similarity.begin(), similarity.end());
+  std::sort(distance.begin(), distance.end());
 
   GateCalibration c;
   c.frames = int64_t(similarity.size());
@@ -111,10 +123,25 @@ absl::StatusOr<GateCalibration> CalibrateGate(const CalibrateGateOptions& o) {
   c.gate.rerank_candidates = o.rerank_candidates;
   c.gate.rerank_spill_weight = wanted.rerank_spill_weight;
   c.gate.rerank_mask_grow = wanted.rerank_mask_grow;
+  c.median_distance_m = SortedLinearQuantile(distance, 0.5);
+  std::string agreement;
+  if (o.agreement) {
+    c.gate.full_distance_m = SortedLinearQuantile(distance, o.full_distance_percentile / 100.0);
+    c.gate.zero_distance_m = SortedLinearQuantile(distance, o.zero_distance_percentile / 100.0);
+    if (!(c.gate.full_distance_m < c.gate.zero_distance_m)) {
+      return absl::FailedPreconditionError(absl::StrCat(
+          "the validation frames' network-to-references distances at percentiles ",
+          o.full_distance_percentile, " and ", o.zero_distance_percentile, " are equal (",
+          c.gate.zero_distance_m, " m): use more or more varied validation episodes"));
+    }
+    agreement = absl::StrFormat(
+        ", and percentiles %g / %g of the distance between the network's hand and theirs",
+        o.full_distance_percentile, o.zero_distance_percentile);
+  }
   c.gate.calibration = absl::StrFormat(
-      "vicx calibrate-gate: percentiles %g / %g of the mean similarity of %d references over %lld "
-      "frames of %s against %s",
-      o.zero_percentile, o.full_percentile, o.num_refs, (long long)c.frames,
+      "vicx calibrate-gate: percentiles %g / %g of the mean similarity of %d references%s, over "
+      "%lld frames of %s against %s",
+      o.zero_percentile, o.full_percentile, o.num_refs, agreement, (long long)c.frames,
       absl::StrJoin(o.datasets, ","), o.store_dir);
   if (!(c.gate.zero_similarity < c.gate.full_similarity)) {
     return absl::FailedPreconditionError(

@@ -5,6 +5,9 @@
 // two thresholds are percentiles of that similarity over held-out episodes of the embodiment
 // and tasks the model was trained on: frames as familiar as most training frames keep the
 // network's output, frames stranger than nearly all of them fall back to their references.
+// The gate also checks the network against its references: two more percentiles, of the
+// distance between the network's hand and its references' mean over the same frames, where it
+// stops being trusted whole and not at all.
 // Only the model's calibration.json changes (atomically; its gripper head is kept), recording
 // the store it was calibrated on; model.json and the weights are not touched.
 #pragma once
@@ -35,6 +38,11 @@ struct CalibrateGateOptions {
   // arm masks instead of the patch grids (calib::ContextGate::rerank_mask_grow); 0: the patch
   // grids. 6 (pixels of the 224 x 224 masks) was chosen on industrial-arm validation episodes.
   int rerank_mask_grow = 6;
+  // Percentiles of the network-to-references distance over the validation frames: at and
+  // beyond the zero one the references' mean is used (calib::ContextGate::zero_distance_m).
+  bool agreement = true;  // false: the distance is not checked
+  double full_distance_percentile = 99.0;
+  double zero_distance_percentile = 99.9;
   int threads = 2;
   bool write = true;  // false: report only
   bool progress = true;
@@ -44,6 +52,7 @@ struct GateCalibration {
   calib::ContextGate gate;
   int64_t frames = 0;
   double median_similarity = 0;
+  double median_distance_m = 0;  // the network's hand from its references' mean
 };
 
 absl::StatusOr<GateCalibration> CalibrateGate(const CalibrateGateOptions& options);

@@ -160,10 +160,8 @@ absl::Status EvalEpisode(const Job& job, const Translator& tr, const EvalTransla
     }
   }
   for (int i = 0; i < ep.meta.num_frames; ++i) {
-    const RobotState& p = network[size_t(i)];
-    const RobotState& k = reranked[size_t(i)];
-    const double dx = p[0] - k[0], dy = p[1] - k[1], dz = p[2] - k[2];
-    out->context.correction_mm.push_back(1000.0 * std::sqrt(dx * dx + dy * dy + dz * dz));
+    out->context.correction_mm.push_back(1000.0 *
+                                         HandDistance(network[size_t(i)], reranked[size_t(i)]));
     out->context.ref_similarity.push_back(calib::MeanSimilarity(a.refs[size_t(i)]));
   }
   return absl::OkStatus();

@@ -86,6 +86,13 @@ int CalibrateGateCommand(int argc, char** argv) {
   f.Int("rerank-mask-grow", &o.rerank_mask_grow,
         "re-rank on the store's arm masks, a candidate grown by this many mask cells for the "
         "spill (0: on the patch grids)");
+  f.Bool("agreement", &o.agreement,
+         "also check the network against its references: by the distance between its hand and "
+         "their mean (--no-agreement: similarity alone)");
+  f.Double("full-distance-percentile", &o.full_distance_percentile,
+           "distance percentile at and below which the network's output is kept whole");
+  f.Double("zero-distance-percentile", &o.zero_distance_percentile,
+           "distance percentile at and beyond which the references' mean state is used");
   f.Int("threads", &o.threads, "search threads");
   f.Bool("dry-run", &dry_run, "print the thresholds, leave calibration.json as it is");
   f.Bool("quiet", &quiet, "no progress bar");
@@ -107,6 +114,10 @@ int CalibrateGateCommand(int argc, char** argv) {
       c->gate.rerank_candidates, c->gate.rerank_spill_weight, c->gate.rerank_mask_grow,
       c->median_similarity, (long long)c->frames,
       dry_run ? " (dry run: calibration.json unchanged)" : "; calibration.json written");
+  std::printf(
+      "agreement: full_distance %.1f mm (p%g), zero_distance %.1f mm (p%g)%s; median %.1f mm\n",
+      1000 * c->gate.full_distance_m, o.full_distance_percentile, 1000 * c->gate.zero_distance_m,
+      o.zero_distance_percentile, o.agreement ? "" : " (not checked)", 1000 * c->median_distance_m);
   return 0;
 }
 

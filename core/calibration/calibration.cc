@@ -153,6 +153,10 @@ absl::StatusOr<ContextGate> ContextGateFromJson(const json& j, const std::string
     VICX_ASSIGN_OR_RETURN(const int64_t cells, g.Int("rerank_mask_grow", 0, kMaxRerankMaskGrow));
     gate.rerank_mask_grow = int(cells);
   }
+  if (g.Has("full_distance_m") || g.Has("zero_distance_m")) {  // optional: absent before them
+    VICX_ASSIGN_OR_RETURN(gate.full_distance_m, g.Number("full_distance_m"));
+    VICX_ASSIGN_OR_RETURN(gate.zero_distance_m, g.Number("zero_distance_m"));
+  }
   if (g.Has("calibration")) {
     VICX_ASSIGN_OR_RETURN(gate.calibration, g.String("calibration"));
   }
@@ -259,8 +263,12 @@ absl::Status WriteCalibration(const std::string& model_dir, const Calibration& i
                          {"full_similarity", c.gate.full_similarity},
                          {"rerank_candidates", c.gate.rerank_candidates},
                          {"rerank_spill_weight", c.gate.rerank_spill_weight},
-                         {"rerank_mask_grow", c.gate.rerank_mask_grow},
-                         {"calibration", c.gate.calibration}};
+                         {"rerank_mask_grow", c.gate.rerank_mask_grow}};
+    if (ChecksAgreement(c.gate)) {
+      j["context_gate"]["full_distance_m"] = c.gate.full_distance_m;
+      j["context_gate"]["zero_distance_m"] = c.gate.zero_distance_m;
+    }
+    j["context_gate"]["calibration"] = c.gate.calibration;
   }
   c.tensors_file.clear();
   if (c.gripper.enabled) {
@@ -334,6 +342,10 @@ std::string ModelId(const v2t::ModelMeta& m, const Calibration& c) {
     if (c.gate.rerank_spill_weight > 0)
       absl::StrAppendFormat(&key, " spill %.17g", c.gate.rerank_spill_weight);
     if (c.gate.rerank_mask_grow > 0) absl::StrAppend(&key, " mask ", c.gate.rerank_mask_grow);
+    if (ChecksAgreement(c.gate)) {
+      absl::StrAppendFormat(&key, " agree %.17g %.17g", c.gate.full_distance_m,
+                            c.gate.zero_distance_m);
+    }
   }
   if (c.gripper.enabled) {
     absl::StrAppend(&key, " gripper ", HeadJson(c.gripper, /*with_weights=*/true).dump());
@@ -357,6 +369,10 @@ std::string DescribeCalibration(const Calibration& c) {
                                   : std::string("patch grids"))
             : std::string("no re-ranking"),
         c.store_id);
+    if (ChecksAgreement(g)) {
+      absl::StrAppendFormat(&out, ", agreement %.1f..%.1f mm", 1000 * g.full_distance_m,
+                            1000 * g.zero_distance_m);
+    }
   }
   if (c.gripper.enabled) {
     absl::StrAppendFormat(&out, "%sgripper head %dx%d crop for %dx%d frames",

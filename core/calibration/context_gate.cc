@@ -31,6 +31,14 @@ absl::Status ValidateContextGate(const ContextGate& g) {
                                                    g.rerank_mask_grow, " is outside 0..",
                                                    kMaxRerankMaskGrow));
   }
+  const bool distances_off = g.full_distance_m == 0 && g.zero_distance_m == 0;
+  if (!distances_off && !(g.full_distance_m >= 0 && g.full_distance_m < g.zero_distance_m &&
+                          g.zero_distance_m <= kMaxAgreementDistanceM)) {
+    return absl::InvalidArgumentError(
+        absl::StrCat("context_gate: full_distance_m ", g.full_distance_m, ", zero_distance_m ",
+                     g.zero_distance_m, " (need 0 <= full_distance_m < zero_distance_m <= ",
+                     kMaxAgreementDistanceM, ", or both 0)"));
+  }
   return absl::OkStatus();
 }
 
@@ -42,11 +50,16 @@ absl::Status ValidateSpillLayout(const ContextGate& g, const v2t::ImageLayout& l
                    l.patch_dim));
 }
 
-double ContextGateWeight(const ContextGate& g, double similarity) {
+double ContextGateWeight(const ContextGate& g, double similarity, double distance_m) {
   if (!g.enabled) return 1.0;
-  const double w = (similarity - g.zero_similarity) / (g.full_similarity - g.zero_similarity);
+  double w = (similarity - g.zero_similarity) / (g.full_similarity - g.zero_similarity);
+  if (ChecksAgreement(g)) {
+    w = std::min(w, (g.zero_distance_m - distance_m) / (g.zero_distance_m - g.full_distance_m));
+  }
   return std::clamp(w, 0.0, 1.0);
 }
+
+bool ChecksAgreement(const ContextGate& g) { return g.enabled && g.zero_distance_m > 0; }
 
 double MeanSimilarity(absl::Span<const Hit> refs) {
   double s = 0;

@@ -42,6 +42,17 @@ namespace vicx::calib {
 // patch grid's 7, the reference grown by this many cells for the spill. A farther reference is a
 // few pixels smaller, less than a patch cell, so the patch grid often cannot tell it from the same
 // pose. Stores or frames without masks fall back to the patch grids.
+//
+// `zero_distance_m` > 0 also checks the network against its own references: w falls linearly
+// from 1 where the network's xyz lies `full_distance_m` from its references' mean xyz to 0 at
+// `zero_distance_m`, and the smaller of the two weights is used. Similar references do not
+// mean the network can use them: references of an arm it never learned can look alike to each
+// other and to the frame (the encoder sees a silhouette), and the network, which learned its
+// corrections on red-arm references, then moves decimetres away from all of them. On the
+// training embodiment it stays within centimetres of its references, so `vicx calibrate-gate`
+// sets both distances from percentiles of that distance on the same validation set. The
+// frames this hands to their references keep their nearest ones (no re-ranking): they are
+// similar, only the network is not to be trusted with them.
 struct ContextGate {
   bool enabled = false;
   double zero_similarity = 0;      // at or below: the references' mean state
@@ -50,20 +61,27 @@ struct ContextGate {
   int rerank_candidates = 0;       // 0: no re-ranking
   double rerank_spill_weight = 0;  // 0: the overlap alone
   int rerank_mask_grow = 0;        // 0: score on the patch grids
+  double full_distance_m = 0;      // network within this of its references' mean: trusted
+  double zero_distance_m = 0;      // this far or farther: the references' mean; 0: not checked
 };
 
 inline constexpr int kMaxRerankCandidates = 1024;
 inline constexpr double kMaxRerankSpillWeight = 10;
 inline constexpr int kMaxRerankMaskGrow = 64;
+inline constexpr double kMaxAgreementDistanceM = 10;
 
 // -1 <= zero_similarity < full_similarity <= 1, 0 <= rerank_candidates <= kMaxRerankCandidates
 // 0 <= rerank_spill_weight <= kMaxRerankSpillWeight and 0 <= rerank_mask_grow <=
-// kMaxRerankMaskGrow when enabled.
+// kMaxRerankMaskGrow, and 0 <= full_distance_m < zero_distance_m <= kMaxAgreementDistanceM
+// unless both are 0, when enabled.
 absl::Status ValidateContextGate(const ContextGate& gate);
 // A non-zero rerank_spill_weight needs the silhouette encoder's 4-D patches (2 x 2 sub-cells).
 absl::Status ValidateSpillLayout(const ContextGate& gate, const v2t::ImageLayout& layout);
-// w in [0, 1] for a frame's mean reference similarity; 1 when the gate is off.
-double ContextGateWeight(const ContextGate& gate, double similarity);
+// w in [0, 1] for a frame's mean reference similarity and the distance (m) between the network's
+// xyz and its references' mean xyz; 1 when the gate is off.
+double ContextGateWeight(const ContextGate& gate, double similarity, double distance_m);
+// Whether the gate checks the network against its references (zero_distance_m > 0).
+bool ChecksAgreement(const ContextGate& gate);
 
 // The mean cosine similarity of a frame's references to it (what the gate reads); 0 for none.
 double MeanSimilarity(absl::Span<const Hit> refs);

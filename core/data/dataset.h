@@ -11,6 +11,7 @@
 #pragma once
 
 #include <array>
+#include <cmath>
 #include <cstdint>
 #include <map>
 #include <optional>
@@ -25,6 +26,12 @@ namespace vicx {
 
 inline constexpr int kStateDim = 4;
 using RobotState = std::array<float, kStateDim>;  // hand xyz (m), gripper opening in [0, 1]
+
+// The distance between two states' hands (m), the gripper aside.
+inline double HandDistance(const RobotState& a, const RobotState& b) {
+  const double dx = double(a[0]) - b[0], dy = double(a[1]) - b[1], dz = double(a[2]) - b[2];
+  return std::sqrt(dx * dx + dy * dy + dz * dz);
+}
 
 // Bound on one episode's length when reading outside files (the simulator caps at 501 frames).
 inline constexpr int kMaxEpisodeFrames = 100000;

@@ -315,7 +315,6 @@ RobotState Translator::OutputState(const std::vector<float>& blended, int row,
   RobotState x = v2t::DenormalizeState(engine_->meta().bounds, s);
   const calib::ContextGate& gate = calibration_.gate;
   if (!gate.enabled || refs.empty()) return x;
-  const float w = float(calib::ContextGateWeight(gate, calib::MeanSimilarity(refs)));
   // The references' mean, summed as x / n per reference: it rounds differently from MeanState,
   // and the closed loop amplifies rounding, so the gate keeps the arithmetic its thresholds were
   // calibrated and its figures measured with.
@@ -324,6 +323,8 @@ RobotState Translator::OutputState(const std::vector<float>& blended, int row,
     const RobotState r = store_->state(h);
     for (int d = 0; d < kStateDim; ++d) target[d] += r[d] / float(refs.size());
   }
+  const double distance = HandDistance(x, target);
+  const float w = float(calib::ContextGateWeight(gate, calib::MeanSimilarity(refs), distance));
   for (int d = 0; d < kStateDim; ++d) x[d] = target[d] + w * (x[d] - target[d]);
   return x;
 }

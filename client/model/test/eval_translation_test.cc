@@ -338,6 +338,11 @@ TEST(EvalTranslation, CalibrateGateWritesTheGateAndTheReportShowsBothOutputs) {
   EXPECT_EQ(RunVicx(with({"--zero-percentile", "10", "--full-percentile", "5"}), dir, &out, &err),
             2);
   EXPECT_TRUE(Has(err, "--zero-percentile")) << err;
+  EXPECT_EQ(
+      RunVicx(with({"--full-distance-percentile", "99.9", "--zero-distance-percentile", "99"}), dir,
+              &out, &err),
+      2);
+  EXPECT_TRUE(Has(err, "--full-distance-percentile")) << err;
   EXPECT_EQ(RunVicx(with({"--refs", "6"}), dir, &out, &err), 2);
   EXPECT_TRUE(Has(err, "--refs")) << err;
   EXPECT_EQ(RunVicx({"calibrate-gate", "--model", model, "--store", w.store}, dir, &out, &err), 2);
@@ -351,7 +356,12 @@ TEST(EvalTranslation, CalibrateGateWritesTheGateAndTheReportShowsBothOutputs) {
   ASSERT_TRUE(c->gate.enabled);
   EXPECT_LT(c->gate.zero_similarity, c->gate.full_similarity);
   EXPECT_LE(c->gate.full_similarity, 1.0);
+  // The network checked against its references by default, from the same frames.
+  EXPECT_TRUE(calib::ChecksAgreement(c->gate));
+  EXPECT_LT(c->gate.full_distance_m, c->gate.zero_distance_m);
+  EXPECT_TRUE(Has(out, "agreement: full_distance")) << out;
   EXPECT_TRUE(Has(c->gate.calibration, w.dataset)) << c->gate.calibration;
+  EXPECT_TRUE(Has(c->gate.calibration, "distance")) << c->gate.calibration;
   // It records the store it was calibrated on; the network is as it was.
   auto store = ReferenceStore::Open(w.store);
   ASSERT_TRUE(store.ok());
@@ -404,6 +414,9 @@ TEST(EvalTranslation, CalibrateGateWritesTheGateAndTheReportShowsBothOutputs) {
   md = RunEvalTranslation(o);
   ASSERT_TRUE(md.ok()) << md.status();
   EXPECT_FALSE(Has(*md, "re-ranked references")) << *md;
+  ASSERT_EQ(RunVicx(with({"--no-agreement"}), dir, &out, &err), 0) << err;
+  EXPECT_FALSE(calib::ChecksAgreement(gate()));
+  EXPECT_TRUE(Has(out, "(not checked)")) << out;
   // The calibrated model loads with the store it was calibrated on.
   EXPECT_TRUE(LoadTranslator(model, w.store).ok());
 }

@@ -46,7 +46,7 @@ GripperHead TinyHead() {
 
 Calibration Full() {
   Calibration c;
-  c.gate = {true, 0.8125, 0.9375, "by hand", 200, 0.35, 6};
+  c.gate = {true, 0.8125, 0.9375, "by hand", 200, 0.35, 6, 0.015625, 0.0625};
   c.store_id = "0123456789abcdef";
   c.store_mask_width = 224;
   c.store_mask_height = 224;
@@ -80,6 +80,8 @@ TEST(Calibration, AbsentIsEmptyAndAFullOneRoundTrips) {
   EXPECT_EQ(r->gate.rerank_candidates, 200);
   EXPECT_EQ(r->gate.rerank_spill_weight, 0.35);
   EXPECT_EQ(r->gate.rerank_mask_grow, 6);
+  EXPECT_EQ(r->gate.full_distance_m, 0.015625);
+  EXPECT_EQ(r->gate.zero_distance_m, 0.0625);
   EXPECT_EQ(r->store_id, c.store_id);
   EXPECT_EQ(r->store_mask_width, 224);
   EXPECT_EQ(r->store_mask_height, 224);
@@ -104,6 +106,16 @@ TEST(Calibration, AbsentIsEmptyAndAFullOneRoundTrips) {
   EXPECT_FALSE(j["gripper_head"].contains("weights"));
   const std::string file = j["tensors"]["file"];
   EXPECT_EQ(TensorFiles(dir), std::vector<std::string>{file});
+
+  // A gate that does not check agreement writes no distances, as before they existed; the
+  // distances are part of the model id.
+  Calibration similarity_only = c;
+  similarity_only.gate.full_distance_m = similarity_only.gate.zero_distance_m = 0;
+  ASSERT_TRUE(WriteCalibration(dir, similarity_only).ok());
+  const json j2 = json::parse(*ReadFile(JoinPath(dir, kCalibrationJson)));
+  EXPECT_FALSE(j2["context_gate"].contains("zero_distance_m"));
+  EXPECT_EQ(ReadCalibration(dir)->gate.zero_distance_m, 0.0);
+  EXPECT_NE(ModelId(meta, similarity_only), ModelId(meta, c));
 
   // A new head gets a new file, and the old one goes; the gate alone leaves none.
   Calibration other = c;
@@ -184,6 +196,12 @@ TEST(Calibration, ReadNamesEveryBadField) {
        "'context_gate.rerank_mask_grow' = 65 is outside 0..64"},
       {[](json* j) { (*j)["context_gate"]["rerank_mask_grow"] = 1.5; },
        "'context_gate.rerank_mask_grow' is not an integer"},
+      {[](json* j) { (*j)["context_gate"].erase("zero_distance_m"); },
+       "'context_gate.zero_distance_m' is missing"},
+      {[](json* j) { (*j)["context_gate"]["full_distance_m"] = "near"; },
+       "'context_gate.full_distance_m' is not a number"},
+      {[](json* j) { (*j)["context_gate"]["zero_distance_m"] = 0.01; },
+       "full_distance_m < zero_distance_m"},
       {[](json* j) { j->erase("store"); }, "'store' is missing"},
       {[](json* j) { (*j)["store"]["id"] = "ABCDEF0123456789"; }, "'store.id'"},
       {[](json* j) { (*j)["store"]["arm_mask"]["width"] = 2000; }, "'store.arm_mask.width'"},
@@ -302,14 +320,52 @@ TEST(Calibration, TheStoreItWasCalibratedOnIsChecked) {
 }
 
 TEST(ContextGate, WeightRampsFromZeroToFull) {
-  EXPECT_EQ(ContextGateWeight({}, -1.0), 1.0);  // no gate: the network's output
+  EXPECT_EQ(ContextGateWeight({}, -1.0, 0.0), 1.0);  // no gate: the network's output
   const ContextGate g{true, 0.5, 0.75, ""};
-  EXPECT_EQ(ContextGateWeight(g, 0.2), 0.0);
-  EXPECT_EQ(ContextGateWeight(g, 0.5), 0.0);
-  EXPECT_DOUBLE_EQ(ContextGateWeight(g, 0.5625), 0.25);
-  EXPECT_DOUBLE_EQ(ContextGateWeight(g, 0.625), 0.5);
-  EXPECT_EQ(ContextGateWeight(g, 0.75), 1.0);
-  EXPECT_EQ(ContextGateWeight(g, 1.0), 1.0);
+  EXPECT_EQ(ContextGateWeight(g, 0.2, 0.0), 0.0);
+  EXPECT_EQ(ContextGateWeight(g, 0.5, 0.0), 0.0);
+  EXPECT_DOUBLE_EQ(ContextGateWeight(g, 0.5625, 0.0), 0.25);
+  EXPECT_DOUBLE_EQ(ContextGateWeight(g, 0.625, 0.0), 0.5);
+  EXPECT_EQ(ContextGateWeight(g, 0.75, 0.0), 1.0);
+  EXPECT_EQ(ContextGateWeight(g, 1.0, 0.0), 1.0);
+}
+
+TEST(ContextGate, ANetworkFarFromItsReferencesIsHandedToThem) {
+  ContextGate g{true, 0.5, 0.75, ""};
+  g.full_distance_m = 0.02;
+  g.zero_distance_m = 0.06;
+  EXPECT_TRUE(ChecksAgreement(g));
+  EXPECT_EQ(ContextGateWeight(g, 1.0, 0.0), 1.0);
+  EXPECT_EQ(ContextGateWeight(g, 1.0, 0.02), 1.0);
+  EXPECT_DOUBLE_EQ(ContextGateWeight(g, 1.0, 0.03), 0.75);
+  EXPECT_EQ(ContextGateWeight(g, 1.0, 0.06), 0.0);
+  EXPECT_EQ(ContextGateWeight(g, 1.0, 0.5), 0.0);
+  // The smaller weight wins: similar references do not save a far network, nor the reverse.
+  EXPECT_DOUBLE_EQ(ContextGateWeight(g, 0.5625, 0.03), 0.25);
+  EXPECT_DOUBLE_EQ(ContextGateWeight(g, 0.6875, 0.04), 0.5);
+  // Off (both 0), the distance is not read.
+  g.full_distance_m = g.zero_distance_m = 0;
+  EXPECT_FALSE(ChecksAgreement(g));
+  EXPECT_EQ(ContextGateWeight(g, 1.0, 5.0), 1.0);
+}
+
+TEST(ContextGate, AgreementDistancesAreValidated) {
+  ContextGate g{true, 0.5, 0.75, ""};
+  EXPECT_TRUE(ValidateContextGate(g).ok());
+  for (const auto& [full, zero] : {std::pair{0.05, 0.05},
+                                   {0.06, 0.05},
+                                   {-0.01, 0.05},
+                                   {0.0, 11.0},
+                                   {0.0, std::nan("")},
+                                   {0.01, 0.0}}) {
+    g.full_distance_m = full;
+    g.zero_distance_m = zero;
+    const absl::Status st = ValidateContextGate(g);
+    EXPECT_TRUE(Contains(st, "full_distance_m < zero_distance_m")) << full << " " << zero << st;
+  }
+  g.full_distance_m = 0;
+  g.zero_distance_m = 0.05;
+  EXPECT_TRUE(ValidateContextGate(g).ok());
 }
 
 TEST(ContextGate, TheSpillNeedsTheSilhouettesFourDimensionalPatches) {

@@ -422,6 +422,48 @@ TEST_F(TranslatorTest, ContextGateMovesFramesTowardTheirReferencesBySimilarity) 
   ExpectStatesNear(z->states, Expected(frames, 0, zero.overlap, {}));
 }
 
+TEST_F(TranslatorTest, ContextGateHandsANetworkFarFromItsReferencesToThem) {
+  const auto frames = EpisodeFrames(2);
+  TranslateOptions o;
+  o.num_refs = 5;
+  o.keep_refs = true;
+  o.filter.exclude_episodes = {"ep2"};
+  auto plain = tr_->Translate(Encoded(frames), o);
+  ASSERT_TRUE(plain.ok()) << plain.status();
+  const std::vector<RobotState> knn = tr_->KnnStates(plain->refs);
+  std::vector<double> dist;
+  for (size_t i = 0; i < frames.size(); ++i) dist.push_back(HandDistance(plain->states[i], knn[i]));
+  std::vector<double> sorted = dist;
+  std::sort(sorted.begin(), sorted.end());
+  ASSERT_GT(sorted.front(), 0.0);
+  // Every frame's references trusted by similarity; the distances' ramp puts a quarter of the
+  // frames before it and a quarter beyond it.
+  calib::ContextGate gate = {true, -1.0, -0.5, "test"};
+  gate.full_distance_m = sorted[sorted.size() / 4];
+  gate.zero_distance_m = sorted[3 * sorted.size() / 4];
+  ASSERT_LT(gate.full_distance_m, gate.zero_distance_m);
+  auto gated_tr = Translator::Create(store_.get(), engine_.get(), Gated(gate, *store_));
+  ASSERT_TRUE(gated_tr.ok()) << gated_tr.status();
+  auto gated = (*gated_tr)->Translate(Encoded(frames), o);
+  ASSERT_TRUE(gated.ok()) << gated.status();
+  int none = 0, full = 0, between = 0;
+  for (size_t i = 0; i < frames.size(); ++i) {
+    const double w = std::clamp(
+        (gate.zero_distance_m - dist[i]) / (gate.zero_distance_m - gate.full_distance_m), 0.0, 1.0);
+    none += w == 0.0;
+    full += w == 1.0;
+    between += w > 0.0 && w < 1.0;
+    for (int k = 0; k < kStateDim; ++k) {
+      const float net = plain->states[i][k];
+      EXPECT_NEAR(gated->states[i][k], knn[i][k] + float(w) * (net - knn[i][k]), 1e-5f)
+          << "frame " << i << " dim " << k << " w " << w;
+    }
+  }
+  EXPECT_GT(none, 0);
+  EXPECT_GT(full, 0);
+  EXPECT_GT(between, 0);
+}
+
 // Stored frames find themselves (mean similarity of 5 about 0.3); random frames do not (about
 // 0.15). A gate handing frames wholly to their references up to 0.25 re-ranks only the random
 // ones, by the overlap less the spill weight times the spill.
