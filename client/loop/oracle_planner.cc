@@ -22,7 +22,9 @@ absl::StatusOr<PlanVideo> OraclePlanner::Plan(const PlanRequest& req) {
     return absl::InvalidArgumentError("oracle planner: the request carries no simulator snapshot");
   }
   if (req.cycle < 1) return absl::InvalidArgumentError("cycle: must be >= 1");
-  VICX_ASSIGN_OR_RETURN(RenderedSim * sim, sims_.Get(req.task, req.embodiment));
+  const sim::Embodiment embodiment =
+      req.embodiment.value_or(sim::DefaultEmbodiment(!o_.scene_dir.empty()));
+  VICX_ASSIGN_OR_RETURN(RenderedSim * sim, sims_.Get(req.task, embodiment));
   // The next plan may come on another thread (vicx-videogen's request threads).
   struct Unbind {
     sim::Renderer* r;

@@ -34,7 +34,8 @@ class OraclePlanner : public VideoPlanner {
  public:
   static absl::StatusOr<std::unique_ptr<OraclePlanner>> Create(const OracleOptions& options);
 
-  // Needs request.snapshot, task and embodiment; the observation and prompt are not read.
+  // Needs request.snapshot and task (no embodiment: the scenes' own arm); the observation and
+  // prompt are not read.
   absl::StatusOr<PlanVideo> Plan(const PlanRequest& request) override;
 
  private:

@@ -124,9 +124,12 @@ absl::StatusOr<std::unique_ptr<HttpPlanner>> HttpPlanner::Create(const HttpPlann
 }
 
 absl::StatusOr<PlanVideo> HttpPlanner::Plan(const PlanRequest& r) {
-  json q = {{"prompt", r.prompt}, {"num_frames", r.num_frames},
-            {"task", r.task},     {"embodiment", sim::EmbodimentName(r.embodiment)},
-            {"seed", r.seed},     {"cycle", r.cycle}};
+  json q = {{"prompt", r.prompt},
+            {"num_frames", r.num_frames},
+            {"task", r.task},
+            {"seed", r.seed},
+            {"cycle", r.cycle}};
+  if (r.embodiment) q["embodiment"] = sim::EmbodimentName(*r.embodiment);
   if (!r.observation.empty()) {
     VICX_ASSIGN_OR_RETURN(std::string png, EncodePng(r.observation, 1));
     q["image"] = {{"png_base64", absl::Base64Escape(png)}};

@@ -24,7 +24,7 @@ absl::StatusOr<pb::GenerateRequest> ToGenerateRequest(const PlanRequest& r) {
   q.set_num_frames(uint32_t(std::max(0, r.num_frames)));
   q.set_task(r.task);
   q.set_seed(r.seed);
-  q.set_embodiment(sim::EmbodimentName(r.embodiment));
+  if (r.embodiment) q.set_embodiment(sim::EmbodimentName(*r.embodiment));
   q.set_cycle(uint32_t(std::max(0, r.cycle)));
   if (r.snapshot != nullptr) q.set_oracle_snapshot(sim::EncodeSnapshot(*r.snapshot));
   return q;

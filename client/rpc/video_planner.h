@@ -7,6 +7,7 @@
 #pragma once
 
 #include <memory>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -27,7 +28,8 @@ struct PlanRequest {
   // degradation so a plan is reproducible.
   const sim::Snapshot* snapshot = nullptr;
   std::string task;
-  sim::Embodiment embodiment = sim::Embodiment::kCanonical;
+  std::optional<sim::Embodiment> embodiment;  // none: the planner's scenes' own arm
+
   uint64_t seed = 0;
   int cycle = 1;
 };

@@ -8,7 +8,4 @@ add_executable(vicx_sim_test
   tasks_test.cc
 )
 target_link_libraries(vicx_sim_test PRIVATE vicx_sim vicx_testing GTest::gtest_main)
-# Meta-World's scene files are test data beside the repository, never copied into it.
-target_compile_definitions(vicx_sim_test PRIVATE
-                           VICX_METAWORLD_ASSETS="${PROJECT_SOURCE_DIR}/../shared/metaworld-assets")
 gtest_discover_tests(vicx_sim_test DISCOVERY_TIMEOUT 30)

@@ -8,25 +8,23 @@
 #include <gtest/gtest.h>
 
 #include "core/base/file_util.h"
+#include "core/testing/metaworld_assets.h"
 #include "sim/env.h"
 #include "sim/task_registry.h"
 
 namespace vicx::sim {
 namespace {
 
-std::string AssetsDir() {
-  const char* env = std::getenv("VICX_METAWORLD_ASSETS");
-  return env != nullptr && *env != '\0' ? env : VICX_METAWORLD_ASSETS;
-}
+using vicx::testing::MetaWorldAssetsDir;
 
 TEST(MetaWorldScenes, ElevenTasksAndTheTwoSweepsHaveThem) {
   EXPECT_EQ(MetaWorldTaskNames().size(), 13u);
 }
 
-class MetaWorldSceneTest : public testing::TestWithParam<std::string> {};
+class MetaWorldSceneTest : public ::testing::TestWithParam<std::string> {};
 
 TEST_P(MetaWorldSceneTest, LoadsAndItsExpertSucceeds) {
-  const std::string dir = AssetsDir();
+  const std::string dir = MetaWorldAssetsDir();
   if (!PathExists(dir)) {
     GTEST_SKIP() << "Meta-World's assets are not at " << dir
                  << " (set VICX_METAWORLD_ASSETS to test them)";
@@ -45,8 +43,8 @@ TEST_P(MetaWorldSceneTest, LoadsAndItsExpertSucceeds) {
   EXPECT_TRUE(r.success) << GetParam() << ": the expert did not succeed in " << r.step << " steps";
 }
 
-INSTANTIATE_TEST_SUITE_P(Tasks, MetaWorldSceneTest, testing::ValuesIn(MetaWorldTaskNames()),
-                         [](const testing::TestParamInfo<std::string>& p) {
+INSTANTIATE_TEST_SUITE_P(Tasks, MetaWorldSceneTest, ::testing::ValuesIn(MetaWorldTaskNames()),
+                         [](const ::testing::TestParamInfo<std::string>& p) {
                            std::string name = p.param;
                            for (char& c : name) c = c == '-' ? '_' : c;
                            return name;

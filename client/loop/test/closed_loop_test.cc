@@ -7,6 +7,7 @@
 
 #include "client/loop/oracle_planner.h"
 #include "core/base/file_util.h"
+#include "core/testing/metaworld_assets.h"
 #include "core/testing/test_tmp.h"
 
 namespace vicx {
@@ -75,6 +76,34 @@ TEST(OraclePlanner, PlansTheExpertFromTheSnapshotWithoutMovingTheCaller) {
   bad = RequestFrom(env, snap, 21, 7, 1);
   bad.task = "no-such-task";
   EXPECT_FALSE(s.planner->Plan(bad).ok());
+}
+
+TEST(OraclePlanner, ARequestWithoutAnArmGetsItsScenesOwn) {
+  const std::string dir = testing::MetaWorldAssetsDir();
+  if (!PathExists(dir)) GTEST_SKIP() << "Meta-World's assets are not at " << dir;
+  RenderedSimOptions o;
+  o.task = "reach";
+  o.embodiment = sim::Embodiment::kMetaWorld;
+  o.scene_dir = dir;
+  o.render.width = o.render.height = 64;
+  auto sim = MakeRenderedSim(o);
+  ASSERT_TRUE(sim.ok()) << sim.status();
+  OracleOptions oo;
+  oo.render = o.render;
+  oo.scene_dir = dir;
+  oo.profile = *NamedProfile("clean");
+  auto planner = OraclePlanner::Create(oo);
+  ASSERT_TRUE(planner.ok()) << planner.status();
+  sim->env->Reset(3);
+  const sim::Snapshot snap = sim->env->Save();
+  PlanRequest r = RequestFrom(*sim->env, snap, 6, 3, 1);
+  r.embodiment.reset();  // e.g. an HTTP caller that leaves it out
+  auto plan = (*planner)->Plan(r);
+  ASSERT_TRUE(plan.ok()) << plan.status();
+  EXPECT_EQ(plan->true_states[0], sim->env->State());
+  // Our arm in their scenes is refused, naming the mismatch.
+  r.embodiment = sim::Embodiment::kCanonical;
+  EXPECT_FALSE((*planner)->Plan(r).ok());
 }
 
 TEST(OraclePlanner, GenerativePlansAreReproduciblePerSeedAndCycleAndDiffer) {
