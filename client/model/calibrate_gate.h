@@ -41,7 +41,7 @@ struct CalibrateGateOptions {
   // Percentiles of the network-to-references distance over the validation frames: at and
   // beyond the zero one the references' mean is used (calib::ContextGate::zero_distance_m).
   bool agreement = true;  // false: the distance is not checked
-  double full_distance_percentile = 99.0;
+  double full_distance_percentile = 95.0;
   double zero_distance_percentile = 99.9;
   int threads = 2;
   bool write = true;  // false: report only
