@@ -6,6 +6,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <functional>
 #include <random>
 #include <set>
 
@@ -219,6 +220,39 @@ class TranslatorTest : public ::testing::Test {
     }
   }
 
+  // Translates `frames` with `gate` and checks that each frame's state is knn + w (network - knn)
+  // with w = weight(i), `plain` being the ungated translation; the ramp must reach frames wholly
+  // handed to their references, frames wholly the network's, and frames between. Returns the
+  // gated translator.
+  std::unique_ptr<Translator> ExpectGateBlends(const std::vector<ImageFeatures>& frames,
+                                               const TranslateOptions& o, const Translation& plain,
+                                               const calib::ContextGate& gate,
+                                               const std::function<double(size_t)>& weight) {
+    auto gated_tr = Translator::Create(store_.get(), engine_.get(), Gated(gate, *store_));
+    EXPECT_TRUE(gated_tr.ok()) << gated_tr.status();
+    if (!gated_tr.ok()) return nullptr;
+    auto gated = (*gated_tr)->Translate(Encoded(frames), o);
+    EXPECT_TRUE(gated.ok()) << gated.status();
+    if (!gated.ok()) return nullptr;
+    const std::vector<RobotState> knn = tr_->KnnStates(plain.refs);
+    int none = 0, full = 0, between = 0;
+    for (size_t i = 0; i < frames.size(); ++i) {
+      const double w = weight(i);
+      none += w == 0.0;
+      full += w == 1.0;
+      between += w > 0.0 && w < 1.0;
+      for (int k = 0; k < kStateDim; ++k) {
+        const float net = plain.states[i][k];
+        EXPECT_NEAR(gated->states[i][k], knn[i][k] + float(w) * (net - knn[i][k]), 1e-5f)
+            << "frame " << i << " dim " << k << " w " << w;
+      }
+    }
+    EXPECT_GT(none, 0);
+    EXPECT_GT(full, 0);
+    EXPECT_GT(between, 0);
+    return std::move(*gated_tr);
+  }
+
   std::string root_, store_dir_, model_dir_, encoder_id_;
   int grid_h_ = 0, grid_w_ = 0, cell_dim_ = 0, dim_ = 0, patch_dim_ = 0;
   std::vector<StoreEpisode> episodes_;
@@ -386,37 +420,23 @@ TEST_F(TranslatorTest, ContextGateMovesFramesTowardTheirReferencesBySimilarity) 
   const calib::ContextGate gate = {true, sorted[sorted.size() / 4], sorted[3 * sorted.size() / 4],
                                    "test"};
   ASSERT_LT(gate.zero_similarity, gate.full_similarity);
-  auto gated_tr = Translator::Create(store_.get(), engine_.get(), Gated(gate, *store_));
-  ASSERT_TRUE(gated_tr.ok()) << gated_tr.status();
-  auto gated = (*gated_tr)->Translate(Encoded(frames), o);
-  ASSERT_TRUE(gated.ok()) << gated.status();
-  int none = 0, full = 0, between = 0;
-  for (size_t i = 0; i < frames.size(); ++i) {
-    const double w = std::clamp(
-        (sim[i] - gate.zero_similarity) / (gate.full_similarity - gate.zero_similarity), 0.0, 1.0);
-    none += w == 0.0;
-    full += w == 1.0;
-    between += w > 0.0 && w < 1.0;
-    const RobotState knn = tr_->KnnStates(plain->refs)[i];
-    for (int k = 0; k < kStateDim; ++k) {
-      const float net = plain->states[i][k];
-      EXPECT_NEAR(gated->states[i][k], knn[k] + float(w) * (net - knn[k]), 1e-5f)
-          << "frame " << i << " dim " << k << " w " << w;
-    }
-  }
-  EXPECT_GT(none, 0);
-  EXPECT_GT(full, 0);
-  EXPECT_GT(between, 0);
+  const std::unique_ptr<Translator> gated_tr =
+      ExpectGateBlends(frames, o, *plain, gate, [&](size_t i) {
+        return std::clamp(
+            (sim[i] - gate.zero_similarity) / (gate.full_similarity - gate.zero_similarity), 0.0,
+            1.0);
+      });
+  ASSERT_NE(gated_tr, nullptr);
   // Without the gate, and with N = 0 (no references read, even when retrieved), the network's
   // output is what comes back.
   o.context_gate = false;
-  auto off = (*gated_tr)->Translate(Encoded(frames), o);
+  auto off = gated_tr->Translate(Encoded(frames), o);
   ASSERT_TRUE(off.ok()) << off.status();
   ExpectStatesNear(off->states, plain->states);
   TranslateOptions zero = o;
   zero.num_refs = 0;
   zero.context_gate = true;
-  auto z = (*gated_tr)->Translate(Encoded(frames), zero);
+  auto z = gated_tr->Translate(Encoded(frames), zero);
   ASSERT_TRUE(z.ok()) << z.status();
   ASSERT_FALSE(z->refs.empty());
   ExpectStatesNear(z->states, Expected(frames, 0, zero.overlap, {}));
@@ -442,26 +462,13 @@ TEST_F(TranslatorTest, ContextGateHandsANetworkFarFromItsReferencesToThem) {
   gate.full_distance_m = sorted[sorted.size() / 4];
   gate.zero_distance_m = sorted[3 * sorted.size() / 4];
   ASSERT_LT(gate.full_distance_m, gate.zero_distance_m);
-  auto gated_tr = Translator::Create(store_.get(), engine_.get(), Gated(gate, *store_));
-  ASSERT_TRUE(gated_tr.ok()) << gated_tr.status();
-  auto gated = (*gated_tr)->Translate(Encoded(frames), o);
-  ASSERT_TRUE(gated.ok()) << gated.status();
-  int none = 0, full = 0, between = 0;
-  for (size_t i = 0; i < frames.size(); ++i) {
-    const double w = std::clamp(
-        (gate.zero_distance_m - dist[i]) / (gate.zero_distance_m - gate.full_distance_m), 0.0, 1.0);
-    none += w == 0.0;
-    full += w == 1.0;
-    between += w > 0.0 && w < 1.0;
-    for (int k = 0; k < kStateDim; ++k) {
-      const float net = plain->states[i][k];
-      EXPECT_NEAR(gated->states[i][k], knn[i][k] + float(w) * (net - knn[i][k]), 1e-5f)
-          << "frame " << i << " dim " << k << " w " << w;
-    }
-  }
-  EXPECT_GT(none, 0);
-  EXPECT_GT(full, 0);
-  EXPECT_GT(between, 0);
+  EXPECT_NE(ExpectGateBlends(frames, o, *plain, gate,
+                             [&](size_t i) {
+                               return std::clamp((gate.zero_distance_m - dist[i]) /
+                                                     (gate.zero_distance_m - gate.full_distance_m),
+                                                 0.0, 1.0);
+                             }),
+            nullptr);
 }
 
 // Stored frames find themselves (mean similarity of 5 about 0.3); random frames do not (about
