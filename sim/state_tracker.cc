@@ -9,15 +9,28 @@ TrackResult TrackStates(Env& env, const std::vector<RobotState>& plan, const Tra
                         const StepObserver& on_step) {
   TrackResult r;
   if (plan.size() < 2) return r;
+  // Where the last waypoint's target is pushed to (the last waypoint itself without a push).
+  const RobotState& end = plan.back();
+  RobotState pushed = end;
+  if (o.final_push_m > 0) {
+    const RobotState& from =
+        plan[plan.size() - 1 - std::min(plan.size() - 1, size_t(kPushWaypoints))];
+    Vec3 dir{double(end[0]) - from[0], double(end[1]) - from[1], double(end[2]) - from[2]};
+    const double travel = Norm(dir);
+    if (travel >= kPushMinTravel) {
+      for (int d = 0; d < 3; ++d)
+        pushed[size_t(d)] = float(end[d] + dir[d] / travel * o.final_push_m);
+    }
+  }
   Vec3 integral{0, 0, 0}, prev{0, 0, 0};
   bool have_prev = false;
   double err_sum = 0;
   for (size_t i = 1; i < plan.size(); ++i) {
-    const RobotState& target = plan[i];
+    const bool last = i + 1 == plan.size();
+    const RobotState& target = last ? pushed : plan[i];
     const size_t ahead = std::min(plan.size() - 1, i + size_t(std::max(o.gripper_lookahead, 0)));
     const double grip = plan[ahead][3] < o.close_below ? 1.0 : -1.0;
     double dist = 0;
-    const bool last = i + 1 == plan.size();
     const int budget =
         std::max(o.steps_per_waypoint, 1) + (last ? std::max(o.final_hold_steps, 0) : 0);
     for (int k = 0; k < budget; ++k) {

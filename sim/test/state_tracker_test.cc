@@ -49,6 +49,30 @@ TEST(StateTracker, TheGripperFollowsThePlannedOpening) {
   EXPECT_LT(env->State()[3], s0[3] - 0.2f) << "opening " << env->State()[3] << " from " << s0[3];
 }
 
+// A plan that ends moving is pushed on past its end along that motion; one that ends at rest
+// is not (StandingStillDoesNotSolveTheTask).
+TEST(StateTracker, TheLastWaypointIsPushedOnAlongThePlansMotion) {
+  for (const double push : {0.0, 0.02}) {
+    auto env = MakeEnv("reach");
+    ASSERT_NE(env, nullptr);
+    env->Reset(2);
+    std::vector<RobotState> plan{env->State()};
+    for (int i = 1; i <= 10; ++i) {
+      RobotState s = plan[0];
+      s[0] += 0.005f * float(i);  // 5 cm along +x
+      plan.push_back(s);
+    }
+    TrackerOptions o;
+    o.final_push_m = push;
+    const TrackResult r = TrackStates(*env, plan, o);
+    ASSERT_FALSE(r.success) << "the plan happened to reach the goal";
+    const Vec3 hand = env->Hand();
+    const double past = hand[0] - double(plan.back()[0]);
+    EXPECT_NEAR(past, push, 0.006) << "push " << push;
+    EXPECT_NEAR(hand[1], plan.back()[1], 0.006);
+  }
+}
+
 TEST(StateTracker, APlanWithoutWaypointsDoesNothing) {
   auto env = MakeEnv("reach");
   ASSERT_NE(env, nullptr);

@@ -43,6 +43,8 @@ int main(int argc, char** argv) {
   f.Int("gripper-lookahead", &t.gripper_lookahead, "waypoints ahead that decide the gripper");
   f.Double("close-below", &t.close_below, "plan opening under which the gripper closes");
   f.Int("final-hold-steps", &t.final_hold_steps, "extra steps on the last waypoint");
+  f.Double("final-push", &t.final_push_m,
+           "metres the last waypoint's target runs past it along the plan's last motion");
   if (int rc = ParseOrExit(f, argc - 1, argv + 1); rc >= 0) return rc;
   auto embodiment = ResolveEmbodiment(emb, !scene_dir.empty(), "--embodiment");
   if (!embodiment.ok()) return Fail(embodiment.status());
