@@ -48,6 +48,8 @@ absl::StatusOr<int> FindId(const mjModel* m, mjtObj type, const char* name) {
 
 Vec3 SimView::hand() const { return body_pos(hand_id); }
 
+double SimView::finger_gap() const { return Dist(site_pos(right_ee_site), site_pos(left_ee_site)); }
+
 Vec3 SimView::tcp() const {
   const Vec3 r = site_pos(right_ee_site), l = site_pos(left_ee_site);
   return {(r[0] + l[0]) / 2, (r[1] + l[1]) / 2, (r[2] + l[2]) / 2};
@@ -165,7 +167,7 @@ absl::Status Env::Bind() {
   return absl::OkStatus();
 }
 
-SimView Env::view() const { return SimView{m_, d_, hand_id_, ree_site_, lee_site_}; }
+SimView Env::view() const { return SimView{m_, d_, hand_id_, ree_site_, lee_site_, ract_}; }
 
 void Env::SetMocap(const Vec3& pos) {
   std::copy(pos.begin(), pos.end(), d_->mocap_pos + 3 * mocap_id_);

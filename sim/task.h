@@ -33,8 +33,11 @@ struct TaskInfo {
 struct SimView {
   const mjModel* m;
   mjData* d;
-  Vec3 hand() const;  // hand body position
-  Vec3 tcp() const;   // mean of the two end-effector sites
+  Vec3 hand() const;          // hand body position
+  Vec3 tcp() const;           // mean of the two end-effector sites
+  double finger_gap() const;  // distance between the two end-effector sites (m)
+  // The gripper action of the last step (+1 closes, -1 opens), kept in the actuator's control.
+  double grip_command() const { return d->ctrl[grip_actuator]; }
   Vec3 body_pos(int id) const {
     return {d->xpos[3 * id], d->xpos[3 * id + 1], d->xpos[3 * id + 2]};
   }
@@ -45,6 +48,7 @@ struct SimView {
     return {d->geom_xpos[3 * id], d->geom_xpos[3 * id + 1], d->geom_xpos[3 * id + 2]};
   }
   int hand_id, right_ee_site, left_ee_site;
+  int grip_actuator = 0;
 };
 
 class Task {

@@ -29,7 +29,6 @@ struct PlanRequest {
   const sim::Snapshot* snapshot = nullptr;
   std::string task;
   std::optional<sim::Embodiment> embodiment;  // none: the planner's scenes' own arm
-
   uint64_t seed = 0;
   int cycle = 1;
 };

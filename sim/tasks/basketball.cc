@@ -9,6 +9,13 @@
 // and net are visual only so that a ball lifted next to the basket cannot catch on them, while
 // the backboard and pole collide and stop a ball carried past the hoop inside the success
 // region.
+//
+// A grasp whose fingers closed above the ball (narrower than it while the hand is still over
+// it) rests on the ball and can go no further. Meta-World's slower hand meets this when the
+// ball lies under the start: the descent begins from rest while the fingers already close.
+// The expert then opens them and climbs back until they are open, and tries again from above;
+// the last gripper command (open) marks the climb. Grasps that close around the ball never
+// meet it, so their rollouts are unchanged.
 #include <cmath>
 #include <string>
 
@@ -21,6 +28,9 @@ namespace vicx::sim {
 namespace {
 
 constexpr double kHoopRadius = 0.05;
+// Finger gaps between the end-effector sites (m): narrower than kShutGap they cannot pass the
+// 6 cm ball; at kOpenGap they are nearly fully open (0.1).
+constexpr double kShutGap = 0.045, kOpenGap = 0.09;
 constexpr Vec3 kGoalOffset{0, -0.083, 0.25};  // hoop centre relative to the basket body
 
 // The hoop as a ring of short capsules around the site `goal` (local frame of basket_goal),
@@ -130,6 +140,11 @@ class Basketball : public Task {
     const Vec3 b = Add(v.body_pos(ball_body_), {0, 0, 0.01});
     const Vec3 hoop{target_[0], 0.875, 0.35};
     const double xy = DistXY(hand, b), dz = std::abs(hand[2] - b[2]);
+    const double gap = v.finger_gap();
+    const bool reopening = v.grip_command() < 0 && gap < kOpenGap;
+    if (xy <= 0.04 && hand[2] > b[2] + 0.025 && (gap < kShutGap || reopening)) {
+      return Move(hand, Add(b, {0, 0, 0.3}), 25.0, -1.0);
+    }
     Vec3 to;
     if (xy > 0.04) {
       to = Add(b, {0, 0, 0.3});
