@@ -220,6 +220,16 @@ class TranslatorTest : public ::testing::Test {
     }
   }
 
+  // What the gate tests translate episode 2's stored frames with: 5 references each, the
+  // episode itself left out.
+  static TranslateOptions GateTestOptions() {
+    TranslateOptions o;
+    o.num_refs = 5;
+    o.keep_refs = true;
+    o.filter.exclude_episodes = {"ep2"};
+    return o;
+  }
+
   // Translates `frames` with `gate` and checks that each frame's state is knn + w (network - knn)
   // with w = weight(i), `plain` being the ungated translation; the ramp must reach frames wholly
   // handed to their references, frames wholly the network's, and frames between. Returns the
@@ -406,10 +416,7 @@ TEST(MeanState, IsTheMeanOfEachDimension) {
 
 TEST_F(TranslatorTest, ContextGateMovesFramesTowardTheirReferencesBySimilarity) {
   const auto frames = EpisodeFrames(2);  // stored frames: similarities up to 1
-  TranslateOptions o;
-  o.num_refs = 5;
-  o.keep_refs = true;
-  o.filter.exclude_episodes = {"ep2"};
+  TranslateOptions o = GateTestOptions();
   auto plain = tr_->Translate(Encoded(frames), o);
   ASSERT_TRUE(plain.ok()) << plain.status();
   std::vector<double> sim;
@@ -444,10 +451,7 @@ TEST_F(TranslatorTest, ContextGateMovesFramesTowardTheirReferencesBySimilarity) 
 
 TEST_F(TranslatorTest, ContextGateHandsANetworkFarFromItsReferencesToThem) {
   const auto frames = EpisodeFrames(2);
-  TranslateOptions o;
-  o.num_refs = 5;
-  o.keep_refs = true;
-  o.filter.exclude_episodes = {"ep2"};
+  TranslateOptions o = GateTestOptions();
   auto plain = tr_->Translate(Encoded(frames), o);
   ASSERT_TRUE(plain.ok()) << plain.status();
   const std::vector<RobotState> knn = tr_->KnnStates(plain->refs);
