@@ -24,8 +24,7 @@ absl::Status GridFromFlags(const EvalGrid& fallback, const std::string& tasks,
     grid->embodiments.clear();
     for (const std::string& e : SplitList(embodiments)) {
       auto p = sim::ParseEmbodiment(e);
-      if (!p.ok())
-        return absl::InvalidArgumentError(absl::StrCat("--embodiments: ", p.status().message()));
+      if (!p.ok()) return UnderFlag(p.status(), "--embodiments");
       grid->embodiments.push_back(*p);
     }
   }
