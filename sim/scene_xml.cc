@@ -81,26 +81,45 @@ constexpr Link kLinks[] = {
 
 std::string Quat(const char* q) { return *q ? absl::StrCat(" quat=\"", q, "\"") : ""; }
 
+const char* ShapeName(GeomShape g) {
+  switch (g) {
+    case GeomShape::kCapsule:
+      return "capsule";
+    case GeomShape::kCylinder:
+      return "cylinder";
+    case GeomShape::kBox:
+      return "box";
+  }
+  return "box";
+}
+
 // Visual geoms of one segment from the body origin to `to`, in the embodiment's style.
-std::string SegmentVisual(const SceneStyle& s, const double to[3], double radius) {
-  const double r = radius * s.link_scale;
+std::string SegmentVisual(const SceneStyle& s, GeomShape link, const double to[3], double radius) {
+  const double r = radius * s.link_scale, h = r * s.housing_scale;
   std::string out;
   // Joint housing at the body origin (the hinge axis is local z).
-  if (s.boxy_links) {
+  if (s.housing_shape == GeomShape::kBox) {
     absl::StrAppendFormat(&out, R"(<geom class="vis" type="box" size="%.4f %.4f %.4f" rgba="%s"/>)",
-                          r, r, r * 0.9, s.joint_rgba);
+                          h, h, h * 0.9, s.joint_rgba);
   } else {
     absl::StrAppendFormat(&out, R"(<geom class="vis" type="cylinder" size="%.4f %.4f" rgba="%s"/>)",
-                          r * 1.02, r * 0.85, s.joint_rgba);
+                          h * 1.02, h * 0.85, s.joint_rgba);
   }
   const double len = std::sqrt(to[0] * to[0] + to[1] * to[1] + to[2] * to[2]);
   if (len > 1e-6) {
     absl::StrAppendFormat(
         &out,
         R"(<geom class="vis" type="%s" fromto="0 0 0 %.4f %.4f %.4f" size="%.4f%s" rgba="%s"/>)",
-        s.boxy_links ? "box" : "capsule", to[0], to[1], to[2], r * 0.82,
-        s.boxy_links ? absl::StrFormat(" %.4f", r * 0.82) : "", s.arm_rgba);
+        ShapeName(link), to[0], to[1], to[2], r * 0.82,
+        link == GeomShape::kBox ? absl::StrFormat(" %.4f", r * 0.82) : "", s.arm_rgba);
   }
+  return out;
+}
+
+// An MJCF size list: `base` times `scale`, in the shortest exact form ("0.036" at scale 1).
+std::string Sizes(double scale, std::initializer_list<double> base) {
+  std::string out;
+  for (double b : base) absl::StrAppendFormat(&out, "%s%g", out.empty() ? "" : " ", b * scale);
   return out;
 }
 
@@ -122,8 +141,8 @@ std::string Robot(const SceneStyle& s) {
     <inertial pos="0 0 0.04" mass="2.0" diaginertia="0.006 0.009 0.007"/>
     <geom class="vis" type="%s" pos="0 0 0.04" size="0.085 0.085 0.045" rgba="%s"/>
 )",
-                        s.boxy_links ? "box" : "cylinder", s.pedestal_rgba, s.pedestal_rgba,
-                        s.boxy_links ? "box" : "cylinder", s.joint_rgba);
+                        ShapeName(s.housing_shape), s.pedestal_rgba, s.pedestal_rgba,
+                        ShapeName(s.housing_shape), s.joint_rgba);
   int depth = 0;
   for (const Link& l : kLinks) {
     absl::StrAppendFormat(&out, R"(<body name="%s" pos="%s"%s>
@@ -133,7 +152,7 @@ std::string Robot(const SceneStyle& s) {
                           l.body, l.pos, Quat(l.quat), l.to[0] / 2, l.to[1] / 2, l.to[2] / 2,
                           l.mass, l.mass * 0.01, l.mass * 0.01, l.mass * 0.005, l.joint, l.lo, l.hi,
                           kArmSpringStiffness, kArmHome[depth]);
-    out += SegmentVisual(s, l.to, l.radius);
+    out += SegmentVisual(s, s.link_shapes[depth], l.to, l.radius);
     out += "\n";
     ++depth;
   }
@@ -143,17 +162,17 @@ std::string Robot(const SceneStyle& s) {
       &out, R"(
 <body name="right_hand" pos="0 0 0.0245" quat="0.7071 0 0 0.7071">
   <inertial pos="0 0 0.06" mass="0.3" diaginertia="0.001 0.001 0.001"/>
-  <geom class="vis" type="%s" pos="0 0 0.03" size="0.036 0.036 0.03" rgba="%s"/>
+  <geom class="vis" type="%s" pos="0 0 0.03" size="%s" rgba="%s"/>
   <body name="hand" pos="0 0 0.12" quat="-1 0 1 0">
     <inertial pos="-0.05 0 0" mass="0.5" diaginertia="0.001 0.001 0.001"/>
     <site name="endEffector" pos="0 0 0" size="0.005" rgba="1 1 1 0" group="5"/>
     <geom name="hand_palm" class="grip" type="box" pos="-0.0825 0 0" size="0.0375 0.065 0.03"/>
-    <geom class="vis" type="box" pos="-0.0825 0 0" size="0.039 0.067 0.032" rgba="%s"/>
+    <geom class="vis" type="box" pos="-0.0825 0 0" size="%s" rgba="%s"/>
     <geom class="vis" type="%s" pos="-0.115 0 0" %s rgba="%s"/>
     <body name="rightclaw" pos="0 -0.05 0">
       <inertial pos="0 0 0" mass="0.1" diaginertia="0.0001 0.0001 0.0001"/>
       <joint name="r_close" type="slide" axis="0 1 0" range="0 0.04" armature="100" damping="1000" limited="true"/>
-      <geom class="vis" type="box" pos="-0.03 -0.006 0" size="0.02 0.004 0.014" rgba="%s"/>
+      <geom class="vis" type="box" pos="-0.03 -0.006 0" size="%s" rgba="%s"/>
       <body name="rightpad" pos="0 0 0">
         <inertial pos="0 0 0" mass="0.01" diaginertia="0.00001 0.00001 0.00001"/>
         <geom name="rightpad_geom" class="pad" size="0.045 0.003 0.015" rgba="%s"/>
@@ -163,7 +182,7 @@ std::string Robot(const SceneStyle& s) {
     <body name="leftclaw" pos="0 0.05 0">
       <inertial pos="0 0 0" mass="0.1" diaginertia="0.0001 0.0001 0.0001"/>
       <joint name="l_close" type="slide" axis="0 1 0" range="-0.03 0" armature="100" damping="1000" limited="true"/>
-      <geom class="vis" type="box" pos="-0.03 0.006 0" size="0.02 0.004 0.014" rgba="%s"/>
+      <geom class="vis" type="box" pos="-0.03 0.006 0" size="%s" rgba="%s"/>
       <body name="leftpad" pos="0 0 0">
         <inertial pos="0 0 0" mass="0.01" diaginertia="0.00001 0.00001 0.00001"/>
         <geom name="leftpad_geom" class="pad" size="0.045 0.003 0.015" rgba="%s"/>
@@ -173,10 +192,14 @@ std::string Robot(const SceneStyle& s) {
   </body>
 </body>
 )",
-      s.boxy_links ? "box" : "cylinder", s.joint_rgba, s.gripper_rgba,
-      s.boxy_links ? "box" : "cylinder",
-      s.boxy_links ? R"(size="0.03 0.045 0.045")" : R"(size="0.04 0.005" euler="0 1.5708 0")",
-      s.joint_rgba, s.gripper_rgba, s.gripper_rgba, s.gripper_rgba, s.gripper_rgba);
+      ShapeName(s.housing_shape), Sizes(s.hand_scale, {0.036, 0.036, 0.03}), s.joint_rgba,
+      Sizes(s.hand_scale, {0.039, 0.067, 0.032}), s.gripper_rgba, ShapeName(s.gripper_shape),
+      s.gripper_shape == GeomShape::kBox
+          ? absl::StrCat(R"(size=")", Sizes(s.hand_scale, {0.03, 0.045, 0.045}), R"(")")
+          : absl::StrCat(R"(size=")", Sizes(s.hand_scale, {0.04, 0.005}),
+                         R"(" euler="0 1.5708 0")"),
+      s.joint_rgba, Sizes(s.finger_scale, {0.02, 0.004, 0.014}), s.gripper_rgba, s.gripper_rgba,
+      Sizes(s.finger_scale, {0.02, 0.004, 0.014}), s.gripper_rgba, s.gripper_rgba);
   for (int i = 0; i < depth; ++i) out += "</body>\n";
   out += "</body>\n</body>\n";  // right_arm_base_link, base
   return out;

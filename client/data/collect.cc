@@ -33,8 +33,24 @@ using nlohmann::json;
 struct Job {
   std::string task;
   uint64_t seed;
+  std::string embodiment;
   std::string id;
 };
+
+// The plan's arms, in order: one name or several comma-separated, none twice.
+absl::StatusOr<std::vector<std::string>> PlanArms(const std::string& spec) {
+  std::vector<std::string> arms;
+  for (absl::string_view item : absl::StrSplit(spec, ',')) {
+    auto e = sim::ParseEmbodiment(std::string(item));
+    if (!e.ok()) return UnderFlag(e.status(), "--embodiment");
+    std::string name = sim::EmbodimentName(*e);
+    if (std::find(arms.begin(), arms.end(), name) != arms.end()) {
+      return absl::InvalidArgumentError(absl::StrCat("--embodiment: '", name, "' given twice"));
+    }
+    arms.push_back(std::move(name));
+  }
+  return arms;
+}
 
 // Episodes of different tasks differ in length several-fold (reach ~20 steps, the sweeps
 // hundreds), and the plan lists them task by task: run them interleaved, each task spread evenly
@@ -114,9 +130,7 @@ absl::Status ValidateOptions(const CollectOptions& o) {
           absl::StrCat("--tasks: count for '", t, "' must be within 0..1000000"));
     }
   }
-  if (auto e = sim::ParseEmbodiment(o.embodiment); !e.ok()) {
-    return absl::InvalidArgumentError(absl::StrCat("--embodiment: ", e.status().message()));
-  }
+  VICX_ASSIGN_OR_RETURN(const std::vector<std::string> arms, PlanArms(o.embodiment));
   if (o.width < 16 || o.height < 16 || o.width > kMaxFrameSide || o.height > kMaxFrameSide) {
     return absl::InvalidArgumentError(
         absl::StrCat("--width/--height: must be within 16..", kMaxFrameSide));
@@ -128,16 +142,18 @@ absl::Status ValidateOptions(const CollectOptions& o) {
   }
   // Compile every task's scene (no GL needed) so that a bad --scene-dir or --camera fails
   // now, before the plan is recorded, and not in a worker halfway through.
-  for (const auto& [t, n] : o.tasks) {
-    sim::EnvOptions eo;
-    eo.task = t;
-    eo.embodiment = *sim::ParseEmbodiment(o.embodiment);
-    eo.scene_dir = o.scene_dir;
-    auto env = sim::Env::Create(eo);
-    if (!env.ok()) return UnderFlag(env.status(), absl::StrCat("--tasks: task '", t, "'"));
-    if (mj_name2id((*env)->model(), mjOBJ_CAMERA, o.camera.c_str()) < 0) {
-      return absl::InvalidArgumentError(
-          absl::StrCat("--camera: the scene of task '", t, "' has no camera '", o.camera, "'"));
+  for (const std::string& arm : arms) {
+    for (const auto& [t, n] : o.tasks) {
+      sim::EnvOptions eo;
+      eo.task = t;
+      eo.embodiment = *sim::ParseEmbodiment(arm);
+      eo.scene_dir = o.scene_dir;
+      auto env = sim::Env::Create(eo);
+      if (!env.ok()) return UnderFlag(env.status(), absl::StrCat("--tasks: task '", t, "'"));
+      if (mj_name2id((*env)->model(), mjOBJ_CAMERA, o.camera.c_str()) < 0) {
+        return absl::InvalidArgumentError(
+            absl::StrCat("--camera: the scene of task '", t, "' has no camera '", o.camera, "'"));
+      }
     }
   }
   return absl::OkStatus();
@@ -166,29 +182,30 @@ absl::Status CheckPlan(const std::string& out_dir, const json& plan) {
   return absl::OkStatus();
 }
 
-// Per-process simulation state: one env and renderer per task, created on first use.
+// Per-process simulation state: one env and renderer per task and arm, created on first use.
 class Worker {
  public:
   explicit Worker(const CollectOptions& o) : o_(o) {}
 
   absl::StatusOr<RolloutResult> Run(const Job& job) {
-    auto it = sims_.find(job.task);
+    const std::string key = absl::StrCat(job.task, "/", job.embodiment);
+    auto it = sims_.find(key);
     if (it == sims_.end()) {
       RenderedSimOptions so;
       so.task = job.task;
-      so.embodiment = *sim::ParseEmbodiment(o_.embodiment);
+      so.embodiment = *sim::ParseEmbodiment(job.embodiment);
       so.scene_dir = o_.scene_dir;
       so.render.width = o_.width;
       so.render.height = o_.height;
       so.render.camera = o_.camera;
       so.render.backend = *sim::ParseGlBackend(o_.gl);
       VICX_ASSIGN_OR_RETURN(RenderedSim rs, MakeRenderedSim(so));
-      it = sims_.emplace(job.task, std::move(rs)).first;
+      it = sims_.emplace(key, std::move(rs)).first;
     }
     EpisodeMeta meta;
     meta.id = job.id;
     meta.task = job.task;
-    meta.embodiment = o_.embodiment;
+    meta.embodiment = job.embodiment;
     meta.seed = job.seed;
     meta.camera = o_.camera;
     meta.width = o_.width;
@@ -238,18 +255,22 @@ absl::StatusOr<CollectSummary> RunCollect(const CollectOptions& o) {
 
   VICX_ASSIGN_OR_RETURN(std::vector<std::string> present, ListDir(JoinPath(o.out_dir, "episodes")));
   const std::set<std::string> done(present.begin(), present.end());
+  VICX_ASSIGN_OR_RETURN(const std::vector<std::string> arms, PlanArms(o.embodiment));
   CollectSummary sum;
   std::vector<Job> pending;
   std::vector<std::string> planned_ids;
   for (const auto& [task, count] : o.tasks) {
     for (int64_t i = 0; i < count; ++i) {
-      Job j{task, o.seed_start + uint64_t(i), EpisodeId(task, o.embodiment, o.seed_start + i)};
-      ++sum.planned;
-      planned_ids.push_back(j.id);
-      if (done.count(j.id)) {
-        ++sum.already_done;
-      } else if (o.max_new_episodes < 0 || int64_t(pending.size()) < o.max_new_episodes) {
-        pending.push_back(std::move(j));
+      for (const std::string& arm : arms) {
+        const uint64_t seed = o.seed_start + uint64_t(i);
+        Job j{task, seed, arm, EpisodeId(task, arm, seed)};
+        ++sum.planned;
+        planned_ids.push_back(j.id);
+        if (done.count(j.id)) {
+          ++sum.already_done;
+        } else if (o.max_new_episodes < 0 || int64_t(pending.size()) < o.max_new_episodes) {
+          pending.push_back(std::move(j));
+        }
       }
     }
   }
@@ -311,7 +332,7 @@ absl::StatusOr<CollectSummary> RunCollect(const CollectOptions& o) {
     }
     sum.total_frames = man.total_frames;
     for (const auto& e : man.episodes) {
-      if (e.embodiment != o.embodiment || e.has_rgb != o.rgb) {
+      if (std::find(arms.begin(), arms.end(), e.embodiment) == arms.end() || e.has_rgb != o.rgb) {
         return absl::FailedPreconditionError(
             absl::StrCat("episode '", e.id, "' does not match the plan (embodiment or --rgb)"));
       }

@@ -1,6 +1,6 @@
 // `vicx collect`: the expert dataset, rolled out by parallel worker processes.
 //
-// The plan (tasks x episode counts, seeds, embodiment, camera, resolution) is written to
+// The plan (tasks x episode counts, seeds, embodiments, camera, resolution) is written to
 // OUT/collect.json first; every episode is committed atomically (see core/data/dataset.h). Running
 // the same command again resumes: committed episodes are skipped, half-written ones are
 // discarded and redone. A different plan for the same directory is refused.
@@ -25,6 +25,9 @@ struct CollectOptions {
   // (sim/tasks/workspace_sweep.cc says why).
   std::vector<std::pair<std::string, int64_t>> tasks = {
       {"reach", 950}, {"drawer-open", 200}, {"basketball", 200}, {"workspace-sweep", 200}};
+  // One arm, or several comma-separated: then each seed's rollout is collected in each of them,
+  // and since every arm of ours has the same physics, those episodes are exact cross-arm pairs
+  // (the same states, frame for frame, in different looks).
   std::string embodiment = "canonical";
   uint64_t seed_start = 0;
   int width = 224;

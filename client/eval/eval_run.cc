@@ -130,10 +130,11 @@ absl::StatusOr<std::unique_ptr<VideoPlanner>> MakePlanner(const EvalOptions& o,
                    "' is not videogen, oracle, grpc://HOST:PORT or http://HOST:PORT/PATH"));
 }
 
-// OUT/videos/TASK_EMBODIMENT_TRANSLATOR_SEED.mp4 (the run key with '/' as '_').
+// OUT/videos/TASK_EMBODIMENT_TRANSLATOR_SEED.mp4 (the run key with '/' and ':' as '_').
 std::string VideoPath(const std::string& out_dir, const EvalRun& run) {
-  return JoinPath(out_dir,
-                  absl::StrCat("videos/", absl::StrReplaceAll(run.Key(), {{"/", "_"}}), ".mp4"));
+  return JoinPath(
+      out_dir,
+      absl::StrCat("videos/", absl::StrReplaceAll(run.Key(), {{"/", "_"}, {":", "_"}}), ".mp4"));
 }
 
 // Everything one worker process holds: its scenes, planner and translation backend.
@@ -260,6 +261,10 @@ absl::StatusOr<std::string> LoadPrompt(const std::string& dir, const std::string
   } else if (embodiment == sim::Embodiment::kMetaWorld) {
     robot = "a red Sawyer robot arm with a two-finger gripper";
     scene = "a grey tabletop in a simulated lab";
+  } else if (embodiment.kind == sim::EmbodimentKind::kFamily) {
+    // A family arm's look is drawn, not named: the prompt says only what every one of them is.
+    robot = "a robot arm with a parallel-jaw gripper";
+    scene = "a tabletop";
   }
   return absl::StrReplaceAll(*text, {{"{robot}", robot}, {"{scene}", scene}});
 }

@@ -22,7 +22,8 @@ std::vector<std::string> SplitList(const std::string& s);
 
 // The help of every --embodiment flag (resolved by sim::ResolveEmbodiment).
 inline constexpr char kEmbodimentHelp[] =
-    "canonical, industrial or metaworld (empty: canonical; metaworld with --scene-dir)";
+    "canonical, industrial, metaworld or family:SEED, an arm of the drawn family (empty: "
+    "canonical; metaworld with --scene-dir)";
 inline constexpr char kSceneDirHelp[] = "load Meta-World's own MJCF files from this directory";
 
 // The verbs, one file each group; argv starts after the verb.

@@ -42,7 +42,9 @@ int CollectCommand(int argc, char** argv) {
            "workspace-sweep calibration)");
   f.Int("episodes", &episodes, "episodes for tasks given without :EPISODES");
   std::string embodiment;
-  f.String("embodiment", &embodiment, kEmbodimentHelp);
+  f.String("embodiment", &embodiment,
+           absl::StrCat(kEmbodimentHelp,
+                        "; comma-separated for several: each seed's rollout in each arm"));
   f.Int("seed-start", &seed, "seed of each task's first episode; episode i uses seed-start + i");
   f.Int("width", &width, "frame width in pixels");
   f.Int("height", &height, "frame height in pixels");
@@ -56,9 +58,15 @@ int CollectCommand(int argc, char** argv) {
   if (int rc = ParseOrExit(f, argc, argv); rc >= 0) return rc;
   auto parsed = ParseTaskCounts(tasks, episodes);
   if (!parsed.ok()) return Fail(parsed.status());
-  auto emb = sim::ResolveEmbodiment(embodiment, !o.scene_dir.empty(), "--embodiment");
-  if (!emb.ok()) return Fail(emb.status());
-  o.embodiment = sim::EmbodimentName(*emb);
+  std::vector<std::string> arms;
+  const std::vector<std::string> names =
+      embodiment.empty() ? std::vector<std::string>{""} : SplitList(embodiment);
+  for (const std::string& name : names) {
+    auto emb = sim::ResolveEmbodiment(name, !o.scene_dir.empty(), "--embodiment");
+    if (!emb.ok()) return Fail(emb.status());
+    arms.push_back(sim::EmbodimentName(*emb));
+  }
+  o.embodiment = absl::StrJoin(arms, ",");
   // Range-check before narrowing to int, so 2^32 + 224 is refused rather than read as 224.
   if (seed < 0) return Fail(absl::InvalidArgumentError("--seed-start: must be >= 0"));
   if (absl::Status st = CheckSize(width, height); !st.ok()) return Fail(st);

@@ -14,6 +14,7 @@
 
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_format.h"
+#include "absl/strings/str_replace.h"
 #include "core/base/file_util.h"
 #include "core/base/npy.h"
 #include "core/base/sha256.h"
@@ -130,7 +131,8 @@ std::string FramePath(const std::string& dir, const char* kind, int i) {
 }  // namespace
 
 std::string EpisodeId(const std::string& task, const std::string& embodiment, uint64_t seed) {
-  return absl::StrFormat("%s-%s-s%06d", task, embodiment, seed);
+  // Ids are directory names: a family arm's "family:SEED" is written "family-SEED".
+  return absl::StrFormat("%s-%s-s%06d", task, absl::StrReplaceAll(embodiment, {{":", "-"}}), seed);
 }
 
 absl::StatusOr<EpisodeWriter> EpisodeWriter::Begin(const std::string& dataset_dir,

@@ -40,7 +40,7 @@ inline constexpr char kDatasetFormat[] = "vicx-dataset";
 inline constexpr int kDatasetVersion = 1;
 
 struct EpisodeMeta {
-  std::string id;  // "<task>-<embodiment>-s<seed:06d>"
+  std::string id;  // "<task>-<embodiment>-s<seed:06d>", a family arm's ":" written "-"
   std::string task;
   std::string embodiment;
   uint64_t seed = 0;

@@ -1,5 +1,6 @@
 # Unit tests of the simulator.
 add_executable(vicx_sim_test
+  embodiment_test.cc
   env_test.cc
   metaworld_scenes_test.cc
   render_test.cc

@@ -56,7 +56,7 @@ int main(int argc, char** argv) {
                                          : scene_dir.empty() ? AllTaskNames()
                                                              : MetaWorldTaskNames();
   std::printf("%s scenes, %s, seeds %lld..%lld\n\n", scene_dir.empty() ? "our" : "Meta-World's",
-              EmbodimentName(*embodiment), (long long)seed_start,
+              EmbodimentName(*embodiment).c_str(), (long long)seed_start,
               (long long)(seed_start + seeds - 1));
   std::printf("| task | expert SR | replay SR | expert steps (mean) | replay steps (mean) |\n");
   std::printf("|---|---|---|---|---|\n");

@@ -9,6 +9,7 @@
 #include <chrono>
 #include <thread>
 
+#include "absl/strings/str_cat.h"
 #include "core/base/file_util.h"
 #include "core/data/dataset.h"
 #include "core/testing/run_process.h"
@@ -97,6 +98,31 @@ TEST(Collect, ResumesWithoutRedoingOrDuplicating) {
   auto third = RunCollect(o);
   ASSERT_TRUE(third.ok());
   EXPECT_EQ(third->collected, 0);
+}
+
+TEST(Collect, SeveralArmsGiveExactCrossArmPairs) {
+  const std::string out = testing::ScratchDir();
+  CollectOptions o = Tiny(out);
+  o.tasks = {{"reach", 2}};
+  o.embodiment = "canonical,family:3";
+  auto sum = RunCollect(o);
+  ASSERT_TRUE(sum.ok()) << sum.status();
+  EXPECT_EQ(sum->collected, 4);
+  const std::string eps = JoinPath(out, "episodes");
+  for (const char* seed : {"s000000", "s000001"}) {
+    auto a = ReadEpisode(JoinPath(eps, absl::StrCat("reach-canonical-", seed)));
+    auto b = ReadEpisode(JoinPath(eps, absl::StrCat("reach-family-3-", seed)));
+    ASSERT_TRUE(a.ok() && b.ok()) << a.status() << b.status();
+    EXPECT_EQ(b->meta.embodiment, "family:3");
+    EXPECT_EQ(a->states, b->states);  // the same rollout, frame for frame
+    EXPECT_NE(ReadPng(a->ArmFramePath(0))->pixels, ReadPng(b->ArmFramePath(0))->pixels);
+  }
+  EXPECT_EQ(RunCollect(o)->collected, 0);  // resumes as one plan
+  o.embodiment = "canonical,family:3,canonical";
+  EXPECT_NE(RunCollect(o).status().message().find("--embodiment: 'canonical' given twice"),
+            absl::string_view::npos);
+  o.embodiment = "canonical,family:03";
+  EXPECT_NE(RunCollect(o).status().message().find("--embodiment"), absl::string_view::npos);
 }
 
 TEST(Collect, ParallelWorkersProduceTheSameDataset) {
