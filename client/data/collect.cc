@@ -109,7 +109,7 @@ json PlanJson(const CollectOptions& o) {
   for (const auto& [t, n] : o.tasks) tasks.push_back({t, n});
   return {{"tasks", tasks},   {"embodiment", o.embodiment}, {"seed_start", o.seed_start},
           {"width", o.width}, {"height", o.height},         {"camera", o.camera},
-          {"rgb", o.rgb},     {"scene_dir", o.scene_dir}};
+          {"rgb", o.rgb},     {"scene_dir", o.scene_dir},   {"masks", o.masks}};
 }
 
 absl::Status ValidateOptions(const CollectOptions& o) {
@@ -170,9 +170,14 @@ absl::Status CheckPlan(const std::string& out_dir, const json& plan) {
     return absl::DataLossError(
         absl::StrCat("'", path, "' is not valid JSON; remove it to start over"));
   }
+  // Plans from before masks were collected hold no "masks": they had none.
+  const auto recorded = [&](const std::string& k) -> json {
+    if (old.contains(k)) return old[k];
+    return k == "masks" ? json(false) : json();
+  };
   std::vector<std::string> diff;
   for (const auto& [k, v] : plan.items()) {
-    if (!old.contains(k) || old[k] != v) diff.push_back(k);
+    if (recorded(k) != v) diff.push_back(k);
   }
   if (!diff.empty()) {
     return absl::FailedPreconditionError(absl::StrCat(
@@ -211,13 +216,15 @@ class Worker {
     meta.width = o_.width;
     meta.height = o_.height;
     meta.has_rgb = o_.rgb;
+    meta.has_mask = o_.masks;
     VICX_ASSIGN_OR_RETURN(EpisodeWriter writer, EpisodeWriter::Begin(o_.out_dir, meta));
-    VICX_ASSIGN_OR_RETURN(RolloutResult r,
-                          RunExpertRollout(*it->second.env, *it->second.renderer, job.seed,
-                                           [&](const sim::Frame& f, const RobotState& s) {
-                                             return writer.AddFrame(f.arm_only,
-                                                                    o_.rgb ? &f.rgb : nullptr, s);
-                                           }));
+    VICX_ASSIGN_OR_RETURN(
+        RolloutResult r, RunExpertRollout(*it->second.env, *it->second.renderer, job.seed,
+                                          [&](const sim::Frame& f, const RobotState& s) {
+                                            return writer.AddFrame(f.arm_only,
+                                                                   o_.rgb ? &f.rgb : nullptr,
+                                                                   o_.masks ? &f.mask : nullptr, s);
+                                          }));
     VICX_RETURN_IF_ERROR(writer.Commit(r.success, r.success_step));
     return r;
   }
@@ -332,9 +339,10 @@ absl::StatusOr<CollectSummary> RunCollect(const CollectOptions& o) {
     }
     sum.total_frames = man.total_frames;
     for (const auto& e : man.episodes) {
-      if (std::find(arms.begin(), arms.end(), e.embodiment) == arms.end() || e.has_rgb != o.rgb) {
-        return absl::FailedPreconditionError(
-            absl::StrCat("episode '", e.id, "' does not match the plan (embodiment or --rgb)"));
+      if (std::find(arms.begin(), arms.end(), e.embodiment) == arms.end() || e.has_rgb != o.rgb ||
+          e.has_mask != o.masks) {
+        return absl::FailedPreconditionError(absl::StrCat(
+            "episode '", e.id, "' does not match the plan (embodiment, --rgb or --masks)"));
       }
       sum.failures += !e.success;
     }

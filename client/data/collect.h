@@ -34,6 +34,9 @@ struct CollectOptions {
   int height = 224;
   std::string camera = "corner4";
   bool rgb = false;
+  // Each frame's exact robot mask from the renderer (mask/%06d.png): what tells a dark arm from
+  // the black around it in the arm-only frame.
+  bool masks = true;
   std::string scene_dir;
   // Not part of the plan: they change how, not what, is collected.
   // workers > 1 forks worker processes; the calling process must not have created a GL context

@@ -50,6 +50,9 @@ int CollectCommand(int argc, char** argv) {
   f.Int("height", &height, "frame height in pixels");
   f.String("camera", &o.camera, "camera name");
   f.Bool("rgb", &o.rgb, "also store the full RGB frames");
+  f.Bool("masks", &o.masks,
+         "store each frame's robot mask from the renderer (--no-masks: as datasets from before "
+         "masks, which resume only so)");
   f.Int("workers", &workers, "parallel worker processes");
   f.String("gl", &o.gl, "offscreen GL backend: osmesa or egl");
   f.String("scene-dir", &o.scene_dir, kSceneDirHelp);

@@ -43,6 +43,7 @@ json MetaToJson(const EpisodeMeta& m) {
           {"success", m.success},
           {"success_step", m.success_step},
           {"has_rgb", m.has_rgb},
+          {"has_mask", m.has_mask},
           {"state_layout", {"hand_x_m", "hand_y_m", "hand_z_m", "gripper_open"}},
           {"files", files}};
 }
@@ -97,6 +98,7 @@ absl::StatusOr<EpisodeMeta> MetaFromJson(const json& j, const std::string& where
   VICX_RETURN_IF_ERROR(Field(j, "success", &m.success, where));
   VICX_RETURN_IF_ERROR(Field(j, "success_step", &m.success_step, where));
   VICX_RETURN_IF_ERROR(Field(j, "has_rgb", &m.has_rgb, where));
+  if (j.contains("has_mask")) VICX_RETURN_IF_ERROR(Field(j, "has_mask", &m.has_mask, where));
   if (m.num_frames < 0 || m.num_frames > kMaxEpisodeFrames || m.width <= 0 || m.height <= 0 ||
       m.width > kMaxImageSide || m.height > kMaxImageSide) {
     return absl::DataLossError(absl::StrCat(where, ": num_frames/width/height out of range"));
@@ -147,6 +149,7 @@ absl::StatusOr<EpisodeWriter> EpisodeWriter::Begin(const std::string& dataset_di
   VICX_RETURN_IF_ERROR(RemoveAll(w.tmp_dir_));  // leftovers of an interrupted run
   VICX_RETURN_IF_ERROR(MakeDirs(JoinPath(w.tmp_dir_, "arm")));
   if (meta.has_rgb) VICX_RETURN_IF_ERROR(MakeDirs(JoinPath(w.tmp_dir_, "rgb")));
+  if (meta.has_mask) VICX_RETURN_IF_ERROR(MakeDirs(JoinPath(w.tmp_dir_, "mask")));
   meta.num_frames = 0;
   meta.files.clear();
   w.meta_ = std::move(meta);
@@ -173,7 +176,7 @@ absl::Status EpisodeWriter::WriteTracked(const std::string& rel, const std::stri
   return absl::OkStatus();
 }
 
-absl::Status EpisodeWriter::AddFrame(const Image& arm_only, const Image* rgb,
+absl::Status EpisodeWriter::AddFrame(const Image& arm_only, const Image* rgb, const Image* mask,
                                      const RobotState& state) {
   if (committed_) return absl::FailedPreconditionError("episode already committed");
   if (arm_only.width != meta_.width || arm_only.height != meta_.height || arm_only.channels != 3) {
@@ -188,6 +191,13 @@ absl::Status EpisodeWriter::AddFrame(const Image& arm_only, const Image* rgb,
     return absl::InvalidArgumentError(
         absl::StrCat("rgb frame ", meta_.num_frames, " does not match the episode's size"));
   }
+  if ((mask != nullptr) != meta_.has_mask) {
+    return absl::InvalidArgumentError("masks must be given for every frame or for none");
+  }
+  if (mask && (mask->width != meta_.width || mask->height != meta_.height || mask->channels != 1)) {
+    return absl::InvalidArgumentError(
+        absl::StrCat("mask ", meta_.num_frames, " is not one channel of the episode's size"));
+  }
   if (meta_.num_frames >= kMaxEpisodeFrames) {
     return absl::OutOfRangeError(absl::StrCat("episode exceeds ", kMaxEpisodeFrames, " frames"));
   }
@@ -197,6 +207,10 @@ absl::Status EpisodeWriter::AddFrame(const Image& arm_only, const Image* rgb,
   if (rgb) {
     VICX_ASSIGN_OR_RETURN(std::string rgb_png, EncodePng(*rgb, 1));
     VICX_RETURN_IF_ERROR(WriteTracked(absl::StrFormat("rgb/%06d.png", i), rgb_png));
+  }
+  if (mask) {
+    VICX_ASSIGN_OR_RETURN(std::string mask_png, EncodePng(*mask, 1));
+    VICX_RETURN_IF_ERROR(WriteTracked(absl::StrFormat("mask/%06d.png", i), mask_png));
   }
   states_.insert(states_.end(), state.begin(), state.end());
   ++meta_.num_frames;
@@ -227,6 +241,7 @@ absl::Status EpisodeWriter::Commit(bool success, int success_step) {
 
 std::string Episode::ArmFramePath(int i) const { return FramePath(dir, "arm", i); }
 std::string Episode::RgbFramePath(int i) const { return FramePath(dir, "rgb", i); }
+std::string Episode::MaskFramePath(int i) const { return FramePath(dir, "mask", i); }
 
 absl::StatusOr<Episode> ReadEpisode(const std::string& episode_dir, Verify verify) {
   const std::string meta_path = JoinPath(episode_dir, kEpisodeJson);
@@ -234,15 +249,17 @@ absl::StatusOr<Episode> ReadEpisode(const std::string& episode_dir, Verify verif
   Episode ep;
   ep.dir = episode_dir;
   VICX_ASSIGN_OR_RETURN(ep.meta, MetaFromJson(j, meta_path));
-  // Exactly states.npy, arm/%06d.png for every frame and, with rgb, rgb/%06d.png.
-  const int64_t expected_files = int64_t(ep.meta.num_frames) * (ep.meta.has_rgb ? 2 : 1) + 1;
+  // Exactly states.npy, arm/%06d.png for every frame and, with rgb and masks, rgb/%06d.png and
+  // mask/%06d.png.
+  const int64_t expected_files =
+      int64_t(ep.meta.num_frames) * (1 + int(ep.meta.has_rgb) + int(ep.meta.has_mask)) + 1;
   if (int64_t(ep.meta.files.size()) != expected_files || !ep.meta.files.count(kStatesFile)) {
     return absl::DataLossError(absl::StrCat(meta_path, ": lists ", ep.meta.files.size(),
                                             " files, expected ", expected_files));
   }
   for (int i = 0; i < ep.meta.num_frames; ++i) {
-    for (const char* kind : {"arm", "rgb"}) {
-      if (kind[0] == 'r' && !ep.meta.has_rgb) continue;
+    for (const char* kind : {"arm", "rgb", "mask"}) {
+      if ((kind[0] == 'r' && !ep.meta.has_rgb) || (kind[0] == 'm' && !ep.meta.has_mask)) continue;
       const std::string rel = absl::StrFormat("%s/%06d.png", kind, i);
       if (!ep.meta.files.count(rel)) {
         return absl::DataLossError(absl::StrCat(meta_path, ": does not list '", rel, "'"));

@@ -6,6 +6,7 @@
 //   DIR/episodes/<id>/states.npy       float32 [L, 4]: hand x, y, z (m), gripper opening [0, 1]
 //   DIR/episodes/<id>/arm/%06d.png     arm-only RGB frames (robot pixels, black elsewhere)
 //   DIR/episodes/<id>/rgb/%06d.png     full RGB frames (optional)
+//   DIR/episodes/<id>/mask/%06d.png    the renderer's robot mask, 1 channel, 255 robot (optional)
 // An episode is written into DIR/episodes/.tmp-<id>/ and renamed into place when complete, so
 // a directory under its final name is always whole; that is what makes collection resumable.
 #pragma once
@@ -51,6 +52,9 @@ struct EpisodeMeta {
   bool success = false;
   int success_step = -1;  // env step at which the task first succeeded, -1 if never
   bool has_rgb = false;
+  // Each frame's exact robot mask beside it. The arm-only frame alone cannot tell a dark link
+  // from the black background; the mask can. Episodes written without it read as false.
+  bool has_mask = false;
   // file name (relative to the episode dir) -> {size, sha256}
   std::map<std::string, std::pair<uint64_t, std::string>> files;
 };
@@ -66,8 +70,10 @@ class EpisodeWriter {
   EpisodeWriter& operator=(EpisodeWriter&&) = delete;
   ~EpisodeWriter();
 
-  // `rgb` may be null; it must be given for every frame or for none.
-  absl::Status AddFrame(const Image& arm_only, const Image* rgb, const RobotState& state);
+  // `rgb` and `mask` may be null; each must be given for every frame or for none, as the
+  // meta's has_rgb and has_mask say. The mask is 1 channel: 255 robot, 0 elsewhere.
+  absl::Status AddFrame(const Image& arm_only, const Image* rgb, const Image* mask,
+                        const RobotState& state);
   absl::Status Commit(bool success, int success_step);
 
  private:
@@ -87,6 +93,7 @@ struct Episode {
   std::string dir;
   std::string ArmFramePath(int i) const;
   std::string RgbFramePath(int i) const;
+  std::string MaskFramePath(int i) const;
 };
 
 enum class Verify { kSizes, kChecksums };

@@ -9,6 +9,8 @@
 #include <chrono>
 #include <thread>
 
+#include <nlohmann/json.hpp>
+
 #include "absl/strings/str_cat.h"
 #include "core/base/file_util.h"
 #include "core/data/dataset.h"
@@ -116,6 +118,19 @@ TEST(Collect, SeveralArmsGiveExactCrossArmPairs) {
     EXPECT_EQ(b->meta.embodiment, "family:3");
     EXPECT_EQ(a->states, b->states);  // the same rollout, frame for frame
     EXPECT_NE(ReadPng(a->ArmFramePath(0))->pixels, ReadPng(b->ArmFramePath(0))->pixels);
+    // The mask travels with the frame, and every lit arm pixel lies inside it.
+    ASSERT_TRUE(b->meta.has_mask);
+    const Image arm = *ReadPng(b->ArmFramePath(0)), mask = *ReadPng(b->MaskFramePath(0));
+    ASSERT_EQ(mask.channels, 1);
+    int robot = 0;
+    for (size_t i = 0; i < mask.pixels.size(); ++i) {
+      robot += mask.pixels[i] == 255;
+      const bool lit = arm.pixels[3 * i] | arm.pixels[3 * i + 1] | arm.pixels[3 * i + 2];
+      if (lit) {
+        ASSERT_EQ(mask.pixels[i], 255) << "pixel " << i;
+      }
+    }
+    EXPECT_GT(robot, 0);
   }
   EXPECT_EQ(RunCollect(o)->collected, 0);  // resumes as one plan
   o.embodiment = "canonical,family:3,canonical";
@@ -123,6 +138,29 @@ TEST(Collect, SeveralArmsGiveExactCrossArmPairs) {
             absl::string_view::npos);
   o.embodiment = "canonical,family:03";
   EXPECT_NE(RunCollect(o).status().message().find("--embodiment"), absl::string_view::npos);
+}
+
+TEST(Collect, PlansFromBeforeMasksResumeWithoutThem) {
+  const std::string out = testing::ScratchDir();
+  CollectOptions o = Tiny(out);
+  o.masks = false;
+  o.max_new_episodes = 1;
+  ASSERT_TRUE(RunCollect(o).ok());
+  // Such a plan has no "masks" field at all.
+  const std::string plan_path = JoinPath(out, "collect.json");
+  nlohmann::json plan = nlohmann::json::parse(*ReadFile(plan_path));
+  plan.erase("masks");
+  ASSERT_TRUE(WriteFileAtomic(plan_path, plan.dump()).ok());
+  o.max_new_episodes = -1;
+  o.masks = true;
+  EXPECT_NE(RunCollect(o).status().message().find("(masks differ)"), absl::string_view::npos);
+  o.masks = false;
+  auto sum = RunCollect(o);
+  ASSERT_TRUE(sum.ok()) << sum.status();
+  EXPECT_TRUE(sum->complete);
+  auto ep = ReadEpisode(JoinPath(JoinPath(out, "episodes"), "reach-canonical-s000000"));
+  ASSERT_TRUE(ep.ok()) << ep.status();
+  EXPECT_FALSE(ep->meta.has_mask);
 }
 
 TEST(Collect, ParallelWorkersProduceTheSameDataset) {

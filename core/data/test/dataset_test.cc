@@ -33,7 +33,9 @@ void WriteEpisode(const std::string& dir, const std::string& task, uint64_t seed
   auto w = EpisodeWriter::Begin(dir, Meta(task, seed));
   ASSERT_TRUE(w.ok()) << w.status();
   for (int i = 0; i < frames; ++i) {
-    ASSERT_TRUE(w->AddFrame(Frame(16, 12, uint8_t(i)), nullptr, {0.1f * i, 0.6f, 0.2f, 1.0f}).ok());
+    ASSERT_TRUE(
+        w->AddFrame(Frame(16, 12, uint8_t(i)), nullptr, nullptr, {0.1f * i, 0.6f, 0.2f, 1.0f})
+            .ok());
   }
   ASSERT_TRUE(w->Commit(true, frames - 1).ok());
 }
@@ -65,12 +67,71 @@ TEST(Dataset, RoundTrip) {
   EXPECT_EQ(img->pixels, Frame(16, 12, 2).pixels);
 }
 
+// A mask whose robot pixels are those of row `r` and below.
+Image MaskFrom(int w, int h, int r) {
+  Image m(w, h, 1);
+  for (int y = r; y < h; ++y) {
+    for (int x = 0; x < w; ++x) m.pixels[size_t(y) * w + x] = 255;
+  }
+  return m;
+}
+
+TEST(Dataset, MasksTravelWithTheirFrames) {
+  const std::string dir = testing::ScratchDir();
+  EpisodeMeta meta = Meta("reach", 4);
+  meta.has_mask = true;
+  auto w = EpisodeWriter::Begin(dir, meta);
+  ASSERT_TRUE(w.ok()) << w.status();
+  const Image arm = Frame(16, 12, 0);
+  // Refused: a frame without its mask, a mask of three channels or another size.
+  EXPECT_NE(w->AddFrame(arm, nullptr, nullptr, {0, 0, 0, 0}).message().find("masks"),
+            absl::string_view::npos);
+  EXPECT_FALSE(w->AddFrame(arm, nullptr, &arm, {0, 0, 0, 0}).ok());
+  const Image small = MaskFrom(8, 8, 0);
+  EXPECT_NE(w->AddFrame(arm, nullptr, &small, {0, 0, 0, 0}).message().find("mask 0"),
+            absl::string_view::npos);
+  for (int i = 0; i < 3; ++i) {
+    const Image m = MaskFrom(16, 12, 4 * i);
+    ASSERT_TRUE(w->AddFrame(arm, nullptr, &m, {0, 0, 0, 0}).ok());
+  }
+  ASSERT_TRUE(w->Commit(true, 2).ok());
+  const std::string ep_dir = JoinPath(JoinPath(dir, "episodes"), meta.id);
+  auto ep = ReadEpisode(ep_dir, Verify::kChecksums);
+  ASSERT_TRUE(ep.ok()) << ep.status();
+  EXPECT_TRUE(ep->meta.has_mask);
+  auto m1 = ReadPng(ep->MaskFramePath(1));
+  ASSERT_TRUE(m1.ok()) << m1.status();
+  EXPECT_EQ(m1->channels, 1);
+  EXPECT_EQ(m1->pixels, MaskFrom(16, 12, 4).pixels);
+  // A missing mask file is data loss, named.
+  ASSERT_TRUE(RemoveAll(ep->MaskFramePath(2)).ok());
+  EXPECT_NE(ReadEpisode(ep_dir).status().message().find("mask/000002.png"),
+            absl::string_view::npos);
+}
+
+TEST(Dataset, EpisodesFromBeforeMasksReadWithout) {
+  const std::string dir = testing::ScratchDir();
+  WriteEpisode(dir, "reach", 0, 2);
+  const std::string ep_dir =
+      JoinPath(JoinPath(dir, "episodes"), EpisodeId("reach", "canonical", 0));
+  const std::string path = JoinPath(ep_dir, "episode.json");
+  nlohmann::json j = nlohmann::json::parse(*ReadFile(path));
+  j.erase("has_mask");
+  ASSERT_TRUE(WriteFileAtomic(path, j.dump()).ok());
+  auto ep = ReadEpisode(ep_dir);
+  ASSERT_TRUE(ep.ok()) << ep.status();
+  EXPECT_FALSE(ep->meta.has_mask);
+  j["has_mask"] = "yes";
+  ASSERT_TRUE(WriteFileAtomic(path, j.dump()).ok());
+  EXPECT_NE(ReadEpisode(ep_dir).status().message().find("has_mask"), absl::string_view::npos);
+}
+
 TEST(Dataset, UncommittedEpisodeLeavesNothing) {
   const std::string dir = testing::ScratchDir();
   {
     auto w = EpisodeWriter::Begin(dir, Meta("reach", 3));
     ASSERT_TRUE(w.ok());
-    ASSERT_TRUE(w->AddFrame(Frame(16, 12, 0), nullptr, {0, 0, 0, 0}).ok());
+    ASSERT_TRUE(w->AddFrame(Frame(16, 12, 0), nullptr, nullptr, {0, 0, 0, 0}).ok());
   }  // destroyed without Commit
   EXPECT_TRUE(ListDir(JoinPath(dir, "episodes"))->empty());
 }
@@ -79,7 +140,7 @@ TEST(Dataset, WrongFrameSizeIsRejected) {
   const std::string dir = testing::ScratchDir();
   auto w = EpisodeWriter::Begin(dir, Meta("reach", 0));
   ASSERT_TRUE(w.ok());
-  absl::Status st = w->AddFrame(Frame(8, 8, 0), nullptr, {0, 0, 0, 0});
+  absl::Status st = w->AddFrame(Frame(8, 8, 0), nullptr, nullptr, {0, 0, 0, 0});
   EXPECT_EQ(st.code(), absl::StatusCode::kInvalidArgument);
   EXPECT_NE(st.message().find("16x12"), absl::string_view::npos);
 }
