@@ -89,7 +89,7 @@ absl::StatusOr<GateCalibration> CalibrateGate(const CalibrateGateOptions& o) {
                           ReadEpisode(JoinPath(JoinPath(job.dataset, "episodes"), job.episode)));
     std::vector<Image> frames;
     for (int i = 0; i < ep.meta.num_frames; ++i) {
-      VICX_ASSIGN_OR_RETURN(Image img, ReadPng(ep.ArmFramePath(i)));
+      VICX_ASSIGN_OR_RETURN(Image img, ReadModelFrame(ep, i, tr.encoder().reads_mask()));
       frames.push_back(std::move(img));
     }
     VICX_ASSIGN_OR_RETURN(const EncodedVideo video, tr.Encode(std::move(frames)));

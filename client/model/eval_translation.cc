@@ -106,7 +106,7 @@ absl::Status EvalEpisode(const Job& job, const Translator& tr, const EvalTransla
   std::vector<Image> frames(size_t(ep.meta.num_frames));
   for (int i = 0; i < ep.meta.num_frames; ++i) {
     Image& img = frames[size_t(i)];
-    VICX_ASSIGN_OR_RETURN(img, ReadPng(ep.ArmFramePath(i)));
+    VICX_ASSIGN_OR_RETURN(img, ReadModelFrame(ep, i, tr.encoder().reads_mask()));
     if (o.query_morph != 0) {
       VICX_ASSIGN_OR_RETURN(img, MorphArm(img, o.query_morph));
     }

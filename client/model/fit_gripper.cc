@@ -14,6 +14,7 @@
 #include "core/base/status_macros.h"
 #include "core/calibration/calibration.h"
 #include "core/data/dataset.h"
+#include "core/encoders/encoder.h"
 #include "core/v2t/model.h"
 #include "sim/expert_rollout.h"
 #include "sim/renderer.h"
@@ -56,8 +57,9 @@ absl::StatusOr<std::vector<Dataset>> OpenDatasets(const std::vector<std::string>
   return out;
 }
 
+// `masks`: the model's encoder reads masks, so its head is fed what the encoder is.
 absl::Status Gather(const std::vector<Dataset>& datasets, const calib::GripperHead& head,
-                    const FitGripperOptions& o, Rng& rng, Samples* out) {
+                    const FitGripperOptions& o, bool masks, Rng& rng, Samples* out) {
   out->dim = head.crop_width * head.crop_height;
   int64_t episodes = 0;
   for (const Dataset& d : datasets) episodes += int64_t(d.manifest.episodes.size());
@@ -68,7 +70,7 @@ absl::Status Gather(const std::vector<Dataset>& datasets, const calib::GripperHe
       VICX_ASSIGN_OR_RETURN(Episode ep, ReadEpisode(JoinPath(JoinPath(d.dir, "episodes"), e.id)));
       int read = 0;
       for (int i = 0; i < ep.meta.num_frames; i += o.stride) {
-        VICX_ASSIGN_OR_RETURN(Image img, ReadPng(ep.ArmFramePath(i)));
+        VICX_ASSIGN_OR_RETURN(Image img, ReadModelFrame(ep, i, masks));
         const RobotState& s = ep.states[size_t(i)];
         std::array<double, 3> hand;
         for (int k = 0; k < 3; ++k) hand[k] = s[k] + rng.Uniform(-o.jitter_m, o.jitter_m);
@@ -143,7 +145,11 @@ absl::StatusOr<GripperFit> FitGripper(const FitGripperOptions& o) {
   if (!(o.ridge > 0 && std::isfinite(o.ridge)))
     return absl::InvalidArgumentError("--ridge: must be a positive number");
   // The model must be one (its calibration readable) before any frame is read; its gate stays.
-  VICX_RETURN_IF_ERROR(v2t::ReadModelJson(JoinPath(o.model_dir, v2t::kModelJson)).status());
+  VICX_ASSIGN_OR_RETURN(const v2t::ModelMeta meta,
+                        v2t::ReadModelJson(JoinPath(o.model_dir, v2t::kModelJson)));
+  VICX_ASSIGN_OR_RETURN(const std::unique_ptr<ImageEncoder> encoder,
+                        MakeEncoderFor(meta.encoder_id));
+  const bool masks = encoder->reads_mask();
   VICX_ASSIGN_OR_RETURN(calib::Calibration calibration, calib::ReadCalibration(o.model_dir));
   VICX_ASSIGN_OR_RETURN(std::vector<Dataset> fit_sets, OpenDatasets(o.datasets, "--datasets"));
   std::vector<Dataset> val_sets;
@@ -168,7 +174,7 @@ absl::StatusOr<GripperFit> FitGripper(const FitGripperOptions& o) {
 
   Rng rng(o.seed);
   Samples train;
-  VICX_RETURN_IF_ERROR(Gather(fit_sets, head, o, rng, &train));
+  VICX_RETURN_IF_ERROR(Gather(fit_sets, head, o, masks, rng, &train));
   if (train.size() < int64_t(head.crop_width) * head.crop_height) {
     return absl::FailedPreconditionError(absl::StrCat(
         "--datasets: only ", train.size(), " frames with a hand found (", train.skipped,
@@ -178,7 +184,7 @@ absl::StatusOr<GripperFit> FitGripper(const FitGripperOptions& o) {
   fit.fit = Score(head, train, absl::StrJoin(o.datasets, ","));
   for (const Dataset& d : val_sets) {
     Samples val;
-    VICX_RETURN_IF_ERROR(Gather({d}, head, o, rng, &val));
+    VICX_RETURN_IF_ERROR(Gather({d}, head, o, masks, rng, &val));
     fit.val.push_back(Score(head, val, d.dir));
   }
   head.calibration = absl::StrFormat(

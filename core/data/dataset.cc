@@ -243,6 +243,15 @@ std::string Episode::ArmFramePath(int i) const { return FramePath(dir, "arm", i)
 std::string Episode::RgbFramePath(int i) const { return FramePath(dir, "rgb", i); }
 std::string Episode::MaskFramePath(int i) const { return FramePath(dir, "mask", i); }
 
+absl::StatusOr<Image> ReadModelFrame(const Episode& ep, int i, bool mask) {
+  if (!mask || !ep.meta.has_mask) return ReadPng(ep.ArmFramePath(i));
+  VICX_ASSIGN_OR_RETURN(Image m, ReadPng(ep.MaskFramePath(i)));
+  if (m.channels != 1) {
+    return absl::DataLossError(absl::StrCat(ep.MaskFramePath(i), ": a mask has one channel"));
+  }
+  return m;
+}
+
 absl::StatusOr<Episode> ReadEpisode(const std::string& episode_dir, Verify verify) {
   const std::string meta_path = JoinPath(episode_dir, kEpisodeJson);
   VICX_ASSIGN_OR_RETURN(json j, ParseJsonFile(meta_path));

@@ -96,6 +96,11 @@ struct Episode {
   std::string MaskFramePath(int i) const;
 };
 
+// Frame `i` as a model's encoder is fed it: the robot mask when `mask` (an encoder that reads
+// masks, ImageEncoder::reads_mask) and the episode has masks; the arm-only frame otherwise,
+// from which such an encoder takes the non-black pixels, as encoders without masks do.
+absl::StatusOr<Image> ReadModelFrame(const Episode& ep, int i, bool mask);
+
 enum class Verify { kSizes, kChecksums };
 absl::StatusOr<Episode> ReadEpisode(const std::string& episode_dir, Verify verify = Verify::kSizes);
 

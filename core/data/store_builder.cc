@@ -76,7 +76,7 @@ absl::Status EncodeInto(const std::string& dataset_dir, const std::vector<Select
       if (!ep.ok()) return fail(ep.status());
       Encoded& r = results[i];
       for (int fi = 0; fi < ep->meta.num_frames; ++fi) {
-        auto img = ReadPng(ep->ArmFramePath(fi));
+        auto img = ReadModelFrame(*ep, fi, encoder.reads_mask());
         if (img.ok() && how.arm_morph != 0) img = MorphArm(*img, how.arm_morph);
         if (!img.ok()) return fail(img.status());
         if (absl::Status st = encoder.Encode(*img, &f); !st.ok()) {

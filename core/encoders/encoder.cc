@@ -24,10 +24,13 @@ std::string EncoderId::ToString() const {
   return absl::StrCat(name, "/v", version, "[", params, "]{", fitted_sha256, "}");
 }
 
-std::vector<std::string> EncoderNames() { return {"silhouette", "hog", "skeleton"}; }
+std::vector<std::string> EncoderNames() {
+  return {"silhouette", "silhouette-mask", "hog", "skeleton"};
+}
 
 absl::StatusOr<std::unique_ptr<ImageEncoder>> MakeEncoder(const std::string& name) {
   if (name == "silhouette") return encoders::MakeSilhouette();
+  if (name == "silhouette-mask") return encoders::MakeSilhouetteMask();
   if (name == "hog") return encoders::MakeHog();
   if (name == "skeleton") return encoders::MakeSkeleton();
   return absl::InvalidArgumentError(absl::StrCat(

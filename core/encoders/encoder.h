@@ -47,10 +47,16 @@ class ImageEncoder {
   virtual int grid_w() const = 0;
   virtual int patch_dim() const = 0;
   // `arm_only`: RGB, robot pixels on black, any size (resampled internally). Deterministic.
+  // An encoder that reads masks is given the frame's robot mask instead (1 channel, 255
+  // robot) wherever one exists; a frame without one is read by its non-black pixels.
   virtual absl::Status Encode(const Image& arm_only, ImageFeatures* out) const = 0;
+  // Whether this encoder is fed the robot mask rather than the arm-only frame. The arm-only
+  // frame cannot tell a dark link from the black background; the mask can.
+  virtual bool reads_mask() const { return false; }
 };
 
-// Known encoders: "silhouette" (the default) and "hog".
+// Known encoders: "silhouette" (the default), "silhouette-mask" (silhouette fed the robot mask),
+// "hog" and "skeleton".
 std::vector<std::string> EncoderNames();
 inline constexpr char kDefaultEncoder[] = "silhouette";
 absl::StatusOr<std::unique_ptr<ImageEncoder>> MakeEncoder(const std::string& name);

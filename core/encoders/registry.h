@@ -12,6 +12,7 @@ namespace vicx::encoders {
 absl::Status CheckInput(const Image& img);
 
 std::unique_ptr<ImageEncoder> MakeSilhouette();
+std::unique_ptr<ImageEncoder> MakeSilhouetteMask();
 std::unique_ptr<ImageEncoder> MakeHog();
 std::unique_ptr<ImageEncoder> MakeSkeleton();
 

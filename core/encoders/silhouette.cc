@@ -6,6 +6,9 @@
 // texture, so an orange boxy arm retrieves red-arm references by shape alone.
 //   global:  16 x 16 coverage, Gaussian blur sigma 1 cell, centred, L2-normalised (256-D)
 //   patches: 16 x 16 grid, per cell the 2 x 2 sub-cell coverages of a 32 x 32 grid (4-D)
+// "silhouette-mask" is the same computation fed the frame's robot mask (reads_mask): every arm
+// pixel counts, the dark ones too, which the arm-only frame's brightness loses (about a third
+// of the canonical arm's, at its black joints). Its own id keeps its stores and models apart.
 #include "absl/strings/str_format.h"
 #include "core/encoders/encoder.h"
 #include "core/encoders/pixel_grids.h"
@@ -19,11 +22,12 @@ constexpr float kSigma = 1.0f;
 
 class Silhouette : public ImageEncoder {
  public:
-  Silhouette()
-      : id_{"silhouette", 1,
-            absl::StrFormat("grid=%d,sigma=%.2f,threshold=%d", kGrid, kSigma, kMaskThreshold), ""} {
-  }
+  explicit Silhouette(bool reads_mask)
+      : id_{reads_mask ? "silhouette-mask" : "silhouette", 1,
+            absl::StrFormat("grid=%d,sigma=%.2f,threshold=%d", kGrid, kSigma, kMaskThreshold), ""},
+        reads_mask_(reads_mask) {}
   const EncoderId& id() const override { return id_; }
+  bool reads_mask() const override { return reads_mask_; }
   int global_dim() const override { return kGrid * kGrid; }
   int grid_h() const override { return kGrid; }
   int grid_w() const override { return kGrid; }
@@ -48,10 +52,12 @@ class Silhouette : public ImageEncoder {
 
  private:
   EncoderId id_;
+  bool reads_mask_;
 };
 
 }  // namespace
 
-std::unique_ptr<ImageEncoder> MakeSilhouette() { return std::make_unique<Silhouette>(); }
+std::unique_ptr<ImageEncoder> MakeSilhouette() { return std::make_unique<Silhouette>(false); }
+std::unique_ptr<ImageEncoder> MakeSilhouetteMask() { return std::make_unique<Silhouette>(true); }
 
 }  // namespace vicx::encoders

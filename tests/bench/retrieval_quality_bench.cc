@@ -104,7 +104,7 @@ int main(int argc, char** argv) {
       std::vector<float> q;
       ImageFeatures f;
       for (int i = 0; i < ep->meta.num_frames; ++i) {
-        auto img = ReadPng(ep->ArmFramePath(i));
+        auto img = ReadModelFrame(*ep, i, (*encoder)->reads_mask());
         if (!img.ok()) return 1;
         const auto t0 = std::chrono::steady_clock::now();
         (void)(*encoder)->Encode(*img, &f);

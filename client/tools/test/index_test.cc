@@ -3,6 +3,7 @@
 
 #include "client/data/collect.h"
 #include "core/base/file_util.h"
+#include "core/data/dataset.h"
 #include "core/data/store.h"
 #include "core/data/store_builder.h"
 #include "core/encoders/encoder.h"
@@ -22,6 +23,37 @@ std::string Collect(const std::string& dir, std::vector<std::pair<std::string, i
   auto sum = RunCollect(o);
   EXPECT_TRUE(sum.ok()) << sum.status();
   return dir;
+}
+
+TEST(Index, AMaskReadingEncoderIsFedTheDatasetsMasks) {
+  const std::string root = testing::ScratchDir();
+  const std::string train = Collect(JoinPath(root, "train"), {{"reach", 2}}, 0);
+  StoreBuildOptions o;
+  o.progress = false;
+  o.encoder = "silhouette-mask";
+  ASSERT_TRUE(BuildStore(train, JoinPath(root, "masked"), o).ok());
+  o.encoder = "silhouette";
+  ASSERT_TRUE(BuildStore(train, JoinPath(root, "plain"), o).ok());
+  auto masked = ReferenceStore::Open(JoinPath(root, "masked"));
+  auto plain = ReferenceStore::Open(JoinPath(root, "plain"));
+  ASSERT_TRUE(masked.ok() && plain.ok());
+  EXPECT_EQ((*masked)->encoder_id(), (*MakeEncoder("silhouette-mask"))->id().ToString());
+  int differ = 0;
+  for (uint32_t row = 0; row < 20; ++row) {
+    const Hit h{0, row, 0};
+    auto ep = ReadEpisode(JoinPath(JoinPath(train, "episodes"), (*masked)->episode(h).id));
+    ASSERT_TRUE(ep.ok()) << ep.status();
+    ImageFeatures want;
+    ASSERT_TRUE((*MakeEncoder("silhouette-mask"))
+                    ->Encode(*ReadPng(ep->MaskFramePath(int((*masked)->frame(h)))), &want)
+                    .ok());
+    std::vector<float> got(size_t((*masked)->dim())), lit(size_t((*plain)->dim()));
+    (*masked)->feature(h, got.data());
+    (*plain)->feature(h, lit.data());
+    for (size_t i = 0; i < got.size(); ++i) ASSERT_NEAR(got[i], want.global[i], 1e-6f) << i;
+    differ += got != lit;  // the canonical arm's dark joints are arm only in the mask
+  }
+  EXPECT_GT(differ, 10);
 }
 
 TEST(Index, BuildSearchAndAdd) {

@@ -103,6 +103,9 @@ TEST(Dataset, MasksTravelWithTheirFrames) {
   ASSERT_TRUE(m1.ok()) << m1.status();
   EXPECT_EQ(m1->channels, 1);
   EXPECT_EQ(m1->pixels, MaskFrom(16, 12, 4).pixels);
+  // A model whose encoder reads masks is fed them; any other, the arm-only frame.
+  EXPECT_EQ(ReadModelFrame(*ep, 1, true)->pixels, m1->pixels);
+  EXPECT_EQ(ReadModelFrame(*ep, 1, false)->pixels, arm.pixels);
   // A missing mask file is data loss, named.
   ASSERT_TRUE(RemoveAll(ep->MaskFramePath(2)).ok());
   EXPECT_NE(ReadEpisode(ep_dir).status().message().find("mask/000002.png"),
@@ -121,6 +124,7 @@ TEST(Dataset, EpisodesFromBeforeMasksReadWithout) {
   auto ep = ReadEpisode(ep_dir);
   ASSERT_TRUE(ep.ok()) << ep.status();
   EXPECT_FALSE(ep->meta.has_mask);
+  EXPECT_EQ(ReadModelFrame(*ep, 1, true)->pixels, Frame(16, 12, 1).pixels);  // no mask to feed
   j["has_mask"] = "yes";
   ASSERT_TRUE(WriteFileAtomic(path, j.dump()).ok());
   EXPECT_NE(ReadEpisode(ep_dir).status().message().find("has_mask"), absl::string_view::npos);

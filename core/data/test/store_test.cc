@@ -568,5 +568,40 @@ TEST(Encoder, DeterministicNormalisedAndIdentified) {
   EXPECT_FALSE((*MakeEncoder("silhouette"))->Encode(Image(2, 2, 3), &f).ok());
 }
 
+TEST(Encoder, SilhouetteMaskCountsTheDarkArmTheFrameLoses) {
+  // An arm whose upper half is lit and lower half nearly black, on the black background.
+  Image arm(224, 224, 3), mask(224, 224, 1);
+  for (int y = 60; y < 160; ++y) {
+    for (int x = 100; x < 130; ++x) {
+      std::fill_n(arm.row(y) + 3 * x, 3, uint8_t(y < 110 ? 200 : 10));
+      mask.row(y)[x] = 255;
+    }
+  }
+  auto plain = MakeEncoder("silhouette"), masked = MakeEncoder("silhouette-mask");
+  ASSERT_TRUE(plain.ok() && masked.ok());
+  EXPECT_FALSE((*plain)->reads_mask());
+  EXPECT_TRUE((*masked)->reads_mask());
+  EXPECT_NE((*plain)->id().ToString(), (*masked)->id().ToString());  // stores never mix them
+  ImageFeatures from_frame, from_mask, fallback, whole;
+  ASSERT_TRUE((*plain)->Encode(arm, &from_frame).ok());
+  ASSERT_TRUE((*masked)->Encode(mask, &from_mask).ok());
+  ASSERT_TRUE((*masked)->Encode(arm, &fallback).ok());
+  // Without a mask it reads the frame as silhouette does; with one, the whole arm.
+  EXPECT_EQ(fallback.global, from_frame.global);
+  EXPECT_NE(from_mask.global, from_frame.global);
+  Image lit(224, 224, 3);
+  for (int y = 60; y < 160; ++y) {
+    for (int x = 100; x < 130; ++x) std::fill_n(lit.row(y) + 3 * x, 3, uint8_t(200));
+  }
+  ASSERT_TRUE((*plain)->Encode(lit, &whole).ok());
+  for (size_t i = 0; i < whole.global.size(); ++i) {
+    EXPECT_NEAR(from_mask.global[i], whole.global[i], 1e-6f) << i;
+  }
+  float covered = 0, lit_covered = 0;
+  for (float v : from_mask.patches) covered += v;
+  for (float v : from_frame.patches) lit_covered += v;
+  EXPECT_NEAR(lit_covered / covered, 0.5f, 0.02f);  // the frame alone sees half the arm
+}
+
 }  // namespace
 }  // namespace vicx
