@@ -98,6 +98,21 @@ absl::StatusOr<Image> DecodeFrame(const Frame& frame, int max_side, const std::s
   return img;
 }
 
+absl::StatusOr<Image> DecodeMaskOf(const Frame& frame, int index, ImageSize size, int max_side,
+                                   const std::string& field) {
+  const std::string name = absl::StrCat(field, "[", index, "].mask");
+  auto decoded = DecodePng(frame.mask(), max_side);
+  if (!decoded.ok()) return Invalid(name, decoded.status().message());
+  if (decoded->channels != 1) {
+    return Invalid(name, absl::StrCat("has ", decoded->channels, " channels, one wanted"));
+  }
+  if (decoded->width != size.width || decoded->height != size.height) {
+    return Invalid(name, absl::StrCat("is ", decoded->width, "x", decoded->height,
+                                      " but its frame is ", size.width, "x", size.height));
+  }
+  return decoded;
+}
+
 absl::Status CheckFrameCount(int count, const FrameLimits& limits, const std::string& field) {
   if (count <= 0) return Invalid(field, "the video has no frames");
   if (count > limits.max_frames) {
@@ -158,11 +173,26 @@ absl::StatusOr<vicx::v1::Frame> EncodeFrame(const Image& image, vicx::v1::ImageE
 }
 
 absl::Status EncodeFrames(const std::vector<Image>& images, vicx::v1::ImageEncoding encoding,
-                          google::protobuf::RepeatedPtrField<vicx::v1::Frame>* out) {
+                          google::protobuf::RepeatedPtrField<vicx::v1::Frame>* out,
+                          const std::vector<Image>* masks) {
+  if (masks && masks->size() != images.size()) {
+    return absl::InvalidArgumentError(
+        absl::StrCat("masks: ", masks->size(), " for ", images.size(), " frames"));
+  }
   for (size_t i = 0; i < images.size(); ++i) {
     auto f = EncodeFrame(images[i], encoding);
     if (!f.ok()) {
       return absl::InvalidArgumentError(absl::StrCat("frames[", i, "]: ", f.status().message()));
+    }
+    if (masks) {
+      const Image& m = (*masks)[i];
+      if (m.channels != 1 || m.width != images[i].width || m.height != images[i].height) {
+        return absl::InvalidArgumentError(
+            absl::StrCat("frames[", i, "].mask: one channel of the frame's size wanted"));
+      }
+      auto png = EncodePng(m, 1);
+      if (!png.ok()) return png.status();
+      f->set_mask(std::move(*png));
     }
     *out->Add() = std::move(*f);
   }

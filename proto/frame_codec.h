@@ -41,6 +41,10 @@ absl::StatusOr<Image> DecodeFrame(const vicx::v1::Frame& frame, int max_side,
 absl::StatusOr<Image> DecodeFrameOf(const vicx::v1::Frame& frame, int index, ImageSize first,
                                     int max_side, const std::string& field = "frames");
 
+// field[index]'s mask (Frame.mask, which must be set) decoded: a one-channel PNG of `size`.
+absl::StatusOr<Image> DecodeMaskOf(const vicx::v1::Frame& frame, int index, ImageSize size,
+                                   int max_side, const std::string& field = "frames");
+
 // A frame's size from its header (PNG, JPEG) or its fields (RAW_RGB8), with every check
 // DecodeFrame makes before decoding (encoding, signature, the side limit, the declared size):
 // what the frame will cost, before anything is decoded.
@@ -52,7 +56,9 @@ absl::StatusOr<ImageSize> FrameSize(const vicx::v1::Frame& frame, int max_side,
 absl::StatusOr<vicx::v1::Frame> EncodeFrame(const Image& image, vicx::v1::ImageEncoding encoding);
 
 // Appends every image to `out` (a request's frames); errors name the frame ("frames[3]: ...").
+// `masks`, when given, holds one 1-channel robot mask per image, sent as each frame's mask.
 absl::Status EncodeFrames(const std::vector<Image>& images, vicx::v1::ImageEncoding encoding,
-                          google::protobuf::RepeatedPtrField<vicx::v1::Frame>* out);
+                          google::protobuf::RepeatedPtrField<vicx::v1::Frame>* out,
+                          const std::vector<Image>* masks = nullptr);
 
 }  // namespace vicx

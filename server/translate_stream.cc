@@ -99,6 +99,7 @@ class TranslatorService::StreamReactor final
       double decode_ms = 0, segment_ms = 0;  // not reported: a stream's answers carry no timings
       for (int i = 0; i < msg->frames_size(); ++i) {
         VICX_ASSIGN_OR_RETURN(Image img, svc_->ArmOnlyFrame(msg->frames(i), first + i, *size, seg,
+                                                            b.translator->encoder().reads_mask(),
                                                             &decode_ms, &segment_ms));
         frames.push_back(std::move(img));
       }

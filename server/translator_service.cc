@@ -123,8 +123,24 @@ int64_t TranslatorService::DecodedBytes(ImageSize size, int frames, bool segment
 
 absl::StatusOr<Image> TranslatorService::ArmOnlyFrame(const pb::Frame& frame, int index,
                                                       ImageSize first, const Segmenter& seg,
-                                                      double* decode_ms, double* segment_ms) const {
+                                                      bool masks, double* decode_ms,
+                                                      double* segment_ms) const {
   auto t0 = std::chrono::steady_clock::now();
+  if (masks && !frame.mask().empty()) {
+    // The frame itself is checked as any other (its header, its size), not decoded: the model
+    // reads only its mask.
+    const std::string name = absl::StrCat("frames[", index, "]");
+    VICX_ASSIGN_OR_RETURN(const ImageSize size, FrameSize(frame, options_.frames.max_side, name));
+    if (size.width != first.width || size.height != first.height) {
+      return absl::InvalidArgumentError(absl::StrCat(name, ": is ", size.width, "x", size.height,
+                                                     " but frames[0] is ", first.width, "x",
+                                                     first.height, " (mixed resolutions)"));
+    }
+    VICX_ASSIGN_OR_RETURN(Image mask, DecodeMaskOf(frame, index, size, options_.frames.max_side));
+    VICX_ASSIGN_OR_RETURN(mask, ShrinkToFit(std::move(mask), options_.frame_side));
+    *decode_ms += MsSince(t0);
+    return mask;
+  }
   VICX_ASSIGN_OR_RETURN(Image img, DecodeFrameOf(frame, index, first, options_.frames.max_side));
   *decode_ms += MsSince(t0);
   if (seg.active()) {
@@ -139,7 +155,7 @@ absl::StatusOr<Image> TranslatorService::ArmOnlyFrame(const pb::Frame& frame, in
 }
 
 absl::StatusOr<std::vector<Image>> TranslatorService::ArmOnlyFrames(
-    const google::protobuf::RepeatedPtrField<pb::Frame>& wire, const Segmenter& seg,
+    const google::protobuf::RepeatedPtrField<pb::Frame>& wire, const Segmenter& seg, bool masks,
     const Call& call, pb::StageTimings* tm, DecodeBudget::Reservation* held) {
   const FrameLimits& limits = options_.frames;
   VICX_RETURN_IF_ERROR(CheckFrameCount(wire.size(), limits));
@@ -149,7 +165,8 @@ absl::StatusOr<std::vector<Image>> TranslatorService::ArmOnlyFrames(
   frames.reserve(size_t(wire.size()));
   double decode_ms = 0, segment_ms = 0;
   for (int i = 0; i < wire.size(); ++i) {
-    VICX_ASSIGN_OR_RETURN(Image img, ArmOnlyFrame(wire[i], i, size, seg, &decode_ms, &segment_ms));
+    VICX_ASSIGN_OR_RETURN(Image img,
+                          ArmOnlyFrame(wire[i], i, size, seg, masks, &decode_ms, &segment_ms));
     frames.push_back(std::move(img));
     if (i % 32 == 31) VICX_RETURN_IF_ERROR(call.Alive());  // a long request stops at its cap
   }
@@ -201,8 +218,9 @@ grpc::Status TranslatorService::TranslateVideo(grpc::ServerContext* ctx,
     VICX_ASSIGN_OR_RETURN(const Segmenter seg, Segmenter::FromOptions(req->options(), limits()));
     pb::StageTimings* tm = resp->mutable_timings();
     DecodeBudget::Reservation held;
-    VICX_ASSIGN_OR_RETURN(std::vector<Image> frames,
-                          ArmOnlyFrames(req->frames(), seg, call, tm, &held));
+    VICX_ASSIGN_OR_RETURN(
+        std::vector<Image> frames,
+        ArmOnlyFrames(req->frames(), seg, b.translator->encoder().reads_mask(), call, tm, &held));
     VICX_ASSIGN_OR_RETURN(const Translation tr,
                           b.translator->Translate(std::move(frames), opts, &runner));
 
@@ -244,8 +262,9 @@ grpc::Status TranslatorService::RetrieveRefs(grpc::ServerContext* ctx,
       call.Note(req->frames_size(), k);
       VICX_ASSIGN_OR_RETURN(const Segmenter seg, Segmenter::FromOptions(req->options(), limits()));
       DecodeBudget::Reservation held;
-      VICX_ASSIGN_OR_RETURN(std::vector<Image> frames,
-                            ArmOnlyFrames(req->frames(), seg, call, tm, &held));
+      VICX_ASSIGN_OR_RETURN(
+          std::vector<Image> frames,
+          ArmOnlyFrames(req->frames(), seg, b.translator->encoder().reads_mask(), call, tm, &held));
       VICX_ASSIGN_OR_RETURN(const EncodedVideo video, b.translator->Encode(std::move(frames)));
       tm->set_encode_ms(video.encode_ms);
       VICX_RETURN_IF_ERROR(call.Alive());

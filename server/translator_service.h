@@ -85,16 +85,17 @@ class TranslatorService final : public vicx::v1::Translator::WithCallbackMethod_
   absl::StatusOr<TranslateOptions> ParseOptions(const vicx::v1::TranslateOptions& o,
                                                 const ServingBundle& b) const;
   // Wire frame `index` as the translator reads it: decoded (it must have frames[0]'s size,
-  // `first`), segmented to arm-only when `seg` is active, shrunk to frame_side. The time each
-  // part took is added to the sums.
+  // `first`), segmented to arm-only when `seg` is active, shrunk to frame_side. With `masks`
+  // (the model's encoder reads masks) a frame that carries its mask is read as that mask, which
+  // says what is robot better than any cut of ours. The time each part took is added to the sums.
   absl::StatusOr<Image> ArmOnlyFrame(const vicx::v1::Frame& frame, int index, ImageSize first,
-                                     const Segmenter& seg, double* decode_ms,
+                                     const Segmenter& seg, bool masks, double* decode_ms,
                                      double* segment_ms) const;
   // The request's frames, one ArmOnlyFrame at a time (decoding and segmenting timed); what they
   // take is reserved in `held` first.
   absl::StatusOr<std::vector<Image>> ArmOnlyFrames(
       const google::protobuf::RepeatedPtrField<vicx::v1::Frame>& frames, const Segmenter& seg,
-      const Call& call, vicx::v1::StageTimings* tm, DecodeBudget::Reservation* held);
+      bool masks, const Call& call, vicx::v1::StageTimings* tm, DecodeBudget::Reservation* held);
   // What `frames` frames of `size` take while a request decodes them: one at full size (and a
   // full-size background when segmenting), and KeptBytes.
   int64_t DecodedBytes(ImageSize size, int frames, bool segmented) const;

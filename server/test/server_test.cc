@@ -185,6 +185,67 @@ TEST_F(ServerTest, TranslateVideoEqualsTheInProcessTranslator) {
   }
 }
 
+// The robot mask of a tiny arm-only frame (its lit pixels), and the frame with the arm darkened
+// below any brightness threshold: what a black arm on the black background looks like.
+Image MaskOf(const Image& arm_only) {
+  Image m(arm_only.width, arm_only.height, 1);
+  for (size_t i = 0; i < m.pixels.size(); ++i) {
+    const uint8_t* p = &arm_only.pixels[3 * i];
+    m.pixels[i] = (p[0] | p[1] | p[2]) ? 255 : 0;
+  }
+  return m;
+}
+Image Darkened(const Image& arm_only) {
+  Image d = arm_only;
+  for (uint8_t& v : d.pixels) v = uint8_t(v / 16);
+  return d;
+}
+
+TEST_F(ServerTest, AModelThatReadsMasksReadsTheMaskEachFrameCarries) {
+  auto b = MakeTinyBundle(JoinPath(root_, "masked"), 3, "silhouette-mask");
+  ASSERT_TRUE(b.ok()) << b.status();
+  bundle_ = std::move(*b);
+  Start();
+  auto client = Client();
+  const std::vector<Image>& lit = bundle_.videos[1];
+  std::vector<Image> dark, masks;
+  for (const Image& f : lit) {
+    dark.push_back(Darkened(f));
+    masks.push_back(MaskOf(f));
+  }
+  auto request = [&](const std::vector<Image>& frames, const std::vector<Image>* m) {
+    pb::TranslateVideoRequest req;
+    EXPECT_TRUE(EncodeFrames(frames, pb::IMAGE_ENCODING_PNG, req.mutable_frames(), m).ok());
+    return req;
+  };
+  auto with_masks = client->TranslateVideo(request(dark, &masks));
+  ASSERT_TRUE(with_masks.ok()) << with_masks.status();
+  auto plain = client->TranslateVideo(request(lit, nullptr));
+  ASSERT_TRUE(plain.ok()) << plain.status();
+  // The dark arm with its masks is the lit arm, which its non-black pixels give in full.
+  const Translation want = InProcess(masks, {});
+  ExpectStatesNear(with_masks->states(), want.states);
+  ExpectStatesNear(plain->states(), want.states);
+  // Without its masks the dark arm is nothing the store holds.
+  auto without = client->TranslateVideo(request(dark, nullptr));
+  ASSERT_TRUE(without.ok()) << without.status();
+  int differ = 0;
+  for (int i = 0; i < without->states_size(); ++i) {
+    differ += std::fabs(without->states(i).x() - with_masks->states(i).x()) > 1e-4;
+  }
+  EXPECT_GT(differ, 0);
+  // A bad mask is named: its channels, its size.
+  pb::TranslateVideoRequest bad = request(lit, &masks);
+  bad.mutable_frames(3)->set_mask(*EncodePng(lit[3], 1));
+  auto st = client->TranslateVideo(bad).status();
+  EXPECT_EQ(st.code(), absl::StatusCode::kInvalidArgument);
+  EXPECT_NE(st.message().find("frames[3].mask"), absl::string_view::npos) << st;
+  bad = request(lit, &masks);
+  bad.mutable_frames(2)->set_mask(*EncodePng(Image(8, 8, 1), 1));
+  st = client->TranslateVideo(bad).status();
+  EXPECT_NE(st.message().find("frames[2].mask: is 8x8"), absl::string_view::npos) << st;
+}
+
 // A full-scene version of a tiny video: the arm over a blue gradient wall.
 std::vector<Image> OverScene(const std::vector<Image>& arm_only, Image* background) {
   const int w = arm_only[0].width, h = arm_only[0].height;

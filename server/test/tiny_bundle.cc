@@ -59,9 +59,10 @@ absl::Status WriteTinyModel(const std::string& model_dir, const std::string& sto
   return vicx::testing::WriteModelDir(model_dir, m, vicx::testing::RandomTensors(m.arch, seed));
 }
 
-absl::StatusOr<TinyBundle> MakeTinyBundle(const std::string& root, uint32_t model_seed) {
+absl::StatusOr<TinyBundle> MakeTinyBundle(const std::string& root, uint32_t model_seed,
+                                          const std::string& encoder) {
   VICX_RETURN_IF_ERROR(MakeDirs(root));
-  VICX_ASSIGN_OR_RETURN(auto enc, MakeEncoder("silhouette"));
+  VICX_ASSIGN_OR_RETURN(auto enc, MakeEncoder(encoder));
   TinyBundle b;
   b.store_dir = JoinPath(root, "store");
   b.model_dir = JoinPath(root, "model");

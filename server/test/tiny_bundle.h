@@ -25,8 +25,10 @@ struct TinyBundle {
 // One arm-only frame (RGB, `size` x `size`): episode e's hand at frame f of `frames`.
 Image TinyArmFrame(int episode, int frame, int frames, int size = 64);
 
-// Writes ROOT/store and ROOT/model (ROOT is created). `model_seed` picks the weights.
-absl::StatusOr<TinyBundle> MakeTinyBundle(const std::string& root, uint32_t model_seed = 3);
+// Writes ROOT/store and ROOT/model (ROOT is created). `model_seed` picks the weights,
+// `encoder` the store's encoder (one that reads masks stores the frames' own: they are lit).
+absl::StatusOr<TinyBundle> MakeTinyBundle(const std::string& root, uint32_t model_seed = 3,
+                                          const std::string& encoder = "silhouette");
 
 // (Re)writes a model directory for the store at `store_dir` with weights from `seed`.
 absl::Status WriteTinyModel(const std::string& model_dir, const std::string& store_dir,
