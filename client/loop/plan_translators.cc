@@ -28,10 +28,11 @@ ColorKeySegmentation RobotColors(sim::Embodiment e) {
 // The kNN baseline through the server: its RetrieveRefs gives each frame's nearest references.
 absl::StatusOr<std::vector<RobotState>> RemoteKnn(TranslatorClient& client,
                                                   const std::vector<Image>& frames,
+                                                  const std::vector<Image>* masks,
                                                   pb::ImageEncoding encoding) {
   pb::RetrieveRefsRequest req;
   req.set_k(kKnnRefs);
-  VICX_RETURN_IF_ERROR(EncodeFrames(frames, encoding, req.mutable_frames()));
+  VICX_RETURN_IF_ERROR(EncodeFrames(frames, encoding, req.mutable_frames(), masks));
   VICX_ASSIGN_OR_RETURN(pb::RetrieveRefsResponse resp, client.RetrieveRefs(req));
   if (resp.results_size() != int(frames.size())) {
     return absl::InternalError("RetrieveRefs: one result per frame expected");
@@ -141,7 +142,11 @@ TranslateFn MakeTranslateFn(TranslatorKind kind, TranslationBackend b, SegmentMe
     }
     VICX_ASSIGN_OR_RETURN(std::vector<Image> frames, ArmOnlyFrames(plan, segment, embodiment));
     const int n = kind == TranslatorKind::kV2t0 ? 0 : 5;
+    // The render masks that cut the plan out travel with its frames, for models that read masks.
+    const bool masked =
+        segment == SegmentMethod::kMask && !plan.arm_only && plan.masks.size() == frames.size();
     if (b.local != nullptr) {
+      if (masked && b.local->encoder().reads_mask()) frames = plan.masks;
       if (kind == TranslatorKind::kKnn) return LocalKnn(*b.local, std::move(frames));
       TranslateOptions to;
       to.num_refs = n;
@@ -151,10 +156,11 @@ TranslateFn MakeTranslateFn(TranslatorKind kind, TranslationBackend b, SegmentMe
     if (b.remote == nullptr) return absl::InternalError("no translation backend");
     const pb::ImageEncoding enc =
         b.raw_frames ? pb::IMAGE_ENCODING_RAW_RGB8 : pb::IMAGE_ENCODING_PNG;
-    if (kind == TranslatorKind::kKnn) return RemoteKnn(*b.remote, frames, enc);
+    const std::vector<Image>* masks = masked ? &plan.masks : nullptr;
+    if (kind == TranslatorKind::kKnn) return RemoteKnn(*b.remote, frames, masks, enc);
     pb::TranslateOptions to;
     to.set_num_refs(uint32_t(n));
-    return b.remote->Translate(frames, to, enc);
+    return b.remote->Translate(frames, to, enc, masks);
   };
 }
 

@@ -141,10 +141,12 @@ absl::StatusOr<pb::ReloadResponse> TranslatorClient::Reload() {
 
 absl::StatusOr<std::vector<RobotState>> TranslatorClient::Translate(
     const std::vector<Image>& frames, const pb::TranslateOptions& options,
-    pb::ImageEncoding encoding) {
+    pb::ImageEncoding encoding, const std::vector<Image>* masks) {
   pb::TranslateVideoRequest req;
   *req.mutable_options() = options;
-  if (absl::Status st = EncodeFrames(frames, encoding, req.mutable_frames()); !st.ok()) return st;
+  if (absl::Status st = EncodeFrames(frames, encoding, req.mutable_frames(), masks); !st.ok()) {
+    return st;
+  }
   auto resp = TranslateVideo(req);
   if (!resp.ok()) return resp.status();
   std::vector<RobotState> out;

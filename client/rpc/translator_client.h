@@ -51,9 +51,11 @@ class TranslatorClient {
   absl::StatusOr<vicx::v1::ReloadResponse> Reload();
 
   // Convenience: arm-only frames in (sent as PNG, or raw on loopback), one state per frame out.
+  // `masks`, when given, are the frames' robot masks, sent with them (Frame.mask).
   absl::StatusOr<std::vector<RobotState>> Translate(
       const std::vector<Image>& frames, const vicx::v1::TranslateOptions& options,
-      vicx::v1::ImageEncoding encoding = vicx::v1::IMAGE_ENCODING_PNG);
+      vicx::v1::ImageEncoding encoding = vicx::v1::IMAGE_ENCODING_PNG,
+      const std::vector<Image>* masks = nullptr);
 
   vicx::v1::Translator::Stub* stub() { return stub_.get(); }
   // A context with the deadline and credentials of one attempt.
