@@ -93,14 +93,17 @@ int main(int argc, char** argv) {
       std::fprintf(stderr, "%s\n", std::string(man.status().message()).c_str());
       return 1;
     }
-    std::map<std::string, Errors> per_task;
-    Errors all;
-    std::string embodiment;
+    // One table per arm: a dataset may hold several (exact cross-arm pairs).
+    struct Arm {
+      std::map<std::string, Errors> per_task;
+      Errors all;
+    };
+    std::map<std::string, Arm> arms;
     for (const EpisodeMeta& e : man->episodes) {
       if (!only.empty() && std::find(only.begin(), only.end(), e.task) == only.end()) continue;
       auto ep = ReadEpisode(JoinPath(JoinPath(qdir, "episodes"), e.id));
       if (!ep.ok()) return 1;
-      embodiment = e.embodiment;
+      Arm& arm = arms[e.embodiment];
       std::vector<float> q;
       ImageFeatures f;
       for (int i = 0; i < ep->meta.num_frames; ++i) {
@@ -116,7 +119,7 @@ int main(int argc, char** argv) {
       SearchFilter filter;
       filter.exclude_episodes = {e.id};  // no effect for held-out seeds; kept for pooled use
       if (!(*store)->Search(q.data(), ep->meta.num_frames, int(k), filter, &hits).ok()) return 1;
-      Errors& t = per_task[e.task];
+      Errors& t = arm.per_task[e.task];
       for (int i = 0; i < ep->meta.num_frames; ++i) {
         const RobotState truth = ep->states[size_t(i)];
         const RobotState s1 = (*store)->state(hits[size_t(i)][0]);
@@ -136,7 +139,7 @@ int main(int argc, char** argv) {
                        dz = truth[2] - pool[p + 2];
           best = std::min(best, dx * dx + dy * dy + dz * dz);
         }
-        for (Errors* dst : {&t, &all}) {
+        for (Errors* dst : {&t, &arm.all}) {
           dst->top1.push_back(XyzMm(truth, s1.data()));
           dst->topk.push_back(XyzMm(truth, mean));
           dst->random.push_back(XyzMm(truth, sr.data()));
@@ -144,22 +147,24 @@ int main(int argc, char** argv) {
         }
       }
     }
-    std::printf("### queries %s (%s)\n\n", qdir.c_str(), embodiment.c_str());
-    std::printf(
-        "| task | frames | top-1 mean | top-1 median | top-%lld mean | top-%lld median | random "
-        "mean | random median | oracle median |\n",
-        (long long)k, (long long)k);
-    std::printf("|---|---|---|---|---|---|---|---|---|\n");
-    auto row = [&](const std::string& name, const Errors& e) {
-      std::printf("| %s | %zu | %.1f | %.1f | %.1f | %.1f | %.1f | %.1f | %.1f |\n", name.c_str(),
-                  e.top1.size(), Mean(e.top1), Median(e.top1), Mean(e.topk), Median(e.topk),
-                  Mean(e.random), Median(e.random), Median(e.oracle));
-    };
-    for (const auto& [task, e] : per_task) row(task, e);
-    row("**all**", all);
-    std::printf(
-        "\n(xyz error in mm; oracle: the pool entry nearest in state, the best any encoder can "
-        "do)\n\n");
+    for (const auto& [embodiment, arm] : arms) {
+      std::printf("### queries %s (%s)\n\n", qdir.c_str(), embodiment.c_str());
+      std::printf(
+          "| task | frames | top-1 mean | top-1 median | top-%lld mean | top-%lld median | random "
+          "mean | random median | oracle median |\n",
+          (long long)k, (long long)k);
+      std::printf("|---|---|---|---|---|---|---|---|---|\n");
+      auto row = [&](const std::string& name, const Errors& e) {
+        std::printf("| %s | %zu | %.1f | %.1f | %.1f | %.1f | %.1f | %.1f | %.1f |\n", name.c_str(),
+                    e.top1.size(), Mean(e.top1), Median(e.top1), Mean(e.topk), Median(e.topk),
+                    Mean(e.random), Median(e.random), Median(e.oracle));
+      };
+      for (const auto& [task, e] : arm.per_task) row(task, e);
+      row("**all**", arm.all);
+      std::printf(
+          "\n(xyz error in mm; oracle: the pool entry nearest in state, the best any encoder can "
+          "do)\n\n");
+    }
   }
   std::printf("encode: %.3f ms/frame (one core, %lld frames, PNG decode excluded)\n",
               encoded ? 1e3 * encode_s / double(encoded) : 0.0, (long long)encoded);
