@@ -53,12 +53,13 @@ absl::StatusOr<Segmenter> Segmenter::FromOptions(const pb::TranslateOptions& o,
   }
 }
 
-absl::StatusOr<Image> Segmenter::Apply(const Image& frame, const std::string& field) const {
+absl::StatusOr<Image> Segmenter::Apply(const Image& frame, const std::string& field,
+                                       bool mask) const {
   absl::StatusOr<Image> out = frame;
   if (const auto* bg = std::get_if<BackgroundSegmentation>(&method_)) {
-    out = SegmentByBackground(frame, *bg);
+    out = mask ? MaskByBackground(frame, *bg) : SegmentByBackground(frame, *bg);
   } else if (const auto* key = std::get_if<ColorKeySegmentation>(&method_)) {
-    out = SegmentByColorKey(frame, *key);
+    out = mask ? MaskByColorKey(frame, *key) : SegmentByColorKey(frame, *key);
   }
   if (!out.ok()) {
     return absl::Status(out.status().code(), absl::StrCat(field, ": ", out.status().message()));

@@ -21,9 +21,11 @@ class Segmenter {
                                                const FrameLimits& limits);
 
   bool active() const { return !std::holds_alternative<std::monostate>(method_); }
-  // The arm-only version of `frame` (returned unchanged when inactive); `field` names it in
-  // errors ("frames[3]").
-  absl::StatusOr<Image> Apply(const Image& frame, const std::string& field) const;
+  // The arm-only version of `frame` (returned unchanged when inactive), or with `mask` the
+  // robot mask it found (what a model that reads masks is fed); `field` names it in errors
+  // ("frames[3]").
+  absl::StatusOr<Image> Apply(const Image& frame, const std::string& field,
+                              bool mask = false) const;
 
  private:
   std::variant<std::monostate, BackgroundSegmentation, ColorKeySegmentation> method_;

@@ -145,7 +145,7 @@ absl::StatusOr<Image> TranslatorService::ArmOnlyFrame(const pb::Frame& frame, in
   *decode_ms += MsSince(t0);
   if (seg.active()) {
     t0 = std::chrono::steady_clock::now();
-    VICX_ASSIGN_OR_RETURN(img, seg.Apply(img, absl::StrCat("frames[", index, "]")));
+    VICX_ASSIGN_OR_RETURN(img, seg.Apply(img, absl::StrCat("frames[", index, "]"), masks));
     *segment_ms += MsSince(t0);
   }
   t0 = std::chrono::steady_clock::now();

@@ -87,7 +87,8 @@ class TranslatorService final : public vicx::v1::Translator::WithCallbackMethod_
   // Wire frame `index` as the translator reads it: decoded (it must have frames[0]'s size,
   // `first`), segmented to arm-only when `seg` is active, shrunk to frame_side. With `masks`
   // (the model's encoder reads masks) a frame that carries its mask is read as that mask, which
-  // says what is robot better than any cut of ours. The time each part took is added to the sums.
+  // says what is robot better than any cut of ours, and a segmented one as the mask `seg`
+  // found. The time each part took is added to the sums.
   absl::StatusOr<Image> ArmOnlyFrame(const vicx::v1::Frame& frame, int index, ImageSize first,
                                      const Segmenter& seg, bool masks, double* decode_ms,
                                      double* segment_ms) const;

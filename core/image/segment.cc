@@ -20,10 +20,21 @@ absl::Status CheckRgb(const Image& img, const char* what) {
   return absl::OkStatus();
 }
 
-// Opens the mask (drops specks smaller than the kernel), then keeps the frame's pixels under it.
-Image ApplyMask(const Image& frame, cv::Mat mask) {
+// Opens the mask: drops specks smaller than the kernel.
+cv::Mat Opened(cv::Mat mask) {
   cv::morphologyEx(mask, mask, cv::MORPH_OPEN,
                    cv::getStructuringElement(cv::MORPH_ELLIPSE, cv::Size(3, 3)));
+  return mask;
+}
+
+Image ToImage(const cv::Mat& mask) {
+  Image out(mask.cols, mask.rows, 1);
+  for (int y = 0; y < mask.rows; ++y) std::memcpy(out.row(y), mask.ptr<uint8_t>(y), mask.cols);
+  return out;
+}
+
+// The frame's pixels under the mask, black elsewhere.
+Image KeepUnder(const Image& frame, const cv::Mat& mask) {
   Image out(frame.width, frame.height, 3);
   for (int y = 0; y < frame.height; ++y) {
     const uint8_t* m = mask.ptr<uint8_t>(y);
@@ -36,9 +47,7 @@ Image ApplyMask(const Image& frame, cv::Mat mask) {
   return out;
 }
 
-}  // namespace
-
-absl::StatusOr<Image> SegmentByBackground(const Image& frame, const BackgroundSegmentation& s) {
+absl::StatusOr<cv::Mat> BackgroundMask(const Image& frame, const BackgroundSegmentation& s) {
   if (absl::Status st = CheckRgb(frame, "frame"); !st.ok()) return st;
   if (absl::Status st = CheckRgb(s.background, "background"); !st.ok()) return st;
   if (s.background.width != frame.width || s.background.height != frame.height) {
@@ -54,11 +63,10 @@ absl::StatusOr<Image> SegmentByBackground(const Image& frame, const BackgroundSe
   std::vector<cv::Mat> ch;
   cv::split(diff, ch);
   cv::Mat m = cv::max(cv::max(ch[0], ch[1]), ch[2]);
-  cv::Mat mask = m > s.threshold;
-  return ApplyMask(frame, mask);
+  return Opened(m > s.threshold);
 }
 
-absl::StatusOr<Image> SegmentByColorKey(const Image& frame, const ColorKeySegmentation& s) {
+absl::StatusOr<cv::Mat> ColorKeyMask(const Image& frame, const ColorKeySegmentation& s) {
   if (absl::Status st = CheckRgb(frame, "frame"); !st.ok()) return st;
   if (s.colors.empty()) return absl::InvalidArgumentError("colors: at least one robot colour");
   if (s.hue_tolerance < 0 || s.hue_tolerance > 90) {
@@ -83,7 +91,33 @@ absl::StatusOr<Image> SegmentByColorKey(const Image& frame, const ColorKeySegmen
       }
     }
   }
-  return ApplyMask(frame, mask);
+  return Opened(mask);
+}
+
+}  // namespace
+
+absl::StatusOr<Image> SegmentByBackground(const Image& frame, const BackgroundSegmentation& s) {
+  auto mask = BackgroundMask(frame, s);
+  if (!mask.ok()) return mask.status();
+  return KeepUnder(frame, *mask);
+}
+
+absl::StatusOr<Image> SegmentByColorKey(const Image& frame, const ColorKeySegmentation& s) {
+  auto mask = ColorKeyMask(frame, s);
+  if (!mask.ok()) return mask.status();
+  return KeepUnder(frame, *mask);
+}
+
+absl::StatusOr<Image> MaskByBackground(const Image& frame, const BackgroundSegmentation& s) {
+  auto mask = BackgroundMask(frame, s);
+  if (!mask.ok()) return mask.status();
+  return ToImage(*mask);
+}
+
+absl::StatusOr<Image> MaskByColorKey(const Image& frame, const ColorKeySegmentation& s) {
+  auto mask = ColorKeyMask(frame, s);
+  if (!mask.ok()) return mask.status();
+  return ToImage(*mask);
 }
 
 }  // namespace vicx

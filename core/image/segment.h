@@ -35,5 +35,9 @@ struct ColorKeySegmentation {
 // Errors (InvalidArgument) name what is wrong: sizes that differ, non-RGB input, no colours.
 absl::StatusOr<Image> SegmentByBackground(const Image& frame, const BackgroundSegmentation& s);
 absl::StatusOr<Image> SegmentByColorKey(const Image& frame, const ColorKeySegmentation& s);
+// The robot masks the two find (1 channel, 255 robot, 0 elsewhere), for models that read masks:
+// a robot pixel as dark as the black background is robot here and lost in the arm-only frame.
+absl::StatusOr<Image> MaskByBackground(const Image& frame, const BackgroundSegmentation& s);
+absl::StatusOr<Image> MaskByColorKey(const Image& frame, const ColorKeySegmentation& s);
 
 }  // namespace vicx

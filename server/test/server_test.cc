@@ -295,6 +295,28 @@ TEST_F(ServerTest, FullSceneFramesAreSegmentedAsTheRequestSays) {
             1e-4);
 }
 
+TEST_F(ServerTest, AModelThatReadsMasksReadsTheSegmentersMask) {
+  auto b = MakeTinyBundle(JoinPath(root_, "masked"), 3, "silhouette-mask");
+  ASSERT_TRUE(b.ok()) << b.status();
+  bundle_ = std::move(*b);
+  Start();
+  auto client = Client();
+  std::vector<Image> dark;
+  for (const Image& f : bundle_.videos[4]) dark.push_back(Darkened(f));
+  Image background;
+  const std::vector<Image> scene = OverScene(dark, &background);
+  pb::TranslateVideoRequest req = VideoRequest(scene);
+  req.mutable_options()->set_input_kind(pb::INPUT_KIND_FULL_SCENE);
+  auto* seg = req.mutable_options()->mutable_segmentation();
+  seg->set_method(pb::Segmentation::METHOD_BACKGROUND);
+  *seg->mutable_background() = *EncodeFrame(background, pb::IMAGE_ENCODING_PNG);
+  auto resp = client->TranslateVideo(req);
+  ASSERT_TRUE(resp.ok()) << resp.status();
+  std::vector<Image> masks;
+  for (const Image& f : scene) masks.push_back(*MaskByBackground(f, {background, 30}));
+  ExpectStatesNear(resp->states(), InProcess(masks, {}).states);
+}
+
 TEST_F(ServerTest, NumRefsDefaultsToFiveAndZeroRunsWithoutContext) {
   Start();
   auto client = Client();

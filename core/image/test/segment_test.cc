@@ -74,6 +74,35 @@ TEST(Segment, ColourKeyFindsTheArmByHue) {
   EXPECT_GT(Iou(*seg, s.arm_mask), 0.95);
 }
 
+TEST(Segment, TheMasksAreWhatWasFoundEvenWhereTheArmIsBlack) {
+  Scene s = MakeScene();
+  // A black arm: on the black background of an arm-only frame it would be nothing.
+  for (size_t i = 0; i < s.arm_mask.pixels.size(); ++i) {
+    if (s.arm_mask.pixels[i]) std::fill_n(&s.with_arm.pixels[3 * i], 3, uint8_t(0));
+  }
+  auto mask = MaskByBackground(s.with_arm, {s.empty, 30});
+  ASSERT_TRUE(mask.ok()) << mask.status();
+  ASSERT_EQ(mask->channels, 1);
+  int inter = 0, uni = 0;
+  for (size_t i = 0; i < mask->pixels.size(); ++i) {
+    inter += mask->pixels[i] && s.arm_mask.pixels[i];
+    uni += mask->pixels[i] || s.arm_mask.pixels[i];
+    EXPECT_TRUE(mask->pixels[i] == 0 || mask->pixels[i] == 255);
+  }
+  EXPECT_GT(double(inter) / uni, 0.95);
+  auto cut = SegmentByBackground(s.with_arm, {s.empty, 30});
+  ASSERT_TRUE(cut.ok());
+  EXPECT_LT(Iou(*cut, s.arm_mask), 0.05);  // the arm-only frame lost it
+  // The colour key's mask is the one its cut keeps.
+  const Scene red = MakeScene();
+  ColorKeySegmentation key;
+  key.colors = {{158, 18, 18}};
+  auto keyed = MaskByColorKey(red.with_arm, key);
+  ASSERT_TRUE(keyed.ok());
+  EXPECT_GT(Iou(*SegmentByColorKey(red.with_arm, key), *keyed), 0.99);
+  EXPECT_FALSE(MaskByColorKey(red.with_arm, {}).ok());
+}
+
 TEST(Segment, BadInputsAreNamed) {
   const Scene s = MakeScene();
   Image small(10, 10, 3);
