@@ -1,6 +1,7 @@
 // Fuzz target: what a client sends the server as video frames. An input starting with 'I' is
 // bare image bytes (PNG/JPEG decode, header size check); anything else is a serialized
-// TranslateVideoRequest whose frames are decoded and validated as the server does.
+// TranslateVideoRequest whose frames (and the masks they carry) are decoded and validated as
+// the server does.
 #include "proto/frame_codec.h"
 #include "tests/fuzz/fuzz_input.h"
 #include "vicx/v1/translator.pb.h"
@@ -17,5 +18,10 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
   limits.max_frames = 32;
   limits.max_side = 256;
   (void)vicx::DecodeFrames(req.frames(), limits);
+  for (int i = 0; i < req.frames_size() && i < limits.max_frames; ++i) {
+    if (req.frames(i).mask().empty()) continue;
+    auto size = vicx::FrameSize(req.frames(i), limits.max_side, "frames");
+    if (size.ok()) (void)vicx::DecodeMaskOf(req.frames(i), i, *size, limits.max_side);
+  }
   return 0;
 }

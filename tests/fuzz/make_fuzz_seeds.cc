@@ -57,6 +57,10 @@ absl::Status Frames(const std::string& dir) {
   j->set_encoding(v1::IMAGE_ENCODING_JPEG);
   j->set_data(Jpeg(Gradient(16, 16)));
   VICX_RETURN_IF_ERROR(WriteFileAtomic(JoinPath(dir, "seed-request-png"), png.SerializeAsString()));
+  v1::TranslateVideoRequest masked = png;  // frames with their robot masks
+  for (v1::Frame& f : *masked.mutable_frames()) f.set_mask(*EncodePng(Image(16, 16, 1)));
+  VICX_RETURN_IF_ERROR(
+      WriteFileAtomic(JoinPath(dir, "seed-request-png-masks"), masked.SerializeAsString()));
   VICX_RETURN_IF_ERROR(WriteFileAtomic(JoinPath(dir, "seed-request-raw"), raw.SerializeAsString()));
   VICX_RETURN_IF_ERROR(
       WriteFileAtomic(JoinPath(dir, "seed-request-jpeg"), jpeg.SerializeAsString()));
