@@ -24,6 +24,14 @@ absl::Status Invalid(const std::string& field, absl::string_view why) {
   return absl::InvalidArgumentError(absl::StrCat(field, ": ", why));
 }
 
+// One resolution a video: `name` (field[i]) must have field[0]'s size.
+absl::Status CheckSameSize(ImageSize size, ImageSize first, const std::string& name,
+                           const std::string& field) {
+  if (size.width == first.width && size.height == first.height) return absl::OkStatus();
+  return Invalid(name, absl::StrCat("is ", size.width, "x", size.height, " but ", field, "[0] is ",
+                                    first.width, "x", first.height, " (mixed resolutions)"));
+}
+
 absl::Status TooLarge(const std::string& field, int width, int height, int max_side) {
   return Invalid(field, absl::StrCat(width, "x", height, " is larger than the server's limit of ",
                                      max_side, " pixels a side"));
@@ -98,9 +106,12 @@ absl::StatusOr<Image> DecodeFrame(const Frame& frame, int max_side, const std::s
   return img;
 }
 
-absl::StatusOr<Image> DecodeMaskOf(const Frame& frame, int index, ImageSize size, int max_side,
+absl::StatusOr<Image> DecodeMaskOf(const Frame& frame, int index, ImageSize first, int max_side,
                                    const std::string& field) {
-  const std::string name = absl::StrCat(field, "[", index, "].mask");
+  const std::string frame_name = absl::StrCat(field, "[", index, "]");
+  VICX_ASSIGN_OR_RETURN(const ImageSize size, FrameSize(frame, max_side, frame_name));
+  VICX_RETURN_IF_ERROR(CheckSameSize(size, first, frame_name, field));
+  const std::string name = frame_name + ".mask";
   auto decoded = DecodePng(frame.mask(), max_side);
   if (!decoded.ok()) return Invalid(name, decoded.status().message());
   if (decoded->channels != 1) {
@@ -126,10 +137,7 @@ absl::StatusOr<Image> DecodeFrameOf(const Frame& frame, int index, ImageSize fir
                                     const std::string& field) {
   const std::string name = absl::StrCat(field, "[", index, "]");
   VICX_ASSIGN_OR_RETURN(Image img, DecodeFrame(frame, max_side, name));
-  if (img.width != first.width || img.height != first.height) {
-    return Invalid(name, absl::StrCat("is ", img.width, "x", img.height, " but ", field, "[0] is ",
-                                      first.width, "x", first.height, " (mixed resolutions)"));
-  }
+  VICX_RETURN_IF_ERROR(CheckSameSize({img.width, img.height}, first, name, field));
   return img;
 }
 

@@ -41,8 +41,10 @@ absl::StatusOr<Image> DecodeFrame(const vicx::v1::Frame& frame, int max_side,
 absl::StatusOr<Image> DecodeFrameOf(const vicx::v1::Frame& frame, int index, ImageSize first,
                                     int max_side, const std::string& field = "frames");
 
-// field[index]'s mask (Frame.mask, which must be set) decoded: a one-channel PNG of `size`.
-absl::StatusOr<Image> DecodeMaskOf(const vicx::v1::Frame& frame, int index, ImageSize size,
+// field[index]'s mask (Frame.mask, which must be set) decoded: a one-channel PNG of the frame's
+// size, which must be field[0]'s, `first`. The frame is checked as DecodeFrameOf checks it
+// (header, declared and video size), not decoded: a model that reads masks reads only these.
+absl::StatusOr<Image> DecodeMaskOf(const vicx::v1::Frame& frame, int index, ImageSize first,
                                    int max_side, const std::string& field = "frames");
 
 // A frame's size from its header (PNG, JPEG) or its fields (RAW_RGB8), with every check

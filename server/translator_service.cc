@@ -127,16 +127,7 @@ absl::StatusOr<Image> TranslatorService::ArmOnlyFrame(const pb::Frame& frame, in
                                                       double* segment_ms) const {
   auto t0 = std::chrono::steady_clock::now();
   if (masks && !frame.mask().empty()) {
-    // The frame itself is checked as any other (its header, its size), not decoded: the model
-    // reads only its mask.
-    const std::string name = absl::StrCat("frames[", index, "]");
-    VICX_ASSIGN_OR_RETURN(const ImageSize size, FrameSize(frame, options_.frames.max_side, name));
-    if (size.width != first.width || size.height != first.height) {
-      return absl::InvalidArgumentError(absl::StrCat(name, ": is ", size.width, "x", size.height,
-                                                     " but frames[0] is ", first.width, "x",
-                                                     first.height, " (mixed resolutions)"));
-    }
-    VICX_ASSIGN_OR_RETURN(Image mask, DecodeMaskOf(frame, index, size, options_.frames.max_side));
+    VICX_ASSIGN_OR_RETURN(Image mask, DecodeMaskOf(frame, index, first, options_.frames.max_side));
     VICX_ASSIGN_OR_RETURN(mask, ShrinkToFit(std::move(mask), options_.frame_side));
     *decode_ms += MsSince(t0);
     return mask;

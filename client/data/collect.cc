@@ -33,21 +33,21 @@ using nlohmann::json;
 struct Job {
   std::string task;
   uint64_t seed;
-  std::string embodiment;
+  sim::Embodiment embodiment;
   std::string id;
 };
 
 // The plan's arms, in order: one name or several comma-separated, none twice.
-absl::StatusOr<std::vector<std::string>> PlanArms(const std::string& spec) {
-  std::vector<std::string> arms;
+absl::StatusOr<std::vector<sim::Embodiment>> PlanArms(const std::string& spec) {
+  std::vector<sim::Embodiment> arms;
   for (absl::string_view item : absl::StrSplit(spec, ',')) {
     auto e = sim::ParseEmbodiment(std::string(item));
     if (!e.ok()) return UnderFlag(e.status(), "--embodiment");
-    std::string name = sim::EmbodimentName(*e);
-    if (std::find(arms.begin(), arms.end(), name) != arms.end()) {
-      return absl::InvalidArgumentError(absl::StrCat("--embodiment: '", name, "' given twice"));
+    if (std::find(arms.begin(), arms.end(), *e) != arms.end()) {
+      return absl::InvalidArgumentError(
+          absl::StrCat("--embodiment: '", sim::EmbodimentName(*e), "' given twice"));
     }
-    arms.push_back(std::move(name));
+    arms.push_back(*e);
   }
   return arms;
 }
@@ -112,7 +112,8 @@ json PlanJson(const CollectOptions& o) {
           {"rgb", o.rgb},     {"scene_dir", o.scene_dir},   {"masks", o.masks}};
 }
 
-absl::Status ValidateOptions(const CollectOptions& o) {
+// The plan's arms, once every option is checked.
+absl::StatusOr<std::vector<sim::Embodiment>> ValidateOptions(const CollectOptions& o) {
   if (o.out_dir.empty())
     return absl::InvalidArgumentError("--out: an output directory is required");
   if (o.tasks.empty()) return absl::InvalidArgumentError("--tasks: at least one task is required");
@@ -130,7 +131,7 @@ absl::Status ValidateOptions(const CollectOptions& o) {
           absl::StrCat("--tasks: count for '", t, "' must be within 0..1000000"));
     }
   }
-  VICX_ASSIGN_OR_RETURN(const std::vector<std::string> arms, PlanArms(o.embodiment));
+  VICX_ASSIGN_OR_RETURN(std::vector<sim::Embodiment> arms, PlanArms(o.embodiment));
   if (o.width < 16 || o.height < 16 || o.width > kMaxFrameSide || o.height > kMaxFrameSide) {
     return absl::InvalidArgumentError(
         absl::StrCat("--width/--height: must be within 16..", kMaxFrameSide));
@@ -142,11 +143,11 @@ absl::Status ValidateOptions(const CollectOptions& o) {
   }
   // Compile every task's scene (no GL needed) so that a bad --scene-dir or --camera fails
   // now, before the plan is recorded, and not in a worker halfway through.
-  for (const std::string& arm : arms) {
+  for (const sim::Embodiment arm : arms) {
     for (const auto& [t, n] : o.tasks) {
       sim::EnvOptions eo;
       eo.task = t;
-      eo.embodiment = *sim::ParseEmbodiment(arm);
+      eo.embodiment = arm;
       eo.scene_dir = o.scene_dir;
       auto env = sim::Env::Create(eo);
       if (!env.ok()) return UnderFlag(env.status(), absl::StrCat("--tasks: task '", t, "'"));
@@ -156,7 +157,7 @@ absl::Status ValidateOptions(const CollectOptions& o) {
       }
     }
   }
-  return absl::OkStatus();
+  return arms;
 }
 
 // Creates or checks OUT/collect.json so that a resumed run continues the same plan.
@@ -193,12 +194,13 @@ class Worker {
   explicit Worker(const CollectOptions& o) : o_(o) {}
 
   absl::StatusOr<RolloutResult> Run(const Job& job) {
-    const std::string key = absl::StrCat(job.task, "/", job.embodiment);
+    const std::string name = sim::EmbodimentName(job.embodiment);
+    const std::string key = absl::StrCat(job.task, "/", name);
     auto it = sims_.find(key);
     if (it == sims_.end()) {
       RenderedSimOptions so;
       so.task = job.task;
-      so.embodiment = *sim::ParseEmbodiment(job.embodiment);
+      so.embodiment = job.embodiment;
       so.scene_dir = o_.scene_dir;
       so.render.width = o_.width;
       so.render.height = o_.height;
@@ -210,7 +212,7 @@ class Worker {
     EpisodeMeta meta;
     meta.id = job.id;
     meta.task = job.task;
-    meta.embodiment = job.embodiment;
+    meta.embodiment = name;
     meta.seed = job.seed;
     meta.camera = o_.camera;
     meta.width = o_.width;
@@ -253,7 +255,7 @@ absl::StatusOr<std::vector<std::pair<std::string, int64_t>>> ParseTaskCounts(
 }
 
 absl::StatusOr<CollectSummary> RunCollect(const CollectOptions& o) {
-  VICX_RETURN_IF_ERROR(ValidateOptions(o));
+  VICX_ASSIGN_OR_RETURN(const std::vector<sim::Embodiment> arms, ValidateOptions(o));
   const auto t0 = std::chrono::steady_clock::now();
   VICX_RETURN_IF_ERROR(MakeDirs(JoinPath(o.out_dir, "episodes")));
   VICX_ASSIGN_OR_RETURN(FileLock lock, FileLock::Acquire(JoinPath(o.out_dir, ".lock")));
@@ -262,15 +264,14 @@ absl::StatusOr<CollectSummary> RunCollect(const CollectOptions& o) {
 
   VICX_ASSIGN_OR_RETURN(std::vector<std::string> present, ListDir(JoinPath(o.out_dir, "episodes")));
   const std::set<std::string> done(present.begin(), present.end());
-  VICX_ASSIGN_OR_RETURN(const std::vector<std::string> arms, PlanArms(o.embodiment));
   CollectSummary sum;
   std::vector<Job> pending;
   std::vector<std::string> planned_ids;
   for (const auto& [task, count] : o.tasks) {
     for (int64_t i = 0; i < count; ++i) {
-      for (const std::string& arm : arms) {
+      for (const sim::Embodiment arm : arms) {
         const uint64_t seed = o.seed_start + uint64_t(i);
-        Job j{task, seed, arm, EpisodeId(task, arm, seed)};
+        Job j{task, seed, arm, EpisodeId(task, sim::EmbodimentName(arm), seed)};
         ++sum.planned;
         planned_ids.push_back(j.id);
         if (done.count(j.id)) {
@@ -339,8 +340,9 @@ absl::StatusOr<CollectSummary> RunCollect(const CollectOptions& o) {
     }
     sum.total_frames = man.total_frames;
     for (const auto& e : man.episodes) {
-      if (std::find(arms.begin(), arms.end(), e.embodiment) == arms.end() || e.has_rgb != o.rgb ||
-          e.has_mask != o.masks) {
+      auto planned_arm = sim::ParseEmbodiment(e.embodiment);
+      if (!planned_arm.ok() || std::find(arms.begin(), arms.end(), *planned_arm) == arms.end() ||
+          e.has_rgb != o.rgb || e.has_mask != o.masks) {
         return absl::FailedPreconditionError(absl::StrCat(
             "episode '", e.id, "' does not match the plan (embodiment, --rgb or --masks)"));
       }

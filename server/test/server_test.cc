@@ -271,16 +271,23 @@ std::vector<Image> OverScene(const std::vector<Image>& arm_only, Image* backgrou
   return out;
 }
 
-TEST_F(ServerTest, FullSceneFramesAreSegmentedAsTheRequestSays) {
-  Start();
-  auto client = Client();
-  Image background;
-  const std::vector<Image> scene = OverScene(bundle_.videos[4], &background);
+// A full-scene request the server segments by its difference from `background`.
+pb::TranslateVideoRequest BackgroundSegmentedRequest(const std::vector<Image>& scene,
+                                                     const Image& background) {
   pb::TranslateVideoRequest req = VideoRequest(scene);
   req.mutable_options()->set_input_kind(pb::INPUT_KIND_FULL_SCENE);
   auto* seg = req.mutable_options()->mutable_segmentation();
   seg->set_method(pb::Segmentation::METHOD_BACKGROUND);
   *seg->mutable_background() = *EncodeFrame(background, pb::IMAGE_ENCODING_PNG);
+  return req;
+}
+
+TEST_F(ServerTest, FullSceneFramesAreSegmentedAsTheRequestSays) {
+  Start();
+  auto client = Client();
+  Image background;
+  const std::vector<Image> scene = OverScene(bundle_.videos[4], &background);
+  const pb::TranslateVideoRequest req = BackgroundSegmentedRequest(scene, background);
   auto resp = client->TranslateVideo(req);
   ASSERT_TRUE(resp.ok()) << resp.status();
   EXPECT_GE(resp->timings().segment_ms(), 0);
@@ -305,11 +312,7 @@ TEST_F(ServerTest, AModelThatReadsMasksReadsTheSegmentersMask) {
   for (const Image& f : bundle_.videos[4]) dark.push_back(Darkened(f));
   Image background;
   const std::vector<Image> scene = OverScene(dark, &background);
-  pb::TranslateVideoRequest req = VideoRequest(scene);
-  req.mutable_options()->set_input_kind(pb::INPUT_KIND_FULL_SCENE);
-  auto* seg = req.mutable_options()->mutable_segmentation();
-  seg->set_method(pb::Segmentation::METHOD_BACKGROUND);
-  *seg->mutable_background() = *EncodeFrame(background, pb::IMAGE_ENCODING_PNG);
+  const pb::TranslateVideoRequest req = BackgroundSegmentedRequest(scene, background);
   auto resp = client->TranslateVideo(req);
   ASSERT_TRUE(resp.ok()) << resp.status();
   std::vector<Image> masks;

@@ -18,10 +18,12 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
   limits.max_frames = 32;
   limits.max_side = 256;
   (void)vicx::DecodeFrames(req.frames(), limits);
-  for (int i = 0; i < req.frames_size() && i < limits.max_frames; ++i) {
-    if (req.frames(i).mask().empty()) continue;
-    auto size = vicx::FrameSize(req.frames(i), limits.max_side, "frames");
-    if (size.ok()) (void)vicx::DecodeMaskOf(req.frames(i), i, *size, limits.max_side);
+  if (req.frames_size() == 0) return 0;
+  auto first = vicx::FrameSize(req.frames(0), limits.max_side, "frames[0]");
+  for (int i = 0; first.ok() && i < req.frames_size() && i < limits.max_frames; ++i) {
+    if (!req.frames(i).mask().empty()) {
+      (void)vicx::DecodeMaskOf(req.frames(i), i, *first, limits.max_side);
+    }
   }
   return 0;
 }
