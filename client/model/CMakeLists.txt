@@ -1,6 +1,6 @@
 # client/model: the tools that write and measure model files: `vicx calibrate-gate`,
-# `vicx fit-gripper`, `vicx eval-translation`, `vicx model upgrade`; the LibTorch trainer is in
-# train/.
+# `vicx fit-gripper`, `vicx eval-translation`, `vicx model upgrade`; the LibTorch trainers are in
+# train/ (V2T-ICON) and train_encoder/ (the pose encoder).
 add_library(vicx_model_tools calibrate_gate.cc eval_translation.cc fit_gripper.cc upgrade_model.cc)
 target_link_libraries(vicx_model_tools
   PUBLIC vicx_translator vicx_sim
@@ -9,6 +9,7 @@ target_link_libraries(vicx_model_tools
 # The trainer is optional so that everything else builds without LibTorch.
 if(VICX_WITH_TRAINER)
   add_subdirectory(train)
+  add_subdirectory(train_encoder)
 endif()
 
 if(VICX_BUILD_TESTS)

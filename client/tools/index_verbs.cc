@@ -4,12 +4,14 @@
 #include <string>
 
 #include "absl/strings/str_cat.h"
+#include "absl/strings/str_join.h"
 #include "client/tools/cli.h"
 #include "core/ann/ann_index.h"
 #include "core/base/file_util.h"
 #include "core/data/store.h"
 #include "core/data/store_builder.h"
 #include "core/encoders/arm_mask.h"
+#include "core/encoders/encoder.h"
 
 namespace vicx {
 namespace {
@@ -43,7 +45,9 @@ int IndexBuild(int argc, char** argv) {
   f.String("dataset", &dataset, "dataset directory (required)");
   f.String("out", &out, "store directory to create (required; must not exist)");
   f.Int("shards", &shards, "number of shards (whole episodes per shard, balanced by frames)");
-  f.String("encoder", &o.encoder, "frozen image encoder: silhouette or hog");
+  f.String("encoder", &o.encoder,
+           absl::StrCat("frozen image encoder: ", absl::StrJoin(EncoderNames(), ", "),
+                        " (pose-cnn:FILE: that weights file)"));
   f.String("dtype", &dtype, "stored feature type: f32 or f16");
   f.Int("arm-morph", &o.arm_morph,
         "grow (> 0) or shrink (< 0) the arm by this many pixels before encoding\n"

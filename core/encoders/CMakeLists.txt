@@ -5,10 +5,11 @@ vicx_core_library(vicx_encoders
   encoder.cc
   hog.cc
   pixel_grids.cc
+  pose_cnn.cc
   silhouette.cc
   skeleton.cc
 )
-target_link_libraries(vicx_encoders PUBLIC vicx_image)
+target_link_libraries(vicx_encoders PUBLIC vicx_image PRIVATE ${OPENBLAS_LIBRARY})
 
 if(VICX_BUILD_TESTS)
   add_subdirectory(test)

@@ -1,7 +1,9 @@
 #include "core/encoders/encoder.h"
 
+#include "absl/strings/match.h"
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_join.h"
+#include "core/encoders/pose_cnn.h"
 #include "core/encoders/registry.h"
 
 namespace vicx {
@@ -25,7 +27,7 @@ std::string EncoderId::ToString() const {
 }
 
 std::vector<std::string> EncoderNames() {
-  return {"silhouette", "silhouette-mask", "hog", "skeleton"};
+  return {"silhouette", "silhouette-mask", "hog", "skeleton", kPoseCnnName};
 }
 
 absl::StatusOr<std::unique_ptr<ImageEncoder>> MakeEncoder(const std::string& name) {
@@ -33,12 +35,38 @@ absl::StatusOr<std::unique_ptr<ImageEncoder>> MakeEncoder(const std::string& nam
   if (name == "silhouette-mask") return encoders::MakeSilhouetteMask();
   if (name == "hog") return encoders::MakeHog();
   if (name == "skeleton") return encoders::MakeSkeleton();
+  if (name == kPoseCnnName) {
+    VICX_ASSIGN_OR_RETURN(std::string path, FindLearnedEncoder(kPoseCnnName, ""));
+    return MakePoseCnnEncoder(path);
+  }
+  if (absl::StartsWith(name, absl::StrCat(kPoseCnnName, ":"))) {
+    return MakePoseCnnEncoder(name.substr(sizeof(kPoseCnnName)));
+  }
   return absl::InvalidArgumentError(absl::StrCat(
       "unknown encoder '", name, "' (known: ", absl::StrJoin(EncoderNames(), ", "), ")"));
 }
 
 absl::StatusOr<std::unique_ptr<ImageEncoder>> MakeEncoderFor(const std::string& recorded_id) {
   const std::string name = recorded_id.substr(0, recorded_id.find('/'));
+  if (name == kPoseCnnName) {
+    // A learned encoder is its weights: find the file whose sha256 the id records.
+    const size_t open = recorded_id.rfind('{');
+    const std::string sha = open == std::string::npos
+                                ? ""
+                                : recorded_id.substr(open + 1, recorded_id.size() - open - 2);
+    auto path = FindLearnedEncoder(name, sha);
+    if (!path.ok() || sha.empty()) {
+      return absl::FailedPreconditionError(absl::StrCat(
+          "recorded encoder '", recorded_id, "' is not available: ", path.status().message()));
+    }
+    VICX_ASSIGN_OR_RETURN(auto enc, MakePoseCnnEncoder(*path));
+    if (enc->id().ToString() != recorded_id) {
+      return absl::FailedPreconditionError(absl::StrCat("encoder mismatch: data was built with '",
+                                                        recorded_id, "', ", *path, " is '",
+                                                        enc->id().ToString(), "'"));
+    }
+    return enc;
+  }
   auto enc = MakeEncoder(name);
   if (!enc.ok()) {
     return absl::FailedPreconditionError(

@@ -56,7 +56,8 @@ class ImageEncoder {
 };
 
 // Known encoders: "silhouette" (the default), "silhouette-mask" (silhouette fed the robot mask),
-// "hog" and "skeleton".
+// "hog", "skeleton" and the learned "pose-cnn" (core/encoders/pose_cnn.h). A learned encoder's
+// name finds its weights on the encoder search path; "pose-cnn:FILE" names the file itself.
 std::vector<std::string> EncoderNames();
 inline constexpr char kDefaultEncoder[] = "silhouette";
 absl::StatusOr<std::unique_ptr<ImageEncoder>> MakeEncoder(const std::string& name);

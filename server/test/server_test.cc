@@ -21,7 +21,9 @@
 #include "client/rpc/translator_client.h"
 #include "core/base/file_util.h"
 #include "core/encoders/encoder.h"
+#include "core/encoders/pose_cnn.h"
 #include "core/image/segment.h"
+#include "core/testing/pose_cnn_test_util.h"
 #include "core/testing/test_tmp.h"
 #include "core/translator/translator.h"
 #include "core/v2t/model.h"
@@ -199,6 +201,22 @@ Image Darkened(const Image& arm_only) {
   Image d = arm_only;
   for (uint8_t& v : d.pixels) v = uint8_t(v / 16);
   return d;
+}
+
+// A store built with the learned pose encoder serves: the server finds the encoder's weights by
+// the sha256 the store records, on the encoder search path.
+TEST_F(ServerTest, AStoreBuiltWithTheLearnedEncoderServes) {
+  const std::string encoders = JoinPath(root_, "encoders");
+  ASSERT_FALSE(vicx::testing::WritePoseCnnRandomWeights(encoders, 5).empty());
+  ::setenv("VICX_ENCODER_PATH", encoders.c_str(), 1);
+  auto b = MakeTinyBundle(JoinPath(root_, "learned"), 3, kPoseCnnName);
+  ASSERT_TRUE(b.ok()) << b.status();
+  bundle_ = std::move(*b);
+  Start();
+  auto resp = Client()->TranslateVideo(VideoRequest(bundle_.videos[1]));
+  ASSERT_TRUE(resp.ok()) << resp.status();
+  ExpectStatesNear(resp->states(), InProcess(bundle_.videos[1], {}).states);
+  ::unsetenv("VICX_ENCODER_PATH");
 }
 
 TEST_F(ServerTest, AModelThatReadsMasksReadsTheMaskEachFrameCarries) {

@@ -1,0 +1,320 @@
+#include "client/model/train_encoder/encoder_trainer.h"
+
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <map>
+#include <memory>
+#include <sstream>
+
+#include <spdlog/spdlog.h>
+#include <torch/torch.h>
+#include <nlohmann/json.hpp>
+
+#include "absl/strings/str_cat.h"
+#include "absl/strings/str_format.h"
+#include "absl/strings/str_join.h"
+#include "client/model/train/schedule.h"
+#include "client/model/train/trainer.h"
+#include "client/model/train_encoder/pair_data.h"
+#include "client/model/train_encoder/pose_cnn_module.h"
+#include "core/base/file_util.h"
+#include "core/base/safetensors.h"
+#include "core/base/sha256.h"
+#include "core/base/status_macros.h"
+#include "core/encoders/pose_cnn.h"
+
+namespace vicx::train {
+namespace {
+
+using json = nlohmann::json;
+
+constexpr char kCheckpoint[] = "checkpoint.pt";
+constexpr char kLoss[] = "loss.csv";
+constexpr char kCsvHeader[] = "step,loss,contrast,patch,pair_top1,lr,seconds\n";
+constexpr int64_t kCheckpointVersion = 1;
+
+// Everything that makes two invocations the same run (--steps may grow; threads and logging
+// do not change what is computed).
+absl::StatusOr<std::map<std::string, std::string>> RunDefinition(const EncoderTrainConfig& c) {
+  std::map<std::string, std::string> def;
+  std::vector<std::string> shas;
+  for (const std::string& d : c.data) {
+    VICX_ASSIGN_OR_RETURN(std::string sha, Sha256File(JoinPath(d, "manifest.json")));
+    shas.push_back(sha.substr(0, 16));
+  }
+  def["data"] = absl::StrJoin(shas, ",");
+  def["frame-stride"] = absl::StrCat(c.frame_stride);
+  def["pairs"] = absl::StrCat(c.pairs);
+  def["max-gap"] = absl::StrCat(c.max_gap);
+  def["lr"] = absl::StrFormat("%.6g", c.lr);
+  def["weight-decay"] = absl::StrFormat("%.6g", c.weight_decay);
+  def["tau"] = absl::StrFormat("%.6g", c.tau);
+  def["sigma"] = absl::StrFormat("%.6g", c.sigma);
+  def["patch-weight"] = absl::StrFormat("%.6g", c.patch_weight);
+  def["seed"] = absl::StrCat(c.seed);
+  return def;
+}
+
+torch::Tensor StringTensor(const std::string& s) {
+  torch::Tensor t = torch::empty({int64_t(s.size())}, torch::kUInt8);
+  std::memcpy(t.data_ptr<uint8_t>(), s.data(), s.size());
+  return t;
+}
+
+std::string TensorString(const torch::Tensor& t) {
+  const torch::Tensor c = t.to(torch::kUInt8).contiguous();
+  return std::string(reinterpret_cast<const char*>(c.data_ptr<uint8_t>()), size_t(c.numel()));
+}
+
+absl::Status SaveCheckpoint(const std::string& path, PoseCnnModule& model, torch::optim::AdamW& opt,
+                            int64_t step, double seconds,
+                            const std::map<std::string, std::string>& def) {
+  torch::serialize::OutputArchive ar;
+  ar.write("version", torch::tensor(kCheckpointVersion, torch::kLong));
+  ar.write("definition", StringTensor(json(def).dump()));
+  ar.write("step", torch::tensor(step, torch::kLong));
+  ar.write("seconds", torch::tensor(seconds, torch::kDouble));
+  for (const auto& p : model->named_parameters()) ar.write("model." + p.key(), p.value().detach());
+  torch::serialize::OutputArchive opt_ar;
+  opt.save(opt_ar);
+  ar.write("optimizer", opt_ar);
+  std::ostringstream os;
+  ar.save_to(os);
+  return WriteFileAtomic(path, os.str());
+}
+
+absl::Status LoadCheckpoint(const std::string& path, const std::string& out,
+                            const std::map<std::string, std::string>& def, PoseCnnModule& model,
+                            torch::optim::AdamW& opt, int64_t* step, double* seconds) {
+  VICX_ASSIGN_OR_RETURN(std::string bytes, ReadFile(path));
+  torch::serialize::InputArchive ar;
+  try {
+    ar.load_from(bytes.data(), bytes.size());
+  } catch (const std::exception& e) {
+    return absl::DataLossError(absl::StrCat("checkpoint '", path, "' is unreadable: ", e.what()));
+  }
+  auto read = [&](const std::string& key, torch::Tensor* t) -> absl::Status {
+    *t = torch::Tensor();
+    if (!ar.try_read(key, *t))
+      return absl::DataLossError(absl::StrCat("checkpoint '", path, "' lacks '", key, "'"));
+    return absl::OkStatus();
+  };
+  torch::Tensor t;
+  VICX_RETURN_IF_ERROR(read("version", &t));
+  if (t.item<int64_t>() != kCheckpointVersion) {
+    return absl::FailedPreconditionError(
+        absl::StrCat("checkpoint '", path, "' has version ", t.item<int64_t>()));
+  }
+  VICX_RETURN_IF_ERROR(read("definition", &t));
+  const json saved = json::parse(TensorString(t), nullptr, /*allow_exceptions=*/false);
+  if (!saved.is_object())
+    return absl::DataLossError(absl::StrCat("checkpoint '", path, "' has a damaged definition"));
+  for (const auto& [flag, now] : def) {
+    const auto it = saved.find(flag);
+    const std::string was =
+        it != saved.end() && it->is_string() ? it->get<std::string>() : "(unset)";
+    if (was != now) {
+      return absl::InvalidArgumentError(absl::StrCat(
+          "--", flag, ": the checkpoint in '", out, "' belongs to a run with ", flag, " = ", was,
+          ", this one has ", now, "; rerun with the same value to resume, or use another --out"));
+    }
+  }
+  VICX_RETURN_IF_ERROR(read("step", &t));
+  *step = t.item<int64_t>();
+  VICX_RETURN_IF_ERROR(read("seconds", &t));
+  *seconds = t.item<double>();
+  torch::NoGradGuard no_grad;
+  for (auto& p : model->named_parameters()) {
+    VICX_RETURN_IF_ERROR(read("model." + p.key(), &t));
+    if (t.sizes() != p.value().sizes()) {
+      return absl::DataLossError(
+          absl::StrCat("checkpoint '", path, "': tensor '", p.key(), "' has the wrong shape"));
+    }
+    p.value().copy_(t);
+  }
+  torch::serialize::InputArchive opt_ar;
+  if (!ar.try_read("optimizer", opt_ar))
+    return absl::DataLossError(absl::StrCat("checkpoint '", path, "' lacks the optimizer"));
+  opt.load(opt_ar);
+  return absl::OkStatus();
+}
+
+struct StepLoss {
+  torch::Tensor total, contrast, patch;
+  double pair_top1 = 0;
+};
+
+StepLoss Loss(const PoseCnnOutput& o, const torch::Tensor& hand, const EncoderTrainConfig& c) {
+  const int64_t n = o.global.size(0);
+  const torch::Tensor eye = torch::eye(n, torch::kBool);
+  const torch::Tensor logits =
+      (torch::matmul(o.global, o.global.t()) / c.tau).masked_fill(eye, -1e9);
+  torch::Tensor w = torch::exp(-torch::cdist(hand, hand).pow(2) / (2 * c.sigma * c.sigma));
+  w = w.masked_fill(eye, 0);
+  w = w / w.sum(1, /*keepdim=*/true).clamp_min(1e-12);
+  StepLoss l;
+  l.contrast = -(w * torch::log_softmax(logits, 1)).sum(1).mean();
+  const torch::Tensor views = o.patches.reshape({n / 2, 2, -1});
+  const torch::Tensor var = o.patches.reshape({n, -1}).var(0).mean().clamp_min(1e-6);
+  l.patch = (views.select(1, 0) - views.select(1, 1)).pow(2).mean() / var;
+  l.total = l.contrast + c.patch_weight * l.patch;
+  // How often a frame's nearest other frame is its own pair (the other view, index i ^ 1).
+  const torch::Tensor best = logits.argmax(1);
+  const torch::Tensor partner = torch::arange(n, torch::kLong).bitwise_xor(1);
+  l.pair_top1 = best.eq(partner).to(torch::kFloat).mean().item<double>();
+  return l;
+}
+
+absl::Status Export(const EncoderTrainConfig& c, PoseCnnModule& model, const PairData& data,
+                    int64_t steps, double final_loss, double seconds) {
+  std::map<std::string, std::string> meta{{"format", kPoseCnnFormat},
+                                          {"version", "1"},
+                                          {"steps", absl::StrCat(steps)},
+                                          {"git_revision", GitRevision()}};
+  const std::vector<NamedTensor> tensors = model->Export();
+  VICX_ASSIGN_OR_RETURN(std::string bytes, EncodeSafetensors(tensors, meta));
+  const std::string weights = JoinPath(c.out, kEncoderWeightsFile);
+  VICX_RETURN_IF_ERROR(WriteFileAtomic(weights, bytes));
+  VICX_ASSIGN_OR_RETURN(auto def, RunDefinition(c));
+  json j;
+  j["format"] = kPoseCnnFormat;
+  j["weights_sha256"] = Sha256Hex(bytes);
+  j["definition"] = def;
+  j["data"] = c.data;
+  j["arms"] = data.arms;
+  j["rollouts"] = data.rollouts.size();
+  j["frames"] = data.rows;
+  j["steps"] = steps;
+  j["final_loss"] = final_loss;
+  j["train_seconds"] = seconds;
+  j["threads"] = c.threads;
+  j["git_revision"] = GitRevision();
+  return WriteFileAtomic(JoinPath(c.out, kEncoderJson), j.dump(1) + "\n");
+}
+
+}  // namespace
+
+absl::Status ValidateEncoderTrainConfig(const EncoderTrainConfig& c) {
+  if (c.data.empty()) return absl::InvalidArgumentError("--data: required (one or more datasets)");
+  if (c.out.empty()) return absl::InvalidArgumentError("--out: required");
+  auto range = [](const char* flag, double v, double lo, double hi) -> absl::Status {
+    if (!(v >= lo && v <= hi))
+      return absl::InvalidArgumentError(
+          absl::StrCat("--", flag, ": must be within ", lo, "..", hi));
+    return absl::OkStatus();
+  };
+  VICX_RETURN_IF_ERROR(range("frame-stride", c.frame_stride, 1, 1000));
+  VICX_RETURN_IF_ERROR(range("pairs", c.pairs, 2, 4096));
+  if (c.pairs % 2 != 0) return absl::InvalidArgumentError("--pairs: must be even");
+  VICX_RETURN_IF_ERROR(range("max-gap", c.max_gap, 1, 1000));
+  VICX_RETURN_IF_ERROR(range("steps", double(c.steps), 1, 1e9));
+  VICX_RETURN_IF_ERROR(range("lr", c.lr, 1e-7, 1));
+  VICX_RETURN_IF_ERROR(range("weight-decay", c.weight_decay, 0, 1));
+  VICX_RETURN_IF_ERROR(range("tau", c.tau, 1e-3, 10));
+  VICX_RETURN_IF_ERROR(range("sigma", c.sigma, 1e-4, 1));
+  VICX_RETURN_IF_ERROR(range("patch-weight", c.patch_weight, 0, 100));
+  VICX_RETURN_IF_ERROR(range("threads", c.threads, 1, 256));
+  VICX_RETURN_IF_ERROR(range("log-every", c.log_every, 1, 1e9));
+  VICX_RETURN_IF_ERROR(range("checkpoint-every", c.checkpoint_every, 1, 1e9));
+  return absl::OkStatus();
+}
+
+absl::StatusOr<EncoderTrainSummary> RunEncoderTraining(const EncoderTrainConfig& c) {
+  VICX_RETURN_IF_ERROR(ValidateEncoderTrainConfig(c));
+  torch::set_num_threads(c.threads);
+  VICX_ASSIGN_OR_RETURN(auto def, RunDefinition(c));
+  VICX_ASSIGN_OR_RETURN(PairData data, LoadPairData(c.data, c.frame_stride, c.threads));
+  VICX_RETURN_IF_ERROR(MakeDirs(c.out));
+  torch::manual_seed(c.seed);
+  PoseCnnModule model;
+  torch::optim::AdamW opt(model->parameters(),
+                          torch::optim::AdamWOptions(c.lr).weight_decay(c.weight_decay));
+  const std::string ckpt = JoinPath(c.out, kCheckpoint), csv_path = JoinPath(c.out, kLoss);
+  int64_t step = 0;
+  double seconds_before = 0;
+  std::string csv_text = kCsvHeader;
+  if (PathExists(ckpt)) {
+    VICX_RETURN_IF_ERROR(LoadCheckpoint(ckpt, c.out, def, model, opt, &step, &seconds_before));
+    if (step > c.steps) {
+      return absl::InvalidArgumentError(
+          absl::StrCat("--steps: the checkpoint in '", c.out, "' is already at step ", step));
+    }
+    spdlog::info("encoder: resuming from {} at step {}", ckpt, step);
+    // Rows after the checkpoint are redone, so they are dropped.
+    if (auto old = ReadFile(csv_path); old.ok()) {
+      std::istringstream in(*old);
+      std::string line;
+      std::getline(in, line);
+      while (std::getline(in, line)) {
+        if (std::atoll(line.c_str()) <= step && !line.empty()) csv_text += line + "\n";
+      }
+    }
+  }
+  VICX_RETURN_IF_ERROR(WriteFileAtomic(csv_path, csv_text));
+  std::unique_ptr<FILE, int (*)(FILE*)> csv(std::fopen(csv_path.c_str(), "a"), &std::fclose);
+  if (!csv) return absl::InternalError(absl::StrCat("cannot append to '", csv_path, "'"));
+
+  const LrSchedule schedule{c.lr, c.steps, 0.05, 0.1};
+  const int64_t start = step;
+  const int64_t end = c.stop_after >= 0 ? std::min(c.steps, step + c.stop_after) : c.steps;
+  const auto t0 = std::chrono::steady_clock::now();
+  auto elapsed = [&] {
+    return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  };
+  PairBatch batch;
+  double recent = 0;
+  int recent_n = 0;
+  model->train();
+  while (step < end) {
+    Rng rng(SeedFor(c.seed + uint64_t(step), "pose-cnn-batch"));
+    SamplePairs(data, c.pairs, c.max_gap, &rng, &batch);
+    const int64_t n = 2 * int64_t(batch.pairs);
+    const torch::Tensor x =
+        torch::from_blob(batch.inputs.data(), {n, 1, kPoseCnnInput, kPoseCnnInput});
+    const torch::Tensor hand = torch::from_blob(batch.hand.data(), {n, 3});
+    const StepLoss l = Loss(model->forward(x), hand, c);
+    const double lr = schedule.At(step);
+    for (auto& g : opt.param_groups()) static_cast<torch::optim::AdamWOptions&>(g.options()).lr(lr);
+    opt.zero_grad();
+    l.total.backward();
+    opt.step();
+    ++step;
+    const double loss = l.total.item<double>();
+    if (!std::isfinite(loss)) {
+      return absl::InternalError(absl::StrCat("step ", step,
+                                              ": the loss diverged; try a lower --lr. The last "
+                                              "checkpoint is kept"));
+    }
+    recent += loss;
+    ++recent_n;
+    std::fprintf(csv.get(), "%lld,%.6f,%.6f,%.6f,%.4f,%.6g,%.1f\n", (long long)step, loss,
+                 l.contrast.item<double>(), l.patch.item<double>(), l.pair_top1, lr,
+                 seconds_before + elapsed());
+    if (step % c.log_every == 0 || step == end) {
+      const double rate = double(step - start) / std::max(1e-9, elapsed());
+      spdlog::info(
+          "encoder step {}/{} loss {:.4f} (contrast {:.4f} patch {:.4f}) pair top-1 "
+          "{:.3f} lr {:.2e} {:.2f} steps/s",
+          step, c.steps, loss, l.contrast.item<double>(), l.patch.item<double>(), l.pair_top1, lr,
+          rate);
+    }
+    if (step % c.checkpoint_every == 0 || step == end) {
+      std::fflush(csv.get());
+      VICX_RETURN_IF_ERROR(SaveCheckpoint(ckpt, model, opt, step, seconds_before + elapsed(), def));
+    }
+  }
+  EncoderTrainSummary sum;
+  sum.step = step;
+  sum.seconds = seconds_before + elapsed();
+  sum.final_loss = recent_n ? recent / recent_n : 0;
+  if (step == c.steps) {
+    VICX_RETURN_IF_ERROR(Export(c, model, data, step, sum.final_loss, sum.seconds));
+    sum.complete = true;
+    spdlog::info("encoder: done, {} steps in {:.0f} s; {} in {}", step, sum.seconds,
+                 kEncoderWeightsFile, c.out);
+  }
+  return sum;
+}
+
+}  // namespace vicx::train

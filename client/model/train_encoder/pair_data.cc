@@ -1,0 +1,180 @@
+#include "client/model/train_encoder/pair_data.h"
+
+#include <algorithm>
+#include <atomic>
+#include <map>
+#include <mutex>
+#include <set>
+#include <thread>
+
+#include <spdlog/spdlog.h>
+
+#include "absl/strings/str_cat.h"
+#include "core/base/file_util.h"
+#include "core/base/status_macros.h"
+#include "core/encoders/pose_cnn.h"
+#include "core/image/image.h"
+#include "sim/embodiment.h"
+
+namespace vicx::train {
+namespace {
+
+constexpr size_t kInput = size_t(kPoseCnnInput) * kPoseCnnInput;
+
+// The arms the encoder may learn from: our canonical arm and family arms of the training range.
+absl::Status CheckTrainingArm(const EpisodeMeta& e) {
+  VICX_ASSIGN_OR_RETURN(sim::Embodiment arm, sim::ParseEmbodiment(e.embodiment));
+  const bool training = arm.kind == sim::EmbodimentKind::kCanonical ||
+                        (arm.kind == sim::EmbodimentKind::kFamily &&
+                         arm.family_seed < sim::kFamilyValidationSeedStart);
+  if (!training) {
+    return absl::InvalidArgumentError(absl::StrCat(
+        "--data: episode '", e.id, "' is of arm '", e.embodiment,
+        "', which is kept for choosing settings or measuring; the encoder trains on canonical "
+        "and family arms below ",
+        sim::kFamilyValidationSeedStart, " only"));
+  }
+  return absl::OkStatus();
+}
+
+struct Job {
+  std::string dir;
+  EpisodeMeta meta;
+  size_t rollout = 0, arm = 0;
+};
+
+}  // namespace
+
+absl::StatusOr<PairData> LoadPairData(const std::vector<std::string>& dataset_dirs,
+                                      int frame_stride, int threads) {
+  if (frame_stride < 1) return absl::InvalidArgumentError("--frame-stride: must be >= 1");
+  // (task, seed) -> the episodes that render that rollout, one per arm.
+  std::map<std::string, std::vector<Job>> by_rollout;
+  std::set<std::string> arms;
+  for (const std::string& dir : dataset_dirs) {
+    VICX_ASSIGN_OR_RETURN(DatasetManifest man, ReadManifest(dir));
+    for (const EpisodeMeta& e : man.episodes) {
+      VICX_RETURN_IF_ERROR(CheckTrainingArm(e));
+      by_rollout[absl::StrCat(e.task, "-s", e.seed)].push_back({dir, e, 0, 0});
+      arms.insert(e.embodiment);
+    }
+  }
+  PairData data;
+  data.arms.assign(arms.begin(), arms.end());
+  std::vector<Job> jobs;
+  for (auto& [key, eps] : by_rollout) {
+    std::sort(eps.begin(), eps.end(),
+              [](const Job& a, const Job& b) { return a.meta.embodiment < b.meta.embodiment; });
+    eps.erase(std::unique(eps.begin(), eps.end(),
+                          [](const Job& a, const Job& b) {
+                            return a.meta.embodiment == b.meta.embodiment;
+                          }),
+              eps.end());
+    if (eps.size() < 2) continue;
+    PairRollout r;
+    r.key = key;
+    r.rows.resize(eps.size());
+    for (size_t a = 0; a < eps.size(); ++a) {
+      eps[a].rollout = data.rollouts.size();
+      eps[a].arm = a;
+      jobs.push_back(eps[a]);
+    }
+    data.rollouts.push_back(std::move(r));
+  }
+  if (data.rollouts.empty()) {
+    return absl::InvalidArgumentError(
+        "--data: no rollout is rendered in two or more arms (collect with "
+        "`vicx collect --embodiment canonical,family:1,...`)");
+  }
+  // Rows are laid out job by job, so each job knows where its frames go before any is read.
+  std::vector<int64_t> first(jobs.size() + 1, 0);
+  for (size_t j = 0; j < jobs.size(); ++j) {
+    const int kept = (jobs[j].meta.num_frames + frame_stride - 1) / frame_stride;
+    first[j + 1] = first[j] + kept;
+  }
+  data.rows = first.back();
+  data.inputs.assign(size_t(data.rows) * kInput, 0.f);
+  std::vector<std::vector<RobotState>> states(jobs.size());
+  std::atomic<size_t> next{0};
+  std::mutex mu;
+  absl::Status error;
+  auto work = [&] {
+    for (size_t j; (j = next.fetch_add(1)) < jobs.size();) {
+      absl::Status st = [&]() -> absl::Status {
+        VICX_ASSIGN_OR_RETURN(
+            Episode ep, ReadEpisode(JoinPath(JoinPath(jobs[j].dir, "episodes"), jobs[j].meta.id)));
+        if (!ep.meta.has_mask) {
+          return absl::InvalidArgumentError(absl::StrCat(
+              "--data: episode '", ep.meta.id, "' has no masks (collect without --no-masks)"));
+        }
+        for (int i = 0, row = 0; i < int(ep.states.size()); i += frame_stride, ++row) {
+          VICX_ASSIGN_OR_RETURN(Image mask, ReadModelFrame(ep, i, /*mask=*/true));
+          const std::vector<float> in = PoseCnnInput(mask);
+          std::copy(in.begin(), in.end(), &data.inputs[size_t(first[j] + row) * kInput]);
+          states[j].push_back(ep.states[size_t(i)]);
+        }
+        return absl::OkStatus();
+      }();
+      if (!st.ok()) {
+        std::lock_guard<std::mutex> lock(mu);
+        if (error.ok()) error = st;
+      }
+    }
+  };
+  std::vector<std::thread> pool;
+  for (int t = 0; t < std::max(1, threads); ++t) pool.emplace_back(work);
+  for (auto& th : pool) th.join();
+  VICX_RETURN_IF_ERROR(error);
+  for (size_t j = 0; j < jobs.size(); ++j) {
+    PairRollout& r = data.rollouts[jobs[j].rollout];
+    if (jobs[j].arm == 0) {
+      r.states = states[j];
+    } else {
+      // One rollout in several arms has one trajectory: anything else is not a pair.
+      bool same = states[j].size() == r.states.size();
+      for (size_t i = 0; same && i < r.states.size(); ++i)
+        same = HandDistance(states[j][i], r.states[i]) < 1e-5;
+      if (!same) {
+        return absl::InvalidArgumentError(
+            absl::StrCat("--data: episode '", jobs[j].meta.id, "' does not follow the states of '",
+                         r.key, "' in its other arms; it is not a cross-arm pair"));
+      }
+    }
+    auto& rows = r.rows[jobs[j].arm];
+    for (int64_t k = first[j]; k < first[j + 1]; ++k) rows.push_back(k);
+  }
+  spdlog::info("encoder data: {} rollouts in {} arms, {} frames", data.rollouts.size(),
+               data.arms.size(), data.rows);
+  return data;
+}
+
+void SamplePairs(const PairData& data, int pairs, int max_gap, Rng* rng, PairBatch* out) {
+  auto below = [&](size_t n) { return size_t(rng->NextU64() % n); };
+  out->pairs = pairs;
+  out->inputs.resize(size_t(2 * pairs) * kInput);
+  out->hand.resize(size_t(2 * pairs) * 3);
+  size_t rollout = 0, step = 0;
+  for (int p = 0; p < pairs; ++p) {
+    if (p % 2 == 0) {
+      rollout = below(data.rollouts.size());
+      step = below(data.rollouts[rollout].states.size());
+    } else {
+      const size_t n = data.rollouts[rollout].states.size();
+      const int gap = 1 + int(below(size_t(std::max(1, max_gap))));
+      const size_t s = below(2) ? step + size_t(gap) : step - std::min(step, size_t(gap));
+      step = std::min(s, n - 1);
+    }
+    const PairRollout& r = data.rollouts[rollout];
+    const size_t a = below(r.rows.size());
+    size_t b = below(r.rows.size() - 1);
+    if (b >= a) ++b;
+    for (int v = 0; v < 2; ++v) {
+      const int64_t row = r.rows[v == 0 ? a : b][step];
+      std::copy_n(&data.inputs[size_t(row) * kInput], kInput,
+                  &out->inputs[size_t(2 * p + v) * kInput]);
+      for (int k = 0; k < 3; ++k) out->hand[size_t(2 * p + v) * 3 + k] = r.states[step][k];
+    }
+  }
+}
+
+}  // namespace vicx::train

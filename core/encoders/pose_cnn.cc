@@ -1,0 +1,203 @@
+#include "core/encoders/pose_cnn.h"
+
+#include <cmath>
+#include <cstdlib>
+#include <map>
+
+#include <Eigen/Core>
+
+#include "absl/strings/str_cat.h"
+#include "absl/strings/str_join.h"
+#include "absl/strings/str_split.h"
+#include "core/base/file_util.h"
+#include "core/base/safetensors.h"
+#include "core/base/sha256.h"
+#include "core/encoders/pixel_grids.h"
+#include "core/encoders/registry.h"
+
+namespace vicx {
+namespace {
+
+using Mat = Eigen::Matrix<float, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>;
+using MapMat = Eigen::Map<Mat>;
+using ConstMapMat = Eigen::Map<const Mat>;
+
+constexpr int kPatchMapSize = kPoseCnnPatchDim * kPoseCnnGrid * kPoseCnnGrid;
+
+struct Layer {
+  PoseCnnConv spec;
+  Mat weight;            // [out, in * k * k], torch's [out, in, k, k] flattened
+  Eigen::VectorXf bias;  // [out]
+};
+
+// One convolution on a channel-major [in, h, w] map, as im2col + one product: the column
+// matrix row ci*k*k + ky*k + kx matches torch's weight layout.
+void Conv(const Layer& l, const std::vector<float>& in, int h, int w, std::vector<float>* out,
+          int* out_h, int* out_w, std::vector<float>* cols) {
+  const int k = l.spec.kernel, s = l.spec.stride, pad = k / 2;
+  const int oh = (h + 2 * pad - k) / s + 1, ow = (w + 2 * pad - k) / s + 1;
+  const int rows = l.spec.in * k * k, n = oh * ow;
+  cols->assign(size_t(rows) * n, 0.f);
+  for (int ci = 0; ci < l.spec.in; ++ci) {
+    for (int ky = 0; ky < k; ++ky) {
+      for (int kx = 0; kx < k; ++kx) {
+        float* dst = &(*cols)[size_t((ci * k + ky) * k + kx) * n];
+        for (int oy = 0; oy < oh; ++oy) {
+          const int iy = oy * s + ky - pad;
+          if (iy < 0 || iy >= h) continue;
+          const float* src = &in[(size_t(ci) * h + iy) * w];
+          for (int ox = 0; ox < ow; ++ox) {
+            const int ix = ox * s + kx - pad;
+            if (ix >= 0 && ix < w) dst[oy * ow + ox] = src[ix];
+          }
+        }
+      }
+    }
+  }
+  out->resize(size_t(l.spec.out) * n);
+  MapMat y(out->data(), l.spec.out, n);
+  y.noalias() = l.weight * ConstMapMat(cols->data(), rows, n);
+  y.colwise() += l.bias;
+  if (l.spec.relu) y = y.cwiseMax(0.f);
+  *out_h = oh;
+  *out_w = ow;
+}
+
+class PoseCnn : public ImageEncoder {
+ public:
+  PoseCnn(std::vector<Layer> trunk, Layer patch, Layer embed, std::string sha)
+      : id_{kPoseCnnName, 1,
+            absl::StrCat("input=", kPoseCnnInput, ",grid=", kPoseCnnGrid,
+                         ",patch=", kPoseCnnPatchDim),
+            std::move(sha)},
+        trunk_(std::move(trunk)),
+        patch_(std::move(patch)),
+        embed_(std::move(embed)) {}
+
+  const EncoderId& id() const override { return id_; }
+  bool reads_mask() const override { return true; }
+  int global_dim() const override { return kPoseCnnGlobalDim; }
+  int grid_h() const override { return kPoseCnnGrid; }
+  int grid_w() const override { return kPoseCnnGrid; }
+  int patch_dim() const override { return kPoseCnnPatchDim; }
+
+  absl::Status Encode(const Image& img, ImageFeatures* out) const override {
+    VICX_RETURN_IF_ERROR(encoders::CheckInput(img));
+    std::vector<float> a = PoseCnnInput(img), b, cols;
+    int h = kPoseCnnInput, w = kPoseCnnInput;
+    for (const Layer& l : trunk_) {
+      Conv(l, a, h, w, &b, &h, &w, &cols);
+      a.swap(b);
+    }
+    int gh = 0, gw = 0;
+    Conv(embed_, a, h, w, &out->global, &gh, &gw, &cols);
+    double norm = 0;
+    for (float v : out->global) norm += double(v) * v;
+    if (norm > 0)
+      for (float& v : out->global) v = float(v / std::sqrt(norm));
+    Conv(patch_, a, h, w, &b, &gh, &gw, &cols);
+    a.swap(b);  // the channel-major patch map [8, 16, 16]
+    out->grid_h = out->grid_w = kPoseCnnGrid;
+    out->patch_dim = kPoseCnnPatchDim;
+    out->patches.resize(kPatchMapSize);
+    constexpr int kCells = kPoseCnnGrid * kPoseCnnGrid;
+    for (int c = 0; c < kPoseCnnPatchDim; ++c)
+      for (int i = 0; i < kCells; ++i)
+        out->patches[size_t(i) * kPoseCnnPatchDim + c] = a[size_t(c) * kCells + i];
+    return absl::OkStatus();
+  }
+
+ private:
+  EncoderId id_;
+  std::vector<Layer> trunk_;
+  Layer patch_, embed_;
+};
+
+// The tensor `name` with exactly `shape`, or an error naming the file, the tensor and both shapes.
+absl::StatusOr<const NamedTensor*> Expect(const std::map<std::string, const NamedTensor*>& byname,
+                                          const std::string& name,
+                                          const std::vector<int64_t>& shape,
+                                          const std::string& path) {
+  auto it = byname.find(name);
+  if (it == byname.end()) {
+    return absl::InvalidArgumentError(
+        absl::StrCat(path, ": tensor '", name, "' is missing (not a pose-cnn weights file?)"));
+  }
+  if (it->second->shape != shape) {
+    return absl::InvalidArgumentError(absl::StrCat(
+        path, ": tensor '", name, "' has shape [", absl::StrJoin(it->second->shape, ", "),
+        "], expected [", absl::StrJoin(shape, ", "), "]"));
+  }
+  for (float v : it->second->data) {
+    if (!std::isfinite(v))
+      return absl::InvalidArgumentError(absl::StrCat(path, ": tensor '", name, "' is not finite"));
+  }
+  return it->second;
+}
+
+}  // namespace
+
+std::vector<float> PoseCnnInput(const Image& mask) {
+  return encoders::MaskCoverage(mask, kPoseCnnInput, kPoseCnnInput);
+}
+
+absl::StatusOr<std::unique_ptr<ImageEncoder>> MakePoseCnnEncoder(const std::string& weights_path) {
+  VICX_ASSIGN_OR_RETURN(std::string bytes, ReadFile(weights_path));
+  VICX_ASSIGN_OR_RETURN(std::vector<NamedTensor> tensors, DecodeSafetensors(bytes, weights_path));
+  std::map<std::string, const NamedTensor*> byname;
+  for (const NamedTensor& t : tensors) byname[t.name] = &t;
+  auto layer = [&](const PoseCnnConv& c) -> absl::StatusOr<Layer> {
+    const std::string n = c.name;
+    VICX_ASSIGN_OR_RETURN(
+        const NamedTensor* w,
+        Expect(byname, n + ".weight", {c.out, c.in, c.kernel, c.kernel}, weights_path));
+    VICX_ASSIGN_OR_RETURN(const NamedTensor* b, Expect(byname, n + ".bias", {c.out}, weights_path));
+    byname.erase(n + ".weight");
+    byname.erase(n + ".bias");
+    return Layer{c, ConstMapMat(w->data.data(), c.out, c.in * c.kernel * c.kernel),
+                 Eigen::Map<const Eigen::VectorXf>(b->data.data(), c.out)};
+  };
+  std::vector<Layer> trunk;
+  for (const PoseCnnConv& c : kPoseCnnTrunk) {
+    VICX_ASSIGN_OR_RETURN(Layer l, layer(c));
+    trunk.push_back(std::move(l));
+  }
+  VICX_ASSIGN_OR_RETURN(Layer patch, layer(kPoseCnnPatchHead));
+  VICX_ASSIGN_OR_RETURN(Layer embed, layer(kPoseCnnEmbedHead));
+  if (!byname.empty()) {
+    std::vector<std::string> extra;
+    for (const auto& [name, t] : byname) extra.push_back(name);
+    return absl::InvalidArgumentError(
+        absl::StrCat(weights_path, ": unexpected tensors ", absl::StrJoin(extra, ", ")));
+  }
+  return std::unique_ptr<ImageEncoder>(
+      new PoseCnn(std::move(trunk), std::move(patch), std::move(embed), Sha256Hex(bytes)));
+}
+
+std::vector<std::string> LearnedEncoderDirs() {
+  std::vector<std::string> dirs;
+  if (const char* env = std::getenv("VICX_ENCODER_PATH")) {
+    for (absl::string_view d : absl::StrSplit(env, ':', absl::SkipEmpty())) dirs.emplace_back(d);
+  }
+  dirs.push_back("models");
+  return dirs;
+}
+
+absl::StatusOr<std::string> FindLearnedEncoder(const std::string& name, const std::string& sha256) {
+  std::vector<std::string> tried;
+  for (const std::string& d : LearnedEncoderDirs()) {
+    const std::string path = JoinPath(JoinPath(d, name), "encoder.safetensors");
+    tried.push_back(path);
+    if (!PathExists(path)) continue;
+    if (sha256.empty()) return path;
+    auto sha = Sha256File(path);
+    if (sha.ok() && *sha == sha256) return path;
+    tried.back() += " (other weights)";
+  }
+  return absl::NotFoundError(absl::StrCat(
+      "encoder '", name, "'", sha256.empty() ? "" : absl::StrCat(" with weights sha256 ", sha256),
+      " not found; searched ", absl::StrJoin(tried, ", "),
+      " (VICX_ENCODER_PATH adds directories, each holding NAME/encoder.safetensors)"));
+}
+
+}  // namespace vicx
