@@ -16,27 +16,30 @@
 namespace vicx {
 namespace {
 
-void IndexFlags(FlagSet& f, StoreBuildOptions& o, std::string& tasks, int64_t& threads,
-                bool& quiet) {
+void IndexFlags(FlagSet& f, StoreBuildOptions& o, std::string& tasks, std::string& arms,
+                int64_t& threads, bool& quiet) {
   f.String("tasks", &tasks, "comma-separated tasks to index (default: all)");
+  f.String("embodiment", &arms,
+           "comma-separated arms to index, as the dataset names them (default: all)");
   f.Bool("include-failures", &o.include_failures, "also index episodes whose expert failed");
   f.Int("threads", &threads, "encoding threads");
   f.Bool("quiet", &quiet, "no progress bar");
 }
 
-absl::Status ApplyIndexFlags(StoreBuildOptions& o, const std::string& tasks, int64_t threads,
-                             bool quiet) {
+absl::Status ApplyIndexFlags(StoreBuildOptions& o, const std::string& tasks,
+                             const std::string& arms, int64_t threads, bool quiet) {
   if (threads < 1 || threads > 64)
     return absl::InvalidArgumentError("--threads: must be within 1..64");
   o.threads = int(threads);
   o.tasks = SplitList(tasks);
+  o.embodiments = SplitList(arms);
   o.progress = !quiet;
   return absl::OkStatus();
 }
 
 int IndexBuild(int argc, char** argv) {
   StoreBuildOptions o;
-  std::string dataset, out, tasks, dtype = "f32";
+  std::string dataset, out, tasks, arms, dtype = "f32";
   int64_t shards = 1, threads = 2;
   bool quiet = false;
   FlagSet f("vicx index build",
@@ -56,7 +59,7 @@ int IndexBuild(int argc, char** argv) {
   f.Int("arm-mask-size", &mask_size,
         "keep each entry's arm mask on an N x N grid, for the context gate's\n"
         "re-ranking (224: a pixel a cell of the 224 px frames; 0: no masks)");
-  IndexFlags(f, o, tasks, threads, quiet);
+  IndexFlags(f, o, tasks, arms, threads, quiet);
   if (int rc = ParseOrExit(f, argc, argv); rc >= 0) return rc;
   if (absl::Status st = Required(dataset, "--dataset", "a dataset directory"); !st.ok())
     return Fail(st);
@@ -75,7 +78,7 @@ int IndexBuild(int argc, char** argv) {
         absl::StrCat("--arm-mask-size: must be within 0..", kMaxArmMaskSize, " (0: no masks)")));
   }
   o.arm_mask_size = int(mask_size);
-  if (absl::Status st = ApplyIndexFlags(o, tasks, threads, quiet); !st.ok()) return Fail(st);
+  if (absl::Status st = ApplyIndexFlags(o, tasks, arms, threads, quiet); !st.ok()) return Fail(st);
   if (absl::Status st = BuildStore(dataset, out, o); !st.ok()) return Fail(st);
   auto store = ReferenceStore::Open(out);
   if (!store.ok()) return Fail(store.status());
@@ -87,7 +90,7 @@ int IndexBuild(int argc, char** argv) {
 
 int IndexAdd(int argc, char** argv) {
   StoreBuildOptions o;
-  std::string dataset, store_dir, tasks;
+  std::string dataset, store_dir, tasks, arms;
   int64_t threads = 2;
   bool quiet = false;
   FlagSet f("vicx index add",
@@ -95,13 +98,13 @@ int IndexAdd(int argc, char** argv) {
             "as one new shard (the store's own encoder is used).");
   f.String("store", &store_dir, "store directory (required)");
   f.String("dataset", &dataset, "dataset directory (required)");
-  IndexFlags(f, o, tasks, threads, quiet);
+  IndexFlags(f, o, tasks, arms, threads, quiet);
   if (int rc = ParseOrExit(f, argc, argv); rc >= 0) return rc;
   if (absl::Status st = Required(dataset, "--dataset", "a dataset directory"); !st.ok())
     return Fail(st);
   if (absl::Status st = Required(store_dir, "--store", "a store directory"); !st.ok())
     return Fail(st);
-  if (absl::Status st = ApplyIndexFlags(o, tasks, threads, quiet); !st.ok()) return Fail(st);
+  if (absl::Status st = ApplyIndexFlags(o, tasks, arms, threads, quiet); !st.ok()) return Fail(st);
   auto added = AddToStore(store_dir, dataset, o);
   if (!added.ok()) return Fail(added.status());
   std::printf("added %d episodes to %s\n", *added, store_dir.c_str());

@@ -26,15 +26,25 @@ struct Selected {
 absl::StatusOr<std::vector<EpisodeMeta>> SelectEpisodes(const DatasetManifest& man,
                                                         const StoreBuildOptions& o) {
   const std::set<std::string> tasks(o.tasks.begin(), o.tasks.end());
+  const std::set<std::string> arms(o.embodiments.begin(), o.embodiments.end());
+  std::set<std::string> arms_seen;
   std::vector<EpisodeMeta> out;
   for (const EpisodeMeta& e : man.episodes) {
+    arms_seen.insert(e.embodiment);
     if (!tasks.empty() && !tasks.count(e.task)) continue;
+    if (!arms.empty() && !arms.count(e.embodiment)) continue;
     if (!e.success && !o.include_failures) continue;
     out.push_back(e);
   }
   for (const std::string& t : tasks) {
     if (!man.frames_per_task.count(t)) {
       return absl::InvalidArgumentError(absl::StrCat("--tasks: the dataset has no task '", t, "'"));
+    }
+  }
+  for (const std::string& a : arms) {
+    if (!arms_seen.count(a)) {
+      return absl::InvalidArgumentError(
+          absl::StrCat("--embodiment: the dataset has no episodes of arm '", a, "'"));
     }
   }
   return out;
@@ -139,7 +149,8 @@ absl::Status BuildStore(const std::string& dataset_dir, const std::string& store
   VICX_ASSIGN_OR_RETURN(std::unique_ptr<ImageEncoder> encoder, MakeEncoder(o.encoder));
   VICX_ASSIGN_OR_RETURN(DatasetManifest man, ReadManifest(dataset_dir));
   VICX_ASSIGN_OR_RETURN(std::vector<EpisodeMeta> chosen, SelectEpisodes(man, o));
-  if (chosen.empty()) return absl::InvalidArgumentError("no episodes to index (check --tasks)");
+  if (chosen.empty())
+    return absl::InvalidArgumentError("no episodes to index (check --tasks and --embodiment)");
   std::vector<StoreEpisode> table;
   for (const auto& e : chosen) table.push_back({e.id, e.task, e.embodiment});
   // Greedy balance by frames: each episode goes to the currently smallest shard.

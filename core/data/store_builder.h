@@ -19,9 +19,10 @@ struct StoreBuildOptions {
   std::string encoder = "silhouette";
   int shards = 1;
   FeatureDtype dtype = FeatureDtype::kF32;
-  std::vector<std::string> tasks;  // empty: all tasks of the dataset
-  bool include_failures = false;   // episodes whose expert did not succeed are skipped by default
-  int arm_morph = 0;               // grow (> 0) / shrink (< 0) the arm by this many pixels first
+  std::vector<std::string> tasks;        // empty: all tasks of the dataset
+  std::vector<std::string> embodiments;  // empty: every arm of the dataset
+  bool include_failures = false;  // episodes whose expert did not succeed are skipped by default
+  int arm_morph = 0;              // grow (> 0) / shrink (< 0) the arm by this many pixels first
   // Side of the square grid each entry's arm mask is kept on (core/encoders/arm_mask.h), for the
   // context gate's re-ranking; 0 keeps none. Adding to a store uses the store's grid.
   int arm_mask_size = kDefaultArmMaskSize;

@@ -13,9 +13,10 @@ namespace vicx {
 namespace {
 
 std::string Collect(const std::string& dir, std::vector<std::pair<std::string, int64_t>> tasks,
-                    uint64_t seed_start) {
+                    uint64_t seed_start, const std::string& arms = "canonical") {
   CollectOptions o;
   o.out_dir = dir;
+  o.embodiment = arms;
   o.tasks = std::move(tasks);
   o.seed_start = seed_start;
   o.width = o.height = 64;
@@ -121,6 +122,23 @@ TEST(Index, RefusesAStoreOfAnotherEncoder) {
   o.tasks = {"basketball"};
   EXPECT_NE(BuildStore(train, JoinPath(root, "other"), o).message().find("no task 'basketball'"),
             absl::string_view::npos);
+}
+
+TEST(Index, IndexesOnlyTheArmsNamed) {
+  const std::string root = testing::ScratchDir();
+  const std::string data = Collect(JoinPath(root, "data"), {{"reach", 2}}, 0, "canonical,family:3");
+  StoreBuildOptions o;
+  o.progress = false;
+  o.embodiments = {"family:3"};
+  ASSERT_TRUE(BuildStore(data, JoinPath(root, "family"), o).ok());
+  auto store = ReferenceStore::Open(JoinPath(root, "family"));
+  ASSERT_TRUE(store.ok());
+  ASSERT_EQ((*store)->episodes().size(), 2u);
+  for (const auto& e : (*store)->episodes()) EXPECT_EQ(e.embodiment, "family:3");
+  o.embodiments = {"industrial"};
+  EXPECT_NE(
+      BuildStore(data, JoinPath(root, "none"), o).message().find("no episodes of arm 'industrial'"),
+      absl::string_view::npos);
 }
 
 }  // namespace
