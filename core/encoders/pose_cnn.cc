@@ -7,6 +7,7 @@
 #include <Eigen/Core>
 
 #include "absl/strings/str_cat.h"
+#include "absl/strings/str_format.h"
 #include "absl/strings/str_join.h"
 #include "absl/strings/str_split.h"
 #include "core/base/file_util.h"
@@ -22,7 +23,7 @@ using Mat = Eigen::Matrix<float, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor
 using MapMat = Eigen::Map<Mat>;
 using ConstMapMat = Eigen::Map<const Mat>;
 
-constexpr int kPatchMapSize = kPoseCnnPatchDim * kPoseCnnGrid * kPoseCnnGrid;
+constexpr float kSigma = 1.0f;  // the silhouette's blur, in cells of the 16 x 16 grid
 
 struct Layer {
   PoseCnnConv spec;
@@ -32,8 +33,8 @@ struct Layer {
 
 // One convolution on a channel-major [in, h, w] map, as im2col + one product: the column
 // matrix row ci*k*k + ky*k + kx matches torch's weight layout.
-void Conv(const Layer& l, const std::vector<float>& in, int h, int w, std::vector<float>* out,
-          int* out_h, int* out_w, std::vector<float>* cols) {
+void Conv(const Layer& l, bool relu, const std::vector<float>& in, int h, int w,
+          std::vector<float>* out, int* out_h, int* out_w, std::vector<float>* cols) {
   const int k = l.spec.kernel, s = l.spec.stride, pad = k / 2;
   const int oh = (h + 2 * pad - k) / s + 1, ow = (w + 2 * pad - k) / s + 1;
   const int rows = l.spec.in * k * k, n = oh * ow;
@@ -58,59 +59,61 @@ void Conv(const Layer& l, const std::vector<float>& in, int h, int w, std::vecto
   MapMat y(out->data(), l.spec.out, n);
   y.noalias() = l.weight * ConstMapMat(cols->data(), rows, n);
   y.colwise() += l.bias;
-  if (l.spec.relu) y = y.cwiseMax(0.f);
+  if (relu) y = y.cwiseMax(0.f);
   *out_h = oh;
   *out_w = ow;
 }
 
+// Nearest-neighbour upsampling x2 of a channel-major [c, h, w] map.
+std::vector<float> Upsample2(const std::vector<float>& in, int c, int h, int w) {
+  std::vector<float> out(size_t(c) * 4 * h * w);
+  for (int ch = 0; ch < c; ++ch)
+    for (int y = 0; y < 2 * h; ++y)
+      for (int x = 0; x < 2 * w; ++x)
+        out[(size_t(ch) * 2 * h + y) * 2 * w + x] = in[(size_t(ch) * h + y / 2) * w + x / 2];
+  return out;
+}
+
 class PoseCnn : public ImageEncoder {
  public:
-  PoseCnn(std::vector<Layer> trunk, Layer patch, Layer embed, std::string sha)
+  PoseCnn(std::vector<Layer> down, Layer up, Layer head, std::string sha)
       : id_{kPoseCnnName, 1,
-            absl::StrCat("input=", kPoseCnnInput, ",grid=", kPoseCnnGrid,
-                         ",patch=", kPoseCnnPatchDim),
+            absl::StrFormat("input=%d,output=%d,grid=%d,sigma=%.2f,threshold=%d", kPoseCnnInput,
+                            kPoseCnnOutput, kPoseCnnGrid, kSigma, encoders::kMaskThreshold),
             std::move(sha)},
-        trunk_(std::move(trunk)),
-        patch_(std::move(patch)),
-        embed_(std::move(embed)) {}
+        down_(std::move(down)),
+        up_(std::move(up)),
+        head_(std::move(head)) {}
 
   const EncoderId& id() const override { return id_; }
   bool reads_mask() const override { return true; }
-  int global_dim() const override { return kPoseCnnGlobalDim; }
+  int global_dim() const override { return kPoseCnnGrid * kPoseCnnGrid; }
   int grid_h() const override { return kPoseCnnGrid; }
   int grid_w() const override { return kPoseCnnGrid; }
-  int patch_dim() const override { return kPoseCnnPatchDim; }
+  int patch_dim() const override { return 4; }
 
   absl::Status Encode(const Image& img, ImageFeatures* out) const override {
     VICX_RETURN_IF_ERROR(encoders::CheckInput(img));
     std::vector<float> a = PoseCnnInput(img), b, cols;
     int h = kPoseCnnInput, w = kPoseCnnInput;
-    for (const Layer& l : trunk_) {
-      Conv(l, a, h, w, &b, &h, &w, &cols);
+    for (const Layer& l : down_) {
+      Conv(l, /*relu=*/true, a, h, w, &b, &h, &w, &cols);
       a.swap(b);
     }
-    int gh = 0, gw = 0;
-    Conv(embed_, a, h, w, &out->global, &gh, &gw, &cols);
-    double norm = 0;
-    for (float v : out->global) norm += double(v) * v;
-    if (norm > 0)
-      for (float& v : out->global) v = float(v / std::sqrt(norm));
-    Conv(patch_, a, h, w, &b, &gh, &gw, &cols);
-    a.swap(b);  // the channel-major patch map [8, 16, 16]
-    out->grid_h = out->grid_w = kPoseCnnGrid;
-    out->patch_dim = kPoseCnnPatchDim;
-    out->patches.resize(kPatchMapSize);
-    constexpr int kCells = kPoseCnnGrid * kPoseCnnGrid;
-    for (int c = 0; c < kPoseCnnPatchDim; ++c)
-      for (int i = 0; i < kCells; ++i)
-        out->patches[size_t(i) * kPoseCnnPatchDim + c] = a[size_t(c) * kCells + i];
+    a = Upsample2(a, up_.spec.in, h, w);
+    h *= 2;
+    w *= 2;
+    Conv(up_, /*relu=*/true, a, h, w, &b, &h, &w, &cols);
+    Conv(head_, /*relu=*/false, b, h, w, &a, &h, &w, &cols);
+    for (float& v : a) v = 1.f / (1.f + std::exp(-v));
+    PoseCnnFeatures(a, out);
     return absl::OkStatus();
   }
 
  private:
   EncoderId id_;
-  std::vector<Layer> trunk_;
-  Layer patch_, embed_;
+  std::vector<Layer> down_;
+  Layer up_, head_;
 };
 
 // The tensor `name` with exactly `shape`, or an error naming the file, the tensor and both shapes.
@@ -141,6 +144,29 @@ std::vector<float> PoseCnnInput(const Image& mask) {
   return encoders::MaskCoverage(mask, kPoseCnnInput, kPoseCnnInput);
 }
 
+std::vector<float> PoseCnnTarget(const Image& canonical_arm_only) {
+  return encoders::MaskCoverage(canonical_arm_only, kPoseCnnOutput, kPoseCnnOutput);
+}
+
+void PoseCnnFeatures(const std::vector<float>& fine, ImageFeatures* out) {
+  constexpr int g = kPoseCnnGrid, f = kPoseCnnOutput;
+  static_assert(f == 2 * g, "each feature cell holds 2 x 2 output cells");
+  std::vector<float> coarse(size_t(g) * g);
+  out->grid_h = out->grid_w = g;
+  out->patch_dim = 4;
+  out->patches.resize(size_t(g) * g * 4);
+  for (int y = 0; y < g; ++y) {
+    for (int x = 0; x < g; ++x) {
+      float* p = &out->patches[(size_t(y) * g + x) * 4];
+      float sum = 0;
+      for (int k = 0; k < 4; ++k) sum += p[k] = fine[size_t(2 * y + k / 2) * f + 2 * x + k % 2];
+      coarse[size_t(y) * g + x] = sum / 4;
+    }
+  }
+  out->global = encoders::Blur(coarse, g, g, kSigma);
+  encoders::CenterAndNormalize(&out->global, 0, out->global.size());
+}
+
 absl::StatusOr<std::unique_ptr<ImageEncoder>> MakePoseCnnEncoder(const std::string& weights_path) {
   VICX_ASSIGN_OR_RETURN(std::string bytes, ReadFile(weights_path));
   VICX_ASSIGN_OR_RETURN(std::vector<NamedTensor> tensors, DecodeSafetensors(bytes, weights_path));
@@ -157,13 +183,13 @@ absl::StatusOr<std::unique_ptr<ImageEncoder>> MakePoseCnnEncoder(const std::stri
     return Layer{c, ConstMapMat(w->data.data(), c.out, c.in * c.kernel * c.kernel),
                  Eigen::Map<const Eigen::VectorXf>(b->data.data(), c.out)};
   };
-  std::vector<Layer> trunk;
-  for (const PoseCnnConv& c : kPoseCnnTrunk) {
+  std::vector<Layer> down;
+  for (const PoseCnnConv& c : kPoseCnnDown) {
     VICX_ASSIGN_OR_RETURN(Layer l, layer(c));
-    trunk.push_back(std::move(l));
+    down.push_back(std::move(l));
   }
-  VICX_ASSIGN_OR_RETURN(Layer patch, layer(kPoseCnnPatchHead));
-  VICX_ASSIGN_OR_RETURN(Layer embed, layer(kPoseCnnEmbedHead));
+  VICX_ASSIGN_OR_RETURN(Layer up, layer(kPoseCnnUp));
+  VICX_ASSIGN_OR_RETURN(Layer head, layer(kPoseCnnHead));
   if (!byname.empty()) {
     std::vector<std::string> extra;
     for (const auto& [name, t] : byname) extra.push_back(name);
@@ -171,7 +197,7 @@ absl::StatusOr<std::unique_ptr<ImageEncoder>> MakePoseCnnEncoder(const std::stri
         absl::StrCat(weights_path, ": unexpected tensors ", absl::StrJoin(extra, ", ")));
   }
   return std::unique_ptr<ImageEncoder>(
-      new PoseCnn(std::move(trunk), std::move(patch), std::move(embed), Sha256Hex(bytes)));
+      new PoseCnn(std::move(down), std::move(up), std::move(head), Sha256Hex(bytes)));
 }
 
 std::vector<std::string> LearnedEncoderDirs() {

@@ -17,9 +17,9 @@ namespace vicx::testing {
 inline std::vector<NamedTensor> PoseCnnRandomWeights(uint64_t seed) {
   Rng rng(seed);
   std::vector<NamedTensor> t;
-  std::vector<PoseCnnConv> layers(std::begin(kPoseCnnTrunk), std::end(kPoseCnnTrunk));
-  layers.push_back(kPoseCnnPatchHead);
-  layers.push_back(kPoseCnnEmbedHead);
+  std::vector<PoseCnnConv> layers(std::begin(kPoseCnnDown), std::end(kPoseCnnDown));
+  layers.push_back(kPoseCnnUp);
+  layers.push_back(kPoseCnnHead);
   for (const PoseCnnConv& c : layers) {
     const double scale = 1.0 / std::sqrt(double(c.in * c.kernel * c.kernel));
     NamedTensor w{std::string(c.name) + ".weight", {c.out, c.in, c.kernel, c.kernel}, {}};

@@ -31,7 +31,7 @@ using json = nlohmann::json;
 
 constexpr char kCheckpoint[] = "checkpoint.pt";
 constexpr char kLoss[] = "loss.csv";
-constexpr char kCsvHeader[] = "step,loss,contrast,patch,pair_top1,lr,seconds\n";
+constexpr char kCsvHeader[] = "step,loss,l1,lr,seconds\n";
 constexpr int64_t kCheckpointVersion = 1;
 
 // Everything that makes two invocations the same run (--steps may grow; threads and logging
@@ -46,12 +46,8 @@ absl::StatusOr<std::map<std::string, std::string>> RunDefinition(const EncoderTr
   def["data"] = absl::StrJoin(shas, ",");
   def["frame-stride"] = absl::StrCat(c.frame_stride);
   def["pairs"] = absl::StrCat(c.pairs);
-  def["max-gap"] = absl::StrCat(c.max_gap);
   def["lr"] = absl::StrFormat("%.6g", c.lr);
   def["weight-decay"] = absl::StrFormat("%.6g", c.weight_decay);
-  def["tau"] = absl::StrFormat("%.6g", c.tau);
-  def["sigma"] = absl::StrFormat("%.6g", c.sigma);
-  def["patch-weight"] = absl::StrFormat("%.6g", c.patch_weight);
   def["seed"] = absl::StrCat(c.seed);
   return def;
 }
@@ -140,32 +136,6 @@ absl::Status LoadCheckpoint(const std::string& path, const std::string& out,
   return absl::OkStatus();
 }
 
-struct StepLoss {
-  torch::Tensor total, contrast, patch;
-  double pair_top1 = 0;
-};
-
-StepLoss Loss(const PoseCnnOutput& o, const torch::Tensor& hand, const EncoderTrainConfig& c) {
-  const int64_t n = o.global.size(0);
-  const torch::Tensor eye = torch::eye(n, torch::kBool);
-  const torch::Tensor logits =
-      (torch::matmul(o.global, o.global.t()) / c.tau).masked_fill(eye, -1e9);
-  torch::Tensor w = torch::exp(-torch::cdist(hand, hand).pow(2) / (2 * c.sigma * c.sigma));
-  w = w.masked_fill(eye, 0);
-  w = w / w.sum(1, /*keepdim=*/true).clamp_min(1e-12);
-  StepLoss l;
-  l.contrast = -(w * torch::log_softmax(logits, 1)).sum(1).mean();
-  const torch::Tensor views = o.patches.reshape({n / 2, 2, -1});
-  const torch::Tensor var = o.patches.reshape({n, -1}).var(0).mean().clamp_min(1e-6);
-  l.patch = (views.select(1, 0) - views.select(1, 1)).pow(2).mean() / var;
-  l.total = l.contrast + c.patch_weight * l.patch;
-  // How often a frame's nearest other frame is its own pair (the other view, index i ^ 1).
-  const torch::Tensor best = logits.argmax(1);
-  const torch::Tensor partner = torch::arange(n, torch::kLong).bitwise_xor(1);
-  l.pair_top1 = best.eq(partner).to(torch::kFloat).mean().item<double>();
-  return l;
-}
-
 absl::Status Export(const EncoderTrainConfig& c, PoseCnnModule& model, const PairData& data,
                     int64_t steps, double final_loss, double seconds) {
   std::map<std::string, std::string> meta{{"format", kPoseCnnFormat},
@@ -205,15 +175,10 @@ absl::Status ValidateEncoderTrainConfig(const EncoderTrainConfig& c) {
     return absl::OkStatus();
   };
   VICX_RETURN_IF_ERROR(range("frame-stride", c.frame_stride, 1, 1000));
-  VICX_RETURN_IF_ERROR(range("pairs", c.pairs, 2, 4096));
-  if (c.pairs % 2 != 0) return absl::InvalidArgumentError("--pairs: must be even");
-  VICX_RETURN_IF_ERROR(range("max-gap", c.max_gap, 1, 1000));
+  VICX_RETURN_IF_ERROR(range("pairs", c.pairs, 1, 4096));
   VICX_RETURN_IF_ERROR(range("steps", double(c.steps), 1, 1e9));
   VICX_RETURN_IF_ERROR(range("lr", c.lr, 1e-7, 1));
   VICX_RETURN_IF_ERROR(range("weight-decay", c.weight_decay, 0, 1));
-  VICX_RETURN_IF_ERROR(range("tau", c.tau, 1e-3, 10));
-  VICX_RETURN_IF_ERROR(range("sigma", c.sigma, 1e-4, 1));
-  VICX_RETURN_IF_ERROR(range("patch-weight", c.patch_weight, 0, 100));
   VICX_RETURN_IF_ERROR(range("threads", c.threads, 1, 256));
   VICX_RETURN_IF_ERROR(range("log-every", c.log_every, 1, 1e9));
   VICX_RETURN_IF_ERROR(range("checkpoint-every", c.checkpoint_every, 1, 1e9));
@@ -268,36 +233,36 @@ absl::StatusOr<EncoderTrainSummary> RunEncoderTraining(const EncoderTrainConfig&
   model->train();
   while (step < end) {
     Rng rng(SeedFor(c.seed + uint64_t(step), "pose-cnn-batch"));
-    SamplePairs(data, c.pairs, c.max_gap, &rng, &batch);
+    SamplePairs(data, c.pairs, &rng, &batch);
     const int64_t n = 2 * int64_t(batch.pairs);
     const torch::Tensor x =
         torch::from_blob(batch.inputs.data(), {n, 1, kPoseCnnInput, kPoseCnnInput});
-    const torch::Tensor hand = torch::from_blob(batch.hand.data(), {n, 3});
-    const StepLoss l = Loss(model->forward(x), hand, c);
+    const torch::Tensor target =
+        torch::from_blob(batch.targets.data(), {n, 1, kPoseCnnOutput, kPoseCnnOutput});
+    const torch::Tensor logits = model->forward(x);
+    const torch::Tensor loss_t = torch::binary_cross_entropy_with_logits(logits, target);
     const double lr = schedule.At(step);
     for (auto& g : opt.param_groups()) static_cast<torch::optim::AdamWOptions&>(g.options()).lr(lr);
     opt.zero_grad();
-    l.total.backward();
+    loss_t.backward();
     opt.step();
     ++step;
-    const double loss = l.total.item<double>();
+    const double loss = loss_t.item<double>();
     if (!std::isfinite(loss)) {
       return absl::InternalError(absl::StrCat("step ", step,
                                               ": the loss diverged; try a lower --lr. The last "
                                               "checkpoint is kept"));
     }
+    // Mean absolute coverage error: what the silhouette features inherit.
+    const double l1 = (torch::sigmoid(logits.detach()) - target).abs().mean().item<double>();
     recent += loss;
     ++recent_n;
-    std::fprintf(csv.get(), "%lld,%.6f,%.6f,%.6f,%.4f,%.6g,%.1f\n", (long long)step, loss,
-                 l.contrast.item<double>(), l.patch.item<double>(), l.pair_top1, lr,
+    std::fprintf(csv.get(), "%lld,%.6f,%.6f,%.6g,%.1f\n", (long long)step, loss, l1, lr,
                  seconds_before + elapsed());
     if (step % c.log_every == 0 || step == end) {
       const double rate = double(step - start) / std::max(1e-9, elapsed());
-      spdlog::info(
-          "encoder step {}/{} loss {:.4f} (contrast {:.4f} patch {:.4f}) pair top-1 "
-          "{:.3f} lr {:.2e} {:.2f} steps/s",
-          step, c.steps, loss, l.contrast.item<double>(), l.patch.item<double>(), l.pair_top1, lr,
-          rate);
+      spdlog::info("encoder step {}/{} loss {:.4f} coverage error {:.4f} lr {:.2e} {:.2f} steps/s",
+                   step, c.steps, loss, l1, lr, rate);
     }
     if (step % c.checkpoint_every == 0 || step == end) {
       std::fflush(csv.get());

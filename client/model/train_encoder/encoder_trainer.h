@@ -1,13 +1,9 @@
 // The pose encoder's training run (`vicx-train-encoder`): cross-arm datasets in, the frozen
 // weights file out (core/encoders/pose_cnn.h).
 //
-// The loss makes the global feature's cosine ranking follow the distance between hands, across
-// arms: over the 2B frames of a batch, each frame's softmax over the others (cosine / tau) is
-// pulled toward a target that weighs every other frame by exp(-d^2 / 2 sigma^2), d the distance
-// between their hands. The frame's own pair (same state, other arm, d = 0) weighs most; frames a
-// few steps away in the same rollout are the hard negatives. A second term makes the two views'
-// patch maps agree (mean squared difference over the batch's patch variance), so that
-// V2T-ICON's image tokens, not only retrieval, see the pose rather than the arm.
+// The loss is the binary cross-entropy between the network's output and the canonical arm's
+// silhouette coverage at the same step, for the frames of every arm of a rollout, canonical
+// included (for which the network learns what of the mask the arm-only frame shows).
 //
 // A run lives in its --out directory: `checkpoint.pt` (atomically, every --checkpoint-every
 // steps and at the end), `loss.csv`, and when done `encoder.safetensors` + `encoder.json`.
@@ -32,8 +28,7 @@ struct EncoderTrainConfig {
   std::vector<std::string> data;  // datasets collected with several arms and masks
   std::string out;
   int frame_stride = 2;  // every n-th frame of an episode
-  int pairs = 64;        // cross-arm pairs per step (2 frames each)
-  int max_gap = 6;       // steps between a pair and its hard negative
+  int pairs = 64;        // (rollout, step) pairs per step, each in 2 arms
   int64_t steps = 3000;
   double lr = 2e-3;
   double weight_decay = 1e-4;

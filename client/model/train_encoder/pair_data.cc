@@ -20,6 +20,7 @@ namespace vicx::train {
 namespace {
 
 constexpr size_t kInput = size_t(kPoseCnnInput) * kPoseCnnInput;
+constexpr size_t kTarget = size_t(kPoseCnnOutput) * kPoseCnnOutput;
 
 // The arms the encoder may learn from: our canonical arm and family arms of the training range.
 absl::Status CheckTrainingArm(const EpisodeMeta& e) {
@@ -70,7 +71,7 @@ absl::StatusOr<PairData> LoadPairData(const std::vector<std::string>& dataset_di
                             return a.meta.embodiment == b.meta.embodiment;
                           }),
               eps.end());
-    if (eps.size() < 2) continue;
+    if (eps.size() < 2 || eps[0].meta.embodiment != "canonical") continue;
     PairRollout r;
     r.key = key;
     r.rows.resize(eps.size());
@@ -83,7 +84,7 @@ absl::StatusOr<PairData> LoadPairData(const std::vector<std::string>& dataset_di
   }
   if (data.rollouts.empty()) {
     return absl::InvalidArgumentError(
-        "--data: no rollout is rendered in two or more arms (collect with "
+        "--data: no rollout is rendered in canonical and another arm (collect with "
         "`vicx collect --embodiment canonical,family:1,...`)");
   }
   // Rows are laid out job by job, so each job knows where its frames go before any is read.
@@ -94,6 +95,7 @@ absl::StatusOr<PairData> LoadPairData(const std::vector<std::string>& dataset_di
   }
   data.rows = first.back();
   data.inputs.assign(size_t(data.rows) * kInput, 0.f);
+  data.targets.assign(size_t(data.rows) * kTarget, 0.f);
   std::vector<std::vector<RobotState>> states(jobs.size());
   std::atomic<size_t> next{0};
   std::mutex mu;
@@ -111,6 +113,12 @@ absl::StatusOr<PairData> LoadPairData(const std::vector<std::string>& dataset_di
           VICX_ASSIGN_OR_RETURN(Image mask, ReadModelFrame(ep, i, /*mask=*/true));
           const std::vector<float> in = PoseCnnInput(mask);
           std::copy(in.begin(), in.end(), &data.inputs[size_t(first[j] + row) * kInput]);
+          if (jobs[j].arm == 0) {
+            // The canonical arm as the silhouette encoder sees it: its arm-only frame.
+            VICX_ASSIGN_OR_RETURN(Image arm, ReadPng(ep.ArmFramePath(i)));
+            const std::vector<float> t = PoseCnnTarget(arm);
+            std::copy(t.begin(), t.end(), &data.targets[size_t(first[j] + row) * kTarget]);
+          }
           states[j].push_back(ep.states[size_t(i)]);
         }
         return absl::OkStatus();
@@ -127,13 +135,13 @@ absl::StatusOr<PairData> LoadPairData(const std::vector<std::string>& dataset_di
   VICX_RETURN_IF_ERROR(error);
   for (size_t j = 0; j < jobs.size(); ++j) {
     PairRollout& r = data.rollouts[jobs[j].rollout];
-    if (jobs[j].arm == 0) {
-      r.states = states[j];
-    } else {
-      // One rollout in several arms has one trajectory: anything else is not a pair.
-      bool same = states[j].size() == r.states.size();
-      for (size_t i = 0; same && i < r.states.size(); ++i)
-        same = HandDistance(states[j][i], r.states[i]) < 1e-5;
+    if (jobs[j].arm != 0) {
+      // One rollout in several arms has one trajectory: anything else is not a pair. The
+      // canonical episode is the job just before the rollout's first other arm.
+      const std::vector<RobotState>& canonical = states[j - jobs[j].arm];
+      bool same = states[j].size() == canonical.size();
+      for (size_t i = 0; same && i < canonical.size(); ++i)
+        same = HandDistance(states[j][i], canonical[i]) < 1e-5;
       if (!same) {
         return absl::InvalidArgumentError(
             absl::StrCat("--data: episode '", jobs[j].meta.id, "' does not follow the states of '",
@@ -148,31 +156,24 @@ absl::StatusOr<PairData> LoadPairData(const std::vector<std::string>& dataset_di
   return data;
 }
 
-void SamplePairs(const PairData& data, int pairs, int max_gap, Rng* rng, PairBatch* out) {
+void SamplePairs(const PairData& data, int pairs, Rng* rng, PairBatch* out) {
   auto below = [&](size_t n) { return size_t(rng->NextU64() % n); };
   out->pairs = pairs;
   out->inputs.resize(size_t(2 * pairs) * kInput);
-  out->hand.resize(size_t(2 * pairs) * 3);
-  size_t rollout = 0, step = 0;
+  out->targets.resize(size_t(2 * pairs) * kTarget);
   for (int p = 0; p < pairs; ++p) {
-    if (p % 2 == 0) {
-      rollout = below(data.rollouts.size());
-      step = below(data.rollouts[rollout].states.size());
-    } else {
-      const size_t n = data.rollouts[rollout].states.size();
-      const int gap = 1 + int(below(size_t(std::max(1, max_gap))));
-      const size_t s = below(2) ? step + size_t(gap) : step - std::min(step, size_t(gap));
-      step = std::min(s, n - 1);
-    }
-    const PairRollout& r = data.rollouts[rollout];
+    const PairRollout& r = data.rollouts[below(data.rollouts.size())];
+    const size_t step = below(r.rows[0].size());
     const size_t a = below(r.rows.size());
     size_t b = below(r.rows.size() - 1);
     if (b >= a) ++b;
+    const int64_t target = r.rows[0][step];
     for (int v = 0; v < 2; ++v) {
       const int64_t row = r.rows[v == 0 ? a : b][step];
       std::copy_n(&data.inputs[size_t(row) * kInput], kInput,
                   &out->inputs[size_t(2 * p + v) * kInput]);
-      for (int k = 0; k < 3; ++k) out->hand[size_t(2 * p + v) * 3 + k] = r.states[step][k];
+      std::copy_n(&data.targets[size_t(target) * kTarget], kTarget,
+                  &out->targets[size_t(2 * p + v) * kTarget]);
     }
   }
 }

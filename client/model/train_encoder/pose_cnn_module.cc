@@ -10,19 +10,19 @@ PoseCnnModuleImpl::PoseCnnModuleImpl() {
                                                          .stride(c.stride)
                                                          .padding(c.kernel / 2)));
   };
-  for (const PoseCnnConv& c : kPoseCnnTrunk) trunk_.push_back(conv(c));
-  patch_ = conv(kPoseCnnPatchHead);
-  embed_ = conv(kPoseCnnEmbedHead);
+  for (const PoseCnnConv& c : kPoseCnnDown) down_.push_back(conv(c));
+  up_ = conv(kPoseCnnUp);
+  head_ = conv(kPoseCnnHead);
 }
 
-PoseCnnOutput PoseCnnModuleImpl::forward(const torch::Tensor& x) {
+torch::Tensor PoseCnnModuleImpl::forward(const torch::Tensor& x) {
   torch::Tensor h = x;
-  for (auto& c : trunk_) h = torch::relu(c->forward(h));
-  PoseCnnOutput out;
-  out.patches = patch_->forward(h);
-  out.global = torch::nn::functional::normalize(
-      embed_->forward(h).flatten(1), torch::nn::functional::NormalizeFuncOptions().dim(1));
-  return out;
+  for (auto& c : down_) h = torch::relu(c->forward(h));
+  namespace F = torch::nn::functional;
+  h = F::interpolate(h, F::InterpolateFuncOptions()
+                            .scale_factor(std::vector<double>{2.0, 2.0})
+                            .mode(torch::kNearest));
+  return head_->forward(torch::relu(up_->forward(h)));
 }
 
 std::vector<NamedTensor> PoseCnnModuleImpl::Export() {

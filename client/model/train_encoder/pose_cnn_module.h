@@ -1,6 +1,6 @@
-// The pose encoder in LibTorch: the network core/encoders/pose_cnn.h runs, as a module to train.
+// The pose encoder's network in LibTorch, as core/encoders/pose_cnn.h runs it, to train.
 //
-// Layer names are the weights file's tensor names ("conv1.weight", ..., "embed.bias"), so
+// Layer names are the weights file's tensor names ("conv1.weight", ..., "head.bias"), so
 // exporting is writing named_parameters() as they are.
 #pragma once
 
@@ -12,21 +12,17 @@
 
 namespace vicx::train {
 
-struct PoseCnnOutput {
-  torch::Tensor patches;  // [n, 8, 16, 16]
-  torch::Tensor global;   // [n, 256], L2-normalised
-};
-
 class PoseCnnModuleImpl : public torch::nn::Module {
  public:
   PoseCnnModuleImpl();
-  // x: [n, 1, 64, 64] mask coverages (PoseCnnInput).
-  PoseCnnOutput forward(const torch::Tensor& x);
+  // x: [n, 1, 64, 64] mask coverages (PoseCnnInput) -> [n, 1, 32, 32] logits of the canonical
+  // arm's silhouette coverage (the encoder applies the sigmoid).
+  torch::Tensor forward(const torch::Tensor& x);
   std::vector<NamedTensor> Export();
 
  private:
-  std::vector<torch::nn::Conv2d> trunk_;  // each followed by ReLU
-  torch::nn::Conv2d patch_{nullptr}, embed_{nullptr};
+  std::vector<torch::nn::Conv2d> down_;
+  torch::nn::Conv2d up_{nullptr}, head_{nullptr};
 };
 TORCH_MODULE(PoseCnnModule);
 

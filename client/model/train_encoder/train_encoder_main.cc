@@ -22,7 +22,8 @@ int Main(int argc, char** argv) {
   std::string data;
   int64_t seed = int64_t(c.seed);
   FlagSet f("vicx-train-encoder",
-            "Trains the pose encoder (core/encoders/pose_cnn.h) on cross-arm pairs: datasets\n"
+            "Trains the pose encoder (core/encoders/pose_cnn.h) to redraw any arm's mask as the\n"
+            "canonical arm's silhouette, on cross-arm pairs: datasets\n"
             "collected with `vicx collect --embodiment canonical,family:1,...` (masks on).\n"
             "Writes encoder.safetensors + encoder.json and loss.csv into --out; rerunning the\n"
             "same command resumes from its checkpoint, a larger --steps extends a finished run.\n"
@@ -30,14 +31,10 @@ int Main(int argc, char** argv) {
   f.String("data", &data, "comma-separated dataset directories (required)");
   f.String("out", &c.out, "output directory (required)");
   f.Int("frame-stride", &c.frame_stride, "keep every n-th frame of each episode");
-  f.Int("pairs", &c.pairs, "cross-arm pairs per step (even; 2 frames each)");
-  f.Int("max-gap", &c.max_gap, "largest step distance of a pair's hard negative");
+  f.Int("pairs", &c.pairs, "(rollout, step) pairs per optimizer step, each in two arms");
   f.Int("steps", &c.steps, "optimizer steps of the whole run");
   f.Double("lr", &c.lr, "peak AdamW learning rate (5% warmup, cosine to 0.1x)");
   f.Double("weight-decay", &c.weight_decay, "AdamW decoupled weight decay");
-  f.Double("tau", &c.tau, "temperature of the cosine softmax");
-  f.Double("sigma", &c.sigma, "hand distance (m) of the soft targets' Gaussian");
-  f.Double("patch-weight", &c.patch_weight, "weight of the cross-arm patch agreement term");
   f.Int("seed", &seed, "seed of the initialisation and the batches");
   f.Int("threads", &c.threads, "LibTorch and loading threads");
   f.Int("log-every", &c.log_every, "steps between progress lines");

@@ -53,10 +53,10 @@ TEST_F(PoseCnnTest, EncodesToTheDocumentedShapesNormalisedAndDeterministic) {
   ImageFeatures a, b;
   ASSERT_TRUE((*enc)->Encode(BarMask(224, 224, -0.8), &a).ok());
   ASSERT_TRUE((*enc)->Encode(BarMask(224, 224, -0.8), &b).ok());
-  ASSERT_EQ(a.global.size(), size_t(kPoseCnnGlobalDim));
-  ASSERT_EQ(a.patches.size(), size_t(kPoseCnnGrid * kPoseCnnGrid * kPoseCnnPatchDim));
+  ASSERT_EQ(a.global.size(), size_t(kPoseCnnGrid * kPoseCnnGrid));
+  ASSERT_EQ(a.patches.size(), size_t(kPoseCnnGrid * kPoseCnnGrid * 4));
   EXPECT_EQ(a.grid_h, kPoseCnnGrid);
-  EXPECT_EQ(a.patch_dim, kPoseCnnPatchDim);
+  EXPECT_EQ(a.patch_dim, 4);
   double norm = 0;
   for (float v : a.global) norm += double(v) * v;
   EXPECT_NEAR(norm, 1.0, 1e-5);
@@ -82,6 +82,24 @@ TEST_F(PoseCnnTest, AMaskAndAnArmOnlyFrameOfTheSamePixelsReadAlike) {
   ASSERT_TRUE((*enc)->Encode(rgb, &r).ok());
   EXPECT_EQ(m.global, r.global);
   EXPECT_EQ(PoseCnnInput(mask).size(), size_t(kPoseCnnInput * kPoseCnnInput));
+}
+
+// The network is trained to output the canonical arm's silhouette coverage; features made from
+// that coverage are the silhouette encoder's own, so a perfect network on the canonical arm
+// would be the silhouette.
+TEST_F(PoseCnnTest, FeaturesOfTheTargetCoverageAreTheSilhouettes) {
+  Image frame(224, 224, 3);
+  const Image bar = BarMask(224, 224, -0.7);
+  for (size_t i = 0; i < bar.pixels.size(); ++i)
+    if (bar.pixels[i]) frame.pixels[3 * i] = 180;
+  ImageFeatures want, got;
+  ASSERT_TRUE((*MakeEncoder("silhouette"))->Encode(frame, &want).ok());
+  PoseCnnFeatures(PoseCnnTarget(frame), &got);
+  ASSERT_EQ(got.global.size(), want.global.size());
+  ASSERT_EQ(got.patches.size(), want.patches.size());
+  for (size_t i = 0; i < want.global.size(); ++i) EXPECT_NEAR(got.global[i], want.global[i], 1e-5);
+  for (size_t i = 0; i < want.patches.size(); ++i)
+    EXPECT_NEAR(got.patches[i], want.patches[i], 1e-6);
 }
 
 TEST_F(PoseCnnTest, ItsIdIsItsWeights) {
@@ -118,6 +136,22 @@ TEST_F(PoseCnnTest, ARecordedIdFindsItsWeightsOnTheSearchPathAndNoOthers) {
   ::unsetenv("VICX_ENCODER_PATH");
 }
 
+// The weights in models/ load, are what their record says, and are found by name from the
+// repository root (the search path's default "models").
+TEST_F(PoseCnnTest, TheShippedEncoderLoadsAndMatchesItsRecord) {
+  const std::string dir = JoinPath(JoinPath(VICX_SOURCE_DIR, "models"), kPoseCnnName);
+  auto enc = MakePoseCnnEncoder(JoinPath(dir, "encoder.safetensors"));
+  ASSERT_TRUE(enc.ok()) << enc.status();
+  auto record = ReadFile(JoinPath(dir, "encoder.json"));
+  ASSERT_TRUE(record.ok());
+  EXPECT_NE(record->find("\"weights_sha256\": \"" + (*enc)->id().fitted_sha256 + "\""),
+            std::string::npos);
+  ::setenv("VICX_ENCODER_PATH", JoinPath(VICX_SOURCE_DIR, "models").c_str(), 1);
+  auto by_id = MakeEncoderFor((*enc)->id().ToString());
+  ::unsetenv("VICX_ENCODER_PATH");
+  ASSERT_TRUE(by_id.ok()) << by_id.status();
+}
+
 TEST_F(PoseCnnTest, MalformedWeightsAreRefusedNamingTheTensor) {
   struct Case {
     const char* what;
@@ -134,9 +168,9 @@ TEST_F(PoseCnnTest, MalformedWeightsAreRefusedNamingTheTensor) {
        "'conv2.weight' has shape [32, 16, 9]"},
       {"extra",
        [](auto* t) {
-         t->push_back({"head.weight", {2}, {1, 2}});
+         t->push_back({"spare.weight", {2}, {1, 2}});
        },
-       "head.weight"},
+       "spare.weight"},
       {"nan",
        [](auto* t) {
          for (auto& n : *t)

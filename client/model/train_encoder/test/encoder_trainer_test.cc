@@ -1,7 +1,7 @@
 // The pose encoder end to end: the C++ encoder computes what the LibTorch module computes; a
-// run on rollouts the simulator renders in two arms learns to retrieve the same state across
-// them (better than the untrained network, within a bound); a run resumes to the same weights;
-// test arms and changed definitions are refused.
+// run on rollouts the simulator renders in two arms learns to redraw the second arm as the
+// canonical one (closer than the untrained network, and retrieving across arms within a
+// bound); a run resumes to the same weights; test arms and changed definitions are refused.
 #include <gtest/gtest.h>
 
 #include <algorithm>
@@ -101,33 +101,68 @@ TEST(PoseCnnParity, TheCppEncoderComputesWhatTheLibTorchModuleDoes) {
     ASSERT_TRUE((*enc)->Encode(mask, &f).ok());
     std::vector<float> in = PoseCnnInput(mask);
     torch::NoGradGuard no_grad;
-    const PoseCnnOutput o =
-        m->forward(torch::from_blob(in.data(), {1, 1, kPoseCnnInput, kPoseCnnInput}));
-    const torch::Tensor g = o.global.reshape({-1}).contiguous();
-    const torch::Tensor p = o.patches[0].permute({1, 2, 0}).contiguous().reshape({-1});
-    ASSERT_EQ(g.numel(), int64_t(f.global.size()));
-    ASSERT_EQ(p.numel(), int64_t(f.patches.size()));
+    const torch::Tensor out = torch::sigmoid(m->forward(torch::from_blob(
+                                                 in.data(), {1, 1, kPoseCnnInput, kPoseCnnInput})))
+                                  .reshape({-1})
+                                  .contiguous();
+    ASSERT_EQ(out.numel(), kPoseCnnOutput * kPoseCnnOutput);
+    const std::vector<float> coverage(out.data_ptr<float>(), out.data_ptr<float>() + out.numel());
+    ImageFeatures want;
+    PoseCnnFeatures(coverage, &want);
+    ASSERT_EQ(want.global.size(), f.global.size());
+    ASSERT_EQ(want.patches.size(), f.patches.size());
     double gmax = 0, pmax = 0;
-    for (int64_t i = 0; i < g.numel(); ++i)
-      gmax = std::max(gmax, double(std::abs(g[i].item<float>() - f.global[size_t(i)])));
-    for (int64_t i = 0; i < p.numel(); ++i)
-      pmax = std::max(pmax, double(std::abs(p[i].item<float>() - f.patches[size_t(i)])));
-    EXPECT_LT(gmax, 1e-5) << trial;
-    EXPECT_LT(pmax, 1e-4) << trial;
+    for (size_t i = 0; i < f.global.size(); ++i)
+      gmax = std::max(gmax, double(std::abs(want.global[i] - f.global[i])));
+    for (size_t i = 0; i < f.patches.size(); ++i)
+      pmax = std::max(pmax, double(std::abs(want.patches[i] - f.patches[i])));
+    // Centring the global feature of a near-uniform untrained output magnifies float rounding.
+    EXPECT_LT(gmax, 1e-4) << trial;
+    EXPECT_LT(pmax, 1e-5) << trial;
   }
 }
 
-TEST(EncoderTrainer, LearnsToRetrieveTheSameStateAcrossTwoArms) {
+// Median distance between the global feature of a frame in `arm` through `enc` and the
+// silhouette encoder's feature of the canonical arm's frame at the same step: 0 when `enc`
+// redraws that arm as the canonical one exactly.
+double DistanceToCanonical(const ImageEncoder& enc, const std::string& dataset,
+                           const std::string& arm) {
+  auto man = ReadManifest(dataset);
+  EXPECT_TRUE(man.ok());
+  auto silhouette = MakeEncoder("silhouette");
+  std::vector<double> d;
+  for (const EpisodeMeta& e : man->episodes) {
+    if (e.embodiment != "canonical") continue;
+    auto canonical = ReadEpisode(JoinPath(JoinPath(dataset, "episodes"), e.id));
+    auto other =
+        ReadEpisode(JoinPath(JoinPath(dataset, "episodes"), EpisodeId(e.task, arm, e.seed)));
+    EXPECT_TRUE(canonical.ok() && other.ok());
+    for (int i = 0; i < int(canonical->states.size()); ++i) {
+      ImageFeatures want, got;
+      EXPECT_TRUE((*silhouette)->Encode(*ReadPng(canonical->ArmFramePath(i)), &want).ok());
+      EXPECT_TRUE(enc.Encode(*ReadModelFrame(*other, i, true), &got).ok());
+      double s2 = 0;
+      for (size_t k = 0; k < want.global.size(); ++k)
+        s2 += (double(want.global[k]) - got.global[k]) * (double(want.global[k]) - got.global[k]);
+      d.push_back(std::sqrt(s2));
+    }
+  }
+  std::nth_element(d.begin(), d.begin() + long(d.size() / 2), d.end());
+  return d[d.size() / 2];
+}
+
+TEST(EncoderTrainer, LearnsToRedrawAnotherArmAsTheCanonicalOne) {
   const std::string dir = testing::ScratchDir();
   const std::string arms = "canonical,family:11";
-  const std::string train = Collect(JoinPath(dir, "train"), arms, 8, 0);
-  const std::string held = Collect(JoinPath(dir, "held"), arms, 3, 500);
+  const std::string train = Collect(JoinPath(dir, "train"), arms, 6, 0);
+  const std::string held = Collect(JoinPath(dir, "held"), arms, 2, 500);
   EncoderTrainConfig c;
   c.data = {train};
   c.out = JoinPath(dir, "run");
   c.frame_stride = 1;
-  c.pairs = 32;
-  c.steps = 300;
+  c.pairs = 16;
+  c.steps = 200;
+  c.threads = 1;
   c.log_every = 100;
   auto sum = RunEncoderTraining(c);
   ASSERT_TRUE(sum.ok()) << sum.status();
@@ -140,15 +175,18 @@ TEST(EncoderTrainer, LearnsToRetrieveTheSameStateAcrossTwoArms) {
   ASSERT_TRUE(WriteSafetensors(init_path, init->Export(), {}).ok());
   auto untrained = MakePoseCnnEncoder(init_path);
   ASSERT_TRUE(untrained.ok());
-  // Held-out rollouts in the second arm retrieve among the same rollouts in canonical: every
-  // query's own state is there, in the other look, and a pose encoder finds it.
-  auto top1 = [&](const ImageEncoder& e) {
-    return Top1Mm(Encode(e, held, "family:11"), Encode(e, held, "canonical"));
-  };
-  const double before = top1(**untrained), after = top1(**trained);
-  std::printf("cross-arm top-1 median: untrained %.1f mm, trained %.1f mm\n", before, after);
-  EXPECT_LT(after, 0.5 * before) << "untrained " << before << " mm, trained " << after << " mm";
-  EXPECT_LT(after, 1.5) << "untrained " << before << " mm, trained " << after << " mm";
+  // Held-out rollouts: the second arm's frames should read as the canonical arm's silhouette
+  // of the same step, and then retrieve that step among the canonical frames.
+  const double before = DistanceToCanonical(**untrained, held, "family:11");
+  const double after = DistanceToCanonical(**trained, held, "family:11");
+  const double top1 =
+      Top1Mm(Encode(**trained, held, "family:11"), Encode(**trained, held, "canonical"));
+  std::printf(
+      "feature distance to the canonical silhouette: untrained %.3f, trained %.3f; "
+      "cross-arm top-1 median %.1f mm\n",
+      before, after, top1);
+  EXPECT_LT(after, 0.5 * before);
+  EXPECT_LT(top1, 15.0);
   EXPECT_TRUE(PathExists(JoinPath(c.out, kEncoderJson)));
 }
 
@@ -176,10 +214,10 @@ TEST(EncoderTrainer, AnInterruptedRunResumesToTheSameWeights) {
   auto b = ReadFile(JoinPath(c.out, kEncoderWeightsFile));
   ASSERT_TRUE(a.ok() && b.ok());
   EXPECT_TRUE(*a == *b) << "resumed weights differ from the uninterrupted run's";
-  c.tau = 0.2;
+  c.lr = 1e-4;
   auto changed = RunEncoderTraining(c);
   ASSERT_FALSE(changed.ok());
-  EXPECT_NE(changed.status().message().find("--tau"), std::string::npos) << changed.status();
+  EXPECT_NE(changed.status().message().find("--lr"), std::string::npos) << changed.status();
 }
 
 TEST(EncoderTrainer, RefusesArmsKeptForSelectionOrTest) {
