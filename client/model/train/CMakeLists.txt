@@ -1,5 +1,6 @@
 # client/model/train: the LibTorch V2T-ICON trainer (vicx-train). The only code that links LibTorch.
 add_library(vicx_train
+  checkpoint_fields.cc
   data.cc
   git_revision.cc
   loss.cc

@@ -22,6 +22,7 @@
 #include "absl/strings/str_format.h"
 #include "absl/strings/str_join.h"
 #include "absl/strings/str_split.h"
+#include "client/model/train/checkpoint_fields.h"
 #include "client/model/train/data.h"
 #include "client/model/train/loss.h"
 #include "client/model/train/model.h"
@@ -171,17 +172,6 @@ absl::Status WriteLossPlot(const std::string& path, const std::vector<LossRow>& 
                          absl::string_view(reinterpret_cast<const char*>(png.data()), png.size()));
 }
 
-torch::Tensor StringTensor(const std::string& s) {
-  torch::Tensor t = torch::empty({int64_t(s.size())}, torch::kUInt8);
-  std::memcpy(t.data_ptr<uint8_t>(), s.data(), s.size());
-  return t;
-}
-
-std::string TensorString(const torch::Tensor& t) {
-  const torch::Tensor c = t.to(torch::kUInt8).contiguous();
-  return std::string(reinterpret_cast<const char*>(c.data_ptr<uint8_t>()), size_t(c.numel()));
-}
-
 struct Optimizers {
   Muon muon;
   AdamW adamw;
@@ -214,26 +204,14 @@ absl::Status SaveCheckpoint(const std::string& path, V2tIcon& model, const Optim
   return WriteFileAtomic(path, os.str());
 }
 
-absl::Status DefinitionMismatch(const std::string& out, const std::string& flag,
-                                const std::string& was, const std::string& now) {
-  return absl::InvalidArgumentError(absl::StrCat(
-      "--", flag, ": the checkpoint in '", out, "' belongs to a run with ", flag, " = ", was,
-      ", this one has ", now, "; rerun with the same value to resume, or use another --out"));
-}
-
 absl::StatusOr<CheckpointState> LoadCheckpoint(const std::string& path, const std::string& out,
                                                const std::map<std::string, std::string>& def,
                                                V2tIcon& model, Optimizers* opt) {
   VICX_ASSIGN_OR_RETURN(std::string bytes, ReadFile(path));
   torch::serialize::InputArchive ar;
   ar.load_from(bytes.data(), bytes.size());
-  // Always into a fresh tensor: try_read set_()s a defined one in place, which would alias it.
-  auto read = [&](const std::string& key, torch::Tensor* t) -> absl::Status {
-    *t = torch::Tensor();
-    if (!ar.try_read(key, *t)) {
-      return absl::DataLossError(absl::StrCat("checkpoint '", path, "' lacks '", key, "'"));
-    }
-    return absl::OkStatus();
+  auto read = [&](const std::string& key, torch::Tensor* t) {
+    return ReadCheckpointTensor(ar, key, path, t);
   };
   torch::Tensor t;
   VICX_RETURN_IF_ERROR(read("version", &t));
@@ -243,16 +221,7 @@ absl::StatusOr<CheckpointState> LoadCheckpoint(const std::string& path, const st
                                                       kCheckpointVersion));
   }
   VICX_RETURN_IF_ERROR(read("definition", &t));
-  const json saved = json::parse(TensorString(t), nullptr, /*allow_exceptions=*/false);
-  if (!saved.is_object()) {
-    return absl::DataLossError(absl::StrCat("checkpoint '", path, "' has a damaged definition"));
-  }
-  for (const auto& [flag, now] : def) {
-    const auto it = saved.find(flag);
-    const std::string was =
-        it != saved.end() && it->is_string() ? it->get<std::string>() : "(unset)";
-    if (was != now) return DefinitionMismatch(out, flag, was, now);
-  }
+  VICX_RETURN_IF_ERROR(CheckRunDefinition(t, def, out, path));
   CheckpointState st;
   VICX_RETURN_IF_ERROR(read("step", &t));
   st.step = t.item<int64_t>();

@@ -14,6 +14,7 @@
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_format.h"
 #include "absl/strings/str_join.h"
+#include "client/model/train/checkpoint_fields.h"
 #include "client/model/train/schedule.h"
 #include "client/model/train/trainer.h"
 #include "client/model/train_encoder/pair_data.h"
@@ -52,17 +53,6 @@ absl::StatusOr<std::map<std::string, std::string>> RunDefinition(const EncoderTr
   return def;
 }
 
-torch::Tensor StringTensor(const std::string& s) {
-  torch::Tensor t = torch::empty({int64_t(s.size())}, torch::kUInt8);
-  std::memcpy(t.data_ptr<uint8_t>(), s.data(), s.size());
-  return t;
-}
-
-std::string TensorString(const torch::Tensor& t) {
-  const torch::Tensor c = t.to(torch::kUInt8).contiguous();
-  return std::string(reinterpret_cast<const char*>(c.data_ptr<uint8_t>()), size_t(c.numel()));
-}
-
 absl::Status SaveCheckpoint(const std::string& path, PoseCnnModule& model, torch::optim::AdamW& opt,
                             int64_t step, double seconds,
                             const std::map<std::string, std::string>& def) {
@@ -90,11 +80,8 @@ absl::Status LoadCheckpoint(const std::string& path, const std::string& out,
   } catch (const std::exception& e) {
     return absl::DataLossError(absl::StrCat("checkpoint '", path, "' is unreadable: ", e.what()));
   }
-  auto read = [&](const std::string& key, torch::Tensor* t) -> absl::Status {
-    *t = torch::Tensor();
-    if (!ar.try_read(key, *t))
-      return absl::DataLossError(absl::StrCat("checkpoint '", path, "' lacks '", key, "'"));
-    return absl::OkStatus();
+  auto read = [&](const std::string& key, torch::Tensor* t) {
+    return ReadCheckpointTensor(ar, key, path, t);
   };
   torch::Tensor t;
   VICX_RETURN_IF_ERROR(read("version", &t));
@@ -103,19 +90,7 @@ absl::Status LoadCheckpoint(const std::string& path, const std::string& out,
         absl::StrCat("checkpoint '", path, "' has version ", t.item<int64_t>()));
   }
   VICX_RETURN_IF_ERROR(read("definition", &t));
-  const json saved = json::parse(TensorString(t), nullptr, /*allow_exceptions=*/false);
-  if (!saved.is_object())
-    return absl::DataLossError(absl::StrCat("checkpoint '", path, "' has a damaged definition"));
-  for (const auto& [flag, now] : def) {
-    const auto it = saved.find(flag);
-    const std::string was =
-        it != saved.end() && it->is_string() ? it->get<std::string>() : "(unset)";
-    if (was != now) {
-      return absl::InvalidArgumentError(absl::StrCat(
-          "--", flag, ": the checkpoint in '", out, "' belongs to a run with ", flag, " = ", was,
-          ", this one has ", now, "; rerun with the same value to resume, or use another --out"));
-    }
-  }
+  VICX_RETURN_IF_ERROR(CheckRunDefinition(t, def, out, path));
   VICX_RETURN_IF_ERROR(read("step", &t));
   *step = t.item<int64_t>();
   VICX_RETURN_IF_ERROR(read("seconds", &t));
