@@ -28,6 +28,21 @@ absl::Status ReadCheckpointTensor(torch::serialize::InputArchive& ar, const std:
   return absl::OkStatus();
 }
 
+absl::Status ReadModuleParameters(torch::serialize::InputArchive& ar, torch::nn::Module& module,
+                                  const std::string& prefix, const std::string& path) {
+  torch::NoGradGuard no_grad;
+  torch::Tensor t;
+  for (auto& p : module.named_parameters()) {
+    if (absl::Status st = ReadCheckpointTensor(ar, prefix + p.key(), path, &t); !st.ok()) return st;
+    if (t.sizes() != p.value().sizes()) {
+      return absl::DataLossError(
+          absl::StrCat("checkpoint '", path, "': tensor '", p.key(), "' has the wrong shape"));
+    }
+    p.value().copy_(t);
+  }
+  return absl::OkStatus();
+}
+
 absl::Status CheckRunDefinition(const torch::Tensor& saved_tensor,
                                 const std::map<std::string, std::string>& def,
                                 const std::string& out, const std::string& path) {

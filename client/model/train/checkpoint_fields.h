@@ -23,6 +23,10 @@ std::string TensorString(const torch::Tensor& t);
 absl::Status ReadCheckpointTensor(torch::serialize::InputArchive& ar, const std::string& key,
                                   const std::string& path, torch::Tensor* t);
 
+// Copies every parameter of `module` from `prefix` + its name, checking shapes.
+absl::Status ReadModuleParameters(torch::serialize::InputArchive& ar, torch::nn::Module& module,
+                                  const std::string& prefix, const std::string& path);
+
 // The run definition saved as `saved` (StringTensor of its JSON) against this run's `def`;
 // `out` is the run directory, named in the refusal.
 absl::Status CheckRunDefinition(const torch::Tensor& saved,

@@ -233,17 +233,7 @@ absl::StatusOr<CheckpointState> LoadCheckpoint(const std::string& path, const st
   std::memcpy(st.rng.data(), t.data_ptr<int64_t>(), sizeof(st.rng));
   VICX_RETURN_IF_ERROR(read("seconds", &t));
   st.seconds = t.item<double>();
-  {
-    torch::NoGradGuard no_grad;
-    for (auto& p : model->named_parameters()) {
-      VICX_RETURN_IF_ERROR(read("model." + p.key(), &t));
-      if (t.sizes() != p.value().sizes()) {
-        return absl::DataLossError(
-            absl::StrCat("checkpoint '", path, "': tensor '", p.key(), "' has the wrong shape"));
-      }
-      p.value().copy_(t);
-    }
-  }
+  VICX_RETURN_IF_ERROR(ReadModuleParameters(ar, *model, "model.", path));
   VICX_RETURN_IF_ERROR(opt->muon.Load(&ar, "muon."));
   VICX_RETURN_IF_ERROR(opt->adamw.Load(&ar, "adamw."));
   return st;

@@ -95,15 +95,7 @@ absl::Status LoadCheckpoint(const std::string& path, const std::string& out,
   *step = t.item<int64_t>();
   VICX_RETURN_IF_ERROR(read("seconds", &t));
   *seconds = t.item<double>();
-  torch::NoGradGuard no_grad;
-  for (auto& p : model->named_parameters()) {
-    VICX_RETURN_IF_ERROR(read("model." + p.key(), &t));
-    if (t.sizes() != p.value().sizes()) {
-      return absl::DataLossError(
-          absl::StrCat("checkpoint '", path, "': tensor '", p.key(), "' has the wrong shape"));
-    }
-    p.value().copy_(t);
-  }
+  VICX_RETURN_IF_ERROR(ReadModuleParameters(ar, *model, "model.", path));
   torch::serialize::InputArchive opt_ar;
   if (!ar.try_read("optimizer", opt_ar))
     return absl::DataLossError(absl::StrCat("checkpoint '", path, "' lacks the optimizer"));
