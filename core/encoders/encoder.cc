@@ -49,13 +49,14 @@ absl::StatusOr<std::unique_ptr<ImageEncoder>> MakeEncoder(const std::string& nam
 absl::StatusOr<std::unique_ptr<ImageEncoder>> MakeEncoderFor(const std::string& recorded_id) {
   const std::string name = recorded_id.substr(0, recorded_id.find('/'));
   if (name == kPoseCnnName) {
-    // A learned encoder is its weights: find the file whose sha256 the id records.
+    // A learned encoder is its weights: find the file whose sha256 the id records (an id
+    // without one can only be a mismatch, which the comparison below reports).
     const size_t open = recorded_id.rfind('{');
     const std::string sha = open == std::string::npos
                                 ? ""
                                 : recorded_id.substr(open + 1, recorded_id.size() - open - 2);
     auto path = FindLearnedEncoder(name, sha);
-    if (!path.ok() || sha.empty()) {
+    if (!path.ok()) {
       return absl::FailedPreconditionError(absl::StrCat(
           "recorded encoder '", recorded_id, "' is not available: ", path.status().message()));
     }

@@ -4,6 +4,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdlib>
 #include <nlohmann/json.hpp>
 
 #include "core/base/file_util.h"
@@ -531,9 +532,11 @@ TEST(Encoder, DeterministicNormalisedAndIdentified) {
   for (int y = 60; y < 160; ++y) {
     for (int x = 100; x < 130; ++x) std::fill_n(img.row(y) + 3 * x, 3, uint8_t(200));
   }
+  // Learned encoders find their weights under the repository's models/.
+  ::setenv("VICX_ENCODER_PATH", VICX_SOURCE_DIR "/models", 1);
   for (const std::string& name : EncoderNames()) {
     auto enc = MakeEncoder(name);
-    ASSERT_TRUE(enc.ok()) << name;
+    ASSERT_TRUE(enc.ok()) << name << ": " << enc.status();
     ImageFeatures a, b;
     ASSERT_TRUE((*enc)->Encode(img, &a).ok());
     ASSERT_TRUE((*enc)->Encode(img, &b).ok());
@@ -562,6 +565,7 @@ TEST(Encoder, DeterministicNormalisedAndIdentified) {
     ASSERT_FALSE(mismatch.ok());
     EXPECT_NE(mismatch.status().message().find("encoder mismatch"), absl::string_view::npos);
   }
+  ::unsetenv("VICX_ENCODER_PATH");
   EXPECT_FALSE(MakeEncoder("dinov2").ok());  // not faked
   EXPECT_FALSE(MakeEncoderFor("dinov2/v1[]{}").ok());
   ImageFeatures f;
