@@ -3,6 +3,7 @@
 #include <chrono>
 #include <cmath>
 #include <cstdio>
+#include <deque>
 #include <map>
 #include <memory>
 #include <sstream>
@@ -34,6 +35,7 @@ constexpr char kCheckpoint[] = "checkpoint.pt";
 constexpr char kLoss[] = "loss.csv";
 constexpr char kCsvHeader[] = "step,loss,l1,lr,seconds\n";
 constexpr int64_t kCheckpointVersion = 1;
+constexpr int kFinalLossSteps = 100;  // the final loss is the mean of the last this many steps
 
 // Everything that makes two invocations the same run (--steps may grow; threads and logging
 // do not change what is computed).
@@ -156,8 +158,10 @@ absl::StatusOr<EncoderTrainSummary> RunEncoderTraining(const EncoderTrainConfig&
   VICX_RETURN_IF_ERROR(ValidateEncoderTrainConfig(c));
   torch::set_num_threads(c.threads);
   VICX_ASSIGN_OR_RETURN(auto def, RunDefinition(c));
-  VICX_ASSIGN_OR_RETURN(PairData data, LoadPairData(c.data, c.frame_stride, c.threads));
   VICX_RETURN_IF_ERROR(MakeDirs(c.out));
+  // One run per directory: a second invocation on the same --out is refused while one runs.
+  VICX_ASSIGN_OR_RETURN(FileLock lock, FileLock::Acquire(JoinPath(c.out, ".lock")));
+  VICX_ASSIGN_OR_RETURN(PairData data, LoadPairData(c.data, c.frame_stride, c.threads));
   torch::manual_seed(c.seed);
   PoseCnnModule model;
   torch::optim::AdamW opt(model->parameters(),
@@ -195,8 +199,7 @@ absl::StatusOr<EncoderTrainSummary> RunEncoderTraining(const EncoderTrainConfig&
     return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   };
   PairBatch batch;
-  double recent = 0;
-  int recent_n = 0;
+  std::deque<double> recent;  // the last kFinalLossSteps losses: the run's final loss
   model->train();
   while (step < end) {
     Rng rng(SeedFor(c.seed + uint64_t(step), "pose-cnn-batch"));
@@ -222,8 +225,8 @@ absl::StatusOr<EncoderTrainSummary> RunEncoderTraining(const EncoderTrainConfig&
     }
     // Mean absolute coverage error: what the silhouette features inherit.
     const double l1 = (torch::sigmoid(logits.detach()) - target).abs().mean().item<double>();
-    recent += loss;
-    ++recent_n;
+    recent.push_back(loss);
+    if (recent.size() > size_t(kFinalLossSteps)) recent.pop_front();
     std::fprintf(csv.get(), "%lld,%.6f,%.6f,%.6g,%.1f\n", (long long)step, loss, l1, lr,
                  seconds_before + elapsed());
     if (step % c.log_every == 0 || step == end) {
@@ -239,7 +242,7 @@ absl::StatusOr<EncoderTrainSummary> RunEncoderTraining(const EncoderTrainConfig&
   EncoderTrainSummary sum;
   sum.step = step;
   sum.seconds = seconds_before + elapsed();
-  sum.final_loss = recent_n ? recent / recent_n : 0;
+  for (double l : recent) sum.final_loss += l / double(recent.size());
   if (step == c.steps) {
     VICX_RETURN_IF_ERROR(Export(c, model, data, step, sum.final_loss, sum.seconds));
     sum.complete = true;

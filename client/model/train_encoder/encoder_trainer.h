@@ -5,11 +5,11 @@
 // silhouette coverage at the same step, for the frames of every arm of a rollout, canonical
 // included (for which the network learns what of the mask the arm-only frame shows).
 //
-// A run lives in its --out directory: `checkpoint.pt` (atomically, every --checkpoint-every
-// steps and at the end), `loss.csv`, and when done `encoder.safetensors` + `encoder.json`.
-// Rerunning the same command resumes; a checkpoint of a run defined otherwise is refused,
-// naming the flag. Batches are drawn from a generator seeded by (--seed, step), so a resumed
-// run draws what an uninterrupted one would.
+// A run lives in its --out directory, which it locks: `checkpoint.pt` (atomically, every
+// --checkpoint-every steps and at the end), `loss.csv`, and when done `encoder.safetensors` +
+// `encoder.json`. Rerunning the same command resumes; a checkpoint of a run defined otherwise is
+// refused, naming the flag. Batches are drawn from a generator seeded by (--seed, step), so a
+// resumed run draws what an uninterrupted one would.
 #pragma once
 
 #include <cstdint>
