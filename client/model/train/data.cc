@@ -7,6 +7,7 @@
 #include <memory>
 #include <numeric>
 #include <optional>
+#include <set>
 #include <type_traits>
 
 #include <spdlog/spdlog.h>
@@ -29,20 +30,21 @@ void Put(std::string* out, const T& v) {
 }
 
 std::string EncodeNeighbours(const std::string& key, const std::vector<int32_t>& table,
-                             const TrainingData& d) {
+                             int64_t rows, int n) {
   std::string out(kNeighbourMagic, sizeof(kNeighbourMagic));
   Put(&out, uint32_t(key.size()));
   out += key;
-  Put(&out, uint64_t(d.rows));
-  Put(&out, uint32_t(d.max_refs));
+  Put(&out, uint64_t(rows));
+  Put(&out, uint32_t(n));
   out.append(reinterpret_cast<const char*>(table.data()), table.size() * sizeof(int32_t));
   return out;
 }
 
-// The cached table if the file holds one for `key` and this store's shape; nullopt otherwise
-// (a stale or damaged cache is simply recomputed).
+// The cached table of `rows` x `n` entries, each a row below `targets`, if the file holds one
+// for `key`; nullopt otherwise (a stale or damaged cache is simply recomputed).
 std::optional<std::vector<int32_t>> DecodeNeighbours(const std::string& bytes,
-                                                     const std::string& key, int64_t rows, int n) {
+                                                     const std::string& key, int64_t rows, int n,
+                                                     int64_t targets) {
   size_t off = 0;
   auto take = [&](void* dst, size_t len) {
     if (bytes.size() - off < len) return false;
@@ -65,42 +67,39 @@ std::optional<std::vector<int32_t>> DecodeNeighbours(const std::string& bytes,
   std::vector<int32_t> table(count);
   std::memcpy(table.data(), bytes.data() + off, count * sizeof(int32_t));
   for (int32_t v : table) {
-    if (v < -1 || v >= rows) return std::nullopt;
+    if (v < -1 || v >= targets) return std::nullopt;
   }
   return table;
 }
 
-// For every row of `query_store` (whose rows are aligned with `store`'s), its top-N rows of
-// `store` outside its own episode.
+// For every query (a row of `query_store` standing for a main-store row of episode
+// `episode[i]`), its top-N rows of `store` outside that episode.
 absl::Status ComputeNeighbours(const ReferenceStore& store, const ReferenceStore& query_store,
+                               const std::vector<Hit>& queries,
+                               const std::vector<uint32_t>& episode,
                                const std::vector<int64_t>& shard_base, const DataOptions& o,
-                               const TrainingData* d, std::vector<int32_t>* table) {
-  const int n = d->max_refs;
-  table->assign(size_t(d->rows) * size_t(n), -1);
+                               std::vector<int32_t>* table) {
+  const int n = o.max_refs;
+  table->assign(queries.size() * size_t(n), -1);
   if (n == 0) return absl::OkStatus();
   // One search per episode: all its rows share the same exclusion filter.
-  std::map<uint32_t, std::vector<int64_t>> by_episode;
-  for (int64_t r = 0; r < d->rows; ++r) by_episode[d->episode[size_t(r)]].push_back(r);
+  std::map<uint32_t, std::vector<size_t>> by_episode;
+  for (size_t q = 0; q < queries.size(); ++q) by_episode[episode[q]].push_back(q);
   const int dim = store.dim();
   std::unique_ptr<Progress> progress;
   if (o.progress) progress = std::make_unique<Progress>("neighbours", by_episode.size(), 0);
-  std::vector<float> queries;
+  std::vector<float> features;
   std::vector<std::vector<Hit>> hits;
   for (const auto& [ep, rows] : by_episode) {
-    queries.resize(rows.size() * size_t(dim));
-    for (size_t i = 0; i < rows.size(); ++i) {
-      const int64_t r = rows[i];
-      const auto shard = uint32_t(std::upper_bound(shard_base.begin(), shard_base.end(), r) -
-                                  shard_base.begin() - 1);
-      query_store.feature(Hit{shard, uint32_t(r - shard_base[shard]), 0.f},
-                          &queries[i * size_t(dim)]);
-    }
+    features.resize(rows.size() * size_t(dim));
+    for (size_t i = 0; i < rows.size(); ++i)
+      query_store.feature(queries[rows[i]], &features[i * size_t(dim)]);
     SearchFilter filter;
     filter.exclude_episodes = {store.episodes()[ep].id};
     VICX_RETURN_IF_ERROR(
-        store.Search(queries.data(), int(rows.size()), n, filter, &hits, o.threads));
+        store.Search(features.data(), int(rows.size()), n, filter, &hits, o.threads));
     for (size_t i = 0; i < rows.size(); ++i) {
-      int32_t* dst = &(*table)[size_t(rows[i]) * size_t(n)];
+      int32_t* dst = &(*table)[rows[i] * size_t(n)];
       for (size_t j = 0; j < hits[i].size() && j < size_t(n); ++j) {
         dst[j] = int32_t(shard_base[hits[i][j].shard] + hits[i][j].row);
       }
@@ -109,6 +108,23 @@ absl::Status ComputeNeighbours(const ReferenceStore& store, const ReferenceStore
   }
   if (progress) progress->Finish();
   return absl::OkStatus();
+}
+
+// What makes two episodes the same rollout in different looks: the task and the seed, which
+// the episode id ends with ("<task>-<arm>-s<seed>").
+std::string RolloutKey(const StoreEpisode& e) {
+  const size_t dash = e.id.rfind('-');
+  return absl::StrCat(e.task, "/", dash == std::string::npos ? e.id : e.id.substr(dash + 1));
+}
+
+std::vector<int64_t> ShardBase(const ReferenceStore& store) {
+  std::vector<int64_t> base;
+  int64_t r = 0;
+  for (int s = 0; s < store.num_shards(); ++s) {
+    base.push_back(r);
+    r += store.shard_size(s);
+  }
+  return base;
 }
 
 }  // namespace
@@ -173,7 +189,7 @@ absl::StatusOr<TrainingData> LoadTrainingData(const ReferenceStore& store,
     if (PathExists(cache_path)) {
       absl::StatusOr<std::string> bytes = ReadFile(cache_path);
       if (!bytes.ok()) return bytes.status();
-      if (auto table = DecodeNeighbours(*bytes, key, d.rows, o.max_refs)) {
+      if (auto table = DecodeNeighbours(*bytes, key, d.rows, o.max_refs, d.rows)) {
         d.neighbours = std::move(*table);
         spdlog::info("train: neighbour table read from {}", cache_path);
         return d;
@@ -183,9 +199,17 @@ absl::StatusOr<TrainingData> LoadTrainingData(const ReferenceStore& store,
   }
   spdlog::info("train: computing the top-{} cross-episode neighbours of {} rows", o.max_refs,
                d.rows);
-  VICX_RETURN_IF_ERROR(ComputeNeighbours(store, store, shard_base, o, &d, &d.neighbours));
+  std::vector<Hit> queries;
+  queries.reserve(size_t(d.rows));
+  for (int s = 0; s < store.num_shards(); ++s) {
+    for (int64_t i = 0; i < store.shard_size(s); ++i)
+      queries.push_back(Hit{uint32_t(s), uint32_t(i), 0.f});
+  }
+  VICX_RETURN_IF_ERROR(
+      ComputeNeighbours(store, store, queries, d.episode, shard_base, o, &d.neighbours));
   if (!cache_path.empty()) {
-    VICX_RETURN_IF_ERROR(WriteFileAtomic(cache_path, EncodeNeighbours(key, d.neighbours, d)));
+    VICX_RETURN_IF_ERROR(
+        WriteFileAtomic(cache_path, EncodeNeighbours(key, d.neighbours, d.rows, o.max_refs)));
   }
   return d;
 }
@@ -193,30 +217,91 @@ absl::StatusOr<TrainingData> LoadTrainingData(const ReferenceStore& store,
 absl::Status AddAugmentedView(const ReferenceStore& store, const std::string& store_dir,
                               const std::string& view_dir, const DataOptions& o, TrainingData* d) {
   VICX_ASSIGN_OR_RETURN(auto view, ReferenceStore::Open(view_dir));
-  auto mismatch = [&](const std::string& what) {
-    return absl::InvalidArgumentError(absl::StrCat("--augment-stores: '", view_dir, "' ", what,
-                                                   " than the store '", store_dir, "'"));
+  auto refuse = [&](const std::string& what) {
+    return absl::InvalidArgumentError(absl::StrCat("--augment-stores: '", view_dir, "' ", what));
   };
-  if (view->encoder_id() != store.encoder_id()) return mismatch("has another encoder");
-  if (view->image_dim() != store.image_dim()) return mismatch("has other image vectors");
-  if (view->num_shards() != store.num_shards()) return mismatch("has other shards");
-  std::vector<int64_t> shard_base;
+  if (view->encoder_id() != store.encoder_id())
+    return refuse(absl::StrCat("has another encoder than the store '", store_dir, "'"));
+  if (view->image_dim() != store.image_dim())
+    return refuse(absl::StrCat("has other image vectors than the store '", store_dir, "'"));
+
+  // The main store's episodes by rollout; one rollout in several arms there is ambiguous unless
+  // the view's episode is one of them.
+  std::map<std::string, std::vector<uint32_t>> main_of;
+  for (size_t e = 0; e < store.episodes().size(); ++e)
+    main_of[RolloutKey(store.episodes()[e])].push_back(uint32_t(e));
+  std::map<std::pair<uint32_t, uint32_t>, int64_t> main_row;  // (episode, frame) -> row
+  for (int64_t r = 0; r < d->rows; ++r) main_row[{d->episode[size_t(r)], d->frame[size_t(r)]}] = r;
+  const std::vector<int64_t> main_base = ShardBase(store);
+  auto main_hit = [&](int64_t r) {
+    const auto s =
+        size_t(std::upper_bound(main_base.begin(), main_base.end(), r) - main_base.begin() - 1);
+    return Hit{uint32_t(s), uint32_t(r - main_base[s]), 0.f};
+  };
+
   TrainingData::View v;
   v.store_dir = view_dir;
   v.arm_morph = view->arm_morph();
-  v.images.resize(size_t(d->rows) * size_t(d->image_dim));
-  int64_t r = 0;
-  for (int s = 0; s < store.num_shards(); ++s) {
-    shard_base.push_back(r);
-    if (view->shard_size(s) != store.shard_size(s)) return mismatch("has other shard sizes");
-    for (int64_t i = 0; i < store.shard_size(s); ++i, ++r) {
+  v.row_of.assign(size_t(d->rows), -1);
+  std::vector<Hit> queries;
+  std::vector<uint32_t> query_episode;
+  std::set<std::string> arms;
+  int64_t unmatched = 0;
+  for (int s = 0; s < view->num_shards(); ++s) {
+    for (int64_t i = 0; i < view->shard_size(s); ++i) {
       const Hit h{uint32_t(s), uint32_t(i), 0.f};
-      if (view->episode(h).id != store.episode(h).id || view->frame(h) != store.frame(h)) {
-        return mismatch(absl::StrCat("holds other frames (shard ", s, " row ", i, ")"));
+      const StoreEpisode& ve = view->episode(h);
+      auto found = main_of.find(RolloutKey(ve));
+      int64_t r = -1;
+      if (found != main_of.end()) {
+        uint32_t ep = found->second.front();
+        if (found->second.size() > 1) {
+          auto same = std::find_if(found->second.begin(), found->second.end(),
+                                   [&](uint32_t e) { return store.episodes()[e].id == ve.id; });
+          if (same == found->second.end()) {
+            return refuse(absl::StrCat("holds episode '", ve.id, "', whose rollout the store '",
+                                       store_dir, "' holds in several arms"));
+          }
+          ep = *same;
+        }
+        auto row = main_row.find({ep, view->frame(h)});
+        if (row != main_row.end()) r = row->second;
       }
-      view->image_vector(h, &v.images[size_t(r) * size_t(d->image_dim)]);
+      if (r < 0) {
+        ++unmatched;
+        continue;
+      }
+      const RobotState a = view->state(h), b = store.state(main_hit(r));
+      for (int k = 0; k < kStateDim; ++k) {
+        if (std::abs(a[size_t(k)] - b[size_t(k)]) > 1e-5f) {
+          return refuse(absl::StrCat("episode '", ve.id, "' frame ", view->frame(h),
+                                     " has another state than '",
+                                     store.episodes()[d->episode[size_t(r)]].id, "' of the store '",
+                                     store_dir, "': not the same rollout"));
+        }
+      }
+      if (v.row_of[size_t(r)] >= 0) {
+        return refuse(absl::StrCat("holds frame ", view->frame(h), " of '", ve.id, "' twice"));
+      }
+      v.row_of[size_t(r)] = int32_t(queries.size());
+      queries.push_back(h);
+      query_episode.push_back(d->episode[size_t(r)]);
+      arms.insert(ve.embodiment);
     }
   }
+  if (queries.empty()) {
+    return refuse(absl::StrCat("holds none of the rollouts of the store '", store_dir, "'"));
+  }
+  if (unmatched > 0) {
+    spdlog::info("train: {} rows of the view '{}' show rollouts the store lacks; left out",
+                 unmatched, view_dir);
+  }
+  v.rows = int64_t(queries.size());
+  v.embodiments.assign(arms.begin(), arms.end());
+  v.images.resize(size_t(v.rows) * size_t(d->image_dim));
+  for (size_t q = 0; q < queries.size(); ++q)
+    view->image_vector(queries[q], &v.images[q * size_t(d->image_dim)]);
+
   std::string key, cache_path;
   if (!o.cache_dir.empty()) {
     VICX_ASSIGN_OR_RETURN(std::string main_key, NeighbourCacheKey(store_dir, d->max_refs));
@@ -225,18 +310,20 @@ absl::Status AddAugmentedView(const ReferenceStore& store, const std::string& st
     cache_path = JoinPath(o.cache_dir, absl::StrCat("neighbours-view", d->views.size(), ".bin"));
     if (PathExists(cache_path)) {
       VICX_ASSIGN_OR_RETURN(std::string bytes, ReadFile(cache_path));
-      if (auto table = DecodeNeighbours(bytes, key, d->rows, d->max_refs)) {
+      if (auto table = DecodeNeighbours(bytes, key, v.rows, d->max_refs, d->rows)) {
         v.neighbours = std::move(*table);
         d->views.push_back(std::move(v));
         return absl::OkStatus();
       }
     }
   }
-  spdlog::info("train: computing the neighbours of the view '{}' (arm morph {} px)", view_dir,
-               v.arm_morph);
-  VICX_RETURN_IF_ERROR(ComputeNeighbours(store, *view, shard_base, o, d, &v.neighbours));
+  spdlog::info("train: computing the neighbours of the view '{}' ({} rows, arm morph {} px)",
+               view_dir, v.rows, v.arm_morph);
+  VICX_RETURN_IF_ERROR(
+      ComputeNeighbours(store, *view, queries, query_episode, main_base, o, &v.neighbours));
   if (!cache_path.empty()) {
-    VICX_RETURN_IF_ERROR(WriteFileAtomic(cache_path, EncodeNeighbours(key, v.neighbours, *d)));
+    VICX_RETURN_IF_ERROR(
+        WriteFileAtomic(cache_path, EncodeNeighbours(key, v.neighbours, v.rows, d->max_refs)));
   }
   d->views.push_back(std::move(v));
   return absl::OkStatus();
@@ -268,6 +355,12 @@ void ShiftImageVector(const ShiftOptions& s, int dy, int dx, float* v) {
   for (int i = 0; i < s.global_dim; ++i) g[i] = float((g[i] - mean) * scale);
 }
 
+void WindowSampler::Windows::Add(std::vector<int64_t> run, int window) {
+  total += int64_t(run.size()) - window + 1;
+  cum.push_back(total);
+  runs.push_back(std::move(run));
+}
+
 WindowSampler::WindowSampler(const TrainingData& data, int window, double full_refs_prob,
                              uint64_t seed, double view_prob, const ShiftOptions& shift)
     : data_(data),
@@ -276,16 +369,27 @@ WindowSampler::WindowSampler(const TrainingData& data, int window, double full_r
       view_prob_(data.views.empty() ? 0 : view_prob),
       shift_(shift),
       rng_(SeedFor(seed, "vicx-train-windows")) {
-  cum_.push_back(0);
-  for (size_t i = 0; i < data_.sequences.size(); ++i) {
-    const int64_t len = int64_t(data_.sequences[i].size());
-    if (len < window_) {
+  for (const std::vector<int64_t>& seq : data_.sequences) {
+    if (int64_t(seq.size()) < window_) {
       ++skipped_;
       continue;
     }
-    usable_.push_back(int(i));
-    total_windows_ += len - window_ + 1;
-    cum_.push_back(total_windows_);
+    main_.Add(seq, window_);
+  }
+  // A view's runs: the stretches of each main run that it covers.
+  for (const TrainingData::View& v : data_.views) {
+    Windows& w = views_.emplace_back();
+    for (const std::vector<int64_t>& seq : main_.runs) {
+      std::vector<int64_t> run;
+      for (size_t i = 0; i <= seq.size(); ++i) {
+        if (i < seq.size() && v.row_of[size_t(seq[i])] >= 0) {
+          run.push_back(seq[i]);
+          continue;
+        }
+        if (int64_t(run.size()) >= window_) w.Add(run, window_);
+        run.clear();
+      }
+    }
   }
 }
 
@@ -301,31 +405,38 @@ void WindowSampler::Sample(int batch, Batch* out) {
   out->ref_state.assign(frames * size_t(n) * kStateDim, 0.f);
   out->num_valid.assign(frames, 0);
   out->target.resize(frames * kStateDim);
-  if (total_windows_ == 0) return;
+  if (main_.total == 0) return;
   for (int b = 0; b < batch; ++b) {
-    // Uniform over all windows == episode by its window count, then a uniform start.
-    const auto w = int64_t(rng_.Uniform() * double(total_windows_));
-    const size_t u = size_t(std::upper_bound(cum_.begin(), cum_.end(), w) - cum_.begin() - 1);
-    const std::vector<int64_t>& seq = data_.sequences[size_t(usable_[u])];
-    const int64_t start = w - cum_[u];
+    // The source first (the main store or a view, uniformly among views), then uniform over
+    // its windows == a run by its window count, then a uniform start.
+    const TrainingData::View* view = nullptr;
+    const Windows* windows = &main_;
+    if (view_prob_ > 0 && rng_.Uniform() < view_prob_) {
+      const size_t k =
+          std::min(data_.views.size() - 1, size_t(rng_.Uniform() * double(data_.views.size())));
+      if (views_[k].total > 0) {
+        view = &data_.views[k];
+        windows = &views_[k];
+      }
+    }
+    const auto w = int64_t(rng_.Uniform() * double(windows->total));
+    const size_t u = size_t(std::upper_bound(windows->cum.begin(), windows->cum.end(), w) -
+                            windows->cum.begin() - 1);
+    const std::vector<int64_t>& seq = windows->runs[u];
+    const int64_t start = w - windows->cum[u];
     int refs = n;
     if (n > 0 && rng_.Uniform() >= full_refs_prob_) refs = int(rng_.Uniform() * n);  // 0..N-1
-    const std::vector<float>* images = &data_.images;
-    const std::vector<int32_t>* neighbours = &data_.neighbours;
-    if (view_prob_ > 0 && rng_.Uniform() < view_prob_) {
-      const auto& v = data_.views[std::min(data_.views.size() - 1,
-                                           size_t(rng_.Uniform() * double(data_.views.size())))];
-      images = &v.images;
-      neighbours = &v.neighbours;
-    }
+    const std::vector<float>& images = view ? view->images : data_.images;
+    const std::vector<int32_t>& neighbours = view ? view->neighbours : data_.neighbours;
     for (int t = 0; t < t_len; ++t) {
       const size_t f = size_t(b) * size_t(t_len) + size_t(t);
       const int64_t row = seq[size_t(start + t)];
-      std::memcpy(&out->query[f * size_t(dim)], &(*images)[size_t(row) * size_t(dim)],
+      const auto src = size_t(view ? view->row_of[size_t(row)] : row);
+      std::memcpy(&out->query[f * size_t(dim)], &images[src * size_t(dim)],
                   sizeof(float) * size_t(dim));
       std::memcpy(&out->target[f * kStateDim], &data_.states[size_t(row) * kStateDim],
                   sizeof(float) * kStateDim);
-      const int32_t* nb = neighbours->data() + size_t(row) * size_t(n);
+      const int32_t* nb = neighbours.data() + src * size_t(n);
       int valid = 0;
       while (valid < refs && nb[valid] >= 0) {
         const size_t slot = f * size_t(n) + size_t(valid);

@@ -9,11 +9,14 @@
 // over all windows of the store (episodes weighted by their number of windows). No LibTorch
 // here: batches are plain float buffers that the trainer wraps as tensors.
 //
-// Augmented views: stores built from the same dataset with the arm grown or shrunk before
-// encoding (`vicx index build --arm-morph R`). A window drawn from a view takes its query
-// images from the view and its references from the main store, retrieved with the view's own
-// global features, so the model sees what an arm of another thickness really gets back from
-// the canonical pool, not the references of the canonical frame.
+// Augmented views: stores of the same rollouts seen otherwise, either the same dataset with the
+// arm grown or shrunk before encoding (`vicx index build --arm-morph R`) or the same rollouts
+// rendered in other arms (`vicx collect --embodiment canonical,family:...`, indexed with
+// `--embodiment family:K`). A window drawn from a view takes its query images from the view and
+// its references from the main store, retrieved with the view's own global features, so the
+// model sees what another arm really gets back from the canonical pool, not the references of
+// the canonical frame. A view may cover only some of the main store's rollouts; its windows are
+// drawn from those it covers.
 #pragma once
 
 #include <array>
@@ -47,8 +50,11 @@ struct TrainingData {
   struct View {
     std::string store_dir;
     int arm_morph = 0;
-    std::vector<float> images;        // [rows x image_dim], rows aligned with the main store
-    std::vector<int32_t> neighbours;  // [rows x max_refs] rows of the main store
+    std::vector<std::string> embodiments;  // the arms its episodes show, sorted
+    int64_t rows = 0;                      // main-store rows it covers
+    std::vector<int32_t> row_of;           // [main rows] its row for that main row, -1: none
+    std::vector<float> images;             // [view rows x image_dim]
+    std::vector<int32_t> neighbours;       // [view rows x max_refs] rows of the main store
   };
   std::vector<View> views;
 };
@@ -66,8 +72,10 @@ absl::StatusOr<TrainingData> LoadTrainingData(const ReferenceStore& store,
                                               const std::string& store_dir,
                                               const DataOptions& options);
 
-// Adds an augmented view from `view_dir`: a store of the same encoder and the same rows (episode
-// and frame, in order) as the main store. Its neighbour table is cached as
+// Adds an augmented view from `view_dir`: a store of the same encoder holding rollouts of the
+// main store (the same task and seed, in any arm; its states must equal the main store's frame
+// by frame). Rows of rollouts the main store lacks are left out. A row's references never come
+// from the main-store episode it stands for. Its neighbour table is cached as
 // neighbours-view<i>.bin, keyed by both manifests and N.
 absl::Status AddAugmentedView(const ReferenceStore& store, const std::string& store_dir,
                               const std::string& view_dir, const DataOptions& options,
@@ -111,9 +119,10 @@ class WindowSampler {
   WindowSampler(const TrainingData& data, int window, double full_refs_prob, uint64_t seed,
                 double view_prob = 0, const ShiftOptions& shift = {});
 
-  int64_t num_windows() const { return total_windows_; }
-  int usable_sequences() const { return int(usable_.size()); }
+  int64_t num_windows() const { return main_.total; }
+  int usable_sequences() const { return int(main_.runs.size()); }
   int skipped_sequences() const { return skipped_; }  // shorter than the window
+  int64_t view_windows(size_t view) const { return views_[view].total; }
 
   void Sample(int batch, Batch* out);
 
@@ -127,9 +136,16 @@ class WindowSampler {
   double full_refs_prob_, view_prob_;
   ShiftOptions shift_;
   Rng rng_;
-  std::vector<int> usable_;   // indices into data_.sequences
-  std::vector<int64_t> cum_;  // cumulative window counts over usable_, size usable_ + 1
-  int64_t total_windows_ = 0;
+  // Runs of rows (main-store row ids in frame order) at least a window long, and their
+  // cumulative window counts (size runs + 1): one table for the main store, one per view.
+  struct Windows {
+    std::vector<std::vector<int64_t>> runs;
+    std::vector<int64_t> cum{0};
+    int64_t total = 0;
+    void Add(std::vector<int64_t> run, int window);
+  };
+  Windows main_;
+  std::vector<Windows> views_;
   int skipped_ = 0;
 };
 

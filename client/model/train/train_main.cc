@@ -76,8 +76,10 @@ int Main(int argc, char** argv) {
            "chance a window uses all N references (else a count uniform in 0..N-1)");
   f.Double("grad-clip", &c.grad_clip, "global gradient-norm clip");
   f.String("augment-stores", &augment,
-           "comma-separated stores of the same frames with the arm morphed\n"
-           "(vicx index build --arm-morph R), used as extra query views");
+           "comma-separated stores of the store's rollouts seen otherwise, used as extra\n"
+           "query views: the arm morphed (vicx index build --arm-morph R) or the same\n"
+           "rollouts in other arms (vicx collect --embodiment canonical,family:K, then\n"
+           "vicx index build --embodiment family:K)");
   f.Double("augment-prob", &c.augment_prob, "chance a window is drawn from an augmented view");
   f.Double("shift-prob", &c.shift_prob,
            "chance a window's query and reference images are all shifted alike (camera moved)");

@@ -263,13 +263,16 @@ std::string RefsSampling(const TrainConfig& c) {
 json AugmentationJson(const TrainConfig& c, const TrainingData& data) {
   json views = json::array();
   for (const TrainingData::View& v : data.views)
-    views.push_back({{"store", v.store_dir}, {"arm_morph_px", v.arm_morph}});
+    views.push_back({{"store", v.store_dir},
+                     {"arm_morph_px", v.arm_morph},
+                     {"embodiments", v.embodiments},
+                     {"frames", v.rows}});
   return {{"window_prob", data.views.empty() ? 0.0 : c.augment_prob},
           {"views", views},
           {"what",
-           "a window drawn from a view takes its query images from a store encoded with "
-           "the arm grown/shrunk by arm_morph_px, and its references from the main store "
-           "retrieved with the view's global features"}};
+           "a window drawn from a view takes its query images from a store of the same "
+           "rollouts in another look (its arms, grown/shrunk by arm_morph_px), and its "
+           "references from the main store retrieved with the view's global features"}};
 }
 
 absl::Status Export(const TrainConfig& c, const ReferenceStore& store,
@@ -369,6 +372,13 @@ absl::StatusOr<TrainSummary> Train(const TrainConfig& config) {
   if (sampler.num_windows() == 0) {
     return absl::FailedPreconditionError(absl::StrCat("store '", c.store, "' has no episode of ",
                                                       c.arch.window, " or more frames (--window)"));
+  }
+  for (size_t k = 0; k < data.views.size(); ++k) {
+    if (sampler.view_windows(k) == 0) {
+      return absl::FailedPreconditionError(
+          absl::StrCat("--augment-stores: '", data.views[k].store_dir, "' covers no run of ",
+                       c.arch.window, " or more frames of the store (--window)"));
+    }
   }
   int64_t full = 0;
   for (int64_t r = 0; r < data.rows && c.arch.max_refs > 0; ++r)

@@ -17,6 +17,7 @@
 #include "core/base/file_util.h"
 #include "core/base/rng.h"
 #include "core/base/safetensors.h"
+#include "core/data/dataset.h"
 #include "core/data/store.h"
 #include "core/encoders/encoder.h"
 #include "core/testing/test_tmp.h"
@@ -35,24 +36,38 @@ double Normal(Rng& rng) {
 // along smooth random curves and each image vector is a fixed random linear map of the state
 // plus a little noise, so the state is learnable from the image and neighbours in feature
 // space are neighbours in state. `short_episodes` more episodes have 10 frames only.
+// How a synthetic store shows its rollouts: with `look_seed` set, the image vectors come from
+// their own random stream, so two stores of one `seed` and other looks hold the same states
+// (the same rollouts in two arms). With `arm` set, ids are the datasets' "<task>-<arm>-s<seed>".
+struct Look {
+  uint64_t look_seed = 0;  // 0: one stream for states and images
+  std::string arm;         // empty: ids "ep<e>" of the canonical arm
+};
+
 std::string MakeSyntheticStore(const std::string& dir, int episodes, int frames,
-                               int short_episodes = 0, uint64_t seed = 1) {
+                               int short_episodes = 0, uint64_t seed = 1, const Look& look = {}) {
   auto encoder = MakeEncoder("silhouette");
   EXPECT_TRUE(encoder.ok());
   const int patch = (*encoder)->grid_h() * (*encoder)->grid_w() * (*encoder)->patch_dim();
   const int dim = (*encoder)->global_dim();
-  Rng rng(seed);
+  Rng rng(seed), own_looks(look.look_seed);
+  Rng& looks = look.look_seed ? own_looks : rng;
   std::vector<float> pmap(size_t(patch) * 4), gmap(size_t(dim) * 4),
       offset(static_cast<size_t>(dim));
-  for (float& v : pmap) v = float(Normal(rng) * 0.5);
-  for (float& v : gmap) v = float(Normal(rng));
-  for (float& v : offset) v = float(Normal(rng) * 0.3);
+  for (float& v : pmap) v = float(Normal(looks) * 0.5);
+  for (float& v : gmap) v = float(Normal(looks));
+  for (float& v : offset) v = float(Normal(looks) * 0.3);
   ShardData shard;
   shard.dim = dim;
   shard.patch_dim = patch;
   std::vector<StoreEpisode> eps;
   for (int e = 0; e < episodes + short_episodes; ++e) {
-    eps.push_back({absl::StrCat("ep", e), e % 2 ? "reach" : "push", "canonical"});
+    const std::string task = e % 2 ? "reach" : "push";
+    if (look.arm.empty()) {
+      eps.push_back({absl::StrCat("ep", e), task, "canonical"});
+    } else {
+      eps.push_back({EpisodeId(task, look.arm, uint64_t(e)), task, look.arm});
+    }
     const int len = e < episodes ? frames : 10;
     double w[4], ph[4], c[4];
     for (int k = 0; k < 4; ++k) {
@@ -66,14 +81,14 @@ std::string MakeSyntheticStore(const std::string& dir, int episodes, int frames,
       s[3] = float(0.5 + 0.5 * std::sin(w[3] * f + ph[3]));
       shard.states.insert(shard.states.end(), s, s + 4);
       for (int i = 0; i < patch; ++i) {
-        double v = 0.02 * Normal(rng);
+        double v = 0.02 * Normal(looks);
         for (int k = 0; k < 4; ++k) v += pmap[size_t(i) * 4 + size_t(k)] * s[k];
         shard.patches.push_back(float(v));
       }
       std::vector<double> g(static_cast<size_t>(dim));
       double norm = 0;
       for (int i = 0; i < dim; ++i) {
-        double v = offset[size_t(i)] + 0.02 * Normal(rng);
+        double v = offset[size_t(i)] + 0.02 * Normal(looks);
         for (int k = 0; k < 4; ++k) v += gmap[size_t(i) * 4 + size_t(k)] * s[k];
         g[size_t(i)] = v;
         norm += v * v;
@@ -201,10 +216,10 @@ TEST(TrainData, NeighboursComeFromOtherEpisodesAndAreCached) {
 
 TEST(TrainData, AugmentedViewsGiveQueriesFromTheViewAndItsOwnNeighbours) {
   const std::string tmp = vicx::testing::ScratchDir();
-  const std::string dir = MakeSyntheticStore(tmp + "/store", 6, 30);
+  const std::string dir = MakeSyntheticStore(tmp + "/store", 6, 30, 0, 1, Look{1, ""});
   // Same episodes and frames, other image vectors: what an arm-morphed build of the same
   // dataset looks like to the trainer.
-  const std::string view_dir = MakeSyntheticStore(tmp + "/view", 6, 30, 0, /*seed=*/2);
+  const std::string view_dir = MakeSyntheticStore(tmp + "/view", 6, 30, 0, 1, Look{2, ""});
   auto store = ReferenceStore::Open(dir);
   ASSERT_TRUE(store.ok()) << store.status();
   DataOptions o;
@@ -249,6 +264,68 @@ TEST(TrainData, AugmentedViewsGiveQueriesFromTheViewAndItsOwnNeighbours) {
   const absl::Status st = AddAugmentedView(**store, dir, other, o, &*data);
   EXPECT_EQ(st.code(), absl::StatusCode::kInvalidArgument);
   EXPECT_NE(st.message().find("--augment-stores"), absl::string_view::npos) << st;
+}
+
+TEST(TrainData, AViewOfSomeRolloutsInAnotherArmGivesWindowsOfThoseRolloutsOnly) {
+  const std::string tmp = vicx::testing::ScratchDir();
+  const std::string dir = MakeSyntheticStore(tmp + "/store", 6, 30, 0, 1, Look{1, "canonical"});
+  // The first four rollouts rendered in another arm.
+  const std::string view_dir =
+      MakeSyntheticStore(tmp + "/family", 4, 30, 0, 1, Look{2, "family:3"});
+  auto store = ReferenceStore::Open(dir);
+  ASSERT_TRUE(store.ok()) << store.status();
+  DataOptions o;
+  o.max_refs = 3;
+  o.cache_dir = tmp;
+  auto data = LoadTrainingData(**store, dir, o);
+  ASSERT_TRUE(data.ok()) << data.status();
+  const absl::Status added = AddAugmentedView(**store, dir, view_dir, o, &*data);
+  ASSERT_TRUE(added.ok()) << added;
+  const TrainingData::View& v = data->views[0];
+  EXPECT_EQ(v.rows, 4 * 30);
+  EXPECT_EQ(v.embodiments, std::vector<std::string>{"family:3"});
+  for (int64_t r = 0; r < data->rows; ++r) {
+    const int32_t vr = v.row_of[size_t(r)];
+    EXPECT_EQ(vr >= 0, data->episode[size_t(r)] < 4) << "row " << r;
+    if (vr < 0) continue;
+    for (int j = 0; j < 3; ++j) {
+      // Never the canonical frames of its own rollout: those would give its state away.
+      const int32_t nb = v.neighbours[size_t(vr) * 3 + size_t(j)];
+      ASSERT_GE(nb, 0);
+      EXPECT_NE(data->episode[size_t(nb)], data->episode[size_t(r)]);
+    }
+  }
+  WindowSampler sampler(*data, 25, 1.0, 5, /*view_prob=*/1.0);
+  EXPECT_EQ(sampler.view_windows(0), 4 * (30 - 25 + 1));
+  Batch b;
+  sampler.Sample(8, &b);
+  const size_t d = 1280;
+  for (size_t f = 0; f < 8 * 25; ++f) {
+    int64_t main_row = -1;
+    for (int64_t r = 0; r < data->rows && main_row < 0; ++r) {
+      const int32_t vr = v.row_of[size_t(r)];
+      if (vr >= 0 &&
+          std::equal(b.query.begin() + ptrdiff_t(f * d), b.query.begin() + ptrdiff_t(f * d + d),
+                     v.images.begin() + ptrdiff_t(size_t(vr) * d))) {
+        main_row = r;
+      }
+    }
+    ASSERT_GE(main_row, 0) << "frame " << f << " is not a view frame";
+    EXPECT_TRUE(std::equal(b.target.begin() + ptrdiff_t(f * 4),
+                           b.target.begin() + ptrdiff_t(f * 4 + 4),
+                           data->states.begin() + ptrdiff_t(size_t(main_row) * 4)))
+        << "frame " << f << " has another rollout's state";
+  }
+
+  // Other rollouts under the same ids are not a view of these; nor are rollouts it lacks.
+  const std::string other = MakeSyntheticStore(tmp + "/other", 4, 30, 0, 7, Look{2, "family:3"});
+  absl::Status st = AddAugmentedView(**store, dir, other, o, &*data);
+  EXPECT_EQ(st.code(), absl::StatusCode::kInvalidArgument);
+  EXPECT_NE(st.message().find("not the same rollout"), absl::string_view::npos) << st;
+  const std::string unrelated = MakeSyntheticStore(tmp + "/unrelated", 4, 30, 0, 1, Look{2, ""});
+  st = AddAugmentedView(**store, dir, unrelated, o, &*data);
+  EXPECT_EQ(st.code(), absl::StatusCode::kInvalidArgument);
+  EXPECT_NE(st.message().find("holds none of the rollouts"), absl::string_view::npos) << st;
 }
 
 TEST(TrainData, ShiftMovesPatchAndGlobalGridsAlike) {
