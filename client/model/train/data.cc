@@ -72,8 +72,16 @@ std::optional<std::vector<int32_t>> DecodeNeighbours(const std::string& bytes,
   return table;
 }
 
-// For every query (a row of `query_store` standing for a main-store row of episode
-// `episode[i]`), its top-N rows of `store` outside that episode.
+// What makes two episodes the same rollout in different looks: the task and the seed, which
+// the episode id ends with ("<task>-<arm>-s<seed>").
+std::string RolloutKey(const StoreEpisode& e) {
+  const size_t dash = e.id.rfind('-');
+  return absl::StrCat(e.task, "/", dash == std::string::npos ? e.id : e.id.substr(dash + 1));
+}
+
+// For every query (a row of `query_store` standing for the rollout of `store`'s episode
+// `episode[i]`), its top-N rows of `store` outside that rollout: not its own episode, nor the
+// same rollout in another arm, whose frames would give its states away.
 absl::Status ComputeNeighbours(const ReferenceStore& store, const ReferenceStore& query_store,
                                const std::vector<Hit>& queries,
                                const std::vector<uint32_t>& episode,
@@ -85,6 +93,8 @@ absl::Status ComputeNeighbours(const ReferenceStore& store, const ReferenceStore
   // One search per episode: all its rows share the same exclusion filter.
   std::map<uint32_t, std::vector<size_t>> by_episode;
   for (size_t q = 0; q < queries.size(); ++q) by_episode[episode[q]].push_back(q);
+  std::map<std::string, std::vector<std::string>> same_rollout;
+  for (const StoreEpisode& e : store.episodes()) same_rollout[RolloutKey(e)].push_back(e.id);
   const int dim = store.dim();
   std::unique_ptr<Progress> progress;
   if (o.progress) progress = std::make_unique<Progress>("neighbours", by_episode.size(), 0);
@@ -95,7 +105,7 @@ absl::Status ComputeNeighbours(const ReferenceStore& store, const ReferenceStore
     for (size_t i = 0; i < rows.size(); ++i)
       query_store.feature(queries[rows[i]], &features[i * size_t(dim)]);
     SearchFilter filter;
-    filter.exclude_episodes = {store.episodes()[ep].id};
+    filter.exclude_episodes = same_rollout[RolloutKey(store.episodes()[ep])];
     VICX_RETURN_IF_ERROR(
         store.Search(features.data(), int(rows.size()), n, filter, &hits, o.threads));
     for (size_t i = 0; i < rows.size(); ++i) {
@@ -108,13 +118,6 @@ absl::Status ComputeNeighbours(const ReferenceStore& store, const ReferenceStore
   }
   if (progress) progress->Finish();
   return absl::OkStatus();
-}
-
-// What makes two episodes the same rollout in different looks: the task and the seed, which
-// the episode id ends with ("<task>-<arm>-s<seed>").
-std::string RolloutKey(const StoreEpisode& e) {
-  const size_t dash = e.id.rfind('-');
-  return absl::StrCat(e.task, "/", dash == std::string::npos ? e.id : e.id.substr(dash + 1));
 }
 
 std::vector<int64_t> ShardBase(const ReferenceStore& store) {
@@ -131,7 +134,7 @@ std::vector<int64_t> ShardBase(const ReferenceStore& store) {
 
 absl::StatusOr<std::string> NeighbourCacheKey(const std::string& store_dir, int max_refs) {
   VICX_ASSIGN_OR_RETURN(std::string sha, Sha256File(JoinPath(store_dir, "manifest.json")));
-  return absl::StrCat("manifest-sha256=", sha, ";N=", max_refs);
+  return absl::StrCat("manifest-sha256=", sha, ";N=", max_refs, ";excluded=rollout");
 }
 
 absl::StatusOr<TrainingData> LoadTrainingData(const ReferenceStore& store,
@@ -284,6 +287,7 @@ absl::Status AddAugmentedView(const ReferenceStore& store, const std::string& st
         return refuse(absl::StrCat("holds frame ", view->frame(h), " of '", ve.id, "' twice"));
       }
       v.row_of[size_t(r)] = int32_t(queries.size());
+      v.main_row.push_back(r);
       queries.push_back(h);
       query_episode.push_back(d->episode[size_t(r)]);
       arms.insert(ve.embodiment);
@@ -302,28 +306,64 @@ absl::Status AddAugmentedView(const ReferenceStore& store, const std::string& st
   for (size_t q = 0; q < queries.size(); ++q)
     view->image_vector(queries[q], &v.images[q * size_t(d->image_dim)]);
 
-  std::string key, cache_path;
+  // Both tables from the cache when it was made for these two stores and N.
+  std::string key;
   if (!o.cache_dir.empty()) {
     VICX_ASSIGN_OR_RETURN(std::string main_key, NeighbourCacheKey(store_dir, d->max_refs));
     VICX_ASSIGN_OR_RETURN(std::string view_sha, Sha256File(JoinPath(view_dir, "manifest.json")));
     key = absl::StrCat(main_key, ";view-manifest-sha256=", view_sha);
-    cache_path = JoinPath(o.cache_dir, absl::StrCat("neighbours-view", d->views.size(), ".bin"));
-    if (PathExists(cache_path)) {
-      VICX_ASSIGN_OR_RETURN(std::string bytes, ReadFile(cache_path));
-      if (auto table = DecodeNeighbours(bytes, key, v.rows, d->max_refs, d->rows)) {
-        v.neighbours = std::move(*table);
-        d->views.push_back(std::move(v));
-        return absl::OkStatus();
-      }
-    }
   }
-  spdlog::info("train: computing the neighbours of the view '{}' ({} rows, arm morph {} px)",
-               view_dir, v.rows, v.arm_morph);
-  VICX_RETURN_IF_ERROR(
-      ComputeNeighbours(store, *view, queries, query_episode, main_base, o, &v.neighbours));
-  if (!cache_path.empty()) {
-    VICX_RETURN_IF_ERROR(
-        WriteFileAtomic(cache_path, EncodeNeighbours(key, v.neighbours, v.rows, d->max_refs)));
+  auto cached = [&](const std::string& suffix, int64_t targets,
+                    auto compute) -> absl::StatusOr<std::vector<int32_t>> {
+    const std::string path =
+        o.cache_dir.empty() ? ""
+                            : JoinPath(o.cache_dir, absl::StrCat("neighbours-view", d->views.size(),
+                                                                 suffix, ".bin"));
+    if (!path.empty() && PathExists(path)) {
+      VICX_ASSIGN_OR_RETURN(std::string bytes, ReadFile(path));
+      if (auto table = DecodeNeighbours(bytes, key, v.rows, d->max_refs, targets)) return *table;
+    }
+    std::vector<int32_t> table;
+    VICX_RETURN_IF_ERROR(compute(&table));
+    if (!path.empty()) {
+      VICX_RETURN_IF_ERROR(
+          WriteFileAtomic(path, EncodeNeighbours(key, table, v.rows, d->max_refs)));
+    }
+    return table;
+  };
+  VICX_ASSIGN_OR_RETURN(
+      v.neighbours, cached("", d->rows, [&](std::vector<int32_t>* table) {
+        spdlog::info("train: computing the neighbours of the view '{}' ({} rows, arm morph {} px)",
+                     view_dir, v.rows, v.arm_morph);
+        return ComputeNeighbours(store, *view, queries, query_episode, main_base, o, table);
+      }));
+  if (o.own_refs) {
+    VICX_ASSIGN_OR_RETURN(
+        v.own_neighbours, cached("-own", v.rows, [&](std::vector<int32_t>* table) {
+          spdlog::info("train: computing the neighbours of the view '{}' in its own pool",
+                       view_dir);
+          // Rows of the view store's own numbering, then as view rows; a hit on a row the view
+          // left out (a rollout the main store lacks) is dropped.
+          std::vector<uint32_t> own_episode;
+          for (const Hit& h : queries) own_episode.push_back(view->episode_index(h));
+          const std::vector<int64_t> view_base = ShardBase(*view);
+          std::vector<int32_t> compact(size_t(view->size()), -1);
+          for (size_t q = 0; q < queries.size(); ++q)
+            compact[size_t(view_base[queries[q].shard] + queries[q].row)] = int32_t(q);
+          VICX_RETURN_IF_ERROR(
+              ComputeNeighbours(*view, *view, queries, own_episode, view_base, o, table));
+          const size_t n = size_t(d->max_refs);
+          for (size_t q = 0; q < queries.size(); ++q) {
+            int32_t* row = table->data() + q * n;
+            size_t kept = 0;
+            for (size_t j = 0; j < n; ++j) {
+              if (row[j] >= 0 && compact[size_t(row[j])] >= 0)
+                row[kept++] = compact[size_t(row[j])];
+            }
+            std::fill(row + kept, row + n, -1);
+          }
+          return absl::OkStatus();
+        }));
   }
   d->views.push_back(std::move(v));
   return absl::OkStatus();
@@ -362,11 +402,13 @@ void WindowSampler::Windows::Add(std::vector<int64_t> run, int window) {
 }
 
 WindowSampler::WindowSampler(const TrainingData& data, int window, double full_refs_prob,
-                             uint64_t seed, double view_prob, const ShiftOptions& shift)
+                             uint64_t seed, double view_prob, const ShiftOptions& shift,
+                             double own_refs_prob)
     : data_(data),
       window_(window),
       full_refs_prob_(full_refs_prob),
       view_prob_(data.views.empty() ? 0 : view_prob),
+      own_refs_prob_(own_refs_prob),
       shift_(shift),
       rng_(SeedFor(seed, "vicx-train-windows")) {
   for (const std::vector<int64_t>& seq : data_.sequences) {
@@ -426,8 +468,14 @@ void WindowSampler::Sample(int batch, Batch* out) {
     const int64_t start = w - windows->cum[u];
     int refs = n;
     if (n > 0 && rng_.Uniform() >= full_refs_prob_) refs = int(rng_.Uniform() * n);  // 0..N-1
+    // References from the view's own pool are its rows (images of its arm, states of the rows
+    // they stand for); otherwise rows of the main store.
+    const bool own = view && !view->own_neighbours.empty() && own_refs_prob_ > 0 &&
+                     rng_.Uniform() < own_refs_prob_;
     const std::vector<float>& images = view ? view->images : data_.images;
-    const std::vector<int32_t>& neighbours = view ? view->neighbours : data_.neighbours;
+    const std::vector<int32_t>& neighbours =
+        own ? view->own_neighbours : (view ? view->neighbours : data_.neighbours);
+    const std::vector<float>& ref_images = own ? view->images : data_.images;
     for (int t = 0; t < t_len; ++t) {
       const size_t f = size_t(b) * size_t(t_len) + size_t(t);
       const int64_t row = seq[size_t(start + t)];
@@ -440,9 +488,10 @@ void WindowSampler::Sample(int batch, Batch* out) {
       int valid = 0;
       while (valid < refs && nb[valid] >= 0) {
         const size_t slot = f * size_t(n) + size_t(valid);
+        const auto ref_row = size_t(own ? view->main_row[size_t(nb[valid])] : nb[valid]);
         std::memcpy(&out->ref_image[slot * size_t(dim)],
-                    &data_.images[size_t(nb[valid]) * size_t(dim)], sizeof(float) * size_t(dim));
-        std::memcpy(&out->ref_state[slot * kStateDim], &data_.states[size_t(nb[valid]) * kStateDim],
+                    &ref_images[size_t(nb[valid]) * size_t(dim)], sizeof(float) * size_t(dim));
+        std::memcpy(&out->ref_state[slot * kStateDim], &data_.states[ref_row * kStateDim],
                     sizeof(float) * kStateDim);
         ++valid;
       }

@@ -53,8 +53,12 @@ struct TrainingData {
     std::vector<std::string> embodiments;  // the arms its episodes show, sorted
     int64_t rows = 0;                      // main-store rows it covers
     std::vector<int32_t> row_of;           // [main rows] its row for that main row, -1: none
+    std::vector<int64_t> main_row;         // [view rows] the main row each stands for
     std::vector<float> images;             // [view rows x image_dim]
     std::vector<int32_t> neighbours;       // [view rows x max_refs] rows of the main store
+    // [view rows x max_refs] view rows of its other episodes: the arm's own pool. Empty unless
+    // DataOptions::own_refs.
+    std::vector<int32_t> own_neighbours;
   };
   std::vector<View> views;
 };
@@ -64,6 +68,9 @@ struct DataOptions {
   std::string cache_dir;  // where neighbours.bin lives; empty: no cache
   int threads = 2;
   bool progress = false;
+  // Also find each view row's neighbours among the view's own other episodes, so that a
+  // window can take its references from the query arm's own pool.
+  bool own_refs = false;
 };
 
 // Reads every row of `store` (opened from `store_dir`) and its neighbour table (from the cache
@@ -75,8 +82,9 @@ absl::StatusOr<TrainingData> LoadTrainingData(const ReferenceStore& store,
 // Adds an augmented view from `view_dir`: a store of the same encoder holding rollouts of the
 // main store (the same task and seed, in any arm; its states must equal the main store's frame
 // by frame). Rows of rollouts the main store lacks are left out. A row's references never come
-// from the main-store episode it stands for. Its neighbour table is cached as
-// neighbours-view<i>.bin, keyed by both manifests and N.
+// from the main-store episode it stands for, nor, in its own pool, from its own episode. Its
+// neighbour tables are cached as neighbours-view<i>.bin and neighbours-view<i>-own.bin, keyed by
+// both manifests and N.
 absl::Status AddAugmentedView(const ReferenceStore& store, const std::string& store_dir,
                               const std::string& view_dir, const DataOptions& options,
                               TrainingData* data);
@@ -115,9 +123,11 @@ class WindowSampler {
   // `full_refs_prob`: the chance that a window uses all N references; otherwise its number of
   // references is uniform in 0..N-1 (the same for all its frames, capped per frame by how many
   // neighbours the frame has), so that the model learns to work with little or no context.
-  // `view_prob`: the chance that a window is drawn from one of data.views (chosen uniformly).
+  // `view_prob`: the chance that a window is drawn from one of data.views (chosen uniformly);
+  // `own_refs_prob`: the chance that such a window takes its references from the view's own
+  // pool (its arm, other episodes) rather than from the main store; needs own_neighbours.
   WindowSampler(const TrainingData& data, int window, double full_refs_prob, uint64_t seed,
-                double view_prob = 0, const ShiftOptions& shift = {});
+                double view_prob = 0, const ShiftOptions& shift = {}, double own_refs_prob = 0);
 
   int64_t num_windows() const { return main_.total; }
   int usable_sequences() const { return int(main_.runs.size()); }
@@ -133,7 +143,7 @@ class WindowSampler {
  private:
   const TrainingData& data_;
   int window_;
-  double full_refs_prob_, view_prob_;
+  double full_refs_prob_, view_prob_, own_refs_prob_;
   ShiftOptions shift_;
   Rng rng_;
   // Runs of rows (main-store row ids in frame order) at least a window long, and their

@@ -81,6 +81,9 @@ int Main(int argc, char** argv) {
            "rollouts in other arms (vicx collect --embodiment canonical,family:K, then\n"
            "vicx index build --embodiment family:K)");
   f.Double("augment-prob", &c.augment_prob, "chance a window is drawn from an augmented view");
+  f.Double("own-refs-prob", &c.own_refs_prob,
+           "chance a window drawn from a view takes its references from the view's own\n"
+           "other episodes (the query arm's own pool) instead of the store");
   f.Double("shift-prob", &c.shift_prob,
            "chance a window's query and reference images are all shifted alike (camera moved)");
   f.Int("shift-cells", &c.shift_cells, "largest shift, in encoder grid cells");

@@ -268,11 +268,13 @@ json AugmentationJson(const TrainConfig& c, const TrainingData& data) {
                      {"embodiments", v.embodiments},
                      {"frames", v.rows}});
   return {{"window_prob", data.views.empty() ? 0.0 : c.augment_prob},
+          {"own_refs_prob", data.views.empty() ? 0.0 : c.own_refs_prob},
           {"views", views},
           {"what",
            "a window drawn from a view takes its query images from a store of the same "
            "rollouts in another look (its arms, grown/shrunk by arm_morph_px), and its "
-           "references from the main store retrieved with the view's global features"}};
+           "references from the main store retrieved with the view's global features, or "
+           "with probability own_refs_prob from the view's own other episodes"}};
 }
 
 absl::Status Export(const TrainConfig& c, const ReferenceStore& store,
@@ -357,6 +359,7 @@ absl::StatusOr<TrainSummary> Train(const TrainConfig& config) {
   dopt.cache_dir = c.out;
   dopt.threads = c.threads;
   dopt.progress = c.progress;
+  dopt.own_refs = c.own_refs_prob > 0;
   VICX_ASSIGN_OR_RETURN(TrainingData data, LoadTrainingData(*store, c.store, dopt));
   for (const std::string& view : c.augment_stores) {
     VICX_RETURN_IF_ERROR(AddAugmentedView(*store, c.store, view, dopt, &data));
@@ -368,7 +371,8 @@ absl::StatusOr<TrainSummary> Train(const TrainConfig& config) {
         "--shift-prob: the encoder's global feature (", layout.global_dim,
         " values) is not a grid of its ", layout.grid_h, " x ", layout.grid_w, " patch grid"));
   }
-  WindowSampler sampler(data, c.arch.window, c.full_refs_prob, c.seed, c.augment_prob, shift);
+  WindowSampler sampler(data, c.arch.window, c.full_refs_prob, c.seed, c.augment_prob, shift,
+                        c.own_refs_prob);
   if (sampler.num_windows() == 0) {
     return absl::FailedPreconditionError(absl::StrCat("store '", c.store, "' has no episode of ",
                                                       c.arch.window, " or more frames (--window)"));
@@ -605,6 +609,7 @@ absl::Status ValidateTrainConfig(const TrainConfig& c) {
   VICX_RETURN_IF_ERROR(CheckRange("warmup-frac", c.warmup_frac, 0, 1));
   VICX_RETURN_IF_ERROR(CheckRange("full-refs-prob", c.full_refs_prob, 0, 1));
   VICX_RETURN_IF_ERROR(CheckRange("augment-prob", c.augment_prob, 0, 1));
+  VICX_RETURN_IF_ERROR(CheckRange("own-refs-prob", c.own_refs_prob, 0, 1));
   VICX_RETURN_IF_ERROR(CheckRange("shift-prob", c.shift_prob, 0, 1));
   VICX_RETURN_IF_ERROR(CheckRange("shift-cells", c.shift_cells, 1, 64));
   VICX_RETURN_IF_ERROR(CheckRange("grad-clip", c.grad_clip, 1e-12, 1e12));
@@ -644,6 +649,7 @@ std::map<std::string, std::string> RunDefinition(const TrainConfig& c,
   if (a.decoder_anchor != v2t::DecoderAnchor::kNone) {
     def["decoder-anchor"] = v2t::DecoderAnchorName(a.decoder_anchor);
   }
+  if (c.own_refs_prob > 0) def["own-refs-prob"] = num(c.own_refs_prob);
   return def;
 }
 

@@ -40,6 +40,10 @@ struct TrainConfig {
   // that a window is drawn from one of them.
   std::vector<std::string> augment_stores;
   double augment_prob = 0.5;
+  // The chance that a window drawn from a view takes its references from the view's own arm
+  // (its other episodes) instead of the main store: in-context learning from a new arm's own
+  // references, not only transfer from the canonical arm's.
+  double own_refs_prob = 0;
   // Shifted windows (see data.h): the chance a window is shifted and the largest shift in
   // encoder grid cells.
   double shift_prob = 0;

@@ -277,6 +277,7 @@ TEST(TrainData, AViewOfSomeRolloutsInAnotherArmGivesWindowsOfThoseRolloutsOnly) 
   DataOptions o;
   o.max_refs = 3;
   o.cache_dir = tmp;
+  o.own_refs = true;
   auto data = LoadTrainingData(**store, dir, o);
   ASSERT_TRUE(data.ok()) << data.status();
   const absl::Status added = AddAugmentedView(**store, dir, view_dir, o, &*data);
@@ -295,6 +296,36 @@ TEST(TrainData, AViewOfSomeRolloutsInAnotherArmGivesWindowsOfThoseRolloutsOnly) 
       EXPECT_NE(data->episode[size_t(nb)], data->episode[size_t(r)]);
     }
   }
+  ASSERT_EQ(v.own_neighbours.size(), size_t(v.rows) * 3);
+  for (int64_t vr = 0; vr < v.rows; ++vr) {
+    for (int j = 0; j < 3; ++j) {
+      // The arm's own pool: other rollouts of the view.
+      const int32_t nb = v.own_neighbours[size_t(vr) * 3 + size_t(j)];
+      ASSERT_GE(nb, 0);
+      ASSERT_LT(nb, v.rows);
+      EXPECT_NE(data->episode[size_t(v.main_row[size_t(nb)])],
+                data->episode[size_t(v.main_row[size_t(vr)])]);
+    }
+  }
+  EXPECT_TRUE(PathExists(tmp + "/neighbours-view0-own.bin"));
+  WindowSampler own(*data, 25, 1.0, 5, /*view_prob=*/1.0, {}, /*own_refs_prob=*/1.0);
+  Batch ob;
+  own.Sample(2, &ob);
+  for (size_t slot = 0; slot < 2 * 25 * 3; ++slot) {
+    int64_t found = -1;
+    for (int64_t vr = 0; vr < v.rows && found < 0; ++vr) {
+      if (std::equal(ob.ref_image.begin() + ptrdiff_t(slot * 1280),
+                     ob.ref_image.begin() + ptrdiff_t(slot * 1280 + 1280),
+                     v.images.begin() + ptrdiff_t(size_t(vr) * 1280))) {
+        found = vr;
+      }
+    }
+    ASSERT_GE(found, 0) << "reference " << slot << " is not from the view's own arm";
+    EXPECT_TRUE(std::equal(
+        ob.ref_state.begin() + ptrdiff_t(slot * 4), ob.ref_state.begin() + ptrdiff_t(slot * 4 + 4),
+        data->states.begin() + ptrdiff_t(size_t(v.main_row[size_t(found)]) * 4)));
+  }
+
   WindowSampler sampler(*data, 25, 1.0, 5, /*view_prob=*/1.0);
   EXPECT_EQ(sampler.view_windows(0), 4 * (30 - 25 + 1));
   Batch b;
