@@ -80,6 +80,8 @@ int Main(int argc, char** argv) {
         "longest a TranslateStream waits for the client's next message");
   f.Int("max-message-mb", &max_message_mb, "largest request or response message, MiB");
   f.Int("search-threads", &o.service.search_threads, "store search threads per request");
+  f.Int("encode-threads", &o.service.encode_threads,
+        "threads encoding one request's frames (at most 64)");
   f.Int("overlap", &o.service.overlap, "frames shared by consecutive model windows");
   f.Int("grace-ms", &grace_ms, "on SIGTERM: time in-flight RPCs get to finish");
   f.Int("drain-ms", &drain_ms, "on SIGTERM: time health reports NOT_SERVING before stopping");
@@ -107,8 +109,12 @@ int Main(int argc, char** argv) {
            {max_decoded_mb, "--max-decoded-mb"},
            {max_message_mb, "--max-message-mb"},
            {o.service.search_threads, "--search-threads"},
+           {o.service.encode_threads, "--encode-threads"},
            {o.bundle.ann_ef_search, "--ann-ef-search"}}) {
     if (absl::Status st = Positive(v, name); !st.ok()) return Fail(st);
+  }
+  if (o.service.encode_threads > 64) {
+    return Fail(absl::InvalidArgumentError("--encode-threads: at most 64"));
   }
   if (o.service.max_in_flight_per_client < 0) {
     return Fail(absl::InvalidArgumentError("--max-in-flight-per-client: must be >= 0"));

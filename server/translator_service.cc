@@ -99,6 +99,7 @@ absl::StatusOr<TranslateOptions> TranslatorService::ParseOptions(const pb::Trans
   t.num_refs = o.has_num_refs() ? int(o.num_refs()) : std::min(kDefaultRefs, max_refs);
   t.overlap = options_.overlap;
   t.search_threads = options_.search_threads;
+  t.encode_threads = options_.encode_threads;
   t.keep_refs = o.return_refs();
   for (int i = 0; i < o.exclude_episodes_size(); ++i) {
     if (o.exclude_episodes(i).empty()) {
@@ -256,7 +257,8 @@ grpc::Status TranslatorService::RetrieveRefs(grpc::ServerContext* ctx,
       VICX_ASSIGN_OR_RETURN(
           std::vector<Image> frames,
           ArmOnlyFrames(req->frames(), seg, b.translator->encoder().reads_mask(), call, tm, &held));
-      VICX_ASSIGN_OR_RETURN(const EncodedVideo video, b.translator->Encode(std::move(frames)));
+      VICX_ASSIGN_OR_RETURN(const EncodedVideo video,
+                            b.translator->Encode(std::move(frames), 0, opts.encode_threads));
       tm->set_encode_ms(video.encode_ms);
       VICX_RETURN_IF_ERROR(call.Alive());
       const auto t0 = std::chrono::steady_clock::now();

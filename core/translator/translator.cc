@@ -4,6 +4,7 @@
 #include <chrono>
 #include <optional>
 #include <set>
+#include <thread>
 
 #include <spdlog/spdlog.h>
 #include <nlohmann/json.hpp>
@@ -140,22 +141,47 @@ absl::StatusOr<LoadedTranslator> LoadTranslator(const std::string& model_dir,
   return t;
 }
 
-absl::StatusOr<EncodedVideo> Translator::Encode(std::vector<Image> arm_frames, int first) const {
+absl::StatusOr<EncodedVideo> Translator::Encode(std::vector<Image> arm_frames, int first,
+                                                int threads) const {
   VICX_RETURN_IF_ERROR(CheckFrameCount(arm_frames.size()));
   const auto t0 = std::chrono::steady_clock::now();
   EncodedVideo v;
   v.features.resize(arm_frames.size());
-  for (size_t i = 0; i < arm_frames.size(); ++i) {
-    const std::string field = absl::StrCat("frames[", first + int(i), "]: ");
-    if (absl::Status st = encoder_->Encode(arm_frames[i], &v.features[i]); !st.ok()) {
-      return absl::Status(st.code(), absl::StrCat(field, st.message()));
-    }
-    if (uses_masks()) {
-      auto mask = MakeArmMask(arm_frames[i], store_->mask_width(), store_->mask_height());
-      if (!mask.ok()) {
-        return absl::Status(mask.status().code(), absl::StrCat(field, mask.status().message()));
+  // Frames [begin, end); the first failure stops the run and is kept with its frame index.
+  auto encode_run = [&](size_t begin, size_t end, size_t* failed, absl::Status* status) {
+    for (size_t i = begin; i < end; ++i) {
+      absl::Status st = encoder_->Encode(arm_frames[i], &v.features[i]);
+      if (st.ok() && uses_masks()) {
+        auto mask = MakeArmMask(arm_frames[i], store_->mask_width(), store_->mask_height());
+        if (mask.ok()) {
+          v.features[i].arm_mask = *std::move(mask);
+        } else {
+          st = mask.status();
+        }
       }
-      v.features[i].arm_mask = *std::move(mask);
+      if (!st.ok()) {
+        *failed = i;
+        *status = std::move(st);
+        return;
+      }
+    }
+  };
+  const size_t n = arm_frames.size();
+  const size_t runs = std::clamp<size_t>(size_t(std::max(threads, 1)), 1, n);
+  std::vector<size_t> failed(runs, n);
+  std::vector<absl::Status> status(runs);
+  {
+    std::vector<std::jthread> workers;
+    for (size_t r = 1; r < runs; ++r) {
+      workers.emplace_back(
+          [&, r] { encode_run(n * r / runs, n * (r + 1) / runs, &failed[r], &status[r]); });
+    }
+    encode_run(0, n / runs, &failed[0], &status[0]);
+  }
+  for (size_t r = 0; r < runs; ++r) {
+    if (!status[r].ok()) {
+      return absl::Status(status[r].code(), absl::StrCat("frames[", first + int(failed[r]),
+                                                         "]: ", status[r].message()));
     }
   }
   if (calibration_.gripper.enabled) v.arm_frames = std::move(arm_frames);
@@ -166,7 +192,8 @@ absl::StatusOr<EncodedVideo> Translator::Encode(std::vector<Image> arm_frames, i
 absl::StatusOr<Translation> Translator::Translate(std::vector<Image> arm_frames,
                                                   const TranslateOptions& options,
                                                   WindowRunner* runner) const {
-  VICX_ASSIGN_OR_RETURN(const EncodedVideo video, Encode(std::move(arm_frames)));
+  VICX_ASSIGN_OR_RETURN(const EncodedVideo video,
+                        Encode(std::move(arm_frames), 0, options.encode_threads));
   return Translate(video, options, runner);
 }
 
@@ -380,7 +407,8 @@ absl::StatusOr<std::vector<RobotState>> StreamTranslation::Push(std::vector<Imag
   VICX_RETURN_IF_ERROR(runner_->Alive());
   if (arm_frames.empty()) return std::vector<RobotState>();
   VICX_RETURN_IF_ERROR(CheckFrameCount(features_.size() + arm_frames.size()));
-  VICX_ASSIGN_OR_RETURN(EncodedVideo v, t_.Encode(std::move(arm_frames), frames()));
+  VICX_ASSIGN_OR_RETURN(EncodedVideo v,
+                        t_.Encode(std::move(arm_frames), frames(), o_.encode_threads));
   VICX_ASSIGN_OR_RETURN(std::vector<std::vector<Hit>> hits,
                         t_.Retrieve(v.features, o_.num_refs, o_));
   std::move(v.features.begin(), v.features.end(), std::back_inserter(features_));

@@ -34,6 +34,7 @@ struct TranslateOptions {
   int overlap = 5;           // frames shared by consecutive windows
   SearchFilter filter;       // e.g. leave-one-episode-out
   int search_threads = 1;    // a server runs many requests at once: one thread each by default
+  int encode_threads = 1;    // frames encoded at once (a request at a time: up to the cores)
   bool keep_refs = false;    // return the retrieved references per frame
   bool context_gate = true;  // apply the calibration's context gate, if it has one
 };
@@ -106,8 +107,11 @@ class Translator {
   absl::StatusOr<std::unique_ptr<StreamTranslation>> StartStream(const TranslateOptions& options,
                                                                  WindowRunner* runner) const;
 
-  // Encodes arm-only frames, 1..4096 of them (errors name the frame: "frames[first + i]: ...").
-  absl::StatusOr<EncodedVideo> Encode(std::vector<Image> arm_frames, int first = 0) const;
+  // Encodes arm-only frames, 1..4096 of them (errors name the frame: "frames[first + i]: ...";
+  // the first failing frame's, however many threads). `threads` split the frames in runs; the
+  // features do not depend on it.
+  absl::StatusOr<EncodedVideo> Encode(std::vector<Image> arm_frames, int first = 0,
+                                      int threads = 1) const;
   // The k references of each frame (k = 0: none), features checked against the store's layout,
   // with the options' filter and search threads: the k nearest by cosine, except for the frames
   // the calibration's context gate re-ranks (not when `options.context_gate` is false).

@@ -204,7 +204,8 @@ Image Darkened(const Image& arm_only) {
 }
 
 // A store built with the learned pose encoder serves: the server finds the encoder's weights by
-// the sha256 the store records, on the encoder search path.
+// the sha256 the store records, on the encoder search path. Its frames are encoded on two
+// threads per request, with the same result.
 TEST_F(ServerTest, AStoreBuiltWithTheLearnedEncoderServes) {
   const std::string encoders = JoinPath(root_, "encoders");
   ASSERT_FALSE(vicx::testing::WritePoseCnnRandomWeights(encoders, 5).empty());
@@ -212,7 +213,9 @@ TEST_F(ServerTest, AStoreBuiltWithTheLearnedEncoderServes) {
   auto b = MakeTinyBundle(JoinPath(root_, "learned"), 3, kPoseCnnName);
   ASSERT_TRUE(b.ok()) << b.status();
   bundle_ = std::move(*b);
-  Start();
+  ServerOptions o = Options();
+  o.service.encode_threads = 2;
+  Start(std::move(o));
   auto resp = Client()->TranslateVideo(VideoRequest(bundle_.videos[1]));
   ASSERT_TRUE(resp.ok()) << resp.status();
   ExpectStatesNear(resp->states(), InProcess(bundle_.videos[1], {}).states);

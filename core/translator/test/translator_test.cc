@@ -817,6 +817,37 @@ TEST_F(TranslatorTest, TranslatingImagesIsTranslatingTheirFeatures) {
   EXPECT_NE(t->states.front(), t->states.back());
 }
 
+TEST_F(TranslatorTest, EncodingOnSeveralThreadsGivesTheSameFeaturesAndNamesTheFirstBadFrame) {
+  const std::vector<Image> images = MovingBar(11);
+  auto one = tr_->Encode(images, 0, 1);
+  ASSERT_TRUE(one.ok()) << one.status();
+  for (int threads : {2, 3, 11, 64}) {
+    auto many = tr_->Encode(images, 0, threads);
+    ASSERT_TRUE(many.ok()) << many.status();
+    ASSERT_EQ(many->features.size(), one->features.size());
+    for (size_t i = 0; i < images.size(); ++i) {
+      EXPECT_EQ(many->features[i].global, one->features[i].global) << threads << " threads";
+      EXPECT_EQ(many->features[i].patches, one->features[i].patches) << threads << " threads";
+    }
+  }
+  // Two bad frames in different runs: the earlier is named, as on one thread.
+  std::vector<Image> bad = images;
+  bad[4] = Image(2, 2, 3);
+  bad[9] = Image(2, 2, 3);
+  for (int threads : {1, 3}) {
+    const absl::Status st = tr_->Encode(bad, 20, threads).status();
+    EXPECT_FALSE(st.ok());
+    EXPECT_TRUE(Contains(st, "frames[24]")) << threads << " threads: " << st;
+  }
+  TranslateOptions o;
+  o.encode_threads = 2;
+  auto t = tr_->Translate(images, o);
+  ASSERT_TRUE(t.ok()) << t.status();
+  auto t1 = tr_->Translate(images, TranslateOptions{});
+  ASSERT_TRUE(t1.ok()) << t1.status();
+  EXPECT_EQ(t->states, t1->states);
+}
+
 // A video streamed in pieces of every size gives Translate's states, the gate and the gripper
 // head included, each state once and in order.
 TEST_F(TranslatorTest, AStreamGivesTheWholeVideosStates) {
