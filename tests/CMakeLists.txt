@@ -22,9 +22,11 @@ if(SYSTEM_PYTHON3)
            COMMAND ${SYSTEM_PYTHON3} ${CMAKE_CURRENT_SOURCE_DIR}/python/dataset_numpy_test.py
                    $<TARGET_FILE:vicx> ${VICX_TEST_TMP})
   # ... and the shipped model's weights, as the standard safetensors layout.
-  add_test(NAME ShippedModelSafetensorsNumpy
-           COMMAND ${SYSTEM_PYTHON3} ${CMAKE_CURRENT_SOURCE_DIR}/python/safetensors_numpy_test.py
-                   ${PROJECT_SOURCE_DIR}/models/v2t-icon-cpu)
+  foreach(model v2t-icon-cpu v2t-icon-pose-cnn)
+    add_test(NAME ShippedModelSafetensorsNumpy.${model}
+             COMMAND ${SYSTEM_PYTHON3} ${CMAKE_CURRENT_SOURCE_DIR}/python/safetensors_numpy_test.py
+                     ${PROJECT_SOURCE_DIR}/models/${model})
+  endforeach()
   # Debian's python3-grpcio calls vicx-server with messages generated from proto/ alone.
   add_test(NAME GrpcWireCompatibility
            COMMAND ${SYSTEM_PYTHON3} ${CMAKE_CURRENT_SOURCE_DIR}/python/grpc_wire_test.py

@@ -310,10 +310,12 @@ TEST(ModelTest, RefMeanAnchorAddsTheMeanOfValidReferenceStates) {
   }
 }
 
-// The model we ship, at its real size, with all N = 5 references and with none (N = 0): the
-// issue's parity requirement on normalised outputs.
-TEST(ModelTest, ShippedModelMatchesTheEigenEngine) {
-  const std::string dir = std::string(VICX_SOURCE_DIR) + "/models/v2t-icon-cpu";
+// The models we ship, at their real size, with all N = 5 references and with none (N = 0):
+// the parity requirement on normalised outputs.
+class ShippedModel : public ::testing::TestWithParam<std::string> {};
+
+TEST_P(ShippedModel, MatchesTheEigenEngine) {
+  const std::string dir = std::string(VICX_SOURCE_DIR) + "/models/" + GetParam();
   auto engine = v2t::Engine::Load(dir);
   ASSERT_TRUE(engine.ok()) << engine.status();
   const v2t::Architecture& a = (*engine)->meta().arch;
@@ -334,6 +336,13 @@ TEST(ModelTest, ShippedModelMatchesTheEigenEngine) {
   }
   v2t::SetKernelSet(v2t::KernelSet::kAuto);
 }
+
+INSTANTIATE_TEST_SUITE_P(Models, ShippedModel,
+                         ::testing::Values("v2t-icon-cpu", "v2t-icon-pose-cnn"),
+                         [](const ::testing::TestParamInfo<std::string>& i) {
+                           return i.param == "v2t-icon-cpu" ? std::string("Canonical")
+                                                            : std::string("PoseCnn");
+                         });
 
 }  // namespace
 }  // namespace vicx::train
