@@ -4,6 +4,7 @@
 #include <chrono>
 #include <optional>
 #include <set>
+#include <system_error>
 #include <thread>
 
 #include <spdlog/spdlog.h>
@@ -173,8 +174,12 @@ absl::StatusOr<EncodedVideo> Translator::Encode(std::vector<Image> arm_frames, i
   {
     std::vector<std::jthread> workers;
     for (size_t r = 1; r < runs; ++r) {
-      workers.emplace_back(
-          [&, r] { encode_run(n * r / runs, n * (r + 1) / runs, &failed[r], &status[r]); });
+      auto run = [&, r] { encode_run(n * r / runs, n * (r + 1) / runs, &failed[r], &status[r]); };
+      try {
+        workers.emplace_back(run);
+      } catch (const std::system_error&) {
+        run();  // no thread to be had (a process at its limit): this run on the caller's
+      }
     }
     encode_run(0, n / runs, &failed[0], &status[0]);
   }
