@@ -151,10 +151,9 @@ absl::StatusOr<TrainingData> LoadTrainingData(const ReferenceStore& store,
   d.states.resize(size_t(d.rows) * kStateDim);
   d.episode.resize(size_t(d.rows));
   d.frame.resize(size_t(d.rows));
-  std::vector<int64_t> shard_base;
+  const std::vector<int64_t> shard_base = ShardBase(store);
   int64_t r = 0;
   for (int s = 0; s < store.num_shards(); ++s) {
-    shard_base.push_back(r);
     for (int64_t i = 0; i < store.shard_size(s); ++i, ++r) {
       const Hit h{uint32_t(s), uint32_t(i), 0.f};
       store.image_vector(h, &d.images[size_t(r) * size_t(d.image_dim)]);
@@ -300,9 +299,8 @@ absl::Status AddAugmentedView(const ReferenceStore& store, const std::string& st
     spdlog::info("train: {} rows of the view '{}' show rollouts the store lacks; left out",
                  unmatched, view_dir);
   }
-  v.rows = int64_t(queries.size());
   v.embodiments.assign(arms.begin(), arms.end());
-  v.images.resize(size_t(v.rows) * size_t(d->image_dim));
+  v.images.resize(size_t(v.rows()) * size_t(d->image_dim));
   for (size_t q = 0; q < queries.size(); ++q)
     view->image_vector(queries[q], &v.images[q * size_t(d->image_dim)]);
 
@@ -321,25 +319,25 @@ absl::Status AddAugmentedView(const ReferenceStore& store, const std::string& st
                                                                  suffix, ".bin"));
     if (!path.empty() && PathExists(path)) {
       VICX_ASSIGN_OR_RETURN(std::string bytes, ReadFile(path));
-      if (auto table = DecodeNeighbours(bytes, key, v.rows, d->max_refs, targets)) return *table;
+      if (auto table = DecodeNeighbours(bytes, key, v.rows(), d->max_refs, targets)) return *table;
     }
     std::vector<int32_t> table;
     VICX_RETURN_IF_ERROR(compute(&table));
     if (!path.empty()) {
       VICX_RETURN_IF_ERROR(
-          WriteFileAtomic(path, EncodeNeighbours(key, table, v.rows, d->max_refs)));
+          WriteFileAtomic(path, EncodeNeighbours(key, table, v.rows(), d->max_refs)));
     }
     return table;
   };
   VICX_ASSIGN_OR_RETURN(
       v.neighbours, cached("", d->rows, [&](std::vector<int32_t>* table) {
         spdlog::info("train: computing the neighbours of the view '{}' ({} rows, arm morph {} px)",
-                     view_dir, v.rows, v.arm_morph);
+                     view_dir, v.rows(), v.arm_morph);
         return ComputeNeighbours(store, *view, queries, query_episode, main_base, o, table);
       }));
   if (o.own_refs) {
     VICX_ASSIGN_OR_RETURN(
-        v.own_neighbours, cached("-own", v.rows, [&](std::vector<int32_t>* table) {
+        v.own_neighbours, cached("-own", v.rows(), [&](std::vector<int32_t>* table) {
           spdlog::info("train: computing the neighbours of the view '{}' in its own pool",
                        view_dir);
           // Rows of the view store's own numbering, then as view rows; a hit on a row the view

@@ -51,7 +51,6 @@ struct TrainingData {
     std::string store_dir;
     int arm_morph = 0;
     std::vector<std::string> embodiments;  // the arms its episodes show, sorted
-    int64_t rows = 0;                      // main-store rows it covers
     std::vector<int32_t> row_of;           // [main rows] its row for that main row, -1: none
     std::vector<int64_t> main_row;         // [view rows] the main row each stands for
     std::vector<float> images;             // [view rows x image_dim]
@@ -59,6 +58,7 @@ struct TrainingData {
     // [view rows x max_refs] view rows of its other episodes: the arm's own pool. Empty unless
     // DataOptions::own_refs.
     std::vector<int32_t> own_neighbours;
+    int64_t rows() const { return int64_t(main_row.size()); }  // main-store rows it covers
   };
   std::vector<View> views;
 };

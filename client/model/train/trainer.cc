@@ -266,7 +266,7 @@ json AugmentationJson(const TrainConfig& c, const TrainingData& data) {
     views.push_back({{"store", v.store_dir},
                      {"arm_morph_px", v.arm_morph},
                      {"embodiments", v.embodiments},
-                     {"frames", v.rows}});
+                     {"frames", v.rows()}});
   return {{"window_prob", data.views.empty() ? 0.0 : c.augment_prob},
           {"own_refs_prob", data.views.empty() ? 0.0 : c.own_refs_prob},
           {"views", views},

@@ -283,7 +283,7 @@ TEST(TrainData, AViewOfSomeRolloutsInAnotherArmGivesWindowsOfThoseRolloutsOnly) 
   const absl::Status added = AddAugmentedView(**store, dir, view_dir, o, &*data);
   ASSERT_TRUE(added.ok()) << added;
   const TrainingData::View& v = data->views[0];
-  EXPECT_EQ(v.rows, 4 * 30);
+  EXPECT_EQ(v.rows(), 4 * 30);
   EXPECT_EQ(v.embodiments, std::vector<std::string>{"family:3"});
   for (int64_t r = 0; r < data->rows; ++r) {
     const int32_t vr = v.row_of[size_t(r)];
@@ -296,13 +296,13 @@ TEST(TrainData, AViewOfSomeRolloutsInAnotherArmGivesWindowsOfThoseRolloutsOnly) 
       EXPECT_NE(data->episode[size_t(nb)], data->episode[size_t(r)]);
     }
   }
-  ASSERT_EQ(v.own_neighbours.size(), size_t(v.rows) * 3);
-  for (int64_t vr = 0; vr < v.rows; ++vr) {
+  ASSERT_EQ(v.own_neighbours.size(), size_t(v.rows()) * 3);
+  for (int64_t vr = 0; vr < v.rows(); ++vr) {
     for (int j = 0; j < 3; ++j) {
       // The arm's own pool: other rollouts of the view.
       const int32_t nb = v.own_neighbours[size_t(vr) * 3 + size_t(j)];
       ASSERT_GE(nb, 0);
-      ASSERT_LT(nb, v.rows);
+      ASSERT_LT(nb, v.rows());
       EXPECT_NE(data->episode[size_t(v.main_row[size_t(nb)])],
                 data->episode[size_t(v.main_row[size_t(vr)])]);
     }
@@ -313,7 +313,7 @@ TEST(TrainData, AViewOfSomeRolloutsInAnotherArmGivesWindowsOfThoseRolloutsOnly) 
   own.Sample(2, &ob);
   for (size_t slot = 0; slot < 2 * 25 * 3; ++slot) {
     int64_t found = -1;
-    for (int64_t vr = 0; vr < v.rows && found < 0; ++vr) {
+    for (int64_t vr = 0; vr < v.rows() && found < 0; ++vr) {
       if (std::equal(ob.ref_image.begin() + ptrdiff_t(slot * 1280),
                      ob.ref_image.begin() + ptrdiff_t(slot * 1280 + 1280),
                      v.images.begin() + ptrdiff_t(size_t(vr) * 1280))) {
