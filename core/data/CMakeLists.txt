@@ -7,7 +7,7 @@ vicx_core_library(vicx_data
 )
 target_link_libraries(vicx_data
   PUBLIC vicx_encoders
-  PRIVATE nlohmann_json::nlohmann_json ${OPENBLAS_LIBRARY})
+  PRIVATE vicx_linalg nlohmann_json::nlohmann_json ${OPENBLAS_LIBRARY})
 
 if(VICX_BUILD_TESTS)
   add_subdirectory(test)

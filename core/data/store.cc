@@ -22,6 +22,7 @@
 #include "core/base/sha256.h"
 #include "core/base/status_macros.h"
 #include "core/encoders/arm_mask.h"
+#include "core/linalg/kernels.h"
 
 namespace vicx {
 namespace {
@@ -589,16 +590,16 @@ absl::Status ReferenceStore::Search(const float* queries, int nq, int k, const S
   if (nq == 0 || k == 0) return absl::OkStatus();
   const bool filtered =
       !filter.exclude_episodes.empty() || !filter.tasks.empty() || !filter.embodiments.empty();
-  using RowMat = Eigen::Matrix<float, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>;
-  const Eigen::Map<const RowMat> q(queries, nq, dim_);
-  // GEMM scores depend in their last bits on how many queries share the product (the kernel's
-  // blocking changes with the shape), which would let the same frame get differently ordered
-  // references in different batches. So the GEMM only shortlists k + kMargin candidates, and
-  // the shortlist is re-scored with a fixed-order double-precision dot product and ranked on
-  // that: results are the same whatever else is in the batch.
+  // The queries packed once as a linear layer's weights; each block of store rows is then one
+  // kernel call that reads the rows where they lie (see core/linalg/kernels.h). A row's score
+  // for a query is one fixed-order dot product, whatever else is in the batch, but it still
+  // differs in its last bits from the double-precision one below: so the kernel only
+  // shortlists k + kMargin candidates, and the shortlist is re-scored in double precision and
+  // ranked on that.
+  const linalg::PackedLinear packed = linalg::PackLinear(queries, dim_, nullptr, nq, dim_);
   constexpr int kMargin = 8;
   const int kc = k + kMargin;
-  // Per shard, per query: the best kc as (score, row), found by a blocked GEMM + partial top-k.
+  // Per shard, per query: the best kc as (score, row), found by blocked scoring + partial top-k.
   struct Cand {
     float score;
     uint32_t shard, row;
@@ -615,9 +616,9 @@ absl::Status ReferenceStore::Search(const float* queries, int nq, int k, const S
     const Shard& s = *shards_[si];
     std::vector<uint8_t> allowed;
     if (filtered) allowed = Allowed(int(si), filter);
-    constexpr uint64_t kBlock = 4096;
-    RowMat block_f32;
-    Eigen::MatrixXf scores;  // [block x nq], column-major: one query's scores are contiguous
+    constexpr uint64_t kBlock = 1024;
+    std::vector<float> block_f32;
+    std::vector<float> scores(kBlock * size_t(nq));  // [block x nq], row-major: a row's scores
     // Per query, candidates above `floor` (the kc-th best kept so far) are appended, and a
     // buffer of 2 kc is cut back to the best kc. That keeps exactly the set a heap of kc would,
     // at one comparison per row: at k = 200 (re-ranking) heap updates were most of the search.
@@ -632,25 +633,27 @@ absl::Status ReferenceStore::Search(const float* queries, int nq, int k, const S
     for (auto& b : best) b.reserve(size_t(2 * kc));
     for (uint64_t r0 = 0; r0 < s.n; r0 += kBlock) {
       const uint64_t nb = std::min(kBlock, s.n - r0);
+      const float* rows = nullptr;
       if (dtype_ == FeatureDtype::kF32) {
-        const Eigen::Map<const RowMat> f(static_cast<const float*>(s.features) + r0 * dim_,
-                                         Eigen::Index(nb), dim_);
-        scores.noalias() = f * q.transpose();
+        rows = static_cast<const float*>(s.features) + r0 * dim_;
       } else {
         const auto* h = static_cast<const Eigen::half*>(s.features) + r0 * dim_;
-        block_f32.resize(Eigen::Index(nb), dim_);
-        for (uint64_t i = 0; i < nb * dim_; ++i) block_f32.data()[i] = float(h[i]);
-        scores.noalias() = block_f32 * q.transpose();
+        block_f32.resize(nb * dim_);
+        for (uint64_t i = 0; i < nb * dim_; ++i) block_f32[i] = float(h[i]);
+        rows = block_f32.data();
       }
-      for (int qi = 0; qi < nq; ++qi) {
-        auto& b = best[size_t(qi)];
-        const float* col = scores.data() + ptrdiff_t(qi) * ptrdiff_t(nb);
-        for (uint64_t j = 0; j < nb; ++j) {
-          const uint32_t row = uint32_t(r0 + j);
+      linalg::ApplyLinear(packed, rows, int(nb), dim_, scores.data(), nq,
+                          linalg::LinearMode::kStore);
+      for (uint64_t j = 0; j < nb; ++j) {
+        const uint32_t row = uint32_t(r0 + j);
+        if (filtered && !allowed[row]) continue;
+        const float* row_scores = scores.data() + j * size_t(nq);
+        for (int qi = 0; qi < nq; ++qi) {
           // Written as !(>) so that a NaN score (a corrupt row or query) is never kept: it
-          // would break the ordering nth_element and the heap before it relied on.
-          if (!(col[j] > floor[size_t(qi)]) || (filtered && !allowed[row])) continue;
-          b.push_back({col[j], uint32_t(si), row});
+          // would break the ordering nth_element relies on.
+          if (!(row_scores[qi] > floor[size_t(qi)])) continue;
+          auto& b = best[size_t(qi)];
+          b.push_back({row_scores[qi], uint32_t(si), row});
           if (int(b.size()) == 2 * kc) cut(qi);
         }
       }

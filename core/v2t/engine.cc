@@ -13,10 +13,17 @@
 #include "core/base/file_util.h"
 #include "core/base/sha256.h"
 #include "core/base/status_macros.h"
-#include "core/v2t/kernels.h"
+#include "core/linalg/kernels.h"
 
 namespace vicx::v2t {
 namespace {
+
+using linalg::ActiveKernelSet;
+using linalg::ApplyLinear;
+using linalg::GeluInPlace;
+using linalg::LinearMode;
+using linalg::PackedLinear;
+using linalg::PackLinear;
 
 // Row-major throughout so that a token is a contiguous row, as in the weights file.
 using Mat = Eigen::Matrix<float, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>;

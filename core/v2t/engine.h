@@ -6,7 +6,7 @@
 // tokens go through the reference blocks once and every round only re-runs the query token
 // against their cached keys and values. Frames and windows of a batch are stacked so that the
 // projections and MLPs are large matrix products, run on weights packed once at load by the
-// vector kernels of core/v2t/kernels.h (AVX-512 or AVX2 chosen at run time, Eigen elsewhere).
+// vector kernels of core/linalg/kernels.h (AVX-512 or AVX2 chosen at run time, Eigen elsewhere).
 // Forward is const and keeps no state, so one Engine may serve several threads at once.
 //
 // Callers split long videos with WindowSpans, run the windows (any length 1..window, any number

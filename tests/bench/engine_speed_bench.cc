@@ -25,8 +25,8 @@
 #include "client/model/train/model.h"
 #include "core/base/flags.h"
 #include "core/base/rng.h"
+#include "core/linalg/kernels.h"
 #include "core/v2t/engine.h"
-#include "core/v2t/kernels.h"
 
 extern "C" void openblas_set_num_threads(int);
 // OpenBLAS's sgemm, the kernel the engine's products run on (the core libraries route Eigen's large
@@ -168,7 +168,7 @@ int main(int argc, char** argv) {
       "rounds), %lld thread(s)\n\n",
       T, N, a.hidden, a.ref_layers, a.temp_layers, a.heads, a.rounds, (long long)threads);
   std::printf("GEMM peak (OpenBLAS sgemm 1024^3, median): %.1f GFLOP/s\n\n", peak);
-  const std::string kernel = v2t::ActiveKernelSet();
+  const std::string kernel = linalg::ActiveKernelSet();
   std::printf("Engine kernels on this CPU: %s\n\n", kernel.c_str());
   std::printf(
       "| batch | engine ms (%s) | engine ms (eigen fallback) | LibTorch ms (same algorithm) | "
@@ -197,15 +197,15 @@ int main(int argc, char** argv) {
     }
     std::vector<std::vector<float>> out;
     torch::NoGradGuard no_grad;
-    auto engine_with = [&](v2t::KernelSet k) {
+    auto engine_with = [&](linalg::KernelSet k) {
       return [&, k] {
-        v2t::SetKernelSet(k);
+        linalg::SetKernelSet(k);
         (void)(*engine)->Forward(windows, &out);
-        v2t::SetKernelSet(v2t::KernelSet::kAuto);
+        linalg::SetKernelSet(linalg::KernelSet::kAuto);
       };
     };
     const std::vector<double> ms = InterleavedMedianMs(
-        int(reps), {engine_with(v2t::KernelSet::kAuto), engine_with(v2t::KernelSet::kEigen),
+        int(reps), {engine_with(linalg::KernelSet::kAuto), engine_with(linalg::KernelSet::kEigen),
                     [&] { (void)net->forward(q, ri, rs, nv); },
                     [&] { (void)net->ForwardFullSequence(q, ri, rs, nv); }});
     const double engine_ms = ms[0], eigen_ms = ms[1], torch_ms = ms[2], literal_ms = ms[3];

@@ -281,7 +281,7 @@ bool BenchSize(const ReferenceStore& store, const std::string& label, bool with_
     return false;
   }
   for (int threads : {1, 2}) {
-    Row r{entries, "exact (store GEMM + top-k)", std::to_string(threads), "-"};
+    Row r{entries, "exact (store scan + top-k)", std::to_string(threads), "-"};
     const SearchFn fn = [&, threads](const float* q, int nq, std::vector<std::vector<Hit>>* out) {
       return store.Search(q, nq, c.k, {}, out, threads);
     };

@@ -11,10 +11,10 @@
 #include <set>
 
 #include "core/base/safetensors.h"
+#include "core/linalg/kernels.h"
 #include "core/testing/test_tmp.h"
 #include "core/testing/v2t_test_util.h"
 #include "core/v2t/engine.h"
-#include "core/v2t/kernels.h"
 
 namespace vicx::train {
 namespace {
@@ -257,10 +257,10 @@ double EngineVsTorch(const v2t::Engine& engine, V2tIcon& m, const Inputs& in) {
 }
 
 // Every linear kernel the engine can run on this CPU (the packed ones and the Eigen fallback).
-std::vector<v2t::KernelSet> AvailableKernels() {
-  std::vector<v2t::KernelSet> ks;
-  for (auto k : {v2t::KernelSet::kAvx512, v2t::KernelSet::kAvx2, v2t::KernelSet::kEigen}) {
-    if (v2t::KernelSetAvailable(k)) ks.push_back(k);
+std::vector<linalg::KernelSet> AvailableKernels() {
+  std::vector<linalg::KernelSet> ks;
+  for (auto k : {linalg::KernelSet::kAvx512, linalg::KernelSet::kAvx2, linalg::KernelSet::kEigen}) {
+    if (linalg::KernelSetAvailable(k)) ks.push_back(k);
   }
   return ks;
 }
@@ -279,15 +279,15 @@ TEST(ModelTest, EigenEngineComputesTheSameFunction) {
     meta.bounds.hi = {1, 1, 1, 1};
     auto engine = v2t::Engine::FromTensors(meta, m->ToNamedTensors());
     ASSERT_TRUE(engine.ok()) << engine.status();
-    for (v2t::KernelSet k : AvailableKernels()) {
-      v2t::SetKernelSet(k);
+    for (linalg::KernelSet k : AvailableKernels()) {
+      linalg::SetKernelSet(k);
       for (int n : {0, 2, 3}) {
         EXPECT_LT(EngineVsTorch(**engine, m, RandomInputs(2, 6, n, 12, 30 + n)), 1e-4)
             << "N " << n << " anchor " << v2t::DecoderAnchorName(anchor) << " kernel "
-            << v2t::ActiveKernelSet();
+            << linalg::ActiveKernelSet();
       }
     }
-    v2t::SetKernelSet(v2t::KernelSet::kAuto);
+    linalg::SetKernelSet(linalg::KernelSet::kAuto);
   }
 }
 
@@ -323,18 +323,18 @@ TEST_P(ShippedModel, MatchesTheEigenEngine) {
   ASSERT_TRUE(weights.ok()) << weights.status();
   V2tIcon m(a);
   ASSERT_TRUE(m->LoadNamedTensors(*weights).ok());
-  for (v2t::KernelSet k : AvailableKernels()) {
-    v2t::SetKernelSet(k);
+  for (linalg::KernelSet k : AvailableKernels()) {
+    linalg::SetKernelSet(k);
     for (int n : {a.max_refs, 0}) {
       Inputs in = RandomInputs(2, a.window, n, a.image_dim, 40 + n);
       in.query = in.query.abs();  // image vectors are coverages and a normalised feature
       in.ref_image = in.ref_image.abs();
       in.num_valid.fill_(n);
       EXPECT_LT(EngineVsTorch(**engine, m, in), 1e-4)
-          << "N " << n << " kernel " << v2t::ActiveKernelSet();
+          << "N " << n << " kernel " << linalg::ActiveKernelSet();
     }
   }
-  v2t::SetKernelSet(v2t::KernelSet::kAuto);
+  linalg::SetKernelSet(linalg::KernelSet::kAuto);
 }
 
 INSTANTIATE_TEST_SUITE_P(Models, ShippedModel,

@@ -1,4 +1,4 @@
-#include "core/v2t/kernels.h"
+#include "core/linalg/kernels.h"
 
 #include <algorithm>
 #include <array>
@@ -13,7 +13,7 @@
 #define VICX_HAVE_X86_KERNELS 1
 #endif
 
-namespace vicx::v2t {
+namespace vicx::linalg {
 namespace {
 
 std::atomic<KernelSet> g_kernel{KernelSet::kAuto};
@@ -371,4 +371,4 @@ const char* ActiveKernelSet() {
   }
 }
 
-}  // namespace vicx::v2t
+}  // namespace vicx::linalg

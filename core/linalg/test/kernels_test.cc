@@ -2,7 +2,7 @@
 // linear layers on odd shapes (widths not a multiple of 16, a single row, more rows than one
 // block), strided rows, both modes, and the columns past `out` left untouched; GELU over its
 // range and every vector tail length.
-#include "core/v2t/kernels.h"
+#include "core/linalg/kernels.h"
 
 #include <gtest/gtest.h>
 
@@ -11,7 +11,7 @@
 
 #include "core/base/rng.h"
 
-namespace vicx::v2t {
+namespace vicx::linalg {
 namespace {
 
 struct Case {
@@ -131,4 +131,4 @@ TEST(KernelSetChoice, AutoPicksTheWidestAvailable) {
 }
 
 }  // namespace
-}  // namespace vicx::v2t
+}  // namespace vicx::linalg

@@ -1,4 +1,6 @@
-// The V2T-ICON engine's hand-vectorised kernels: linear layers on packed weights, and GELU.
+// Hand-vectorised linear algebra for the thin products of inference: linear layers on packed
+// weights, and GELU. The V2T-ICON engine (core/v2t) runs its layers on them, and the reference
+// store (core/data) scores its entries against a request's queries with them.
 //
 // At batch 1 the engine's products are thin: 25 query rows (or 125 reference rows) against
 // 128 x 384 .. 1280 x 128 weights. A BLAS call repacks both operands on every call, and with so
@@ -7,6 +9,9 @@
 // out in 16-column panels once, when the model is loaded, and a register-tiled AVX-512 or
 // AVX2/FMA kernel reads them as they are; bias and the residual add happen in the same pass.
 // GELU (exact, as PyTorch's default) is the next largest cost and gets the same vector width.
+// The store's search is the same shape turned around: a few queries packed as the "weights",
+// and the store's rows, read in place, as the rows; BLAS would copy every store row into its
+// own packed layout first, a second pass over memory the search is bound by.
 //
 // The kernels are chosen at run time: the build targets baseline x86-64, so the vector code is
 // compiled for its own functions alone (target attributes, no Eigen inside them) and only
@@ -17,7 +22,7 @@
 #include <cstddef>
 #include <vector>
 
-namespace vicx::v2t {
+namespace vicx::linalg {
 
 inline constexpr int kPanelWidth = 16;
 
@@ -62,4 +67,4 @@ void SetKernelSet(KernelSet k);
 // The kernels that run now: "avx512", "avx2-fma" or "eigen".
 const char* ActiveKernelSet();
 
-}  // namespace vicx::v2t
+}  // namespace vicx::linalg

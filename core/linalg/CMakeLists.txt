@@ -1,0 +1,12 @@
+# core/linalg: packed, run-time dispatched (AVX-512 / AVX2 / Eigen) linear layers and GELU, for
+# the engine's layers and the store's search.
+vicx_core_library(vicx_linalg
+  kernels.cc
+)
+target_link_libraries(vicx_linalg
+  PUBLIC Eigen3::Eigen
+  PRIVATE ${OPENBLAS_LIBRARY})
+
+if(VICX_BUILD_TESTS)
+  add_subdirectory(test)
+endif()
