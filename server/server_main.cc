@@ -81,7 +81,7 @@ int Main(int argc, char** argv) {
   f.Int("max-message-mb", &max_message_mb, "largest request or response message, MiB");
   f.Int("search-threads", &o.service.search_threads, "store search threads per request");
   f.Int("encode-threads", &o.service.encode_threads,
-        "threads encoding one request's frames (at most 64)");
+        "threads decoding and encoding one request's frames (at most 64)");
   f.Int("overlap", &o.service.overlap, "frames shared by consecutive model windows");
   f.Int("grace-ms", &grace_ms, "on SIGTERM: time in-flight RPCs get to finish");
   f.Int("drain-ms", &drain_ms, "on SIGTERM: time health reports NOT_SERVING before stopping");

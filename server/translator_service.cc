@@ -1,11 +1,14 @@
 #include "server/translator_service.h"
 
+#include <chrono>
 #include <cmath>
+#include <numeric>
 #include <utility>
 
 #include <spdlog/spdlog.h>
 
 #include "absl/strings/str_cat.h"
+#include "core/base/parallel_runs.h"
 #include "core/base/status_macros.h"
 #include "server/auth.h"
 #include "server/segmenter.h"
@@ -153,17 +156,24 @@ absl::StatusOr<std::vector<Image>> TranslatorService::ArmOnlyFrames(
   VICX_RETURN_IF_ERROR(CheckFrameCount(wire.size(), limits));
   VICX_ASSIGN_OR_RETURN(const ImageSize size, FrameSize(wire[0], limits.max_side, "frames[0]"));
   VICX_ASSIGN_OR_RETURN(*held, decoded_.Reserve(DecodedBytes(size, wire.size(), seg.active())));
-  std::vector<Image> frames;
-  frames.reserve(size_t(wire.size()));
-  double decode_ms = 0, segment_ms = 0;
-  for (int i = 0; i < wire.size(); ++i) {
-    VICX_ASSIGN_OR_RETURN(Image img,
-                          ArmOnlyFrame(wire[i], i, size, seg, masks, &decode_ms, &segment_ms));
-    frames.push_back(std::move(img));
-    if (i % 32 == 31) VICX_RETURN_IF_ERROR(call.Alive());  // a long request stops at its cap
-  }
-  tm->set_decode_ms(decode_ms);
-  if (seg.active()) tm->set_segment_ms(segment_ms);
+  const auto t0 = std::chrono::steady_clock::now();
+  std::vector<Image> frames(size_t(wire.size()));
+  // Per frame, so that runs on several threads never share a sum.
+  std::vector<double> decode_ms(frames.size()), segment_ms(frames.size());
+  VICX_RETURN_IF_ERROR(
+      ParallelRuns(frames.size(), options_.encode_threads, [&](size_t i) -> absl::Status {
+        VICX_ASSIGN_OR_RETURN(frames[i], ArmOnlyFrame(wire[int(i)], int(i), size, seg, masks,
+                                                      &decode_ms[i], &segment_ms[i]));
+        if (i % 32 == 31) return call.Alive();  // a long request stops at its cap
+        return absl::OkStatus();
+      }));
+  // The stages' shares of the wall time: on several threads their summed times exceed it.
+  const double wall = MsSince(t0);
+  const double decode = std::accumulate(decode_ms.begin(), decode_ms.end(), 0.0);
+  const double segment = std::accumulate(segment_ms.begin(), segment_ms.end(), 0.0);
+  const double scale = decode + segment > 0 ? wall / (decode + segment) : 0.0;
+  tm->set_decode_ms(decode * scale);
+  if (seg.active()) tm->set_segment_ms(segment * scale);
   VICX_RETURN_IF_ERROR(call.Alive());
   return frames;
 }

@@ -40,7 +40,7 @@ struct ServiceOptions {
   // Bearer tokens, one per client; empty: no authentication.
   std::vector<std::string> auth_tokens;
   int search_threads = 1;  // per request
-  int encode_threads = 1;  // per request
+  int encode_threads = 1;  // per request: threads decoding and encoding its frames
   int overlap = 5;         // frames shared by consecutive model windows
   int max_in_flight = 64;  // RPCs served at once; more get RESOURCE_EXHAUSTED
   // RPCs one client may have in flight (by token, else by address); 0: no share of its own.

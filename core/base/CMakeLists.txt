@@ -8,6 +8,7 @@ vicx_core_library(vicx_base
   json_fields.cc
   math_threads.cc
   npy.cc
+  parallel_runs.cc
   progress.cc
   rng.cc
   safetensors.cc

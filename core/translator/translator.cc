@@ -4,14 +4,13 @@
 #include <chrono>
 #include <optional>
 #include <set>
-#include <system_error>
-#include <thread>
 
 #include <spdlog/spdlog.h>
 #include <nlohmann/json.hpp>
 
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_join.h"
+#include "core/base/parallel_runs.h"
 #include "core/base/status_macros.h"
 #include "core/calibration/rerank.h"
 
@@ -148,46 +147,22 @@ absl::StatusOr<EncodedVideo> Translator::Encode(std::vector<Image> arm_frames, i
   const auto t0 = std::chrono::steady_clock::now();
   EncodedVideo v;
   v.features.resize(arm_frames.size());
-  // Frames [begin, end); the first failure stops the run and is kept with its frame index.
-  auto encode_run = [&](size_t begin, size_t end, size_t* failed, absl::Status* status) {
-    for (size_t i = begin; i < end; ++i) {
-      absl::Status st = encoder_->Encode(arm_frames[i], &v.features[i]);
-      if (st.ok() && uses_masks()) {
-        auto mask = MakeArmMask(arm_frames[i], store_->mask_width(), store_->mask_height());
-        if (mask.ok()) {
-          v.features[i].arm_mask = *std::move(mask);
-        } else {
-          st = mask.status();
+  size_t failed = 0;
+  const absl::Status st = ParallelRuns(
+      arm_frames.size(), threads,
+      [&](size_t i) -> absl::Status {
+        VICX_RETURN_IF_ERROR(encoder_->Encode(arm_frames[i], &v.features[i]));
+        if (uses_masks()) {
+          VICX_ASSIGN_OR_RETURN(
+              v.features[i].arm_mask,
+              MakeArmMask(arm_frames[i], store_->mask_width(), store_->mask_height()));
         }
-      }
-      if (!st.ok()) {
-        *failed = i;
-        *status = std::move(st);
-        return;
-      }
-    }
-  };
-  const size_t n = arm_frames.size();
-  const size_t runs = std::clamp<size_t>(size_t(std::max(threads, 1)), 1, n);
-  std::vector<size_t> failed(runs, n);
-  std::vector<absl::Status> status(runs);
-  {
-    std::vector<std::jthread> workers;
-    for (size_t r = 1; r < runs; ++r) {
-      auto run = [&, r] { encode_run(n * r / runs, n * (r + 1) / runs, &failed[r], &status[r]); };
-      try {
-        workers.emplace_back(run);
-      } catch (const std::system_error&) {
-        run();  // no thread to be had (a process at its limit): this run on the caller's
-      }
-    }
-    encode_run(0, n / runs, &failed[0], &status[0]);
-  }
-  for (size_t r = 0; r < runs; ++r) {
-    if (!status[r].ok()) {
-      return absl::Status(status[r].code(), absl::StrCat("frames[", first + int(failed[r]),
-                                                         "]: ", status[r].message()));
-    }
+        return absl::OkStatus();
+      },
+      &failed);
+  if (!st.ok()) {
+    return absl::Status(st.code(),
+                        absl::StrCat("frames[", first + int(failed), "]: ", st.message()));
   }
   if (calibration_.gripper.enabled) v.arm_frames = std::move(arm_frames);
   v.encode_ms = MsSince(t0);

@@ -1085,6 +1085,29 @@ TEST_F(ServerTest, MalformedTranslateRequestsNameTheFieldAndFrame) {
   EXPECT_TRUE(client->TranslateVideo(VideoRequest({frame})).ok());
 }
 
+// With --encode-threads N a request's frames are decoded in N runs as well: the answer is the
+// one-thread answer, and of several bad frames the first is named, as on one thread.
+TEST_F(ServerTest, FramesDecodedOnSeveralThreadsNameTheFirstBadFrame) {
+  ServerOptions o = Options();
+  o.service.encode_threads = 3;
+  Start(std::move(o));
+  auto client = Client();
+  const std::vector<Image>& video = bundle_.videos[2];
+  auto good = client->TranslateVideo(VideoRequest(video));
+  ASSERT_TRUE(good.ok()) << good.status();
+  ExpectStatesNear(good->states(), InProcess(video, {}).states);
+  ASSERT_GE(video.size(), 9u);
+  pb::TranslateVideoRequest bad = VideoRequest(video);
+  for (int i : {int(video.size()) - 1, 7, 4}) {
+    bad.mutable_frames(i)->set_data("\x89PNG\r\n\x1a\nnope");
+  }
+  auto resp = client->TranslateVideo(bad);
+  ASSERT_FALSE(resp.ok());
+  EXPECT_EQ(resp.status().code(), absl::StatusCode::kInvalidArgument) << resp.status();
+  EXPECT_NE(std::string(resp.status().message()).find("frames[4].data"), std::string::npos)
+      << resp.status();
+}
+
 TEST_F(ServerTest, MalformedRetrieveRequestsNameTheField) {
   Start();
   auto client = Client();
