@@ -9,7 +9,7 @@ vicx_core_library(vicx_encoders
   silhouette.cc
   skeleton.cc
 )
-target_link_libraries(vicx_encoders PUBLIC vicx_image PRIVATE ${OPENBLAS_LIBRARY})
+target_link_libraries(vicx_encoders PUBLIC vicx_image PRIVATE vicx_linalg ${OPENBLAS_LIBRARY})
 
 if(VICX_BUILD_TESTS)
   add_subdirectory(test)

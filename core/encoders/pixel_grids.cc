@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdint>
 
 namespace vicx::encoders {
 namespace {
@@ -28,12 +29,38 @@ std::vector<float> BoxAverage(const Image& img, int out_w, int out_h, F f) {
 }  // namespace
 
 std::vector<float> MaskCoverage(const Image& img, int out_w, int out_h) {
+  // BoxAverage's cells, counted in integers: every term is 0 or 1, so the float sums there are
+  // exact counts and this gives the same grid bit for bit, without a division per pixel.
   const int c = img.channels;
-  return BoxAverage(img, out_w, out_h, [c](const uint8_t* p) {
-    int m = p[0];
-    for (int k = 1; k < c; ++k) m = std::max<int>(m, p[k]);
-    return m > kMaskThreshold ? 1.f : 0.f;
-  });
+  std::vector<int> cell_x(size_t(img.width)), cols(size_t(out_w), 0), rows(size_t(out_h), 0);
+  for (int x = 0; x < img.width; ++x)
+    ++cols[size_t(cell_x[size_t(x)] = std::min(out_w - 1, x * out_w / img.width))];
+  std::vector<int32_t> count(size_t(out_w) * out_h, 0);
+  for (int y = 0; y < img.height; ++y) {
+    const int cy = std::min(out_h - 1, y * out_h / img.height);
+    ++rows[size_t(cy)];
+    const uint8_t* row = img.row(y);
+    int32_t* cell = &count[size_t(cy) * out_w];
+    if (c == 1) {
+      for (int x = 0; x < img.width; ++x) cell[cell_x[size_t(x)]] += row[x] > kMaskThreshold;
+    } else {
+      for (int x = 0; x < img.width; ++x) {
+        const uint8_t* p = row + size_t(x) * c;
+        int m = p[0];
+        for (int k = 1; k < c; ++k) m = std::max<int>(m, p[k]);
+        cell[cell_x[size_t(x)]] += m > kMaskThreshold;
+      }
+    }
+  }
+  std::vector<float> out(count.size(), 0.f);
+  for (int cy = 0; cy < out_h; ++cy) {
+    for (int cx = 0; cx < out_w; ++cx) {
+      const size_t i = size_t(cy) * out_w + cx;
+      const float area = float(rows[size_t(cy)] * cols[size_t(cx)]);
+      out[i] = area > 0 ? float(count[i]) / area : 0.f;
+    }
+  }
+  return out;
 }
 
 std::vector<float> Luminance(const Image& img, int out_w, int out_h) {

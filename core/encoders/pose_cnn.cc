@@ -1,10 +1,9 @@
 #include "core/encoders/pose_cnn.h"
 
+#include <algorithm>
 #include <cmath>
 #include <cstdlib>
 #include <map>
-
-#include <Eigen/Core>
 
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_format.h"
@@ -15,62 +14,72 @@
 #include "core/base/sha256.h"
 #include "core/encoders/pixel_grids.h"
 #include "core/encoders/registry.h"
+#include "core/linalg/kernels.h"
 
 namespace vicx {
 namespace {
 
-using Mat = Eigen::Matrix<float, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>;
-using MapMat = Eigen::Map<Mat>;
-using ConstMapMat = Eigen::Map<const Mat>;
-
 constexpr float kSigma = 1.0f;  // the silhouette's blur, in cells of the 16 x 16 grid
 
+// Activations are pixel-major [h, w, c], so that one output pixel's receptive field is k rows
+// of k * c contiguous floats, and a convolution is im2col into one row per output pixel and a
+// linear layer over those rows: the packed kernels of core/linalg, the weights packed once.
 struct Layer {
   PoseCnnConv spec;
-  Mat weight;            // [out, in * k * k], torch's [out, in, k, k] flattened
-  Eigen::VectorXf bias;  // [out]
+  linalg::PackedLinear packed;  // [out, k * k * in], columns ordered (ky, kx, ci)
 };
 
-// One convolution on a channel-major [in, h, w] map, as im2col + one product: the column
-// matrix row ci*k*k + ky*k + kx matches torch's weight layout.
+// torch's [out, in, k, k] weights reordered to the (ky, kx, ci) columns of our im2col, packed.
+Layer MakeLayer(const PoseCnnConv& c, const float* w, const float* b) {
+  const int k = c.kernel, cols = c.in * k * k;
+  std::vector<float> reordered(size_t(c.out) * cols);
+  for (int o = 0; o < c.out; ++o)
+    for (int ci = 0; ci < c.in; ++ci)
+      for (int ky = 0; ky < k; ++ky)
+        for (int kx = 0; kx < k; ++kx) {
+          reordered[size_t(o) * cols + size_t((ky * k + kx) * c.in + ci)] =
+              w[((size_t(o) * c.in + ci) * k + ky) * k + kx];
+        }
+  return Layer{c, linalg::PackLinear(reordered.data(), cols, b, c.out, cols)};
+}
+
+// One convolution (zero padding k / 2) of a [h, w, in] map into [oh, ow, out].
 void Conv(const Layer& l, bool relu, const std::vector<float>& in, int h, int w,
           std::vector<float>* out, int* out_h, int* out_w, std::vector<float>* cols) {
-  const int k = l.spec.kernel, s = l.spec.stride, pad = k / 2;
+  const int k = l.spec.kernel, s = l.spec.stride, pad = k / 2, c = l.spec.in;
   const int oh = (h + 2 * pad - k) / s + 1, ow = (w + 2 * pad - k) / s + 1;
-  const int rows = l.spec.in * k * k, n = oh * ow;
-  cols->assign(size_t(rows) * n, 0.f);
-  for (int ci = 0; ci < l.spec.in; ++ci) {
-    for (int ky = 0; ky < k; ++ky) {
-      for (int kx = 0; kx < k; ++kx) {
-        float* dst = &(*cols)[size_t((ci * k + ky) * k + kx) * n];
-        for (int oy = 0; oy < oh; ++oy) {
-          const int iy = oy * s + ky - pad;
-          if (iy < 0 || iy >= h) continue;
-          const float* src = &in[(size_t(ci) * h + iy) * w];
-          for (int ox = 0; ox < ow; ++ox) {
-            const int ix = ox * s + kx - pad;
-            if (ix >= 0 && ix < w) dst[oy * ow + ox] = src[ix];
-          }
+  const int row = c * k * k, n = oh * ow;
+  cols->assign(size_t(n) * row, 0.f);
+  for (int oy = 0; oy < oh; ++oy) {
+    for (int ox = 0; ox < ow; ++ox) {
+      float* dst = &(*cols)[size_t(oy * ow + ox) * row];
+      for (int ky = 0; ky < k; ++ky) {
+        const int iy = oy * s + ky - pad;
+        if (iy < 0 || iy >= h) continue;
+        for (int kx = 0; kx < k; ++kx) {
+          const int ix = ox * s + kx - pad;
+          if (ix < 0 || ix >= w) continue;
+          std::copy_n(&in[(size_t(iy) * w + ix) * c], c, dst + (ky * k + kx) * c);
         }
       }
     }
   }
-  out->resize(size_t(l.spec.out) * n);
-  MapMat y(out->data(), l.spec.out, n);
-  y.noalias() = l.weight * ConstMapMat(cols->data(), rows, n);
-  y.colwise() += l.bias;
-  if (relu) y = y.cwiseMax(0.f);
+  out->resize(size_t(n) * l.spec.out);
+  linalg::ApplyLinear(l.packed, cols->data(), n, row, out->data(), l.spec.out,
+                      linalg::LinearMode::kStore);
+  if (relu) {
+    for (float& v : *out) v = std::max(v, 0.f);
+  }
   *out_h = oh;
   *out_w = ow;
 }
 
-// Nearest-neighbour upsampling x2 of a channel-major [c, h, w] map.
+// Nearest-neighbour upsampling x2 of a [h, w, c] map.
 std::vector<float> Upsample2(const std::vector<float>& in, int c, int h, int w) {
   std::vector<float> out(size_t(c) * 4 * h * w);
-  for (int ch = 0; ch < c; ++ch)
-    for (int y = 0; y < 2 * h; ++y)
-      for (int x = 0; x < 2 * w; ++x)
-        out[(size_t(ch) * 2 * h + y) * 2 * w + x] = in[(size_t(ch) * h + y / 2) * w + x / 2];
+  for (int y = 0; y < 2 * h; ++y)
+    for (int x = 0; x < 2 * w; ++x)
+      std::copy_n(&in[(size_t(y / 2) * w + x / 2) * c], c, &out[(size_t(y) * 2 * w + x) * c]);
   return out;
 }
 
@@ -180,8 +189,7 @@ absl::StatusOr<std::unique_ptr<ImageEncoder>> MakePoseCnnEncoder(const std::stri
     VICX_ASSIGN_OR_RETURN(const NamedTensor* b, Expect(byname, n + ".bias", {c.out}, weights_path));
     byname.erase(n + ".weight");
     byname.erase(n + ".bias");
-    return Layer{c, ConstMapMat(w->data.data(), c.out, c.in * c.kernel * c.kernel),
-                 Eigen::Map<const Eigen::VectorXf>(b->data.data(), c.out)};
+    return MakeLayer(c, w->data.data(), b->data.data());
   };
   std::vector<Layer> down;
   for (const PoseCnnConv& c : kPoseCnnDown) {
