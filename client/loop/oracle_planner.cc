@@ -83,9 +83,10 @@ absl::StatusOr<PlanVideo> OraclePlanner::Plan(const PlanRequest& req) {
   }
   // 3. Image degradation, per frame.
   for (size_t i = 0; i < plan.frames.size(); ++i) {
-    DegradeFrame(o_.profile, cyc, plan.masks[i], rng, &plan.frames[i]);
+    DegradeFrame(o_.profile, cyc, rng, &plan.frames[i], &plan.masks[i]);
   }
-  if (!o_.full_scene) plan.masks.clear();  // arm-only frames need no segmenting
+  // Arm-only frames keep their masks too: what a segmenter hands over with the frames it cut
+  // out, and what a model whose encoder reads masks reads (its store was built from masks).
   return plan;
 }
 

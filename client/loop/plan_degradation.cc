@@ -170,20 +170,21 @@ CycleDegradation DrawCycle(const DegradationProfile& p, Rng& rng) {
   return c;
 }
 
-void DegradeFrame(const DegradationProfile& p, const CycleDegradation& c, const Image& mask,
-                  Rng& rng, Image* frame) {
+void DegradeFrame(const DegradationProfile& p, const CycleDegradation& c, Rng& rng, Image* frame,
+                  Image* mask) {
   const double jx = rng.Uniform(-p.jitter_px, p.jitter_px);
   const double jy = rng.Uniform(-p.jitter_px, p.jitter_px);
   const uint64_t noise_seed = rng.NextU64();
   if (frame->channels != 3 || frame->empty()) return;
+  const bool mask_fits = mask != nullptr && mask->width == frame->width &&
+                         mask->height == frame->height && mask->channels == 1;
   cv::Mat img(frame->height, frame->width, CV_8UC3, frame->pixels.data());
   const bool photometric = c.gain[0] != 1 || c.gain[1] != 1 || c.gain[2] != 1 || c.brightness != 0;
   if (photometric) {
-    const bool use_mask =
-        mask.width == frame->width && mask.height == frame->height && mask.channels == 1;
+    const bool use_mask = mask_fits;
     for (int y = 0; y < frame->height; ++y) {
       uint8_t* px = frame->row(y);
-      const uint8_t* m = use_mask ? mask.row(y) : nullptr;
+      const uint8_t* m = use_mask ? mask->row(y) : nullptr;
       for (int x = 0; x < frame->width; ++x, px += 3) {
         if (m && m[x] == 0) continue;
         for (int ch = 0; ch < 3; ++ch) {
@@ -208,6 +209,11 @@ void DegradeFrame(const DegradationProfile& p, const CycleDegradation& c, const 
     cv::Mat out;
     cv::warpAffine(img, out, shift, img.size(), cv::INTER_LINEAR, cv::BORDER_CONSTANT);
     out.copyTo(img);
+    if (mask_fits) {
+      cv::Mat m(mask->height, mask->width, CV_8UC1, mask->pixels.data());
+      cv::warpAffine(m, out, shift, m.size(), cv::INTER_NEAREST, cv::BORDER_CONSTANT);
+      out.copyTo(m);
+    }
   }
 }
 

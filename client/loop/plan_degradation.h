@@ -70,9 +70,11 @@ struct CycleDegradation {
 
 CycleDegradation DrawCycle(const DegradationProfile& p, Rng& rng);
 
-// Degrades one frame in place: colour/lighting on the pixels `mask` marks as robot (an empty
-// mask: every pixel), blur, noise, jitter. A no-op for the identity.
-void DegradeFrame(const DegradationProfile& p, const CycleDegradation& c, const Image& mask,
-                  Rng& rng, Image* frame);
+// Degrades one frame in place: colour/lighting on the pixels `*mask` marks as robot (an empty
+// mask: every pixel), blur, noise, jitter. The mask (1 channel, the frame's size) is then moved
+// by the same jitter, so that it stays the mask of what the frame shows. A no-op for the
+// identity.
+void DegradeFrame(const DegradationProfile& p, const CycleDegradation& c, Rng& rng, Image* frame,
+                  Image* mask);
 
 }  // namespace vicx

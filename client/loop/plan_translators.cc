@@ -142,9 +142,9 @@ TranslateFn MakeTranslateFn(TranslatorKind kind, TranslationBackend b, SegmentMe
     }
     VICX_ASSIGN_OR_RETURN(std::vector<Image> frames, ArmOnlyFrames(plan, segment, embodiment));
     const int n = kind == TranslatorKind::kV2t0 ? 0 : 5;
-    // The render masks that cut the plan out travel with its frames, for models that read masks.
-    const bool masked =
-        segment == SegmentMethod::kMask && !plan.arm_only && plan.masks.size() == frames.size();
+    // The render masks that cut the plan out (or came with its arm-only frames) travel with its
+    // frames, for models that read masks.
+    const bool masked = segment == SegmentMethod::kMask && plan.masks.size() == frames.size();
     if (b.local != nullptr) {
       if (masked && b.local->encoder().reads_mask()) frames = plan.masks;
       if (kind == TranslatorKind::kKnn) return LocalKnn(*b.local, std::move(frames));

@@ -3,6 +3,7 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 
 #include "client/loop/oracle_planner.h"
@@ -127,6 +128,37 @@ TEST(OraclePlanner, GenerativePlansAreReproduciblePerSeedAndCycleAndDiffer) {
     differ += pc->true_states != p1->true_states;
   }
   EXPECT_GE(differ, 3);
+}
+
+// Arm-only plans carry the masks that cut them out, moved with each frame's jitter: a model
+// whose encoder reads masks gets them with the frames (and never a brightness threshold).
+TEST(OraclePlanner, ArmOnlyPlansCarryTheirMasksAlignedWithTheDegradedFrames) {
+  PlannedSim s = Make("button-press-topdown", "generative");
+  s.sim.env->Reset(5);
+  const sim::Snapshot snap = s.sim.env->Save();
+  auto plan = s.planner->Plan(RequestFrom(*s.sim.env, snap, 21, 5, 1));
+  ASSERT_TRUE(plan.ok()) << plan.status();
+  ASSERT_TRUE(plan->arm_only);
+  ASSERT_EQ(plan->masks.size(), plan->frames.size());
+  for (size_t i = 0; i < plan->frames.size(); ++i) {
+    const Image& f = plan->frames[i];
+    const Image& m = plan->masks[i];
+    ASSERT_EQ(m.channels, 1);
+    ASSERT_EQ(m.width, f.width);
+    ASSERT_EQ(m.height, f.height);
+    // The arm's lit pixels lie inside its mask (blur and jitter move edges by a pixel or two).
+    int lit = 0, lit_in_mask = 0, in_mask = 0;
+    for (size_t p = 0; p < m.pixels.size(); ++p) {
+      const uint8_t* px = &f.pixels[3 * p];
+      const bool bright = std::max({px[0], px[1], px[2]}) > 80;
+      in_mask += m.pixels[p] != 0;
+      lit += bright;
+      lit_in_mask += bright && m.pixels[p] != 0;
+    }
+    EXPECT_GT(in_mask, 20) << "frame " << i;
+    EXPECT_GT(lit, 10) << "frame " << i;
+    EXPECT_GE(lit_in_mask, 0.8 * lit) << "frame " << i;
+  }
 }
 
 TEST(OraclePlanner, PlanErrorsDisplaceTheMotionAndSpeedResamplesIt) {
