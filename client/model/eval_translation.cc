@@ -28,7 +28,8 @@ namespace vicx {
 namespace {
 
 // The predictors compared, in report order. The second is the first without the model's
-// context gate, reported only for a model that has one (otherwise the two are the same). The
+// context gate and window agreement check, reported only for a model that has one of them
+// (otherwise the two are the same): the network alone. The
 // kNN baseline is the mean of the nearest references by cosine; the last is the mean of the
 // references the gate re-ranked (what the first falls back to), reported only for a gate that
 // re-ranks.
@@ -113,7 +114,7 @@ absl::Status EvalEpisode(const Job& job, const Translator& tr, const EvalTransla
   }
   // As the server encodes them (with the arm masks its re-ranking may read), once for all.
   VICX_ASSIGN_OR_RETURN(const EncodedVideo video, tr.Encode(std::move(frames)));
-  const bool gated = tr.calibration().gate.enabled;
+  const bool gated = tr.calibration().gate.enabled || tr.calibration().window.enabled;
   TranslateOptions with_refs;
   with_refs.num_refs = o.num_refs;
   with_refs.overlap = o.overlap;
@@ -167,7 +168,16 @@ absl::Status EvalEpisode(const Job& job, const Translator& tr, const EvalTransla
   return absl::OkStatus();
 }
 
-std::string MethodName(int m, int n) { return absl::StrFormat(kMethodNames[m], n); }
+// The network alone is named by what it goes without: the gate (as before window checks
+// existed), the window check, or both.
+std::string MethodName(int m, int n, const calib::Calibration& c) {
+  if (m == kUngated && c.window.enabled) {
+    return absl::StrFormat(c.gate.enabled ? "V2T-ICON N=%d, no context gate or window check"
+                                          : "V2T-ICON N=%d, no window check",
+                           n);
+  }
+  return absl::StrFormat(kMethodNames[m], n);
+}
 
 std::string Row(const std::string& label, const Summary& s) {
   return absl::StrFormat("| %s | %lld | %.1f | %.1f | %.1f | %.1f | %.1f | %.3f |\n", label,
@@ -229,6 +239,7 @@ absl::StatusOr<std::string> RunEvalTranslation(const EvalTranslationOptions& o) 
   const ReferenceStore& store = *loaded.store;
   const v2t::ModelMeta& meta = tr.engine().meta();
   const calib::ContextGate& gate = tr.calibration().gate;
+  const calib::WindowAgreement& window = tr.calibration().window;
   if (o.num_refs < 1 || o.num_refs > meta.arch.max_refs)
     return absl::InvalidArgumentError(
         absl::StrCat("--refs: must be within 1..", meta.arch.max_refs));
@@ -306,10 +317,11 @@ absl::StatusOr<std::string> RunEvalTranslation(const EvalTranslationOptions& o) 
                     "| across sight median | gripper mean abs |\n",
                     "|---|---|---|---|---|---|---|---|\n");
     for (int m = 0; m < kMethods; ++m) {
-      if (m == kUngated && !gate.enabled) continue;
+      if (m == kUngated && !gate.enabled && !window.enabled) continue;
       if (m == kReranked && !(gate.enabled && gate.rerank_candidates > 0)) continue;
       Errors unseen, trained, all;
-      absl::StrAppend(&md, "| **", MethodName(m, o.num_refs), "** | | | | | | | |\n");
+      absl::StrAppend(&md, "| **", MethodName(m, o.num_refs, tr.calibration()),
+                      "** | | | | | | | |\n");
       for (const auto& [key, res] : results) {
         if (key.first != emb) continue;
         const Errors& errs = res.errors[size_t(m)];
@@ -326,14 +338,17 @@ absl::StatusOr<std::string> RunEvalTranslation(const EvalTranslationOptions& o) 
         const Summary s = Summarize(*e);
         absl::StrAppend(&md, Row(absl::StrCat("*", name, "*"), s));
         nlohmann::json g = SummaryJson(s);
-        g.update({{"embodiment", emb}, {"method", MethodName(m, o.num_refs)}, {"group", name}});
+        g.update({{"embodiment", emb},
+                  {"method", MethodName(m, o.num_refs, tr.calibration())},
+                  {"group", name}});
         report["groups"].push_back(std::move(g));
       }
       for (const auto& [key, res] : results) {
         if (key.first != emb) continue;
         nlohmann::json g = SummaryJson(Summarize(res.errors[size_t(m)]));
-        g.update(
-            {{"embodiment", emb}, {"method", MethodName(m, o.num_refs)}, {"task", key.second}});
+        g.update({{"embodiment", emb},
+                  {"method", MethodName(m, o.num_refs, tr.calibration())},
+                  {"task", key.second}});
         report["groups"].push_back(std::move(g));
       }
     }

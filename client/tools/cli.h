@@ -33,6 +33,7 @@ int DatasetCommand(int argc, char** argv);          // dataset verify
 int IndexCommand(int argc, char** argv);            // index_verbs.cc: build, add, info, ann
 int EvalTranslationCommand(int argc, char** argv);  // model_verbs.cc
 int CalibrateGateCommand(int argc, char** argv);
+int CalibrateAgreementCommand(int argc, char** argv);
 int FitGripperCommand(int argc, char** argv);
 int ModelCommand(int argc, char** argv);      // model upgrade
 int EvalCommand(int argc, char** argv);       // eval_verbs.cc: eval, eval merge, eval report

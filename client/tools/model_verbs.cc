@@ -1,10 +1,11 @@
-// `vicx eval-translation`, `vicx calibrate-gate`, `vicx fit-gripper`, `vicx model upgrade`:
-// flags -> client/model/.
+// `vicx eval-translation`, `vicx calibrate-gate`, `vicx calibrate-agreement`, `vicx fit-gripper`,
+// `vicx model upgrade`: flags -> client/model/.
 #include <cstdio>
 #include <string>
 #include <tuple>
 
 #include "absl/strings/str_cat.h"
+#include "client/model/calibrate_agreement.h"
 #include "client/model/calibrate_gate.h"
 #include "client/model/eval_translation.h"
 #include "client/model/fit_gripper.h"
@@ -118,6 +119,49 @@ int CalibrateGateCommand(int argc, char** argv) {
       "agreement: full_distance %.1f mm (p%g), zero_distance %.1f mm (p%g)%s; median %.1f mm\n",
       1000 * c->gate.full_distance_m, o.full_distance_percentile, 1000 * c->gate.zero_distance_m,
       o.zero_distance_percentile, o.agreement ? "" : " (not checked)", 1000 * c->median_distance_m);
+  return 0;
+}
+
+int CalibrateAgreementCommand(int argc, char** argv) {
+  CalibrateAgreementOptions o;
+  std::string datasets;
+  bool dry_run = false, quiet = false;
+  FlagSet f("vicx calibrate-agreement",
+            "Measures, over validation videos, the median distance between the network's hand and\n"
+            "its references' mean in every model window, and writes the model's window agreement\n"
+            "check (calibration.json): windows beyond the limit get their references' mean state.\n"
+            "See docs/v2t-icon-model.md.");
+  f.String("model", &o.model_dir,
+           "model directory whose calibration.json gets the check (required)");
+  f.String("store", &o.store_dir, "reference store the model is served with (required)");
+  f.String("datasets", &datasets,
+           "comma-separated validation datasets: held-out episodes of the arms the model serves "
+           "(required)");
+  f.Int("refs", &o.num_refs, "references per frame (N)");
+  f.Double("percentile", &o.percentile, "percentile of the windows' medians the limit starts from");
+  f.Double("margin", &o.margin, "the limit is that percentile times 1 + margin");
+  f.Int("threads", &o.threads, "search threads");
+  f.Bool("dry-run", &dry_run, "print the limit, leave calibration.json as it is");
+  f.Bool("quiet", &quiet, "no progress bar");
+  if (int rc = ParseOrExit(f, argc, argv); rc >= 0) return rc;
+  for (const auto& [value, flag, what] : {std::tuple{&o.model_dir, "--model", "a model directory"},
+                                          {&o.store_dir, "--store", "a store directory"},
+                                          {&datasets, "--datasets", "a dataset directory"}}) {
+    if (absl::Status st = Required(*value, flag, what); !st.ok()) return Fail(st);
+  }
+  o.datasets = SplitList(datasets);
+  o.write = !dry_run;
+  o.progress = !quiet;
+  auto c = CalibrateAgreement(o);
+  if (!c.ok()) return Fail(c.status());
+  for (const DatasetWindows& d : c->datasets) {
+    std::printf(
+        "%s: %lld windows, median distance per window: median %.1f mm, p99 %.1f, max %.1f\n",
+        d.dataset.c_str(), (long long)d.windows, 1000 * d.median_m, 1000 * d.p99_m, 1000 * d.max_m);
+  }
+  std::printf("window agreement: max_median %.1f mm (p%g x %g)%s\n", 1000 * c->check.max_median_m,
+              o.percentile, 1 + o.margin,
+              dry_run ? " (dry run: calibration.json unchanged)" : "; calibration.json written");
   return 0;
 }
 

@@ -1,9 +1,9 @@
 // `vicx <verb> --flag value ...`: the VICX command-line tool.
 //
 // Verbs: collect, demo, dataset verify (data_verbs.cc); index build|add|info|ann
-// (index_verbs.cc); eval-translation, calibrate-gate, fit-gripper, model upgrade
-// (model_verbs.cc); eval, eval merge, eval report (eval_verbs.cc); execute, translate, bench
-// (service_verbs.cc). Each verb owns its flags; `vicx VERB --help` lists them.
+// (index_verbs.cc); eval-translation, calibrate-gate, calibrate-agreement, fit-gripper, model
+// upgrade (model_verbs.cc); eval, eval merge, eval report (eval_verbs.cc); execute, translate,
+// bench (service_verbs.cc). Each verb owns its flags; `vicx VERB --help` lists them.
 #include <cstdio>
 #include <string>
 
@@ -27,6 +27,7 @@ verbs:
   index ann        build an approximate-search (HNSW) index over a store for vicx-server
   eval-translation translation accuracy of a model on held-out expert videos (V2T-ICON, N=0, kNN)
   calibrate-gate   set a model's context gate from validation videos of its training embodiment
+  calibrate-agreement  set a model's window agreement check from validation videos of its arms
   fit-gripper      fit a model's gripper head (opening read from a crop at the hand) on episodes
   model upgrade    move a model's context gate and gripper head out of model.json (older models)
   eval             closed-loop VICX over tasks x seeds x embodiments x translators: the paper's tables
@@ -56,6 +57,7 @@ int main(int argc, char** argv) {
   if (verb == "index") return vicx::IndexCommand(argc - 2, argv + 2);
   if (verb == "eval-translation") return vicx::EvalTranslationCommand(argc - 2, argv + 2);
   if (verb == "calibrate-gate") return vicx::CalibrateGateCommand(argc - 2, argv + 2);
+  if (verb == "calibrate-agreement") return vicx::CalibrateAgreementCommand(argc - 2, argv + 2);
   if (verb == "fit-gripper") return vicx::FitGripperCommand(argc - 2, argv + 2);
   if (verb == "model") return vicx::ModelCommand(argc - 2, argv + 2);
   if (verb == "eval") return vicx::EvalCommand(argc - 2, argv + 2);

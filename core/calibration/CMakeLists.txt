@@ -1,10 +1,12 @@
 # core/calibration: what is set after training, beside the model: the context gate and its
-# re-ranking, the gripper head, and calibration.json that holds them (see calibration.h).
+# re-ranking, the window agreement check, the gripper head, and calibration.json that holds them
+# (see calibration.h).
 vicx_core_library(vicx_calibration
   calibration.cc
   context_gate.cc
   gripper_head.cc
   rerank.cc
+  window_agreement.cc
 )
 target_link_libraries(vicx_calibration PUBLIC vicx_v2t)
 

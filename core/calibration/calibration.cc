@@ -86,6 +86,18 @@ absl::StatusOr<Calibration> ParseCalibration(const json& j, const std::string& p
   } else if (top.Has("store")) {
     return top.Bad("store", "is there without a 'context_gate' (it records the gate's store)");
   }
+  if (top.Has("window_agreement")) {
+    VICX_ASSIGN_OR_RETURN(const json* w, top.Object("window_agreement"));
+    const JsonFields wf(*w, path, "window_agreement.");
+    c.window.enabled = true;
+    VICX_ASSIGN_OR_RETURN(c.window.max_median_m, wf.Number("max_median_m"));
+    if (wf.Has("calibration")) {
+      VICX_ASSIGN_OR_RETURN(c.window.calibration, wf.String("calibration"));
+    }
+    if (absl::Status st = ValidateWindowAgreement(c.window); !st.ok()) {
+      return wf.Bad("max_median_m", absl::StrCat("is outside (0, ", kMaxWindowMedianM, "] m"));
+    }
+  }
   if (top.Has("gripper_head")) {
     VICX_ASSIGN_OR_RETURN(const json* h, top.Object("gripper_head"));
     VICX_ASSIGN_OR_RETURN(c.gripper, GripperHeadGeometryFromJson(*h, path, "gripper_head."));
@@ -119,6 +131,7 @@ void SetCalibratedStore(const ReferenceStore& store, Calibration* c) {
 
 absl::Status ValidateCalibration(const Calibration& c) {
   VICX_RETURN_IF_ERROR(ValidateContextGate(c.gate));
+  VICX_RETURN_IF_ERROR(ValidateWindowAgreement(c.window));
   VICX_RETURN_IF_ERROR(ValidateGripperHead(c.gripper));
   if (!c.gate.enabled) return absl::OkStatus();
   if (!IsStoreId(c.store_id)) {
@@ -270,6 +283,10 @@ absl::Status WriteCalibration(const std::string& model_dir, const Calibration& i
     }
     j["context_gate"]["calibration"] = c.gate.calibration;
   }
+  if (c.window.enabled) {
+    j["window_agreement"] = {{"max_median_m", c.window.max_median_m},
+                             {"calibration", c.window.calibration}};
+  }
   c.tensors_file.clear();
   if (c.gripper.enabled) {
     ojson head = HeadJson(c.gripper, /*with_weights=*/false);
@@ -331,7 +348,9 @@ absl::Status CheckCalibrationStore(const Calibration& c, const ReferenceStore& s
 }
 
 std::string ModelId(const v2t::ModelMeta& m, const Calibration& c) {
-  if (!c.gate.enabled && !c.gripper.enabled) return m.weights_sha256.substr(0, 16);
+  if (!c.gate.enabled && !c.window.enabled && !c.gripper.enabled) {
+    return m.weights_sha256.substr(0, 16);
+  }
   // The same key as when both lived in model.json, so a converted model keeps its id; a gated
   // model without a head keeps the id it had before heads existed.
   std::string key = m.weights_sha256;
@@ -347,6 +366,7 @@ std::string ModelId(const v2t::ModelMeta& m, const Calibration& c) {
                             c.gate.zero_distance_m);
     }
   }
+  if (c.window.enabled) absl::StrAppendFormat(&key, " window %.17g", c.window.max_median_m);
   if (c.gripper.enabled) {
     absl::StrAppend(&key, " gripper ", HeadJson(c.gripper, /*with_weights=*/true).dump());
   }
@@ -373,6 +393,10 @@ std::string DescribeCalibration(const Calibration& c) {
       absl::StrAppendFormat(&out, ", agreement %.1f..%.1f mm", 1000 * g.full_distance_m,
                             1000 * g.zero_distance_m);
     }
+  }
+  if (c.window.enabled) {
+    absl::StrAppendFormat(&out, "%swindow agreement %.1f mm", out.empty() ? "" : ", ",
+                          1000 * c.window.max_median_m);
   }
   if (c.gripper.enabled) {
     absl::StrAppendFormat(&out, "%sgripper head %dx%d crop for %dx%d frames",

@@ -1,10 +1,11 @@
 // A model's calibration: what is set after training, kept beside model.json and its weights.
 //
-// model.json and model.safetensors hold the network, which training alone writes. Two things are
-// fitted later, without touching the weights: the context gate with its re-ranking (`vicx
-// calibrate-gate`, core/calibration/context_gate.h) and the gripper head (`vicx fit-gripper`,
-// core/calibration/gripper_head.h). They live in DIR/calibration.json, optional, with the
-// head's weights in a safetensors file it names (calibration-HASH.safetensors, size and sha256
+// model.json and model.safetensors hold the network, which training alone writes. Three things
+// are fitted later, without touching the weights: the context gate with its re-ranking (`vicx
+// calibrate-gate`, core/calibration/context_gate.h), the window agreement check (`vicx
+// calibrate-agreement`, core/calibration/window_agreement.h) and the gripper head (`vicx
+// fit-gripper`, core/calibration/gripper_head.h). They live in DIR/calibration.json, optional, with
+// the head's weights in a safetensors file it names (calibration-HASH.safetensors, size and sha256
 // recorded like the model's weights). The gate's thresholds are percentiles of similarities to
 // one store's entries and its mask grow counts cells of that store's arm-mask grid, so the file
 // records that store (its id and mask grid); the translator checks it against the store it is
@@ -21,6 +22,7 @@
 #include "absl/strings/string_view.h"
 #include "core/calibration/context_gate.h"
 #include "core/calibration/gripper_head.h"
+#include "core/calibration/window_agreement.h"
 #include "core/data/store.h"
 #include "core/v2t/model.h"
 
@@ -31,8 +33,9 @@ inline constexpr char kCalibrationFormat[] = "vicx-v2t-calibration";
 inline constexpr int kCalibrationVersion = 1;
 
 struct Calibration {
-  ContextGate gate;     // "context_gate"; disabled when absent
-  GripperHead gripper;  // "gripper_head"; disabled when absent
+  ContextGate gate;        // "context_gate"; disabled when absent
+  WindowAgreement window;  // "window_agreement"; disabled when absent
+  GripperHead gripper;     // "gripper_head"; disabled when absent
   // The store the gate was calibrated on ("store", required with a gate): ReferenceStore::id()
   // and its arm-mask grid (0 x 0: none).
   std::string store_id;
@@ -42,7 +45,7 @@ struct Calibration {
   uint64_t tensors_size = 0;
   std::string tensors_sha256;
 
-  bool empty() const { return !gate.enabled && !gripper.enabled; }
+  bool empty() const { return !gate.enabled && !window.enabled && !gripper.enabled; }
 };
 
 // Records `store` as the one the gate is calibrated on (`vicx calibrate-gate`).
@@ -75,8 +78,8 @@ absl::Status WriteCalibration(const std::string& model_dir, const Calibration& c
 absl::Status CheckCalibrationStore(const Calibration& c, const ReferenceStore& store);
 
 // The model's short identity in server info, metrics and run logs: the first 16 hex digits of
-// the weights' sha256, or, with a gate or a head (which change its outputs), of the sha256 of
-// the weights' sha256, the gate's settings and the head's values.
+// the weights' sha256, or, with a gate, a window check or a head (which change its outputs), of
+// the sha256 of the weights' sha256, the gate's and the check's settings and the head's values.
 std::string ModelId(const v2t::ModelMeta& meta, const Calibration& c);
 
 // One line for the load log: what the calibration does.

@@ -1,6 +1,7 @@
 #include "core/translator/translator.h"
 
 #include <algorithm>
+#include <array>
 #include <chrono>
 #include <optional>
 #include <set>
@@ -217,6 +218,7 @@ absl::StatusOr<Translation> Translator::Translate(const EncodedVideo& video,
   std::vector<std::vector<float>> outputs;
   VICX_RETURN_IF_ERROR(runner->Run(std::move(windows), &outputs, &out.timings));
   VICX_RETURN_IF_ERROR(CheckOutputs(spans.size(), outputs.size()));
+  CheckWindowAgreement(spans, hits, o.num_refs, o.context_gate, &outputs, &out.window_median_m);
 
   const std::vector<float> blended = v2t::BlendWindows(n, spans, outputs);
   out.states.resize(size_t(n));
@@ -336,6 +338,40 @@ RobotState Translator::OutputState(const std::vector<float>& blended, int row,
   return x;
 }
 
+void Translator::CheckWindowAgreement(const std::vector<std::pair<int, int>>& spans,
+                                      const std::vector<std::vector<Hit>>& hits, int num_refs,
+                                      bool apply, std::vector<std::vector<float>>* outputs,
+                                      std::vector<double>* medians) const {
+  const calib::WindowAgreement& check = calibration_.window;
+  if (num_refs <= 0 || (medians == nullptr && !(apply && check.enabled))) return;
+  const StateBounds& bounds = engine_->meta().bounds;
+  std::vector<RobotState> states;
+  for (size_t w = 0; w < spans.size(); ++w) {
+    const auto [start, len] = spans[w];
+    std::vector<float>& out = (*outputs)[w];
+    std::vector<std::optional<RobotState>> means(static_cast<size_t>(len));
+    std::vector<double> distances;
+    for (int t = 0; t < len; ++t) {
+      states.clear();
+      for (const Hit& h : ModelRefs(hits[size_t(start + t)], num_refs)) {
+        states.push_back(store_->state(h));
+      }
+      if (states.empty()) continue;
+      means[size_t(t)] = MeanState(states);
+      std::array<float, kStateDim> row;
+      std::copy_n(out.begin() + ptrdiff_t(t) * kStateDim, kStateDim, row.begin());
+      distances.push_back(HandDistance(v2t::DenormalizeState(bounds, row), *means[size_t(t)]));
+    }
+    if (medians != nullptr) medians->push_back(calib::WindowMedianDistance(distances));
+    if (!apply || calib::WindowTrusted(check, distances)) continue;
+    for (int t = 0; t < len; ++t) {
+      if (!means[size_t(t)]) continue;
+      const auto row = v2t::NormalizeState(bounds, *means[size_t(t)]);
+      std::copy(row.begin(), row.end(), out.begin() + ptrdiff_t(t) * kStateDim);
+    }
+  }
+}
+
 void Translator::ApplyGripperHead(const Image& arm_frame, RobotState* state) const {
   const calib::GripperHead& head = calibration_.gripper;
   if (!head.enabled) return;
@@ -359,6 +395,7 @@ absl::Status StreamTranslation::RunWindows(std::vector<std::pair<int, int>> span
   TranslateTimings unused;
   VICX_RETURN_IF_ERROR(runner_->Run(std::move(windows), &outputs, &unused));
   VICX_RETURN_IF_ERROR(CheckOutputs(spans.size(), outputs.size()));
+  t_.CheckWindowAgreement(spans, hits_, o_.num_refs, o_.context_gate, &outputs, nullptr);
   spans_.insert(spans_.end(), spans.begin(), spans.end());
   std::move(outputs.begin(), outputs.end(), std::back_inserter(outputs_));
   return absl::OkStatus();

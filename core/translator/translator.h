@@ -30,13 +30,15 @@
 namespace vicx {
 
 struct TranslateOptions {
-  int num_refs = 5;          // references per frame; 0 runs the model without context
-  int overlap = 5;           // frames shared by consecutive windows
-  SearchFilter filter;       // e.g. leave-one-episode-out
-  int search_threads = 1;    // a server runs many requests at once: one thread each by default
-  int encode_threads = 1;    // frames encoded at once (a request at a time: up to the cores)
-  bool keep_refs = false;    // return the retrieved references per frame
-  bool context_gate = true;  // apply the calibration's context gate, if it has one
+  int num_refs = 5;        // references per frame; 0 runs the model without context
+  int overlap = 5;         // frames shared by consecutive windows
+  SearchFilter filter;     // e.g. leave-one-episode-out
+  int search_threads = 1;  // a server runs many requests at once: one thread each by default
+  int encode_threads = 1;  // frames encoded at once (a request at a time: up to the cores)
+  bool keep_refs = false;  // return the retrieved references per frame
+  // Apply the calibration's fallbacks to the references, where it has them: the context gate
+  // (per frame) and the window agreement check (per model window).
+  bool context_gate = true;
 };
 
 // Milliseconds per stage of one translation.
@@ -47,6 +49,9 @@ struct TranslateTimings {
 struct Translation {
   std::vector<RobotState> states;      // one per frame
   std::vector<std::vector<Hit>> refs;  // per frame, when keep_refs (N = 0: max_refs of them)
+  // Per model window (N > 0): the median distance (m) between the network's hand and its
+  // references' mean over the window's frames, what the window agreement check reads.
+  std::vector<double> window_median_m;
   TranslateTimings timings;
 };
 
@@ -141,6 +146,14 @@ class Translator {
   // toward the mean state of `refs` (those the model read) as far as the context gate says.
   RobotState OutputState(const std::vector<float>& blended, int row,
                          absl::Span<const Hit> refs) const;
+  // The calibration's window agreement check on the model's outputs for `spans` (normalised
+  // [length x 4] each), when `apply`: a window whose answers are too far from the first
+  // `num_refs` references of its frames gets their mean states instead. Each window's median
+  // distance goes to `medians` (may be null).
+  void CheckWindowAgreement(const std::vector<std::pair<int, int>>& spans,
+                            const std::vector<std::vector<Hit>>& hits, int num_refs, bool apply,
+                            std::vector<std::vector<float>>* outputs,
+                            std::vector<double>* medians) const;
   // Writes into state[3] the opening the gripper head reads in `arm_frame` at the state's xyz;
   // unchanged without a head, or where it finds no hand there.
   void ApplyGripperHead(const Image& arm_frame, RobotState* state) const;

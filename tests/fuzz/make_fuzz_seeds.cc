@@ -16,6 +16,7 @@
 #include "core/base/status_macros.h"
 #include "core/calibration/calibration.h"
 #include "core/data/store.h"
+#include "core/testing/pose_cnn_test_util.h"
 #include "core/testing/v2t_test_util.h"
 #include "core/v2t/model.h"
 #include "proto/frame_codec.h"
@@ -100,9 +101,11 @@ absl::Status Model(const std::string& dir, const std::string& scratch) {
 }
 
 absl::Status Calibration(const std::string& dir, const std::string& scratch) {
-  // A gate, and a gripper head (a camera that maps the workspace onto a 16 x 16 frame).
+  // A gate, a window check and a gripper head (a camera that maps the workspace onto a 16 x 16
+  // frame).
   calib::Calibration c;
   c.gate = {true, 0.5, 0.75, "seed", 20, 0.5, 2};
+  c.window = {true, 0.11, "seed"};
   c.store_id = "0123456789abcdef";
   c.store_mask_width = c.store_mask_height = 16;
   calib::GripperHead& h = c.gripper;
@@ -179,9 +182,21 @@ absl::Status HttpPlan(const std::string& dir) {
                          Http("200 OK", R"({"kind": 3, "frames": []})"));
 }
 
+// A valid pose-cnn weights file, the same with one tensor's shape changed, and one cut short.
+absl::Status Encoder(const std::string& dir) {
+  std::vector<NamedTensor> w = testing::PoseCnnRandomWeights(3);
+  VICX_ASSIGN_OR_RETURN(const std::string good, EncodeSafetensors(w, {}));
+  VICX_RETURN_IF_ERROR(WriteFileAtomic(JoinPath(dir, "seed-weights"), good));
+  w[0].shape[0] += 1;
+  w[0].data.resize(w[0].data.size() + w[0].data.size() / (w[0].shape[0] - 1));
+  VICX_ASSIGN_OR_RETURN(const std::string reshaped, EncodeSafetensors(w, {}));
+  VICX_RETURN_IF_ERROR(WriteFileAtomic(JoinPath(dir, "seed-weights-wrong-shape"), reshaped));
+  return WriteFileAtomic(JoinPath(dir, "seed-weights-truncated"), good.substr(0, good.size() / 2));
+}
+
 absl::Status WriteAllSeeds(const std::string& root) {
   const std::string scratch = JoinPath(root, ".scratch");
-  for (const char* t : {"frames", "model", "calibration", "store", "http_plan"}) {
+  for (const char* t : {"frames", "model", "calibration", "store", "http_plan", "encoder"}) {
     VICX_RETURN_IF_ERROR(MakeDirs(JoinPath(root, t)));
   }
   VICX_RETURN_IF_ERROR(MakeDirs(scratch));
@@ -190,6 +205,7 @@ absl::Status WriteAllSeeds(const std::string& root) {
   VICX_RETURN_IF_ERROR(Calibration(JoinPath(root, "calibration"), scratch));
   VICX_RETURN_IF_ERROR(Store(JoinPath(root, "store"), scratch));
   VICX_RETURN_IF_ERROR(HttpPlan(JoinPath(root, "http_plan")));
+  VICX_RETURN_IF_ERROR(Encoder(JoinPath(root, "encoder")));
   std::error_code ec;
   std::filesystem::remove_all(scratch, ec);
   return absl::OkStatus();

@@ -421,6 +421,71 @@ TEST(EvalTranslation, CalibrateGateWritesTheGateAndTheReportShowsBothOutputs) {
   EXPECT_TRUE(LoadTranslator(model, w.store).ok());
 }
 
+// calibrate-agreement: the limit is the validation windows' largest median times 1 + margin, so
+// the check it writes leaves those very videos as the network translated them; a tight one
+// (percentile 50, no margin) hands some windows to their references.
+TEST(EvalTranslation, CalibrateAgreementWritesAWindowCheckThatSparesItsValidationVideos) {
+  const World& w = SharedWorld();
+  ASSERT_FALSE(::testing::Test::HasFailure());
+  const std::string dir = testing::ScratchDir();
+  const std::string model = CopyModel(w, dir);
+  ASSERT_FALSE(::testing::Test::HasFailure());
+  const std::string json_path = JoinPath(model, "calibration.json");
+  std::string out, err;
+  const std::vector<std::string> base = {
+      "calibrate-agreement", "--model", model,    "--store", w.store,
+      "--datasets",          w.dataset, "--quiet"};
+  auto with = [&](const std::vector<std::string>& extra) { return Concat(base, extra); };
+  for (const auto& [flag, value] : {std::pair{"--percentile", "0"},
+                                    {"--percentile", "101"},
+                                    {"--margin", "-1"},
+                                    {"--refs", "6"},
+                                    {"--threads", "0"}}) {
+    EXPECT_EQ(RunVicx(with({flag, value}), dir, &out, &err), 2) << flag << " " << value;
+    EXPECT_TRUE(Has(err, flag)) << err;
+  }
+  EXPECT_EQ(RunVicx({"calibrate-agreement", "--model", model, "--store", w.store}, dir, &out, &err),
+            2);
+  EXPECT_TRUE(Has(err, "--datasets")) << err;
+  ASSERT_EQ(RunVicx(with({"--dry-run"}), dir, &out, &err), 0) << err;
+  EXPECT_TRUE(Has(out, "dry run")) << out;
+  EXPECT_FALSE(PathExists(json_path));  // nothing written by a dry run or a refused call
+
+  EvalTranslationOptions o = Options(w);
+  o.model_dir = model;
+  auto before = RunEvalTranslation(o);
+  ASSERT_TRUE(before.ok()) << before.status();
+  ASSERT_EQ(RunVicx(base, dir, &out, &err), 0) << err;
+  EXPECT_TRUE(Has(out, "windows, median distance per window")) << out;
+  EXPECT_TRUE(Has(out, "calibration.json written")) << out;
+  auto c = calib::ReadCalibration(model);
+  ASSERT_TRUE(c.ok()) << c.status();
+  ASSERT_TRUE(c->window.enabled);
+  EXPECT_FALSE(c->gate.enabled);
+  EXPECT_GT(c->window.max_median_m, 0);
+  EXPECT_TRUE(Has(c->window.calibration, w.dataset)) << c->window.calibration;
+  // On the videos it was set on, the check changes nothing: the report's checked and unchecked
+  // rows agree, and both are the network's figures from before.
+  auto md = RunEvalTranslation(o);
+  ASSERT_TRUE(md.ok()) << md.status();
+  EXPECT_TRUE(Has(*md, "V2T-ICON N=5, no window check")) << *md;
+  // A method's rows: from its header to the next method's.
+  auto row = [](const std::string& report, const std::string& method) {
+    const std::string header = "| **" + method + "** |";
+    const size_t at = report.find(header);
+    if (at == std::string::npos) return std::string();
+    const size_t next = report.find("| **", at + header.size());
+    return report.substr(at, next == std::string::npos ? std::string::npos : next - at);
+  };
+  EXPECT_EQ(row(*md, "V2T-ICON N=5"), row(*before, "V2T-ICON N=5")) << *md;
+  // A limit below most windows' medians hands them to their references.
+  ASSERT_EQ(RunVicx(with({"--percentile", "10", "--margin", "0"}), dir, &out, &err), 0) << err;
+  md = RunEvalTranslation(o);
+  ASSERT_TRUE(md.ok()) << md.status();
+  EXPECT_NE(row(*md, "V2T-ICON N=5"), row(*before, "V2T-ICON N=5")) << *md;
+  EXPECT_TRUE(LoadTranslator(model, w.store).ok());
+}
+
 // fit-gripper on real renders (reach keeps the gripper open, drawer-close closes it): the
 // head it writes reads the recorded opening back from the frames at the recorded hand.
 TEST(EvalTranslation, FitGripperWritesAHeadThatReadsTheOpening) {

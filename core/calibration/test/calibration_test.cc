@@ -50,6 +50,7 @@ Calibration Full() {
   c.store_id = "0123456789abcdef";
   c.store_mask_width = 224;
   c.store_mask_height = 224;
+  c.window = {true, 0.109375, "by eye"};
   c.gripper = TinyHead();
   return c;
 }
@@ -85,6 +86,9 @@ TEST(Calibration, AbsentIsEmptyAndAFullOneRoundTrips) {
   EXPECT_EQ(r->store_id, c.store_id);
   EXPECT_EQ(r->store_mask_width, 224);
   EXPECT_EQ(r->store_mask_height, 224);
+  EXPECT_TRUE(r->window.enabled);
+  EXPECT_EQ(r->window.max_median_m, 0.109375);
+  EXPECT_EQ(r->window.calibration, "by eye");
   const GripperHead& h = r->gripper;
   EXPECT_TRUE(h.enabled);
   EXPECT_EQ(h.image_width, 64);
@@ -127,6 +131,15 @@ TEST(Calibration, AbsentIsEmptyAndAFullOneRoundTrips) {
   ASSERT_TRUE(WriteCalibration(dir, other).ok());
   EXPECT_TRUE(TensorFiles(dir).empty());
   EXPECT_FALSE(ReadCalibration(dir)->gripper.enabled);
+  // The window check alone needs no store record: it reads no similarity.
+  Calibration window_only;
+  window_only.window = c.window;
+  ASSERT_TRUE(WriteCalibration(dir, window_only).ok());
+  auto w = ReadCalibration(dir);
+  ASSERT_TRUE(w.ok()) << w.status();
+  EXPECT_FALSE(w->gate.enabled);
+  EXPECT_TRUE(w->window.enabled);
+  EXPECT_EQ(w->window.max_median_m, 0.109375);
   // Nothing to calibrate: no calibration.json.
   ASSERT_TRUE(WriteCalibration(dir, Calibration()).ok());
   EXPECT_FALSE(PathExists(JoinPath(dir, kCalibrationJson)));
@@ -202,6 +215,17 @@ TEST(Calibration, ReadNamesEveryBadField) {
        "'context_gate.full_distance_m' is not a number"},
       {[](json* j) { (*j)["context_gate"]["zero_distance_m"] = 0.01; },
        "full_distance_m < zero_distance_m"},
+      {[](json* j) { (*j)["window_agreement"] = 1; }, "'window_agreement' is not an object"},
+      {[](json* j) { (*j)["window_agreement"].erase("max_median_m"); },
+       "'window_agreement.max_median_m' is missing"},
+      {[](json* j) { (*j)["window_agreement"]["max_median_m"] = 0; },
+       "'window_agreement.max_median_m' is outside (0, 10] m"},
+      {[](json* j) { (*j)["window_agreement"]["max_median_m"] = 11; },
+       "'window_agreement.max_median_m' is outside (0, 10] m"},
+      {[](json* j) { (*j)["window_agreement"]["max_median_m"] = "far"; },
+       "'window_agreement.max_median_m' is not a number"},
+      {[](json* j) { (*j)["window_agreement"]["calibration"] = 2; },
+       "'window_agreement.calibration' is not a string"},
       {[](json* j) { j->erase("store"); }, "'store' is missing"},
       {[](json* j) { (*j)["store"]["id"] = "ABCDEF0123456789"; }, "'store.id'"},
       {[](json* j) { (*j)["store"]["arm_mask"]["width"] = 2000; }, "'store.arm_mask.width'"},
@@ -278,6 +302,33 @@ TEST(Calibration, ModelIdIsTheWeightsOrTheWeightsAndTheCalibration) {
   EXPECT_NE(ModelId(m, c), headed);
   c.gate = {};
   EXPECT_NE(ModelId(m, c), m.weights_sha256.substr(0, 16));
+  // The window check changes outputs; its note does not.
+  Calibration w;
+  w.window = {true, 0.1, "a"};
+  const std::string checked = ModelId(m, w);
+  EXPECT_NE(checked, m.weights_sha256.substr(0, 16));
+  w.window.calibration = "b";
+  EXPECT_EQ(ModelId(m, w), checked);
+  w.window.max_median_m = 0.2;
+  EXPECT_NE(ModelId(m, w), checked);
+}
+
+TEST(WindowAgreement, AWindowFarFromItsReferencesThroughoutIsHandedToThem) {
+  WindowAgreement a{true, 0.1, ""};
+  // The median decides: one wild frame does not hand a window over, most frames do.
+  EXPECT_TRUE(WindowTrusted(a, {0.01, 0.02, 0.5}));
+  EXPECT_FALSE(WindowTrusted(a, {0.01, 0.2, 0.5}));
+  EXPECT_TRUE(WindowTrusted(a, {0.1}));
+  EXPECT_TRUE(WindowTrusted(a, {}));  // no references: nothing to hand the window to
+  EXPECT_EQ(WindowMedianDistance({0.3, 0.1, 0.2, 0.4}), 0.25);
+  a.enabled = false;
+  EXPECT_TRUE(WindowTrusted(a, {5.0}));
+  EXPECT_TRUE(ValidateWindowAgreement(a).ok());
+  a.enabled = true;
+  a.max_median_m = 0;
+  EXPECT_FALSE(ValidateWindowAgreement(a).ok());
+  a.max_median_m = 10.5;
+  EXPECT_FALSE(ValidateWindowAgreement(a).ok());
 }
 
 TEST(Calibration, TheStoreItWasCalibratedOnIsChecked) {

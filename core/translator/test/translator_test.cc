@@ -901,6 +901,70 @@ TEST_F(TranslatorTest, AStreamGivesTheWholeVideosStates) {
   EXPECT_TRUE(Contains((*tr)->StartStream(bad, nullptr).status(), "num_refs"));
 }
 
+// The window agreement check: a window whose network answers lie, at the median, farther than
+// the limit from its frames' references gets their mean states; the others keep the network's.
+// A stream is judged window by window as the whole video is.
+TEST_F(TranslatorTest, TheWindowCheckHandsWindowsFarFromTheirReferencesToThem) {
+  const std::vector<Image> video = MovingBar(61);  // three windows
+  TranslateOptions o;
+  o.num_refs = 5;
+  o.keep_refs = true;
+  auto plain = tr_->Translate(video, o);
+  ASSERT_TRUE(plain.ok()) << plain.status();
+  const std::vector<double>& medians = plain->window_median_m;
+  ASSERT_EQ(medians.size(), 3u);
+  const double lo = *std::min_element(medians.begin(), medians.end());
+  const double hi = *std::max_element(medians.begin(), medians.end());
+  ASSERT_LT(lo, hi) << "the random model's windows must differ for this test";
+  calib::Calibration c;
+  c.window = {true, (lo + hi) / 2, "test"};
+  auto tr = Translator::Create(store_.get(), engine_.get(), c);
+  ASSERT_TRUE(tr.ok()) << tr.status();
+  auto checked = (*tr)->Translate(video, o);
+  ASSERT_TRUE(checked.ok()) << checked.status();
+  EXPECT_EQ(checked->window_median_m, medians);
+  const std::vector<RobotState> knn = (*tr)->KnnStates(plain->refs);
+  const auto spans = v2t::WindowSpans(61, engine_->meta().arch.window, o.overlap);
+  ASSERT_EQ(spans.size(), 3u);
+  int handed = 0;
+  for (size_t w = 0; w < spans.size(); ++w) {
+    const bool trusted = medians[w] <= c.window.max_median_m;
+    handed += !trusted;
+    // The frames this window alone covers.
+    const int begin = w == 0 ? 0 : spans[w - 1].first + spans[w - 1].second;
+    const int end = w + 1 == spans.size() ? 61 : spans[w + 1].first;
+    for (int f = begin; f < end; ++f) {
+      const RobotState& want = trusted ? plain->states[size_t(f)] : knn[size_t(f)];
+      for (int k = 0; k < kStateDim; ++k) {
+        EXPECT_NEAR(checked->states[size_t(f)][k], want[k], 1e-5)
+            << "window " << w << " frame " << f;
+      }
+    }
+  }
+  EXPECT_GE(handed, 1);
+  EXPECT_LE(handed, 2);
+  // Switched off with the gate (what calibration reads), and with no references to hand to.
+  TranslateOptions off = o;
+  off.context_gate = false;
+  ExpectStatesNear((*tr)->Translate(video, off)->states, plain->states);
+  TranslateOptions none;
+  none.num_refs = 0;
+  ExpectStatesNear((*tr)->Translate(video, none)->states, tr_->Translate(video, none)->states);
+  // A stream, fed in pieces, gives the whole video's states.
+  auto stream = (*tr)->StartStream(o, nullptr);
+  ASSERT_TRUE(stream.ok()) << stream.status();
+  std::vector<RobotState> got;
+  for (int i = 0; i < 61; i += 7) {
+    auto part = (*stream)->Push({video.begin() + i, video.begin() + std::min(61, i + 7)});
+    ASSERT_TRUE(part.ok()) << part.status();
+    got.insert(got.end(), part->begin(), part->end());
+  }
+  auto rest = (*stream)->Close();
+  ASSERT_TRUE(rest.ok()) << rest.status();
+  got.insert(got.end(), rest->begin(), rest->end());
+  ExpectStatesNear(got, checked->states);
+}
+
 // A runner that counts what it ran and stops the translation when told to.
 class CountingRunner : public WindowRunner {
  public:
