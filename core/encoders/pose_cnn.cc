@@ -178,6 +178,11 @@ void PoseCnnFeatures(const std::vector<float>& fine, ImageFeatures* out) {
 
 absl::StatusOr<std::unique_ptr<ImageEncoder>> MakePoseCnnEncoder(const std::string& weights_path) {
   VICX_ASSIGN_OR_RETURN(std::string bytes, ReadFile(weights_path));
+  return PoseCnnEncoderFromBytes(bytes, weights_path);
+}
+
+absl::StatusOr<std::unique_ptr<ImageEncoder>> PoseCnnEncoderFromBytes(
+    const std::string& bytes, const std::string& weights_path) {
   VICX_ASSIGN_OR_RETURN(std::vector<NamedTensor> tensors, DecodeSafetensors(bytes, weights_path));
   std::map<std::string, const NamedTensor*> byname;
   for (const NamedTensor& t : tensors) byname[t.name] = &t;

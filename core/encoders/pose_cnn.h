@@ -68,6 +68,9 @@ void PoseCnnFeatures(const std::vector<float>& coverage, ImageFeatures* out);
 
 // Loads and checks the weights file (every tensor present with its shape, no others).
 absl::StatusOr<std::unique_ptr<ImageEncoder>> MakePoseCnnEncoder(const std::string& weights_path);
+// The same from the file's bytes; errors name `weights_path`.
+absl::StatusOr<std::unique_ptr<ImageEncoder>> PoseCnnEncoderFromBytes(
+    const std::string& bytes, const std::string& weights_path);
 
 // Where learned encoders' weights are looked for: each directory of VICX_ENCODER_PATH
 // (colon-separated), then "models" (relative to the working directory, as the server's
