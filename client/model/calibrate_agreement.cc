@@ -5,7 +5,7 @@
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_format.h"
 #include "absl/strings/str_join.h"
-#include "core/base/file_util.h"
+#include "client/model/episode_video.h"
 #include "core/base/progress.h"
 #include "core/base/stats.h"
 #include "core/base/status_macros.h"
@@ -52,14 +52,8 @@ absl::StatusOr<AgreementCalibration> CalibrateAgreement(const CalibrateAgreement
   if (o.progress) progress = std::make_unique<Progress>("calibrate", int64_t(jobs.size()), 0);
   std::vector<std::vector<double>> medians(o.datasets.size());
   for (const Job& job : jobs) {
-    const std::string dir = JoinPath(JoinPath(o.datasets[job.dataset], "episodes"), job.episode);
-    VICX_ASSIGN_OR_RETURN(Episode ep, ReadEpisode(dir));
-    std::vector<Image> frames;
-    for (int i = 0; i < ep.meta.num_frames; ++i) {
-      VICX_ASSIGN_OR_RETURN(Image img, ReadModelFrame(ep, i, tr.encoder().reads_mask()));
-      frames.push_back(std::move(img));
-    }
-    VICX_ASSIGN_OR_RETURN(const EncodedVideo video, tr.Encode(std::move(frames)));
+    VICX_ASSIGN_OR_RETURN(const EncodedVideo video,
+                          EncodeEpisode(tr, o.datasets[job.dataset], job.episode));
     TranslateOptions network;
     network.num_refs = o.num_refs;
     network.filter.exclude_episodes = {job.episode};  // should the episode be in the store
@@ -68,7 +62,7 @@ absl::StatusOr<AgreementCalibration> CalibrateAgreement(const CalibrateAgreement
     VICX_ASSIGN_OR_RETURN(const Translation t, tr.Translate(video, network));
     std::vector<double>& m = medians[job.dataset];
     m.insert(m.end(), t.window_median_m.begin(), t.window_median_m.end());
-    if (progress) progress->Advance(1, ep.meta.num_frames);
+    if (progress) progress->Advance(1, int64_t(video.features.size()));
   }
   if (progress) progress->Finish();
 

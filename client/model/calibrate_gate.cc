@@ -5,7 +5,7 @@
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_format.h"
 #include "absl/strings/str_join.h"
-#include "core/base/file_util.h"
+#include "client/model/episode_video.h"
 #include "core/base/progress.h"
 #include "core/base/stats.h"
 #include "core/base/status_macros.h"
@@ -85,14 +85,7 @@ absl::StatusOr<GateCalibration> CalibrateGate(const CalibrateGateOptions& o) {
   if (o.progress) progress = std::make_unique<Progress>("calibrate", int64_t(jobs.size()), 0);
   std::vector<double> similarity, distance;
   for (const Job& job : jobs) {
-    VICX_ASSIGN_OR_RETURN(Episode ep,
-                          ReadEpisode(JoinPath(JoinPath(job.dataset, "episodes"), job.episode)));
-    std::vector<Image> frames;
-    for (int i = 0; i < ep.meta.num_frames; ++i) {
-      VICX_ASSIGN_OR_RETURN(Image img, ReadModelFrame(ep, i, tr.encoder().reads_mask()));
-      frames.push_back(std::move(img));
-    }
-    VICX_ASSIGN_OR_RETURN(const EncodedVideo video, tr.Encode(std::move(frames)));
+    VICX_ASSIGN_OR_RETURN(const EncodedVideo video, EncodeEpisode(tr, job.dataset, job.episode));
     TranslateOptions ungated;
     ungated.num_refs = o.num_refs;
     ungated.filter.exclude_episodes = {job.episode};  // should the episode be in the store
@@ -106,7 +99,7 @@ absl::StatusOr<GateCalibration> CalibrateGate(const CalibrateGateOptions& o) {
       similarity.push_back(calib::MeanSimilarity(t.refs[i]));
       distance.push_back(HandDistance(t.states[i], knn[i]));
     }
-    if (progress) progress->Advance(1, ep.meta.num_frames);
+    if (progress) progress->Advance(1, int64_t(video.features.size()));
   }
   if (progress) progress->Finish();
   if (similarity.empty())
