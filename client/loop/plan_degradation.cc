@@ -181,10 +181,9 @@ void DegradeFrame(const DegradationProfile& p, const CycleDegradation& c, Rng& r
   cv::Mat img(frame->height, frame->width, CV_8UC3, frame->pixels.data());
   const bool photometric = c.gain[0] != 1 || c.gain[1] != 1 || c.gain[2] != 1 || c.brightness != 0;
   if (photometric) {
-    const bool use_mask = mask_fits;
     for (int y = 0; y < frame->height; ++y) {
       uint8_t* px = frame->row(y);
-      const uint8_t* m = use_mask ? mask->row(y) : nullptr;
+      const uint8_t* m = mask_fits ? mask->row(y) : nullptr;
       for (int x = 0; x < frame->width; ++x, px += 3) {
         if (m && m[x] == 0) continue;
         for (int ch = 0; ch < 3; ++ch) {
