@@ -48,7 +48,7 @@ target_link_libraries(retrieval_quality_bench PRIVATE vicx_data)
 # Benchmark program (not a test): ms per frame of every encoder, pose-cnn on each kernel set,
 # `build/tests/encoder_speed_bench --frames DIR`.
 add_executable(encoder_speed_bench bench/encoder_speed_bench.cc)
-target_link_libraries(encoder_speed_bench PRIVATE vicx_encoders vicx_linalg)
+target_link_libraries(encoder_speed_bench PRIVATE vicx_cli vicx_encoders vicx_linalg)
 
 # Benchmark program (not a test): exact store search vs FAISS flat / HNSW,
 # `build/tests/retrieval_speed_bench --store DIR`.

@@ -11,9 +11,56 @@
 #include "client/model/fit_gripper.h"
 #include "client/model/upgrade_model.h"
 #include "client/tools/cli.h"
+#include "core/base/status_macros.h"
 
 namespace vicx {
-namespace {}  // namespace
+namespace {
+
+// The flags the calibrate-* verbs share: the model whose calibration.json they write, the store
+// it is served with, the validation datasets, N, search threads, --dry-run and --quiet.
+template <typename Options>
+class CalibrateFlags {
+ public:
+  CalibrateFlags(FlagSet* f, Options* o, const std::string& what, const std::string& datasets)
+      : o_(o) {
+    f->String("model", &o->model_dir,
+              absl::StrCat("model directory whose calibration.json gets ", what, " (required)"));
+    f->String("store", &o->store_dir, "reference store the model is served with (required)");
+    f->String("datasets", &datasets_,
+              absl::StrCat("comma-separated validation datasets: ", datasets, " (required)"));
+    f->Int("refs", &o->num_refs, "references per frame (N)");
+    f->Int("threads", &o->threads, "search threads");
+    f->Bool("dry-run", &dry_run_,
+            absl::StrCat("print ", what, ", leave calibration.json as it is"));
+    f->Bool("quiet", &quiet_, "no progress bar");
+  }
+
+  // After parsing: the required flags are there, and the options take the rest.
+  absl::Status Apply() {
+    for (const auto& [value, flag, what] :
+         {std::tuple{&o_->model_dir, "--model", "a model directory"},
+          {&o_->store_dir, "--store", "a store directory"},
+          {&datasets_, "--datasets", "a dataset directory"}}) {
+      VICX_RETURN_IF_ERROR(Required(*value, flag, what));
+    }
+    o_->datasets = SplitList(datasets_);
+    o_->write = !dry_run_;
+    o_->progress = !quiet_;
+    return absl::OkStatus();
+  }
+
+  // The end of the verb's summary line.
+  const char* Outcome() const {
+    return dry_run_ ? " (dry run: calibration.json unchanged)" : "; calibration.json written";
+  }
+
+ private:
+  Options* o_;
+  std::string datasets_;
+  bool dry_run_ = false, quiet_ = false;
+};
+
+}  // namespace
 
 int EvalTranslationCommand(int argc, char** argv) {
   EvalTranslationOptions o;
@@ -61,19 +108,12 @@ int EvalTranslationCommand(int argc, char** argv) {
 
 int CalibrateGateCommand(int argc, char** argv) {
   CalibrateGateOptions o;
-  std::string datasets;
-  bool dry_run = false, quiet = false;
   FlagSet f("vicx calibrate-gate",
             "Measures how similar validation frames of the model's training embodiment are to\n"
             "their references, and writes the model's context gate (calibration.json) from two\n"
             "percentiles of it: see docs/v2t-icon-model.md.");
-  f.String("model", &o.model_dir,
-           "model directory whose calibration.json gets the gate (required)");
-  f.String("store", &o.store_dir, "reference store the model is served with (required)");
-  f.String("datasets", &datasets,
-           "comma-separated validation datasets: held-out episodes of the training tasks and "
-           "embodiment (required)");
-  f.Int("refs", &o.num_refs, "references per frame (N)");
+  CalibrateFlags common(&f, &o, "the gate",
+                        "held-out episodes of the training tasks and embodiment");
   f.Double("full-percentile", &o.full_percentile,
            "similarity percentile at and above which the network's output is kept whole");
   f.Double("zero-percentile", &o.zero_percentile,
@@ -94,18 +134,8 @@ int CalibrateGateCommand(int argc, char** argv) {
            "distance percentile at and below which the network's output is kept whole");
   f.Double("zero-distance-percentile", &o.zero_distance_percentile,
            "distance percentile at and beyond which the references' mean state is used");
-  f.Int("threads", &o.threads, "search threads");
-  f.Bool("dry-run", &dry_run, "print the thresholds, leave calibration.json as it is");
-  f.Bool("quiet", &quiet, "no progress bar");
   if (int rc = ParseOrExit(f, argc, argv); rc >= 0) return rc;
-  for (const auto& [value, flag, what] : {std::tuple{&o.model_dir, "--model", "a model directory"},
-                                          {&o.store_dir, "--store", "a store directory"},
-                                          {&datasets, "--datasets", "a dataset directory"}}) {
-    if (absl::Status st = Required(*value, flag, what); !st.ok()) return Fail(st);
-  }
-  o.datasets = SplitList(datasets);
-  o.write = !dry_run;
-  o.progress = !quiet;
+  if (absl::Status st = common.Apply(); !st.ok()) return Fail(st);
   auto c = CalibrateGate(o);
   if (!c.ok()) return Fail(c.status());
   std::printf(
@@ -113,8 +143,7 @@ int CalibrateGateCommand(int argc, char** argv) {
       "candidates (spill weight %g, mask grow %d); median %.5f over %lld frames%s\n",
       c->gate.zero_similarity, o.zero_percentile, c->gate.full_similarity, o.full_percentile,
       c->gate.rerank_candidates, c->gate.rerank_spill_weight, c->gate.rerank_mask_grow,
-      c->median_similarity, (long long)c->frames,
-      dry_run ? " (dry run: calibration.json unchanged)" : "; calibration.json written");
+      c->median_similarity, (long long)c->frames, common.Outcome());
   std::printf(
       "agreement: full_distance %.1f mm (p%g), zero_distance %.1f mm (p%g)%s; median %.1f mm\n",
       1000 * c->gate.full_distance_m, o.full_distance_percentile, 1000 * c->gate.zero_distance_m,
@@ -124,34 +153,16 @@ int CalibrateGateCommand(int argc, char** argv) {
 
 int CalibrateAgreementCommand(int argc, char** argv) {
   CalibrateAgreementOptions o;
-  std::string datasets;
-  bool dry_run = false, quiet = false;
   FlagSet f("vicx calibrate-agreement",
             "Measures, over validation videos, the median distance between the network's hand and\n"
             "its references' mean in every model window, and writes the model's window agreement\n"
             "check (calibration.json): windows beyond the limit get their references' mean state.\n"
             "See docs/v2t-icon-model.md.");
-  f.String("model", &o.model_dir,
-           "model directory whose calibration.json gets the check (required)");
-  f.String("store", &o.store_dir, "reference store the model is served with (required)");
-  f.String("datasets", &datasets,
-           "comma-separated validation datasets: held-out episodes of the arms the model serves "
-           "(required)");
-  f.Int("refs", &o.num_refs, "references per frame (N)");
+  CalibrateFlags common(&f, &o, "the check", "held-out episodes of the arms the model serves");
   f.Double("percentile", &o.percentile, "percentile of the windows' medians the limit starts from");
   f.Double("margin", &o.margin, "the limit is that percentile times 1 + margin");
-  f.Int("threads", &o.threads, "search threads");
-  f.Bool("dry-run", &dry_run, "print the limit, leave calibration.json as it is");
-  f.Bool("quiet", &quiet, "no progress bar");
   if (int rc = ParseOrExit(f, argc, argv); rc >= 0) return rc;
-  for (const auto& [value, flag, what] : {std::tuple{&o.model_dir, "--model", "a model directory"},
-                                          {&o.store_dir, "--store", "a store directory"},
-                                          {&datasets, "--datasets", "a dataset directory"}}) {
-    if (absl::Status st = Required(*value, flag, what); !st.ok()) return Fail(st);
-  }
-  o.datasets = SplitList(datasets);
-  o.write = !dry_run;
-  o.progress = !quiet;
+  if (absl::Status st = common.Apply(); !st.ok()) return Fail(st);
   auto c = CalibrateAgreement(o);
   if (!c.ok()) return Fail(c.status());
   for (const DatasetWindows& d : c->datasets) {
@@ -160,8 +171,7 @@ int CalibrateAgreementCommand(int argc, char** argv) {
         d.dataset.c_str(), (long long)d.windows, 1000 * d.median_m, 1000 * d.p99_m, 1000 * d.max_m);
   }
   std::printf("window agreement: max_median %.1f mm (p%g x %g)%s\n", 1000 * c->check.max_median_m,
-              o.percentile, 1 + o.margin,
-              dry_run ? " (dry run: calibration.json unchanged)" : "; calibration.json written");
+              o.percentile, 1 + o.margin, common.Outcome());
   return 0;
 }
 

@@ -15,6 +15,7 @@
 #include <vector>
 
 #include "absl/strings/str_format.h"
+#include "client/tools/cli.h"
 #include "core/base/flags.h"
 #include "core/base/math_threads.h"
 #include "core/base/stats.h"
@@ -26,11 +27,6 @@
 using namespace vicx;
 
 namespace {
-
-int Fail(const absl::Status& st) {
-  std::fprintf(stderr, "encoder_speed_bench: %s\n", std::string(st.message()).c_str());
-  return 1;
-}
 
 // Median over `reps` passes of the mean ms per frame of one pass over `frames`.
 absl::StatusOr<double> MsPerFrame(const ImageEncoder& enc, const std::vector<Image>& frames,
@@ -58,11 +54,10 @@ int main(int argc, char** argv) {
   f.String("frames", &dir, "directory of PNG arm-only frames (required)");
   f.Int("reps", &reps, "timed passes over the frames");
   f.Int("max-frames", &max_frames, "frames read from the directory");
-  if (auto st = f.Parse(argc - 1, argv + 1); !st.ok() || f.help_requested()) {
-    std::fputs(st.ok() ? f.Usage().c_str() : std::string(st.message()).c_str(), stderr);
-    return st.ok() ? 0 : 2;
+  if (int rc = ParseOrExit(f, argc - 1, argv + 1); rc >= 0) return rc;
+  if (absl::Status st = Required(dir, "--frames", "a directory of PNG frames"); !st.ok()) {
+    return Fail(st);
   }
-  if (dir.empty()) return Fail(absl::InvalidArgumentError("--frames: required"));
   if (reps < 1 || max_frames < 1) {
     return Fail(absl::InvalidArgumentError("--reps and --max-frames: must be >= 1"));
   }
