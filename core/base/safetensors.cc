@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <bit>
+#include <cmath>
 #include <cstring>
 #include <fstream>
 #include <utility>
@@ -263,6 +264,42 @@ absl::StatusOr<std::map<std::string, std::string>> ReadSafetensorsMetadata(
   }
   VICX_ASSIGN_OR_RETURN(Header h, ParseHeader(text, uint64_t(size) - 8 - n, path));
   return std::move(h.metadata);
+}
+
+TensorTable::TensorTable(const std::vector<NamedTensor>& tensors, std::string source,
+                         std::string kind)
+    : source_(std::move(source)), kind_(std::move(kind)) {
+  for (const NamedTensor& t : tensors) left_[t.name] = &t;
+}
+
+absl::StatusOr<const NamedTensor*> TensorTable::Take(const std::string& name,
+                                                     const std::vector<int64_t>& shape) {
+  auto it = left_.find(name);
+  if (it == left_.end()) {
+    return absl::InvalidArgumentError(absl::StrCat(
+        source_, ": tensor '", name, "' is missing (not a ", kind_, " weights file?)"));
+  }
+  const NamedTensor* t = it->second;
+  if (t->shape != shape) {
+    return absl::InvalidArgumentError(absl::StrCat(source_, ": tensor '", name, "' has shape [",
+                                                   absl::StrJoin(t->shape, ", "), "], expected [",
+                                                   absl::StrJoin(shape, ", "), "]"));
+  }
+  for (float v : t->data) {
+    if (!std::isfinite(v))
+      return absl::InvalidArgumentError(
+          absl::StrCat(source_, ": tensor '", name, "' is not finite"));
+  }
+  left_.erase(it);
+  return t;
+}
+
+absl::Status TensorTable::CheckAllTaken() const {
+  if (left_.empty()) return absl::OkStatus();
+  std::vector<std::string> extra;
+  for (const auto& [name, t] : left_) extra.push_back(name);
+  return absl::InvalidArgumentError(
+      absl::StrCat(source_, ": unexpected tensors ", absl::StrJoin(extra, ", ")));
 }
 
 }  // namespace vicx

@@ -49,4 +49,21 @@ absl::StatusOr<std::vector<NamedTensor>> DecodeSafetensors(absl::string_view byt
 // against the file's size as ReadSafetensors does.
 absl::StatusOr<std::map<std::string, std::string>> ReadSafetensorsMetadata(const std::string& path);
 
+// A weights file's tensors by name, for a loader that knows its network's exact tensors: each is
+// taken once with its shape checked, and what is left over is an error, so a missing,
+// misshapen, non-finite or unexpected tensor is refused with its name. `kind` says what the file
+// should be ("pose-cnn") in the message for a missing tensor.
+class TensorTable {
+ public:
+  TensorTable(const std::vector<NamedTensor>& tensors, std::string source, std::string kind);
+  absl::StatusOr<const NamedTensor*> Take(const std::string& name,
+                                          const std::vector<int64_t>& shape);
+  // OK when every tensor was taken; else the error lists the others.
+  absl::Status CheckAllTaken() const;
+
+ private:
+  std::map<std::string, const NamedTensor*> left_;
+  std::string source_, kind_;
+};
+
 }  // namespace vicx

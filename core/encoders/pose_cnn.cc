@@ -14,73 +14,27 @@
 #include "core/base/sha256.h"
 #include "core/encoders/pixel_grids.h"
 #include "core/encoders/registry.h"
-#include "core/linalg/kernels.h"
+#include "core/linalg/conv2d.h"
 
 namespace vicx {
 namespace {
 
 constexpr float kSigma = 1.0f;  // the silhouette's blur, in cells of the 16 x 16 grid
 
-// Activations are pixel-major [h, w, c], so that one output pixel's receptive field is k rows
-// of k * c contiguous floats, and a convolution is im2col into one row per output pixel and a
-// linear layer over those rows: the packed kernels of core/linalg, the weights packed once.
+// Each layer is a convolution of core/linalg on pixel-major maps, with its shape from the
+// architecture table of the header.
 struct Layer {
   PoseCnnConv spec;
-  linalg::PackedLinear packed;  // [out, k * k * in], columns ordered (ky, kx, ci)
+  linalg::Conv2d conv;
 };
 
-// torch's [out, in, k, k] weights reordered to the (ky, kx, ci) columns of our im2col, packed.
 Layer MakeLayer(const PoseCnnConv& c, const float* w, const float* b) {
-  const int k = c.kernel, cols = c.in * k * k;
-  std::vector<float> reordered(size_t(c.out) * cols);
-  for (int o = 0; o < c.out; ++o)
-    for (int ci = 0; ci < c.in; ++ci)
-      for (int ky = 0; ky < k; ++ky)
-        for (int kx = 0; kx < k; ++kx) {
-          reordered[size_t(o) * cols + size_t((ky * k + kx) * c.in + ci)] =
-              w[((size_t(o) * c.in + ci) * k + ky) * k + kx];
-        }
-  return Layer{c, linalg::PackLinear(reordered.data(), cols, b, c.out, cols)};
+  return Layer{c, linalg::PackConv2d({c.in, c.out, c.kernel, c.stride}, w, b)};
 }
 
-// One convolution (zero padding k / 2) of a [h, w, in] map into [oh, ow, out].
 void Conv(const Layer& l, bool relu, const std::vector<float>& in, int h, int w,
           std::vector<float>* out, int* out_h, int* out_w, std::vector<float>* cols) {
-  const int k = l.spec.kernel, s = l.spec.stride, pad = k / 2, c = l.spec.in;
-  const int oh = (h + 2 * pad - k) / s + 1, ow = (w + 2 * pad - k) / s + 1;
-  const int row = c * k * k, n = oh * ow;
-  cols->assign(size_t(n) * row, 0.f);
-  for (int oy = 0; oy < oh; ++oy) {
-    for (int ox = 0; ox < ow; ++ox) {
-      float* dst = &(*cols)[size_t(oy * ow + ox) * row];
-      for (int ky = 0; ky < k; ++ky) {
-        const int iy = oy * s + ky - pad;
-        if (iy < 0 || iy >= h) continue;
-        for (int kx = 0; kx < k; ++kx) {
-          const int ix = ox * s + kx - pad;
-          if (ix < 0 || ix >= w) continue;
-          std::copy_n(&in[(size_t(iy) * w + ix) * c], c, dst + (ky * k + kx) * c);
-        }
-      }
-    }
-  }
-  out->resize(size_t(n) * l.spec.out);
-  linalg::ApplyLinear(l.packed, cols->data(), n, row, out->data(), l.spec.out,
-                      linalg::LinearMode::kStore);
-  if (relu) {
-    for (float& v : *out) v = std::max(v, 0.f);
-  }
-  *out_h = oh;
-  *out_w = ow;
-}
-
-// Nearest-neighbour upsampling x2 of a [h, w, c] map.
-std::vector<float> Upsample2(const std::vector<float>& in, int c, int h, int w) {
-  std::vector<float> out(size_t(c) * 4 * h * w);
-  for (int y = 0; y < 2 * h; ++y)
-    for (int x = 0; x < 2 * w; ++x)
-      std::copy_n(&in[(size_t(y / 2) * w + x / 2) * c], c, &out[(size_t(y) * 2 * w + x) * c]);
-  return out;
+  linalg::ApplyConv2d(l.conv, relu, in, h, w, out, out_h, out_w, cols);
 }
 
 class PoseCnn : public ImageEncoder {
@@ -109,7 +63,7 @@ class PoseCnn : public ImageEncoder {
       Conv(l, /*relu=*/true, a, h, w, &b, &h, &w, &cols);
       a.swap(b);
     }
-    a = Upsample2(a, up_.spec.in, h, w);
+    a = linalg::Upsample2Nearest(a, h, w, up_.spec.in);
     h *= 2;
     w *= 2;
     Conv(up_, /*relu=*/true, a, h, w, &b, &h, &w, &cols);
@@ -124,28 +78,6 @@ class PoseCnn : public ImageEncoder {
   std::vector<Layer> down_;
   Layer up_, head_;
 };
-
-// The tensor `name` with exactly `shape`, or an error naming the file, the tensor and both shapes.
-absl::StatusOr<const NamedTensor*> Expect(const std::map<std::string, const NamedTensor*>& byname,
-                                          const std::string& name,
-                                          const std::vector<int64_t>& shape,
-                                          const std::string& path) {
-  auto it = byname.find(name);
-  if (it == byname.end()) {
-    return absl::InvalidArgumentError(
-        absl::StrCat(path, ": tensor '", name, "' is missing (not a pose-cnn weights file?)"));
-  }
-  if (it->second->shape != shape) {
-    return absl::InvalidArgumentError(absl::StrCat(
-        path, ": tensor '", name, "' has shape [", absl::StrJoin(it->second->shape, ", "),
-        "], expected [", absl::StrJoin(shape, ", "), "]"));
-  }
-  for (float v : it->second->data) {
-    if (!std::isfinite(v))
-      return absl::InvalidArgumentError(absl::StrCat(path, ": tensor '", name, "' is not finite"));
-  }
-  return it->second;
-}
 
 }  // namespace
 
@@ -184,16 +116,12 @@ absl::StatusOr<std::unique_ptr<ImageEncoder>> MakePoseCnnEncoder(const std::stri
 absl::StatusOr<std::unique_ptr<ImageEncoder>> PoseCnnEncoderFromBytes(
     const std::string& bytes, const std::string& weights_path) {
   VICX_ASSIGN_OR_RETURN(std::vector<NamedTensor> tensors, DecodeSafetensors(bytes, weights_path));
-  std::map<std::string, const NamedTensor*> byname;
-  for (const NamedTensor& t : tensors) byname[t.name] = &t;
+  TensorTable table(tensors, weights_path, "pose-cnn");
   auto layer = [&](const PoseCnnConv& c) -> absl::StatusOr<Layer> {
     const std::string n = c.name;
-    VICX_ASSIGN_OR_RETURN(
-        const NamedTensor* w,
-        Expect(byname, n + ".weight", {c.out, c.in, c.kernel, c.kernel}, weights_path));
-    VICX_ASSIGN_OR_RETURN(const NamedTensor* b, Expect(byname, n + ".bias", {c.out}, weights_path));
-    byname.erase(n + ".weight");
-    byname.erase(n + ".bias");
+    VICX_ASSIGN_OR_RETURN(const NamedTensor* w,
+                          table.Take(n + ".weight", {c.out, c.in, c.kernel, c.kernel}));
+    VICX_ASSIGN_OR_RETURN(const NamedTensor* b, table.Take(n + ".bias", {c.out}));
     return MakeLayer(c, w->data.data(), b->data.data());
   };
   std::vector<Layer> down;
@@ -203,12 +131,7 @@ absl::StatusOr<std::unique_ptr<ImageEncoder>> PoseCnnEncoderFromBytes(
   }
   VICX_ASSIGN_OR_RETURN(Layer up, layer(kPoseCnnUp));
   VICX_ASSIGN_OR_RETURN(Layer head, layer(kPoseCnnHead));
-  if (!byname.empty()) {
-    std::vector<std::string> extra;
-    for (const auto& [name, t] : byname) extra.push_back(name);
-    return absl::InvalidArgumentError(
-        absl::StrCat(weights_path, ": unexpected tensors ", absl::StrJoin(extra, ", ")));
-  }
+  VICX_RETURN_IF_ERROR(table.CheckAllTaken());
   return std::unique_ptr<ImageEncoder>(
       new PoseCnn(std::move(down), std::move(up), std::move(head), Sha256Hex(bytes)));
 }

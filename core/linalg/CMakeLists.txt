@@ -1,6 +1,8 @@
 # core/linalg: packed, run-time dispatched (AVX-512 / AVX2 / Eigen) linear layers and GELU, for
-# the engine's layers and the store's search.
+# the engine's layers and the store's search, and the small convolutions of the learned image
+# networks on them.
 vicx_core_library(vicx_linalg
+  conv2d.cc
   kernels.cc
 )
 target_link_libraries(vicx_linalg
