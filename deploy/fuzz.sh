@@ -10,7 +10,7 @@ set -euo pipefail
 cd "$(dirname "$0")/.."
 
 seconds=30
-targets=(frames model calibration store http_plan encoder)
+targets=(frames model calibration store http_plan encoder segmenter)
 while [ $# -gt 0 ]; do
   case "$1" in
     --seconds) seconds="$2"; shift 2 ;;

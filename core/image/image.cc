@@ -204,4 +204,25 @@ absl::StatusOr<Image> ShrinkToFit(Image img, int max_side) {
   });
 }
 
+absl::StatusOr<Image> ResizeImage(const Image& img, int width, int height) {
+  if (img.width <= 0 || img.height <= 0 || (img.channels != 1 && img.channels != 3) ||
+      img.pixels.size() != size_t(img.width) * img.height * img.channels) {
+    return absl::InvalidArgumentError("ResizeImage: image has inconsistent size or channels");
+  }
+  if (width <= 0 || height <= 0 || width > kMaxImageSide || height > kMaxImageSide) {
+    return absl::InvalidArgumentError(
+        absl::StrCat("ResizeImage: target size ", width, " x ", height, " is out of range"));
+  }
+  if (width == img.width && height == img.height) return img;
+  return CatchCv("ResizeImage", [&]() -> absl::StatusOr<Image> {
+    Image out(width, height, img.channels);
+    const int type = img.channels == 3 ? CV_8UC3 : CV_8UC1;
+    const cv::Mat in(img.height, img.width, type, const_cast<uint8_t*>(img.pixels.data()));
+    cv::Mat dst(height, width, type, out.pixels.data());
+    const bool shrink = width <= img.width && height <= img.height;
+    cv::resize(in, dst, dst.size(), 0, 0, shrink ? cv::INTER_AREA : cv::INTER_LINEAR);
+    return out;
+  });
+}
+
 }  // namespace vicx

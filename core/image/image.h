@@ -52,6 +52,10 @@ ImageSize FitWithin(ImageSize size, int max_side);
 // when it fits: what a server keeps of a frame larger than the translator reads.
 absl::StatusOr<Image> ShrinkToFit(Image img, int max_side);
 
+// `img` (RGB or 1 channel) at width x height, aspect not kept: area averaging where a side
+// shrinks, bilinear where it grows; a copy when the size is already that.
+absl::StatusOr<Image> ResizeImage(const Image& img, int width, int height);
+
 // Grows (radius > 0) or shrinks (radius < 0) the non-black pixels of an arm-only frame by
 // |radius| pixels (elliptical kernel). Training augments with it so that a model learns poses
 // rather than one arm's link thickness.

@@ -120,4 +120,16 @@ absl::StatusOr<Image> MaskByColorKey(const Image& frame, const ColorKeySegmentat
   return ToImage(*mask);
 }
 
+absl::StatusOr<Image> ArmOnlyUnderMask(const Image& frame, const Image& mask) {
+  if (absl::Status st = CheckRgb(frame, "ArmOnlyUnderMask"); !st.ok()) return st;
+  if (mask.channels != 1 || mask.width != frame.width || mask.height != frame.height ||
+      mask.pixels.size() != size_t(mask.width) * mask.height) {
+    return absl::InvalidArgumentError(absl::StrCat(
+        "ArmOnlyUnderMask: the mask (", mask.width, " x ", mask.height, " x ", mask.channels,
+        ") is not one channel of the frame's size (", frame.width, " x ", frame.height, ")"));
+  }
+  return KeepUnder(
+      frame, cv::Mat(mask.height, mask.width, CV_8UC1, const_cast<uint8_t*>(mask.pixels.data())));
+}
+
 }  // namespace vicx

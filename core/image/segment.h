@@ -39,5 +39,8 @@ absl::StatusOr<Image> SegmentByColorKey(const Image& frame, const ColorKeySegmen
 // a robot pixel as dark as the black background is robot here and lost in the arm-only frame.
 absl::StatusOr<Image> MaskByBackground(const Image& frame, const BackgroundSegmentation& s);
 absl::StatusOr<Image> MaskByColorKey(const Image& frame, const ColorKeySegmentation& s);
+// The arm-only frame a robot mask (1 channel, the frame's size, robot above 0) cuts out of
+// `frame`, however the mask was found (a renderer, a learned segmenter).
+absl::StatusOr<Image> ArmOnlyUnderMask(const Image& frame, const Image& mask);
 
 }  // namespace vicx

@@ -21,6 +21,7 @@ vicx_fuzz_target(calibration vicx_calibration)
 vicx_fuzz_target(store vicx_data)
 vicx_fuzz_target(http_plan vicx_http_wire)
 vicx_fuzz_target(encoder vicx_encoders)
+vicx_fuzz_target(segmenter vicx_segmenter)
 
 get_property(fuzz_targets GLOBAL PROPERTY VICX_FUZZ_TARGETS)
 add_custom_target(fuzzers DEPENDS ${fuzz_targets})

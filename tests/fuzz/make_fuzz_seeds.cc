@@ -16,6 +16,7 @@
 #include "core/base/status_macros.h"
 #include "core/calibration/calibration.h"
 #include "core/data/store.h"
+#include "core/testing/arm_segmenter_test_util.h"
 #include "core/testing/pose_cnn_test_util.h"
 #include "core/testing/v2t_test_util.h"
 #include "core/v2t/model.h"
@@ -194,9 +195,24 @@ absl::Status Encoder(const std::string& dir) {
   return WriteFileAtomic(JoinPath(dir, "seed-weights-truncated"), good.substr(0, good.size() / 2));
 }
 
+// A valid arm segmenter weights file, one whose only tensor has the wrong shape, and the head of
+// a valid one (its header and a little data).
+absl::Status Segmenter(const std::string& dir) {
+  std::vector<NamedTensor> w = testing::ArmSegmenterRandomWeights(3);
+  VICX_ASSIGN_OR_RETURN(const std::string good, EncodeSafetensors(w, {}));
+  VICX_RETURN_IF_ERROR(WriteFileAtomic(JoinPath(dir, "seed-weights"), good));
+  NamedTensor odd = w[0];
+  odd.shape[0] += 1;
+  odd.data.resize(odd.data.size() + odd.data.size() / (odd.shape[0] - 1));
+  VICX_ASSIGN_OR_RETURN(const std::string reshaped, EncodeSafetensors({odd}, {}));
+  VICX_RETURN_IF_ERROR(WriteFileAtomic(JoinPath(dir, "seed-weights-wrong-shape"), reshaped));
+  return WriteFileAtomic(JoinPath(dir, "seed-weights-truncated"), good.substr(0, 4096));
+}
+
 absl::Status WriteAllSeeds(const std::string& root) {
   const std::string scratch = JoinPath(root, ".scratch");
-  for (const char* t : {"frames", "model", "calibration", "store", "http_plan", "encoder"}) {
+  for (const char* t :
+       {"frames", "model", "calibration", "store", "http_plan", "encoder", "segmenter"}) {
     VICX_RETURN_IF_ERROR(MakeDirs(JoinPath(root, t)));
   }
   VICX_RETURN_IF_ERROR(MakeDirs(scratch));
@@ -206,6 +222,7 @@ absl::Status WriteAllSeeds(const std::string& root) {
   VICX_RETURN_IF_ERROR(Store(JoinPath(root, "store"), scratch));
   VICX_RETURN_IF_ERROR(HttpPlan(JoinPath(root, "http_plan")));
   VICX_RETURN_IF_ERROR(Encoder(JoinPath(root, "encoder")));
+  VICX_RETURN_IF_ERROR(Segmenter(JoinPath(root, "segmenter")));
   std::error_code ec;
   std::filesystem::remove_all(scratch, ec);
   return absl::OkStatus();
