@@ -15,7 +15,7 @@ add_library(vicx_server
 )
 target_compile_definitions(vicx_server PRIVATE VICX_VERSION="${PROJECT_VERSION}")
 target_link_libraries(vicx_server
-  PUBLIC vicx_proto vicx_wire vicx_translator vicx_ann gRPC::grpc++ absl::status absl::statusor
+  PUBLIC vicx_proto vicx_wire vicx_translator vicx_ann vicx_segmenter gRPC::grpc++ absl::status absl::statusor
   PRIVATE gRPC::grpc++_reflection prometheus-cpp::core spdlog::spdlog)
 
 add_executable(vicx-server server_main.cc)

@@ -7,11 +7,20 @@ namespace vicx::server {
 namespace pb = vicx::v1;
 
 absl::StatusOr<Segmenter> Segmenter::FromOptions(const pb::TranslateOptions& o,
-                                                 const FrameLimits& limits) {
+                                                 const FrameLimits& limits,
+                                                 std::shared_ptr<const ArmSegmenter> learned) {
   Segmenter s;
   if (o.input_kind() != pb::INPUT_KIND_FULL_SCENE) return s;
   const pb::Segmentation& seg = o.segmentation();
   switch (seg.method()) {
+    case pb::Segmentation::METHOD_LEARNED:
+      if (learned == nullptr) {
+        return absl::FailedPreconditionError(
+            "options.segmentation.method: METHOD_LEARNED needs a learned segmenter, and this "
+            "server was started without one (vicx-server --segmenter DIR)");
+      }
+      s.method_ = std::move(learned);
+      return s;
     case pb::Segmentation::METHOD_BACKGROUND: {
       if (seg.threshold() > 255) {
         return absl::InvalidArgumentError("options.segmentation.threshold: must be within 0..255");
@@ -45,8 +54,13 @@ absl::StatusOr<Segmenter> Segmenter::FromOptions(const pb::TranslateOptions& o,
       return s;
     }
     case pb::Segmentation::METHOD_UNSPECIFIED:
+      if (learned != nullptr) {
+        s.method_ = std::move(learned);
+        return s;
+      }
       return absl::InvalidArgumentError(
-          "options.segmentation.method: FULL_SCENE input needs one (BACKGROUND or COLOR_KEY)");
+          "options.segmentation.method: FULL_SCENE input needs one (BACKGROUND or COLOR_KEY; "
+          "LEARNED on a server started with --segmenter)");
     default:
       return absl::InvalidArgumentError(
           absl::StrCat("options.segmentation.method: unknown value ", int(seg.method())));
@@ -60,6 +74,9 @@ absl::StatusOr<Image> Segmenter::Apply(const Image& frame, const std::string& fi
     out = mask ? MaskByBackground(frame, *bg) : SegmentByBackground(frame, *bg);
   } else if (const auto* key = std::get_if<ColorKeySegmentation>(&method_)) {
     out = mask ? MaskByColorKey(frame, *key) : SegmentByColorKey(frame, *key);
+  } else if (const auto* net = std::get_if<std::shared_ptr<const ArmSegmenter>>(&method_)) {
+    out = (*net)->Mask(frame);
+    if (out.ok() && !mask) out = ArmOnlyUnderMask(frame, *out);
   }
   if (!out.ok()) {
     return absl::Status(out.status().code(), absl::StrCat(field, ": ", out.status().message()));

@@ -51,6 +51,10 @@ int Main(int argc, char** argv) {
   f.String("ann-index", &o.bundle.ann_index,
            "approximate search index built from the store (vicx index ann); empty: exact search");
   f.Int("ann-ef-search", &o.bundle.ann_ef_search, "HNSW beam width of --ann-index searches");
+  f.String("segmenter", &o.bundle.segmenter_dir,
+           "learned arm segmenter directory (segmenter.safetensors): FULL_SCENE requests\n"
+           "      without a method, and METHOD_LEARNED ones, are cut out by it; reloaded with the\n"
+           "      model (empty: none)");
   f.String("listen", &o.listen, "gRPC address host:port (port 0: pick a free one)");
   f.String("metrics-listen", &o.metrics_listen, "Prometheus /metrics address (empty: off)");
   f.String("tls-cert", &o.tls_cert_file, "PEM certificate chain (TLS on when set with --tls-key)");

@@ -3,6 +3,7 @@
 #include <chrono>
 
 #include "absl/strings/str_cat.h"
+#include "core/base/file_util.h"
 
 namespace vicx::server {
 
@@ -49,6 +50,19 @@ absl::StatusOr<std::shared_ptr<const ServingBundle>> LoadServingBundle(const Bun
                                                          store_dir, ": ", tr.status().message()));
   }
   b->translator = std::move(*tr);
+  if (!paths.segmenter_dir.empty()) {
+    auto seg = ArmSegmenter::Load(paths.segmenter_dir);
+    if (!seg.ok()) {
+      return absl::Status(seg.status().code(), absl::StrCat("segmenter ", paths.segmenter_dir, ": ",
+                                                            seg.status().message()));
+    }
+    b->segmenter = std::move(*seg);
+    b->segmenter_dir = paths.segmenter_dir;
+    // How it was made, when the trainer's record is there (the weights alone still serve).
+    if (auto json = ReadFile(JoinPath(paths.segmenter_dir, kArmSegmenterJson)); json.ok()) {
+      b->segmenter_json = *std::move(json);
+    }
+  }
   b->model_id = b->translator->model_id();
   b->store_id = b->store->id();
   b->loaded_unix_ms = std::chrono::duration_cast<std::chrono::milliseconds>(

@@ -72,7 +72,7 @@ class TranslatorService::StreamReactor final
     const ServingBundle& b = call_.bundle();
     VICX_ASSIGN_OR_RETURN(const TranslateOptions opts, svc_->ParseOptions(msg->options(), b));
     VICX_ASSIGN_OR_RETURN(const Segmenter seg,
-                          Segmenter::FromOptions(msg->options(), svc_->limits()));
+                          Segmenter::FromOptions(msg->options(), svc_->limits(), b.segmenter));
     std::optional<ImageSize> size;   // of frames[0]: every frame's
     DecodeBudget::Reservation held;  // grows with the frames the stream keeps; given back last
     BatchRunner runner(svc_->batcher_, call_);

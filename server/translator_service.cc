@@ -217,7 +217,8 @@ grpc::Status TranslatorService::TranslateVideo(grpc::ServerContext* ctx,
     const ServingBundle& b = call.bundle();
     VICX_ASSIGN_OR_RETURN(const TranslateOptions opts, ParseOptions(req->options(), b));
     call.Note(req->frames_size(), opts.num_refs);
-    VICX_ASSIGN_OR_RETURN(const Segmenter seg, Segmenter::FromOptions(req->options(), limits()));
+    VICX_ASSIGN_OR_RETURN(const Segmenter seg,
+                          Segmenter::FromOptions(req->options(), limits(), b.segmenter));
     pb::StageTimings* tm = resp->mutable_timings();
     DecodeBudget::Reservation held;
     VICX_ASSIGN_OR_RETURN(
@@ -262,7 +263,8 @@ grpc::Status TranslatorService::RetrieveRefs(grpc::ServerContext* ctx,
     std::vector<std::vector<Hit>> hits;
     if (have_frames) {
       call.Note(req->frames_size(), k);
-      VICX_ASSIGN_OR_RETURN(const Segmenter seg, Segmenter::FromOptions(req->options(), limits()));
+      VICX_ASSIGN_OR_RETURN(const Segmenter seg,
+                            Segmenter::FromOptions(req->options(), limits(), b.segmenter));
       DecodeBudget::Reservation held;
       VICX_ASSIGN_OR_RETURN(
           std::vector<Image> frames,
@@ -324,6 +326,12 @@ grpc::Status TranslatorService::GetInfo(grpc::ServerContext* ctx, const pb::GetI
     resp->set_max_frames(uint32_t(options_.frames.max_frames));
     resp->set_max_batch_windows(uint32_t(batcher_->options().max_batch_windows));
     resp->set_loaded_unix_ms(uint64_t(b.loaded_unix_ms));
+    if (b.segmenter != nullptr) {
+      pb::SegmenterInfo* gi = resp->mutable_segmenter();
+      gi->set_segmenter_id(b.segmenter->sha256());
+      gi->set_dir(b.segmenter_dir);
+      gi->set_training_json(b.segmenter_json);
+    }
     return absl::OkStatus();
   };
   return call.Finish(run());

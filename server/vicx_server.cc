@@ -153,6 +153,10 @@ absl::Status VicxServer::Reload() {
       b.model_id, b.model_dir, b.store_id, b.store_dir, b.store->size(), b.store->num_shards(),
       b.ann ? b.ann->kind() : std::string("exact"),
       std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count());
+  if (b.segmenter != nullptr) {
+    spdlog::info("learned arm segmenter {} ({}) segments FULL_SCENE requests",
+                 b.segmenter->sha256().substr(0, 16), b.segmenter_dir);
+  }
   return absl::OkStatus();
 }
 

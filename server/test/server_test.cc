@@ -23,6 +23,8 @@
 #include "core/encoders/encoder.h"
 #include "core/encoders/pose_cnn.h"
 #include "core/image/segment.h"
+#include "core/segmenter/arm_segmenter.h"
+#include "core/testing/arm_segmenter_test_util.h"
 #include "core/testing/pose_cnn_test_util.h"
 #include "core/testing/test_tmp.h"
 #include "core/translator/translator.h"
@@ -321,6 +323,63 @@ TEST_F(ServerTest, FullSceneFramesAreSegmentedAsTheRequestSays) {
   EXPECT_GT(std::abs(unsegmented->states(0).x() - resp->states(0).x()) +
                 std::abs(unsegmented->states(0).z() - resp->states(0).z()),
             1e-4);
+}
+
+TEST_F(ServerTest, FullSceneFramesAreCutOutByTheLearnedSegmenter) {
+  ServerOptions o = Options();
+  o.bundle.segmenter_dir =
+      vicx::testing::WriteArmSegmenterRandomWeights(JoinPath(root_, "segmenter"), 4);
+  Start(std::move(o));
+  auto client = Client();
+  auto info = client->GetInfo();
+  ASSERT_TRUE(info.ok()) << info.status();
+  auto seg = ArmSegmenter::Load(JoinPath(root_, "segmenter"));
+  ASSERT_TRUE(seg.ok()) << seg.status();
+  EXPECT_EQ(info->segmenter().segmenter_id(), (*seg)->sha256());
+  Image background;
+  const std::vector<Image> scene = OverScene(bundle_.videos[4], &background);
+  std::vector<Image> cut;
+  for (const Image& f : scene) cut.push_back(*ArmOnlyUnderMask(f, *(*seg)->Mask(f)));
+  const Translation want = InProcess(cut, {});
+  // METHOD_LEARNED, and a FULL_SCENE request that names no method, both use it.
+  for (auto method : {pb::Segmentation::METHOD_LEARNED, pb::Segmentation::METHOD_UNSPECIFIED}) {
+    pb::TranslateVideoRequest req = VideoRequest(scene);
+    req.mutable_options()->set_input_kind(pb::INPUT_KIND_FULL_SCENE);
+    req.mutable_options()->mutable_segmentation()->set_method(method);
+    auto resp = client->TranslateVideo(req);
+    ASSERT_TRUE(resp.ok()) << resp.status();
+    EXPECT_GT(resp->timings().segment_ms(), 0);
+    ExpectStatesNear(resp->states(), want.states);
+  }
+  // A reload reads the segmenter again with the model and store.
+  vicx::testing::WriteArmSegmenterRandomWeights(JoinPath(root_, "segmenter"), 5);
+  ASSERT_TRUE(client->Reload().ok());
+  auto after = client->GetInfo();
+  ASSERT_TRUE(after.ok());
+  EXPECT_NE(after->segmenter().segmenter_id(), info->segmenter().segmenter_id());
+  EXPECT_EQ(after->segmenter().segmenter_id().size(), 64u);
+}
+
+TEST_F(ServerTest, LearnedSegmentationWithoutASegmenterIsAFailedPrecondition) {
+  Start();
+  auto client = Client();
+  auto info = client->GetInfo();
+  ASSERT_TRUE(info.ok());
+  EXPECT_FALSE(info->has_segmenter());
+  Image background;
+  pb::TranslateVideoRequest req = VideoRequest(OverScene(bundle_.videos[4], &background));
+  req.mutable_options()->set_input_kind(pb::INPUT_KIND_FULL_SCENE);
+  req.mutable_options()->mutable_segmentation()->set_method(pb::Segmentation::METHOD_LEARNED);
+  auto resp = client->TranslateVideo(req);
+  ASSERT_FALSE(resp.ok());
+  EXPECT_EQ(resp.status().code(), absl::StatusCode::kFailedPrecondition) << resp.status();
+  EXPECT_TRUE(absl::StrContains(resp.status().message(), "--segmenter")) << resp.status();
+  // With no method at all there is nothing to fall back on: the field is named.
+  req.mutable_options()->mutable_segmentation()->clear_method();
+  resp = client->TranslateVideo(req);
+  ASSERT_FALSE(resp.ok());
+  EXPECT_EQ(resp.status().code(), absl::StatusCode::kInvalidArgument) << resp.status();
+  EXPECT_TRUE(absl::StrContains(resp.status().message(), "options.segmentation.method"));
 }
 
 TEST_F(ServerTest, AModelThatReadsMasksReadsTheSegmentersMask) {
