@@ -129,6 +129,22 @@ absl::Status Renderer::RenderRgb(const mjModel* m, mjData* d, Image* out) {
   return Pass(false, out->pixels.data());
 }
 
+absl::Status Renderer::RenderRgbWithoutRobot(const mjModel* m, mjData* d, Image* out) {
+  const std::unique_lock<std::mutex> gl_lock = LockGl(options_.backend);
+  VICX_RETURN_IF_ERROR(gl_->MakeCurrent());
+  mjv_updateScene(m, d, &opt_, nullptr, &cam_, mjCAT_ALL, &scn_);
+  int kept = 0;
+  for (int i = 0; i < scn_.ngeom; ++i) {
+    const mjvGeom& g = scn_.geoms[i];
+    const bool robot =
+        g.objtype == mjOBJ_GEOM && g.objid >= 0 && g.objid < m->ngeom && is_robot_geom_[g.objid];
+    if (!robot) scn_.geoms[kept++] = g;
+  }
+  scn_.ngeom = kept;
+  *out = Image(options_.width, options_.height, 3);
+  return Pass(false, out->pixels.data());
+}
+
 absl::Status Renderer::Render(const mjModel* m, mjData* d, Frame* out) {
   const int w = options_.width, h = options_.height;
   out->rgb = Image(w, h, 3);

@@ -61,6 +61,9 @@ class Renderer {
   absl::Status Render(const mjModel* m, mjData* d, Frame* out);
   // Only the RGB pass (cheaper, for videos of the full scene).
   absl::Status RenderRgb(const mjModel* m, mjData* d, Image* out);
+  // The RGB pass with the robot's geoms left out (nor do they cast shadows): the clean plate
+  // that background-difference segmentation needs.
+  absl::Status RenderRgbWithoutRobot(const mjModel* m, mjData* d, Image* out);
 
   // Unbinds the GL context from this thread, so another thread may render next (see
   // GlContext::Release). Rendering again on any thread binds it again. Every GL call of a

@@ -50,6 +50,12 @@ target_link_libraries(retrieval_quality_bench PRIVATE vicx_data)
 add_executable(encoder_speed_bench bench/encoder_speed_bench.cc)
 target_link_libraries(encoder_speed_bench PRIVATE vicx_cli vicx_encoders vicx_linalg)
 
+# Benchmark program (not a test): the learned arm segmenter in process and through a server,
+# `build/tests/segmenter_speed_bench --frames DIR --segmenter DIR [--server HOST:PORT]`.
+add_executable(segmenter_speed_bench bench/segmenter_speed_bench.cc)
+target_link_libraries(segmenter_speed_bench
+  PRIVATE vicx_cli vicx_segmenter vicx_linalg vicx_translator_client vicx_wire)
+
 # Benchmark program (not a test): exact store search vs FAISS flat / HNSW,
 # `build/tests/retrieval_speed_bench --store DIR`.
 add_executable(retrieval_speed_bench bench/retrieval_speed_bench.cc)
@@ -71,8 +77,8 @@ target_compile_definitions(server_soak_bench PRIVATE VICX_SERVER="$<TARGET_FILE:
 add_dependencies(server_soak_bench vicx-server)
 
 # End to end: vicx eval with vicx-server and vicx-videogen as separate processes on loopback;
-# the server under load at its limits.
-add_executable(vicx_e2e_test eval_e2e_test.cc server_load_test.cc)
+# the server under load at its limits; vicx translate on video files.
+add_executable(vicx_e2e_test eval_e2e_test.cc server_load_test.cc translate_cli_test.cc)
 target_link_libraries(vicx_e2e_test PRIVATE vicx_eval vicx_server_testing GTest::gtest_main)
 target_compile_definitions(vicx_e2e_test PRIVATE VICX_BIN="$<TARGET_FILE:vicx>"
                            VICX_VIDEOGEN="$<TARGET_FILE:vicx-videogen>"

@@ -198,6 +198,15 @@ class Worker {
     const std::string key = absl::StrCat(job.task, "/", name);
     auto it = sims_.find(key);
     if (it == sims_.end()) {
+      // Each scene holds a GL context and its buffers (tens of MB): with many arms a worker
+      // keeps only the scenes it used last.
+      if (sims_.size() >= kMaxCachedScenes) {
+        auto oldest = sims_.begin();
+        for (auto s = sims_.begin(); s != sims_.end(); ++s) {
+          if (s->second.last_used < oldest->second.last_used) oldest = s;
+        }
+        sims_.erase(oldest);
+      }
       RenderedSimOptions so;
       so.task = job.task;
       so.embodiment = job.embodiment;
@@ -207,8 +216,9 @@ class Worker {
       so.render.camera = o_.camera;
       so.render.backend = *sim::ParseGlBackend(o_.gl);
       VICX_ASSIGN_OR_RETURN(RenderedSim rs, MakeRenderedSim(so));
-      it = sims_.emplace(key, std::move(rs)).first;
+      it = sims_.emplace(key, CachedScene{std::move(rs), 0}).first;
     }
+    it->second.last_used = ++uses_;
     EpisodeMeta meta;
     meta.id = job.id;
     meta.task = job.task;
@@ -221,7 +231,7 @@ class Worker {
     meta.has_mask = o_.masks;
     VICX_ASSIGN_OR_RETURN(EpisodeWriter writer, EpisodeWriter::Begin(o_.out_dir, meta));
     VICX_ASSIGN_OR_RETURN(
-        RolloutResult r, RunExpertRollout(*it->second.env, *it->second.renderer, job.seed,
+        RolloutResult r, RunExpertRollout(*it->second.sim.env, *it->second.sim.renderer, job.seed,
                                           [&](const sim::Frame& f, const RobotState& s) {
                                             return writer.AddFrame(f.arm_only,
                                                                    o_.rgb ? &f.rgb : nullptr,
@@ -232,8 +242,14 @@ class Worker {
   }
 
  private:
+  static constexpr size_t kMaxCachedScenes = 16;
+  struct CachedScene {
+    RenderedSim sim;
+    uint64_t last_used = 0;
+  };
   const CollectOptions& o_;
-  std::map<std::string, RenderedSim> sims_;
+  std::map<std::string, CachedScene> sims_;
+  uint64_t uses_ = 0;
 };
 
 }  // namespace

@@ -70,8 +70,13 @@ struct Endpoints {
 struct Backend {
   LoadedTranslator local;
   std::unique_ptr<TranslatorClient> remote;
-  std::string model_id, store_id;
+  std::unique_ptr<ArmSegmenter> segmenter;  // in process, for learned full-scene segmentation
+  std::string model_id, store_id, segmenter_id;
 };
+
+bool SegmentsLearned(const EvalOptions& o) {
+  return o.full_scene && o.segment == SegmentMethod::kLearned;
+}
 
 absl::StatusOr<std::unique_ptr<Backend>> MakeBackend(const EvalOptions& o, const Endpoints& ep) {
   auto b = std::make_unique<Backend>();
@@ -90,11 +95,26 @@ absl::StatusOr<std::unique_ptr<Backend>> MakeBackend(const EvalOptions& o, const
     VICX_ASSIGN_OR_RETURN(vicx::v1::GetInfoResponse info, b->remote->GetInfo());
     b->model_id = info.model().model_id();
     b->store_id = info.store().store_id();
+    b->segmenter_id = info.segmenter().segmenter_id();
+    if (SegmentsLearned(o) && b->segmenter_id.empty()) {
+      return absl::FailedPreconditionError(
+          absl::StrCat("--segment learned: the vicx-server at ", ep.translator,
+                       " has no learned segmenter (start it with --segmenter DIR)"));
+    }
     return b;
   }
   VICX_ASSIGN_OR_RETURN(b->local, LoadTranslator(o.model_dir, o.store_dir));
   b->model_id = b->local.translator->model_id();
   b->store_id = b->local.store->id();
+  if (SegmentsLearned(o)) {
+    auto seg = ArmSegmenter::Load(o.segmenter_dir);
+    if (!seg.ok()) {
+      return absl::Status(seg.status().code(),
+                          absl::StrCat("--segmenter: ", seg.status().message()));
+    }
+    b->segmenter = std::move(*seg);
+    b->segmenter_id = b->segmenter->sha256();
+  }
   return b;
 }
 
@@ -158,10 +178,11 @@ class EvalWorker {
     co.horizon = o_.horizon;
     co.seed = run.seed;
     VICX_ASSIGN_OR_RETURN(co.prompt, LoadPrompt(o_.prompts_dir, run.task, run.embodiment));
-    const TranslateFn translate = MakeTranslateFn(
-        run.translator,
-        TranslationBackend{backend_->local.translator.get(), backend_->remote.get(), raw_frames_},
-        o_.segment, run.embodiment);
+    const TranslateFn translate =
+        MakeTranslateFn(run.translator,
+                        TranslationBackend{backend_->local.translator.get(), backend_->remote.get(),
+                                           raw_frames_, backend_->segmenter.get()},
+                        o_.segment, run.embodiment);
     // Every state the translator gives, in order, into the record's digest.
     Sha256 states;
     const TranslateFn fn = [&](const PlanVideo& plan) -> absl::StatusOr<std::vector<RobotState>> {
@@ -292,6 +313,7 @@ absl::StatusOr<EvalSummary> RunEval(const EvalOptions& o) {
       std::vector<std::string> args = {"--store",   o.store_dir,        "--model",
                                        o.model_dir, "--metrics-listen", ""};
       if (!o.ann_index.empty()) args.insert(args.end(), {"--ann-index", o.ann_index});
+      if (SegmentsLearned(o)) args.insert(args.end(), {"--segmenter", o.segmenter_dir});
       spdlog::info("eval: starting vicx-server (log: {})",
                    JoinPath(o.out_dir, "logs/vicx-server.log"));
       VICX_ASSIGN_OR_RETURN(
@@ -334,7 +356,10 @@ absl::StatusOr<EvalSummary> RunEval(const EvalOptions& o) {
             SetMathThreads(1);
             return JobRunner([&](size_t) -> absl::StatusOr<std::string> {
               VICX_ASSIGN_OR_RETURN(std::unique_ptr<Backend> b, MakeBackend(o, ep));
-              return json({{"model_id", b->model_id}, {"store_id", b->store_id}}).dump();
+              return json({{"model_id", b->model_id},
+                           {"store_id", b->store_id},
+                           {"segmenter_id", b->segmenter_id}})
+                  .dump();
             });
           },
           [&](size_t, const std::string& r) {
@@ -347,7 +372,8 @@ absl::StatusOr<EvalSummary> RunEval(const EvalOptions& o) {
                          {"horizon", o.horizon},
                          {"planner", planner_settings},
                          {"full_scene", o.full_scene},
-                         {"segment", o.segment == SegmentMethod::kMask ? "mask" : "color-key"},
+                         {"segment", o.full_scene ? SegmentMethodName(o.segment) : "arm-only"},
+                         {"segmenter_id", id.value("segmenter_id", "")},
                          {"render", {o.render.width, o.render.height, o.render.camera}},
                          {"scenes", o.scene_dir.empty() ? "vicx" : "metaworld"},
                          {"model_id", id.value("model_id", "")},

@@ -38,7 +38,10 @@ struct EvalOptions {
   std::string planner = "videogen";  // videogen | oracle | grpc://HOST:PORT | http://HOST:PORT/PATH
   DegradationProfile profile;        // for videogen and oracle
   bool full_scene = false;           // oracle frames as full scene + masks
-  SegmentMethod segment = SegmentMethod::kMask;
+  // How full-scene plans are cut out: the learned segmenter (on the server, or loaded in each
+  // worker with --in-process), the oracle's render masks, or a colour key.
+  SegmentMethod segment = SegmentMethod::kLearned;
+  std::string segmenter_dir = "models/arm-segmenter";
   std::string prompts_dir = "models/prompts";
   // Meta-World's own scene files (--scene-dir), for the simulator and the planner; empty: ours.
   std::string scene_dir;

@@ -8,7 +8,7 @@ add_library(vicx_loop
   plan_translators.cc
 )
 target_link_libraries(vicx_loop
-  PUBLIC vicx_planner_client vicx_translator_client vicx_translator vicx_sim
+  PUBLIC vicx_planner_client vicx_translator_client vicx_translator vicx_segmenter vicx_sim
   PRIVATE opencv_core opencv_imgproc)
 
 if(VICX_BUILD_TESTS)

@@ -6,8 +6,10 @@
 //         context gate: MeanState of RetrieveRefs' references, Translator::KnnStates in process).
 // The learned ones run in process (a store and a model loaded here) or on a vicx-server, with
 // the same states either way.
-// Full-scene plan frames are segmented to arm-only first: with the oracle's render masks, or by
-// a colour key on the embodiment's robot colours (for videos from outside).
+// Full-scene plan frames are segmented to arm-only first: by the learned arm segmenter (on the
+// server, which gets the full-scene frames as a video model would send them, or here in
+// process), with the oracle's render masks (the perfect segmentation, an ablation), or by a
+// colour key on the embodiment's robot colours.
 #pragma once
 
 #include <string>
@@ -16,6 +18,8 @@
 #include "absl/status/statusor.h"
 #include "client/loop/closed_loop.h"
 #include "client/rpc/translator_client.h"
+#include "core/image/segment.h"
+#include "core/segmenter/arm_segmenter.h"
 #include "core/translator/translator.h"
 #include "sim/embodiment.h"
 
@@ -29,18 +33,30 @@ inline constexpr int kKnnRefs = 5;
 absl::StatusOr<TranslatorKind> ParseTranslator(const std::string& name);
 const char* TranslatorName(TranslatorKind k);
 
-enum class SegmentMethod { kMask, kColorKey };
-absl::StatusOr<SegmentMethod> ParseSegmentMethod(const std::string& name);  // mask | color-key
+// A colour key on `embodiment`'s arm, joint and gripper colours (what the scene style draws).
+ColorKeySegmentation RobotColorKey(sim::Embodiment embodiment);
 
-// Arm-only frames of a plan: as they are, or segmented (errors say why, e.g. no masks).
+enum class SegmentMethod { kLearned, kMask, kColorKey };
+// learned | mask | color-key
+absl::StatusOr<SegmentMethod> ParseSegmentMethod(const std::string& name);
+const char* SegmentMethodName(SegmentMethod m);
+
+// Arm-only frames of a plan: as they are, or segmented (errors say why, e.g. no masks);
+// kLearned needs `learned`. With `masks`, the robot masks they were cut with go there (the
+// render masks, or the learned segmenter's), for models that read masks.
 absl::StatusOr<std::vector<Image>> ArmOnlyFrames(const PlanVideo& plan, SegmentMethod method,
-                                                 sim::Embodiment embodiment);
+                                                 sim::Embodiment embodiment,
+                                                 const ArmSegmenter* learned = nullptr,
+                                                 std::vector<Image>* masks = nullptr);
 
 // Exactly one of `local` and `remote` is set; both outlive the returned function.
 struct TranslationBackend {
   const Translator* local = nullptr;
   TranslatorClient* remote = nullptr;
   bool raw_frames = false;  // send frames to `remote` raw (loopback) instead of PNG
+  // The learned segmenter that cuts full-scene plans out in process (kLearned with `local`); a
+  // remote server segments with its own.
+  const ArmSegmenter* segmenter = nullptr;
 };
 
 TranslateFn MakeTranslateFn(TranslatorKind kind, TranslationBackend backend, SegmentMethod segment,

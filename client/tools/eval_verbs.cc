@@ -96,7 +96,7 @@ int EvalCommand(int argc, char** argv) {
   if (argc >= 1 && std::string(argv[0]) == "merge") return Merge(argc - 1, argv + 1);
   if (argc >= 1 && std::string(argv[0]) == "report") return Report(argc - 1, argv + 1);
   EvalOptions o;
-  std::string tasks, embodiments, translators, shard = "0/1", segment = "mask", gl = "osmesa";
+  std::string tasks, embodiments, translators, shard = "0/1", segment = "learned", gl = "osmesa";
   int64_t seed_start = int64_t(kEvalSeedStart);
   int seeds = -1;
   bool quick = false, quiet = false;
@@ -130,7 +130,10 @@ int EvalCommand(int argc, char** argv) {
            "http://HOST:PORT/PATH");
   f.Bool("full-scene", &o.full_scene, "oracle plans as full-scene frames (segmented by --segment)");
   f.String("segment", &segment,
-           "full-scene frames -> arm-only: mask (oracle's masks) or color-key");
+           "full-scene frames -> arm-only: learned (the learned segmenter, on the server), mask\n"
+           "      (the oracle's render masks: perfect segmentation) or color-key");
+  f.String("segmenter", &o.segmenter_dir,
+           "learned arm segmenter directory, for a vicx-server started here or --in-process");
   f.String("prompts", &o.prompts_dir, "directory of TASK.txt prompts");
   f.String("scene-dir", &o.scene_dir,
            "load Meta-World's own MJCF files from this directory (the grid's defaults are then "

@@ -16,7 +16,9 @@
 #include "client/tools/cli.h"
 #include "core/base/file_util.h"
 #include "core/base/math_threads.h"
+#include "core/image/segment.h"
 #include "core/image/video.h"
+#include "core/segmenter/arm_segmenter.h"
 #include "proto/frame_codec.h"
 #include "sim/env.h"
 
@@ -73,15 +75,34 @@ absl::StatusOr<pb::TranslateOptions> RequestOptions(int num_refs, const std::str
 
 int TranslateCommand(int argc, char** argv) {
   ConnectFlags cf;
-  std::string out, format, exclude;
+  std::string out, format, exclude, input = "full-scene", segmenter_dir, save_arm;
   int num_refs = 5, max_frames = 4096;
   FlagSet f("vicx translate",
-            "Sends an arm-only video to a vicx-server and prints (or writes) one robot state\n"
-            "per frame: x, y, z in metres and the gripper opening.");
-  f.SetArguments("VIDEO.mp4|FRAME_DIR|EPISODE_DIR");
+            "Sends a video to a vicx-server and prints (or writes) one robot state per frame:\n"
+            "x, y, z in metres and the gripper opening. A full-scene video (what a video model\n"
+            "makes; the default) is cut out by the server's learned arm segmenter, or here with\n"
+            "--segmenter; --input arm-only sends robot-on-black frames as they are.\n"
+            "Any size and frame rate: every decoded frame is one state (the frame rate is not\n"
+            "read), and frames are sent at their own size; the segmenter masks each at that\n"
+            "size, and the server shrinks them to 224 px on the longer side, aspect kept (not\n"
+            "padded). The model reads a square 224 x 224 render best: crop or pad to the\n"
+            "training camera's square view first when you can. Files: anything OpenCV's FFmpeg\n"
+            "reader opens (H.264 or MPEG-4 in MP4, MKV, AVI), a directory of PNG/JPEG frames,\n"
+            "or a dataset episode directory (its arm-only frames: use --input arm-only; its\n"
+            "rgb/ folder is the full scene).");
+  f.SetArguments("VIDEO|FRAME_DIR|EPISODE_DIR");
   cf.Register(f);
   f.String("out", &out, "write the trajectory here (.csv or .json) instead of stdout");
   f.String("format", &format, "csv or json (default: from --out's extension, else csv)");
+  f.String("input", &input, "full-scene or arm-only: what the video's frames show");
+  f.String("segmenter", &segmenter_dir,
+           "segment full-scene frames here with this learned segmenter (its directory) and send\n"
+           "      the arm-only frames with their masks (empty: the server segments)");
+  f.String(
+      "save-arm", &save_arm,
+      "write the arm-only frames sent as DIR/%06d.png (a frame directory for --input\n"
+      "      arm-only) and their masks as DIR/mask/%06d.png; needs --segmenter for full-scene\n"
+      "      input");
   f.Int("num-refs", &num_refs, "references per frame (0: the model without context)");
   f.String("exclude-episodes", &exclude, "comma-separated episode ids never retrieved");
   f.Int("max-frames", &max_frames, "refuse longer videos");
@@ -93,18 +114,64 @@ int TranslateCommand(int argc, char** argv) {
   if (format != "csv" && format != "json") {
     return Fail(absl::InvalidArgumentError("--format: csv or json"));
   }
+  if (input != "full-scene" && input != "arm-only") {
+    return Fail(absl::InvalidArgumentError(
+        absl::StrCat("--input: '", input, "' is not full-scene or arm-only")));
+  }
+  const bool full_scene = input == "full-scene";
+  if (!full_scene && !segmenter_dir.empty()) {
+    return Fail(absl::InvalidArgumentError("--segmenter: only for --input full-scene"));
+  }
+  if (full_scene && segmenter_dir.empty() && !save_arm.empty()) {
+    return Fail(absl::InvalidArgumentError(
+        "--save-arm: the server's segmentation is not sent back; give --segmenter DIR to "
+        "segment here"));
+  }
   if (max_frames < 1) return Fail(absl::InvalidArgumentError("--max-frames: must be >= 1"));
   auto opts = RequestOptions(num_refs, exclude);
   if (!opts.ok()) return Fail(opts.status());
+  std::unique_ptr<ArmSegmenter> segmenter;
+  if (!segmenter_dir.empty()) {
+    auto seg = ArmSegmenter::Load(segmenter_dir);
+    if (!seg.ok())
+      return Fail(
+          absl::Status(seg.status().code(), absl::StrCat("--segmenter: ", seg.status().message())));
+    segmenter = std::move(*seg);
+  }
   auto co = cf.Options(cf.server);
   if (!co.ok()) return Fail(co.status());
   auto frames = ReadVideoFrames(f.positional()[0], max_frames);
   if (!frames.ok()) return Fail(frames.status());
+  std::vector<Image> masks;
+  if (segmenter != nullptr) {
+    for (size_t i = 0; i < frames->size(); ++i) {
+      auto mask = segmenter->Mask((*frames)[i]);
+      if (!mask.ok()) return Fail(mask.status());
+      auto arm = ArmOnlyUnderMask((*frames)[i], *mask);
+      if (!arm.ok()) return Fail(arm.status());
+      (*frames)[i] = *std::move(arm);
+      masks.push_back(*std::move(mask));
+    }
+  } else if (full_scene) {
+    opts->set_input_kind(pb::INPUT_KIND_FULL_SCENE);
+    opts->mutable_segmentation()->set_method(pb::Segmentation::METHOD_LEARNED);
+  }
+  if (!save_arm.empty()) {
+    const std::string mask_dir = JoinPath(save_arm, "mask");
+    if (absl::Status st = MakeDirs(masks.empty() ? save_arm : mask_dir); !st.ok()) return Fail(st);
+    for (size_t i = 0; i < frames->size(); ++i) {
+      const std::string name = absl::StrFormat("%06d.png", i);
+      absl::Status st = WritePngAtomic(JoinPath(save_arm, name), (*frames)[i]);
+      if (st.ok() && !masks.empty()) st = WritePngAtomic(JoinPath(mask_dir, name), masks[i]);
+      if (!st.ok()) return Fail(st);
+    }
+  }
   auto client = TranslatorClient::Connect(*co);
   if (!client.ok()) return Fail(client.status());
   pb::TranslateVideoRequest req;
   *req.mutable_options() = *opts;
-  if (absl::Status st = EncodeFrames(*frames, pb::IMAGE_ENCODING_PNG, req.mutable_frames());
+  if (absl::Status st = EncodeFrames(*frames, pb::IMAGE_ENCODING_PNG, req.mutable_frames(),
+                                     masks.empty() ? nullptr : &masks);
       !st.ok())
     return Fail(st);
   auto resp = (*client)->TranslateVideo(req);
@@ -115,8 +182,12 @@ int TranslateCommand(int argc, char** argv) {
   } else if (absl::Status st = WriteFileAtomic(out, text); !st.ok()) {
     return Fail(st);
   }
-  spdlog::info("translate: {} frames, N = {}, model {}, server total {:.1f} ms",
-               resp->states_size(), resp->num_refs(), resp->model_id(), resp->timings().total_ms());
+  spdlog::info("translate: {} frames ({}{}), N = {}, model {}, server total {:.1f} ms",
+               resp->states_size(), input,
+               !full_scene            ? ""
+               : segmenter != nullptr ? ", segmented here"
+                                      : ", segmented by the server",
+               resp->num_refs(), resp->model_id(), resp->timings().total_ms());
   return 0;
 }
 
