@@ -20,6 +20,8 @@
 #include "core/base/status_macros.h"
 #include "core/data/dataset.h"
 #include "core/image/camera.h"
+#include "core/image/segment.h"
+#include "core/segmenter/arm_segmenter.h"
 #include "core/translator/translator.h"
 #include "sim/expert_rollout.h"
 #include "sim/task_registry.h"
@@ -100,14 +102,29 @@ struct Job {
   std::array<double, 3> camera{};  // where the dataset's camera is (world, m)
 };
 
-absl::Status EvalEpisode(const Job& job, const Translator& tr, const EvalTranslationOptions& o,
-                         TaskResult* out) {
+// Frame `i` as the model reads it: from the simulator's mask, or cut out of the full scene by
+// `segmenter` when there is one.
+absl::StatusOr<Image> QueryFrame(const Episode& ep, int i, const Translator& tr,
+                                 const ArmSegmenter* segmenter) {
+  if (segmenter == nullptr) return ReadModelFrame(ep, i, tr.encoder().reads_mask());
+  if (!ep.meta.has_rgb) {
+    return absl::InvalidArgumentError(absl::StrCat(
+        "--segmenter: episode '", ep.meta.id, "' has no full-scene frames (collect with --rgb)"));
+  }
+  VICX_ASSIGN_OR_RETURN(Image rgb, ReadPng(ep.RgbFramePath(i)));
+  VICX_ASSIGN_OR_RETURN(Image mask, segmenter->Mask(rgb));
+  if (tr.encoder().reads_mask()) return mask;
+  return ArmOnlyUnderMask(rgb, mask);
+}
+
+absl::Status EvalEpisode(const Job& job, const Translator& tr, const ArmSegmenter* segmenter,
+                         const EvalTranslationOptions& o, TaskResult* out) {
   VICX_ASSIGN_OR_RETURN(Episode ep,
                         ReadEpisode(JoinPath(JoinPath(job.dataset, "episodes"), job.episode)));
   std::vector<Image> frames(size_t(ep.meta.num_frames));
   for (int i = 0; i < ep.meta.num_frames; ++i) {
     Image& img = frames[size_t(i)];
-    VICX_ASSIGN_OR_RETURN(img, ReadModelFrame(ep, i, tr.encoder().reads_mask()));
+    VICX_ASSIGN_OR_RETURN(img, QueryFrame(ep, i, tr, segmenter));
     if (o.query_morph != 0) {
       VICX_ASSIGN_OR_RETURN(img, MorphArm(img, o.query_morph));
     }
@@ -237,6 +254,15 @@ absl::StatusOr<std::string> RunEvalTranslation(const EvalTranslationOptions& o) 
   VICX_ASSIGN_OR_RETURN(LoadedTranslator loaded, LoadTranslator(o.model_dir, o.store_dir));
   const Translator& tr = *loaded.translator;
   const ReferenceStore& store = *loaded.store;
+  std::unique_ptr<ArmSegmenter> segmenter;
+  if (!o.segmenter_dir.empty()) {
+    auto seg = ArmSegmenter::Load(o.segmenter_dir);
+    if (!seg.ok()) {
+      return absl::Status(seg.status().code(),
+                          absl::StrCat("--segmenter: ", seg.status().message()));
+    }
+    segmenter = std::move(*seg);
+  }
   const v2t::ModelMeta& meta = tr.engine().meta();
   const calib::ContextGate& gate = tr.calibration().gate;
   const calib::WindowAgreement& window = tr.calibration().window;
@@ -277,7 +303,7 @@ absl::StatusOr<std::string> RunEvalTranslation(const EvalTranslationOptions& o) 
   if (o.progress) progress = std::make_unique<Progress>("eval", int64_t(jobs.size()), 0);
   auto work = [&] {
     for (size_t i; (i = next++) < jobs.size();) {
-      absl::Status st = EvalEpisode(jobs[i], tr, o, &per_job[i]);
+      absl::Status st = EvalEpisode(jobs[i], tr, segmenter.get(), o, &per_job[i]);
       std::lock_guard<std::mutex> lock(mu);
       if (!st.ok()) {
         if (error.ok())
@@ -301,10 +327,16 @@ absl::StatusOr<std::string> RunEvalTranslation(const EvalTranslationOptions& o) 
 
   const std::vector<std::string> train_list = sim::TrainingTaskNames();
   const std::set<std::string> training(train_list.begin(), train_list.end());
-  std::string md = absl::StrCat("## Translation accuracy: model ", o.model_dir, ", store ",
-                                o.store_dir, " (", store.size(), " entries)\n\n");
+  const std::string queries =
+      segmenter ? absl::StrCat("full-scene frames cut out by the learned segmenter ",
+                               o.segmenter_dir, " (", segmenter->sha256().substr(0, 16), ")")
+                : std::string("the simulator's masks");
+  std::string md =
+      absl::StrCat("## Translation accuracy: model ", o.model_dir, ", store ", o.store_dir, " (",
+                   store.size(), " entries); queries: ", queries, "\n\n");
   nlohmann::json report = {{"model", o.model_dir},
                            {"store", o.store_dir},
+                           {"queries", queries},
                            {"refs", o.num_refs},
                            {"overlap", o.overlap},
                            {"groups", nlohmann::json::array()},

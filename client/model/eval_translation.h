@@ -26,6 +26,10 @@ struct EvalTranslationOptions {
   // Grows (> 0) or shrinks (< 0) the arm in every query frame by this many pixels before
   // encoding (MorphArm), to measure how much of an embodiment gap is link thickness.
   int query_morph = 0;
+  // A learned arm segmenter's directory: then the queries are the episodes' full-scene RGB frames
+  // (collected with --rgb) cut out by it, instead of the simulator's exact masks: what the
+  // segmenter costs in translation, measured on the same videos.
+  std::string segmenter_dir;
   std::string report_json;  // written atomically when non-empty
   bool progress = true;
 };

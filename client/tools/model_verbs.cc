@@ -1,5 +1,5 @@
-// `vicx eval-translation`, `vicx calibrate-gate`, `vicx calibrate-agreement`, `vicx fit-gripper`,
-// `vicx model upgrade`: flags -> client/model/.
+// `vicx eval-translation`, `vicx eval-segmentation`, `vicx calibrate-gate`,
+// `vicx calibrate-agreement`, `vicx fit-gripper`, `vicx model upgrade`: flags -> client/model/.
 #include <cstdio>
 #include <string>
 #include <tuple>
@@ -7,11 +7,14 @@
 #include "absl/strings/str_cat.h"
 #include "client/model/calibrate_agreement.h"
 #include "client/model/calibrate_gate.h"
+#include "client/model/eval_segmentation.h"
 #include "client/model/eval_translation.h"
 #include "client/model/fit_gripper.h"
 #include "client/model/upgrade_model.h"
 #include "client/tools/cli.h"
+#include "core/base/math_threads.h"
 #include "core/base/status_macros.h"
+#include "sim/gl_context.h"
 
 namespace vicx {
 namespace {
@@ -79,6 +82,9 @@ int EvalTranslationCommand(int argc, char** argv) {
   f.Int("query-morph", &o.query_morph,
         "grow (> 0) or shrink (< 0) the arm in the query frames by this many pixels before "
         "encoding (a diagnostic of the embodiment gap)");
+  f.String("segmenter", &o.segmenter_dir,
+           "cut the queries out of the episodes' full-scene frames with this learned segmenter\n"
+           "      instead of reading the simulator's masks");
   f.String("report", &report, "also write the figures as JSON to this file");
   f.Bool("quiet", &quiet, "no progress bar");
   if (int rc = ParseOrExit(f, argc, argv); rc >= 0) return rc;
@@ -101,6 +107,50 @@ int EvalTranslationCommand(int argc, char** argv) {
   o.report_json = report;
   o.progress = !quiet;
   auto md = RunEvalTranslation(o);
+  if (!md.ok()) return Fail(md.status());
+  std::fputs(md->c_str(), stdout);
+  return 0;
+}
+
+int EvalSegmentationCommand(int argc, char** argv) {
+  EvalSegmentationOptions o;
+  std::string tasks, embodiments, gl = "osmesa";
+  int64_t seed_start = int64_t(o.seed_start);
+  bool quiet = false;
+  FlagSet f("vicx eval-segmentation",
+            "Renders held-out expert rollouts, degrades each kept frame as a plan profile does,\n"
+            "and reports the mask IoU of the learned arm segmenter, a colour key on the arm's\n"
+            "colours and background difference (against the robot-free scene at reset), per\n"
+            "task and arm, with each one's median time per frame on one thread.");
+  f.String("segmenter", &o.segmenter_dir, "learned segmenter directory (required)");
+  f.String("tasks", &tasks, "comma-separated tasks (empty: every task scene)");
+  f.String("embodiments", &embodiments, "comma-separated arms (empty: canonical, industrial)");
+  f.Int("seed-start", &seed_start, "first rollout seed (held out: 100000 and up)");
+  f.Int("seeds", &o.seeds, "rollouts per task and arm");
+  f.Int("frame-stride", &o.frame_stride, "segment every n-th frame");
+  f.String("profile", &o.profile, "degradation profile of the frames: clean or generative");
+  f.Int("background-threshold", &o.background_threshold,
+        "background difference: max channel difference that still counts as scene");
+  f.String("scene-dir", &o.scene_dir, "Meta-World's scene files (then the arm is metaworld)");
+  f.String("gl", &gl, "offscreen GL backend: osmesa or egl");
+  f.String("report", &o.report_json, "also write the figures as JSON to this file");
+  f.String("examples", &o.examples_dir,
+           "write each (arm, task)'s first frame, its true mask and each method's mask here");
+  f.Bool("quiet", &quiet, "no progress bar");
+  if (int rc = ParseOrExit(f, argc, argv); rc >= 0) return rc;
+  if (absl::Status st = Required(o.segmenter_dir, "--segmenter", "a segmenter directory"); !st.ok())
+    return Fail(st);
+  if (seed_start < 0) return Fail(absl::InvalidArgumentError("--seed-start: must be >= 0"));
+  o.seed_start = uint64_t(seed_start);
+  o.tasks = SplitList(tasks);
+  o.embodiments = SplitList(embodiments);
+  auto backend = sim::ParseGlBackend(gl);
+  if (!backend.ok())
+    return Fail(absl::InvalidArgumentError("--gl: " + std::string(backend.status().message())));
+  o.render.backend = *backend;
+  o.progress = !quiet;
+  SetMathThreads(1);
+  auto md = RunEvalSegmentation(o);
   if (!md.ok()) return Fail(md.status());
   std::fputs(md->c_str(), stdout);
   return 0;

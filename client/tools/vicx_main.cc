@@ -1,9 +1,10 @@
 // `vicx <verb> --flag value ...`: the VICX command-line tool.
 //
 // Verbs: collect, demo, dataset verify (data_verbs.cc); index build|add|info|ann
-// (index_verbs.cc); eval-translation, calibrate-gate, calibrate-agreement, fit-gripper, model
-// upgrade (model_verbs.cc); eval, eval merge, eval report (eval_verbs.cc); execute, translate,
-// bench (service_verbs.cc). Each verb owns its flags; `vicx VERB --help` lists them.
+// (index_verbs.cc); eval-translation, eval-segmentation, calibrate-gate, calibrate-agreement,
+// fit-gripper, model upgrade (model_verbs.cc); eval, eval merge, eval report (eval_verbs.cc);
+// execute, translate, bench (service_verbs.cc). Each verb owns its flags; `vicx VERB --help` lists
+// them.
 #include <cstdio>
 #include <string>
 
@@ -26,6 +27,7 @@ verbs:
   index info       a store's encoder, size and shards (verifies every shard's sha256)
   index ann        build an approximate-search (HNSW) index over a store for vicx-server
   eval-translation translation accuracy of a model on held-out expert videos (V2T-ICON, N=0, kNN)
+  eval-segmentation  mask IoU of the learned segmenter, colour key and background difference
   calibrate-gate   set a model's context gate from validation videos of its training embodiment
   calibrate-agreement  set a model's window agreement check from validation videos of its arms
   fit-gripper      fit a model's gripper head (opening read from a crop at the hand) on episodes
@@ -34,7 +36,7 @@ verbs:
   eval merge       join the run logs of --shard runs into one log and its tables
   eval report      the tables and charts of a run log
   execute          open loop (C = 0): translate one external plan video and execute it
-  translate        send a video (MP4 or frame directory) to a vicx-server, print its trajectory
+  translate        send a video (full-scene or arm-only) to a vicx-server, print its trajectory
   bench            load benchmark of running vicx-servers (concurrency sweep, side by side)
 
 `vicx <verb> --help` lists the verb's flags.
@@ -56,6 +58,7 @@ int main(int argc, char** argv) {
   if (verb == "dataset") return vicx::DatasetCommand(argc - 2, argv + 2);
   if (verb == "index") return vicx::IndexCommand(argc - 2, argv + 2);
   if (verb == "eval-translation") return vicx::EvalTranslationCommand(argc - 2, argv + 2);
+  if (verb == "eval-segmentation") return vicx::EvalSegmentationCommand(argc - 2, argv + 2);
   if (verb == "calibrate-gate") return vicx::CalibrateGateCommand(argc - 2, argv + 2);
   if (verb == "calibrate-agreement") return vicx::CalibrateAgreementCommand(argc - 2, argv + 2);
   if (verb == "fit-gripper") return vicx::FitGripperCommand(argc - 2, argv + 2);

@@ -5,12 +5,14 @@ add_library(vicx_train
   git_revision.cc
   loss.cc
   model.cc
+  module_checkpoint.cc
   optim.cc
   trainer.cc
+  training_arms.cc
 )
 target_link_libraries(vicx_train
   PUBLIC vicx_translator ${TORCH_LIBRARIES}
-  PRIVATE nlohmann_json::nlohmann_json opencv_core opencv_imgproc opencv_imgcodecs
+  PRIVATE vicx_sim nlohmann_json::nlohmann_json opencv_core opencv_imgproc opencv_imgcodecs
           ${OPENBLAS_LIBRARY})
 # LibTorch's headers cost ~30 s per translation unit; one precompiled header shared by the
 # library and its tests brings that to a few seconds.
@@ -26,7 +28,7 @@ endif()
 set_source_files_properties(git_revision.cc PROPERTIES
   COMPILE_DEFINITIONS "VICX_GIT_REVISION=\"${VICX_GIT_REVISION}\""
   SKIP_PRECOMPILE_HEADERS ON)
-set_source_files_properties(data.cc PROPERTIES SKIP_PRECOMPILE_HEADERS ON)
+set_source_files_properties(data.cc training_arms.cc PROPERTIES SKIP_PRECOMPILE_HEADERS ON)
 
 add_executable(vicx-train train_main.cc)
 target_link_libraries(vicx-train PRIVATE vicx_train spdlog::spdlog)

@@ -15,7 +15,7 @@
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_format.h"
 #include "absl/strings/str_join.h"
-#include "client/model/train/checkpoint_fields.h"
+#include "client/model/train/module_checkpoint.h"
 #include "client/model/train/schedule.h"
 #include "client/model/train/trainer.h"
 #include "client/model/train_encoder/pair_data.h"
@@ -53,56 +53,6 @@ absl::StatusOr<std::map<std::string, std::string>> RunDefinition(const EncoderTr
   def["weight-decay"] = absl::StrFormat("%.6g", c.weight_decay);
   def["seed"] = absl::StrCat(c.seed);
   return def;
-}
-
-absl::Status SaveCheckpoint(const std::string& path, PoseCnnModule& model, torch::optim::AdamW& opt,
-                            int64_t step, double seconds,
-                            const std::map<std::string, std::string>& def) {
-  torch::serialize::OutputArchive ar;
-  ar.write("version", torch::tensor(kCheckpointVersion, torch::kLong));
-  ar.write("definition", StringTensor(json(def).dump()));
-  ar.write("step", torch::tensor(step, torch::kLong));
-  ar.write("seconds", torch::tensor(seconds, torch::kDouble));
-  for (const auto& p : model->named_parameters()) ar.write("model." + p.key(), p.value().detach());
-  torch::serialize::OutputArchive opt_ar;
-  opt.save(opt_ar);
-  ar.write("optimizer", opt_ar);
-  std::ostringstream os;
-  ar.save_to(os);
-  return WriteFileAtomic(path, os.str());
-}
-
-absl::Status LoadCheckpoint(const std::string& path, const std::string& out,
-                            const std::map<std::string, std::string>& def, PoseCnnModule& model,
-                            torch::optim::AdamW& opt, int64_t* step, double* seconds) {
-  VICX_ASSIGN_OR_RETURN(std::string bytes, ReadFile(path));
-  torch::serialize::InputArchive ar;
-  try {
-    ar.load_from(bytes.data(), bytes.size());
-  } catch (const std::exception& e) {
-    return absl::DataLossError(absl::StrCat("checkpoint '", path, "' is unreadable: ", e.what()));
-  }
-  auto read = [&](const std::string& key, torch::Tensor* t) {
-    return ReadCheckpointTensor(ar, key, path, t);
-  };
-  torch::Tensor t;
-  VICX_RETURN_IF_ERROR(read("version", &t));
-  if (t.item<int64_t>() != kCheckpointVersion) {
-    return absl::FailedPreconditionError(
-        absl::StrCat("checkpoint '", path, "' has version ", t.item<int64_t>()));
-  }
-  VICX_RETURN_IF_ERROR(read("definition", &t));
-  VICX_RETURN_IF_ERROR(CheckRunDefinition(t, def, out, path));
-  VICX_RETURN_IF_ERROR(read("step", &t));
-  *step = t.item<int64_t>();
-  VICX_RETURN_IF_ERROR(read("seconds", &t));
-  *seconds = t.item<double>();
-  VICX_RETURN_IF_ERROR(ReadModuleParameters(ar, *model, "model.", path));
-  torch::serialize::InputArchive opt_ar;
-  if (!ar.try_read("optimizer", opt_ar))
-    return absl::DataLossError(absl::StrCat("checkpoint '", path, "' lacks the optimizer"));
-  opt.load(opt_ar);
-  return absl::OkStatus();
 }
 
 absl::Status Export(const EncoderTrainConfig& c, PoseCnnModule& model, const PairData& data,
@@ -167,27 +117,18 @@ absl::StatusOr<EncoderTrainSummary> RunEncoderTraining(const EncoderTrainConfig&
   torch::optim::AdamW opt(model->parameters(),
                           torch::optim::AdamWOptions(c.lr).weight_decay(c.weight_decay));
   const std::string ckpt = JoinPath(c.out, kCheckpoint), csv_path = JoinPath(c.out, kLoss);
-  int64_t step = 0;
-  double seconds_before = 0;
-  std::string csv_text = kCsvHeader;
+  ModuleCheckpoint state{kCheckpointVersion, def, 0, 0};
   if (PathExists(ckpt)) {
-    VICX_RETURN_IF_ERROR(LoadCheckpoint(ckpt, c.out, def, model, opt, &step, &seconds_before));
-    if (step > c.steps) {
+    VICX_RETURN_IF_ERROR(LoadModuleCheckpoint(ckpt, c.out, &state, *model, opt));
+    if (state.step > c.steps) {
       return absl::InvalidArgumentError(
-          absl::StrCat("--steps: the checkpoint in '", c.out, "' is already at step ", step));
+          absl::StrCat("--steps: the checkpoint in '", c.out, "' is already at step ", state.step));
     }
-    spdlog::info("encoder: resuming from {} at step {}", ckpt, step);
-    // Rows after the checkpoint are redone, so they are dropped.
-    if (auto old = ReadFile(csv_path); old.ok()) {
-      std::istringstream in(*old);
-      std::string line;
-      std::getline(in, line);
-      while (std::getline(in, line)) {
-        if (std::atoll(line.c_str()) <= step && !line.empty()) csv_text += line + "\n";
-      }
-    }
+    spdlog::info("encoder: resuming from {} at step {}", ckpt, state.step);
   }
-  VICX_RETURN_IF_ERROR(WriteFileAtomic(csv_path, csv_text));
+  int64_t step = state.step;
+  const double seconds_before = state.seconds;
+  VICX_RETURN_IF_ERROR(TrimLossCsv(csv_path, kCsvHeader, step));
   std::unique_ptr<FILE, int (*)(FILE*)> csv(std::fopen(csv_path.c_str(), "a"), &std::fclose);
   if (!csv) return absl::InternalError(absl::StrCat("cannot append to '", csv_path, "'"));
 
@@ -236,7 +177,9 @@ absl::StatusOr<EncoderTrainSummary> RunEncoderTraining(const EncoderTrainConfig&
     }
     if (step % c.checkpoint_every == 0 || step == end) {
       std::fflush(csv.get());
-      VICX_RETURN_IF_ERROR(SaveCheckpoint(ckpt, model, opt, step, seconds_before + elapsed(), def));
+      state.step = step;
+      state.seconds = seconds_before + elapsed();
+      VICX_RETURN_IF_ERROR(SaveModuleCheckpoint(ckpt, state, *model, opt));
     }
   }
   EncoderTrainSummary sum;

@@ -10,33 +10,17 @@
 #include <spdlog/spdlog.h>
 
 #include "absl/strings/str_cat.h"
+#include "client/model/train/training_arms.h"
 #include "core/base/file_util.h"
 #include "core/base/status_macros.h"
 #include "core/encoders/pose_cnn.h"
 #include "core/image/image.h"
-#include "sim/embodiment.h"
 
 namespace vicx::train {
 namespace {
 
 constexpr size_t kInput = size_t(kPoseCnnInput) * kPoseCnnInput;
 constexpr size_t kTarget = size_t(kPoseCnnOutput) * kPoseCnnOutput;
-
-// The arms the encoder may learn from: our canonical arm and family arms of the training range.
-absl::Status CheckTrainingArm(const EpisodeMeta& e) {
-  VICX_ASSIGN_OR_RETURN(sim::Embodiment arm, sim::ParseEmbodiment(e.embodiment));
-  const bool training = arm.kind == sim::EmbodimentKind::kCanonical ||
-                        (arm.kind == sim::EmbodimentKind::kFamily &&
-                         arm.family_seed < sim::kFamilyValidationSeedStart);
-  if (!training) {
-    return absl::InvalidArgumentError(absl::StrCat(
-        "--data: episode '", e.id, "' is of arm '", e.embodiment,
-        "', which is kept for choosing settings or measuring; the encoder trains on canonical "
-        "and family arms below ",
-        sim::kFamilyValidationSeedStart, " only"));
-  }
-  return absl::OkStatus();
-}
 
 struct Job {
   std::string dir;
@@ -55,7 +39,7 @@ absl::StatusOr<PairData> LoadPairData(const std::vector<std::string>& dataset_di
   for (const std::string& dir : dataset_dirs) {
     VICX_ASSIGN_OR_RETURN(DatasetManifest man, ReadManifest(dir));
     for (const EpisodeMeta& e : man.episodes) {
-      VICX_RETURN_IF_ERROR(CheckTrainingArm(e));
+      VICX_RETURN_IF_ERROR(CheckTrainingArm(e, "--data"));
       by_rollout[absl::StrCat(e.task, "-s", e.seed)].push_back({dir, e, 0, 0});
       arms.insert(e.embodiment);
     }

@@ -1,5 +1,6 @@
 #include "client/model/train_encoder/pose_cnn_module.h"
 
+#include "client/model/train/module_checkpoint.h"
 #include "core/encoders/pose_cnn.h"
 
 namespace vicx::train {
@@ -25,17 +26,6 @@ torch::Tensor PoseCnnModuleImpl::forward(const torch::Tensor& x) {
   return head_->forward(torch::relu(up_->forward(h)));
 }
 
-std::vector<NamedTensor> PoseCnnModuleImpl::Export() {
-  std::vector<NamedTensor> out;
-  for (const auto& p : named_parameters()) {
-    torch::Tensor t = p.value().detach().to(torch::kFloat).contiguous();
-    NamedTensor n;
-    n.name = p.key();
-    n.shape.assign(t.sizes().begin(), t.sizes().end());
-    n.data.assign(t.data_ptr<float>(), t.data_ptr<float>() + t.numel());
-    out.push_back(std::move(n));
-  }
-  return out;
-}
+std::vector<NamedTensor> PoseCnnModuleImpl::Export() { return ModuleTensors(*this); }
 
 }  // namespace vicx::train
