@@ -2,6 +2,7 @@
 
 #include <chrono>
 #include <map>
+#include <memory>
 
 #include <nlohmann/json.hpp>
 
@@ -86,7 +87,11 @@ absl::StatusOr<std::string> RunEvalSegmentation(const EvalSegmentationOptions& o
   RenderedSimCache sims(o.scene_dir, o.render);
   std::map<std::pair<std::string, std::string>, Cell> cells;  // (arm, task)
   std::vector<double> ms[kNumMethods];
-  Progress progress("eval-segmentation", int64_t(arms.size() * tasks.size()) * o.seeds, 0);
+  std::unique_ptr<Progress> progress;
+  if (o.progress) {
+    progress = std::make_unique<Progress>("eval-segmentation",
+                                          int64_t(arms.size() * tasks.size()) * o.seeds, 0);
+  }
   for (const sim::Embodiment arm : arms) {
     const std::string arm_name = sim::EmbodimentName(arm);
     const ColorKeySegmentation key = RobotColorKey(arm);
@@ -135,11 +140,11 @@ absl::StatusOr<std::string> RunEvalSegmentation(const EvalSegmentationOptions& o
           return absl::OkStatus();
         };
         VICX_RETURN_IF_ERROR(RunExpertRollout(*sim->env, *sim->renderer, seed, sink).status());
-        if (o.progress) progress.Advance(1, index);
+        if (progress) progress->Advance(1, index);
       }
     }
   }
-  if (o.progress) progress.Finish();
+  if (progress) progress->Finish();
 
   std::string md = absl::StrFormat(
       "## Segmentation: mask IoU of the robot pixels, %s degradations, seeds %d..%d, every "
