@@ -33,4 +33,5 @@ WORKDIR /var/lib/vicx
 EXPOSE 50051 9464 50061
 ENTRYPOINT ["/usr/local/bin/vicx-server"]
 CMD ["--model", "/opt/vicx/models/v2t-icon-cpu", "--store", "/data/store", \
+     "--segmenter", "/opt/vicx/models/arm-segmenter", \
      "--listen", "0.0.0.0:50051", "--metrics-listen", "0.0.0.0:9464"]

@@ -5,6 +5,8 @@ metadata:
   name: vicx-server-flags
 data:
   VICX_MODEL: /opt/vicx/models/v2t-icon-cpu
+  # Full-scene requests (what a video model sends) are cut out by the learned arm segmenter.
+  VICX_SEGMENTER: /opt/vicx/models/arm-segmenter
   VICX_STORE: /data/store
   VICX_LISTEN: 0.0.0.0:50051
   VICX_METRICS_LISTEN: 0.0.0.0:9464
