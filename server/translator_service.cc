@@ -331,6 +331,7 @@ grpc::Status TranslatorService::GetInfo(grpc::ServerContext* ctx, const pb::GetI
       gi->set_segmenter_id(b.segmenter->sha256());
       gi->set_dir(b.segmenter_dir);
       gi->set_training_json(b.segmenter_json);
+      gi->set_logit_threshold(b.segmenter->logit_threshold());
     }
     return absl::OkStatus();
   };

@@ -72,6 +72,7 @@ struct Backend {
   std::unique_ptr<TranslatorClient> remote;
   std::unique_ptr<ArmSegmenter> segmenter;  // in process, for learned full-scene segmentation
   std::string model_id, store_id, segmenter_id;
+  double segmenter_threshold = 0;
 };
 
 bool SegmentsLearned(const EvalOptions& o) {
@@ -96,6 +97,7 @@ absl::StatusOr<std::unique_ptr<Backend>> MakeBackend(const EvalOptions& o, const
     b->model_id = info.model().model_id();
     b->store_id = info.store().store_id();
     b->segmenter_id = info.segmenter().segmenter_id();
+    b->segmenter_threshold = info.segmenter().logit_threshold();
     if (SegmentsLearned(o) && b->segmenter_id.empty()) {
       return absl::FailedPreconditionError(
           absl::StrCat("--segment learned: the vicx-server at ", ep.translator,
@@ -114,6 +116,7 @@ absl::StatusOr<std::unique_ptr<Backend>> MakeBackend(const EvalOptions& o, const
     }
     b->segmenter = std::move(*seg);
     b->segmenter_id = b->segmenter->sha256();
+    b->segmenter_threshold = b->segmenter->logit_threshold();
   }
   return b;
 }
@@ -358,7 +361,8 @@ absl::StatusOr<EvalSummary> RunEval(const EvalOptions& o) {
               VICX_ASSIGN_OR_RETURN(std::unique_ptr<Backend> b, MakeBackend(o, ep));
               return json({{"model_id", b->model_id},
                            {"store_id", b->store_id},
-                           {"segmenter_id", b->segmenter_id}})
+                           {"segmenter_id", b->segmenter_id},
+                           {"segmenter_threshold", b->segmenter_threshold}})
                   .dump();
             });
           },
@@ -374,6 +378,7 @@ absl::StatusOr<EvalSummary> RunEval(const EvalOptions& o) {
                          {"full_scene", o.full_scene},
                          {"segment", o.full_scene ? SegmentMethodName(o.segment) : "arm-only"},
                          {"segmenter_id", id.value("segmenter_id", "")},
+                         {"segmenter_threshold", id.value("segmenter_threshold", 0.0)},
                          {"render", {o.render.width, o.render.height, o.render.camera}},
                          {"scenes", o.scene_dir.empty() ? "vicx" : "metaworld"},
                          {"model_id", id.value("model_id", "")},

@@ -1,10 +1,11 @@
 # client/model: the tools that write and measure model files: `vicx calibrate-gate`,
 # `vicx calibrate-agreement`, `vicx fit-gripper`, `vicx eval-translation`,
-# `vicx eval-segmentation`, `vicx model upgrade`;
+# `vicx eval-segmentation`, `vicx calibrate-segmenter`, `vicx model upgrade`;
 # the LibTorch trainers are in train/ (V2T-ICON), train_encoder/ (the pose encoder) and
 # train_segmenter/ (the arm segmenter).
 add_library(vicx_model_tools calibrate_agreement.cc calibrate_gate.cc episode_video.cc
-            eval_segmentation.cc eval_translation.cc fit_gripper.cc upgrade_model.cc)
+            calibrate_segmenter.cc eval_segmentation.cc eval_translation.cc fit_gripper.cc
+            upgrade_model.cc)
 target_link_libraries(vicx_model_tools
   PUBLIC vicx_translator vicx_segmenter vicx_sim
   PRIVATE vicx_loop nlohmann_json::nlohmann_json)

@@ -262,6 +262,7 @@ absl::StatusOr<std::string> RunEvalTranslation(const EvalTranslationOptions& o) 
                           absl::StrCat("--segmenter: ", seg.status().message()));
     }
     segmenter = std::move(*seg);
+    if (!std::isnan(o.segmenter_threshold)) segmenter->set_logit_threshold(o.segmenter_threshold);
   }
   const v2t::ModelMeta& meta = tr.engine().meta();
   const calib::ContextGate& gate = tr.calibration().gate;
@@ -328,9 +329,12 @@ absl::StatusOr<std::string> RunEvalTranslation(const EvalTranslationOptions& o) 
   const std::vector<std::string> train_list = sim::TrainingTaskNames();
   const std::set<std::string> training(train_list.begin(), train_list.end());
   const std::string queries =
-      segmenter ? absl::StrCat("full-scene frames cut out by the learned segmenter ",
-                               o.segmenter_dir, " (", segmenter->sha256().substr(0, 16), ")")
-                : std::string("the simulator's masks");
+      segmenter
+          ? absl::StrFormat(
+                "full-scene frames cut out by the learned segmenter %s (%s, "
+                "logit threshold %g)",
+                o.segmenter_dir, segmenter->sha256().substr(0, 16), segmenter->logit_threshold())
+          : std::string("the simulator's masks");
   std::string md =
       absl::StrCat("## Translation accuracy: model ", o.model_dir, ", store ", o.store_dir, " (",
                    store.size(), " entries); queries: ", queries, "\n\n");

@@ -8,6 +8,7 @@
 // translation generalises.
 #pragma once
 
+#include <limits>
 #include <string>
 #include <vector>
 
@@ -30,6 +31,8 @@ struct EvalTranslationOptions {
   // (collected with --rgb) cut out by it, instead of the simulator's exact masks: what the
   // segmenter costs in translation, measured on the same videos.
   std::string segmenter_dir;
+  // The segmenter's logit threshold for this run instead of its calibration's (NaN: its own).
+  double segmenter_threshold = std::numeric_limits<double>::quiet_NaN();
   std::string report_json;  // written atomically when non-empty
   bool progress = true;
 };

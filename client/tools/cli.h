@@ -29,10 +29,11 @@ inline constexpr char kSceneDirHelp[] = "load Meta-World's own MJCF files from t
 // The verbs, one file each group; argv starts after the verb.
 int CollectCommand(int argc, char** argv);  // data_verbs.cc
 int DemoCommand(int argc, char** argv);
-int DatasetCommand(int argc, char** argv);           // dataset verify
-int IndexCommand(int argc, char** argv);             // index_verbs.cc: build, add, info, ann
-int EvalTranslationCommand(int argc, char** argv);   // model_verbs.cc
-int EvalSegmentationCommand(int argc, char** argv);  // model_verbs.cc
+int DatasetCommand(int argc, char** argv);             // dataset verify
+int IndexCommand(int argc, char** argv);               // index_verbs.cc: build, add, info, ann
+int EvalTranslationCommand(int argc, char** argv);     // model_verbs.cc
+int EvalSegmentationCommand(int argc, char** argv);    // model_verbs.cc
+int CalibrateSegmenterCommand(int argc, char** argv);  // model_verbs.cc
 int CalibrateGateCommand(int argc, char** argv);
 int CalibrateAgreementCommand(int argc, char** argv);
 int FitGripperCommand(int argc, char** argv);

@@ -4,9 +4,11 @@
 #include <string>
 #include <tuple>
 
+#include "absl/strings/numbers.h"
 #include "absl/strings/str_cat.h"
 #include "client/model/calibrate_agreement.h"
 #include "client/model/calibrate_gate.h"
+#include "client/model/calibrate_segmenter.h"
 #include "client/model/eval_segmentation.h"
 #include "client/model/eval_translation.h"
 #include "client/model/fit_gripper.h"
@@ -151,6 +153,46 @@ int EvalSegmentationCommand(int argc, char** argv) {
   o.progress = !quiet;
   SetMathThreads(1);
   auto md = RunEvalSegmentation(o);
+  if (!md.ok()) return Fail(md.status());
+  std::fputs(md->c_str(), stdout);
+  return 0;
+}
+
+int CalibrateSegmenterCommand(int argc, char** argv) {
+  CalibrateSegmenterOptions o;
+  std::string datasets, thresholds;
+  FlagSet f("vicx calibrate-segmenter",
+            "Chooses the learned segmenter's logit threshold on validation videos: the one whose\n"
+            "cut-out frames the model translates best (V2T-ICON N=5, median xyz error), written\n"
+            "to the segmenter's calibration.json.");
+  f.String("segmenter", &o.segmenter_dir, "learned segmenter directory (required)");
+  f.String("model", &o.model_dir, "V2T-ICON model directory (required)");
+  f.String("store", &o.store_dir, "reference store (required)");
+  f.String("datasets", &datasets,
+           "comma-separated validation datasets with full-scene frames (required)");
+  f.String("thresholds", &thresholds, "comma-separated candidate logit thresholds");
+  f.Int("threads", &o.threads, "episodes evaluated in parallel");
+  f.Bool("dry-run", &o.dry_run, "print the table, write nothing");
+  if (int rc = ParseOrExit(f, argc, argv); rc >= 0) return rc;
+  for (auto [v, flag, what] : {std::tuple{&o.segmenter_dir, "--segmenter", "a segmenter directory"},
+                               std::tuple{&o.model_dir, "--model", "a model directory"},
+                               std::tuple{&o.store_dir, "--store", "a store directory"},
+                               std::tuple{&datasets, "--datasets", "a validation dataset"}}) {
+    if (absl::Status st = Required(*v, flag, what); !st.ok()) return Fail(st);
+  }
+  o.datasets = SplitList(datasets);
+  if (!thresholds.empty()) {
+    o.thresholds.clear();
+    for (const std::string& t : SplitList(thresholds)) {
+      double v = 0;
+      if (!absl::SimpleAtod(t, &v))
+        return Fail(absl::InvalidArgumentError("--thresholds: '" + t + "' is not a number"));
+      o.thresholds.push_back(v);
+    }
+  }
+  if (o.threads < 1 || o.threads > 64)
+    return Fail(absl::InvalidArgumentError("--threads: must be within 1..64"));
+  auto md = RunCalibrateSegmenter(o);
   if (!md.ok()) return Fail(md.status());
   std::fputs(md->c_str(), stdout);
   return 0;

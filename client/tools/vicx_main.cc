@@ -1,10 +1,10 @@
 // `vicx <verb> --flag value ...`: the VICX command-line tool.
 //
 // Verbs: collect, demo, dataset verify (data_verbs.cc); index build|add|info|ann
-// (index_verbs.cc); eval-translation, eval-segmentation, calibrate-gate, calibrate-agreement,
-// fit-gripper, model upgrade (model_verbs.cc); eval, eval merge, eval report (eval_verbs.cc);
-// execute, translate, bench (service_verbs.cc). Each verb owns its flags; `vicx VERB --help` lists
-// them.
+// (index_verbs.cc); eval-translation, eval-segmentation, calibrate-segmenter, calibrate-gate,
+// calibrate-agreement, fit-gripper, model upgrade (model_verbs.cc); eval, eval merge, eval report
+// (eval_verbs.cc); execute, translate, bench (service_verbs.cc). Each verb owns its flags; `vicx
+// VERB --help` lists them.
 #include <cstdio>
 #include <string>
 
@@ -28,6 +28,7 @@ verbs:
   index ann        build an approximate-search (HNSW) index over a store for vicx-server
   eval-translation translation accuracy of a model on held-out expert videos (V2T-ICON, N=0, kNN)
   eval-segmentation  mask IoU of the learned segmenter, colour key and background difference
+  calibrate-segmenter  set the learned segmenter's threshold from validation videos
   calibrate-gate   set a model's context gate from validation videos of its training embodiment
   calibrate-agreement  set a model's window agreement check from validation videos of its arms
   fit-gripper      fit a model's gripper head (opening read from a crop at the hand) on episodes
@@ -59,6 +60,7 @@ int main(int argc, char** argv) {
   if (verb == "index") return vicx::IndexCommand(argc - 2, argv + 2);
   if (verb == "eval-translation") return vicx::EvalTranslationCommand(argc - 2, argv + 2);
   if (verb == "eval-segmentation") return vicx::EvalSegmentationCommand(argc - 2, argv + 2);
+  if (verb == "calibrate-segmenter") return vicx::CalibrateSegmenterCommand(argc - 2, argv + 2);
   if (verb == "calibrate-gate") return vicx::CalibrateGateCommand(argc - 2, argv + 2);
   if (verb == "calibrate-agreement") return vicx::CalibrateAgreementCommand(argc - 2, argv + 2);
   if (verb == "fit-gripper") return vicx::FitGripperCommand(argc - 2, argv + 2);

@@ -5,6 +5,7 @@
 
 #include "absl/strings/str_cat.h"
 #include "core/base/file_util.h"
+#include "core/base/json_fields.h"
 #include "core/base/safetensors.h"
 #include "core/base/sha256.h"
 #include "core/base/status_macros.h"
@@ -90,10 +91,59 @@ ArmSegmenter::ArmSegmenter(std::unique_ptr<Net> net, std::string sha256)
     : net_(std::move(net)), sha256_(std::move(sha256)) {}
 ArmSegmenter::~ArmSegmenter() = default;
 
+absl::StatusOr<ArmSegmenterCalibration> ReadArmSegmenterCalibration(
+    const std::string& dir, const std::string& weights_sha256) {
+  const std::string path = JoinPath(dir, kArmSegmenterCalibrationFile);
+  ArmSegmenterCalibration c;
+  if (!PathExists(path)) return c;
+  VICX_ASSIGN_OR_RETURN(std::string text, ReadFile(path));
+  return ParseJsonObject(
+      text, path,
+      [&](const nlohmann::json& j,
+          const std::string& p) -> absl::StatusOr<ArmSegmenterCalibration> {
+        JsonFields f(j, p, "");
+        VICX_ASSIGN_OR_RETURN(std::string format, f.String("format"));
+        if (format != kArmSegmenterCalibrationFormat) {
+          return f.Bad("format", absl::StrCat("is '", format, "', expected '",
+                                              kArmSegmenterCalibrationFormat, "'"));
+        }
+        VICX_ASSIGN_OR_RETURN(std::string sha, f.String("weights_sha256"));
+        if (sha != weights_sha256) {
+          return f.Bad("weights_sha256",
+                       absl::StrCat("is ", sha, ", but the weights beside it are ", weights_sha256,
+                                    " (calibrated for others)"));
+        }
+        VICX_ASSIGN_OR_RETURN(c.logit_threshold, f.Number("logit_threshold"));
+        if (std::abs(c.logit_threshold) > kArmSegmenterMaxThreshold) {
+          return f.Bad("logit_threshold", "is outside -20..20");
+        }
+        if (f.Has("chosen_on")) {
+          VICX_ASSIGN_OR_RETURN(c.chosen_on, f.String("chosen_on"));
+        }
+        return c;
+      });
+}
+
+absl::Status WriteArmSegmenterCalibration(const std::string& dir, const std::string& weights_sha256,
+                                          const ArmSegmenterCalibration& c) {
+  if (!(std::abs(c.logit_threshold) <= kArmSegmenterMaxThreshold)) {
+    return absl::InvalidArgumentError("logit_threshold: must be within -20..20");
+  }
+  const nlohmann::json j = {{"format", kArmSegmenterCalibrationFormat},
+                            {"weights_sha256", weights_sha256},
+                            {"logit_threshold", c.logit_threshold},
+                            {"chosen_on", c.chosen_on}};
+  return WriteFileAtomic(JoinPath(dir, kArmSegmenterCalibrationFile), j.dump(1) + "\n");
+}
+
 absl::StatusOr<std::unique_ptr<ArmSegmenter>> ArmSegmenter::Load(const std::string& dir) {
   const std::string path = JoinPath(dir, kArmSegmenterWeightsFile);
   VICX_ASSIGN_OR_RETURN(std::string bytes, ReadFile(path));
-  return FromBytes(bytes, path);
+  VICX_ASSIGN_OR_RETURN(std::unique_ptr<ArmSegmenter> seg, FromBytes(bytes, path));
+  VICX_ASSIGN_OR_RETURN(const ArmSegmenterCalibration c,
+                        ReadArmSegmenterCalibration(dir, seg->sha256()));
+  seg->threshold_ = c.logit_threshold;
+  return seg;
 }
 
 absl::StatusOr<std::unique_ptr<ArmSegmenter>> ArmSegmenter::FromBytes(const std::string& bytes,
@@ -151,7 +201,8 @@ absl::StatusOr<Image> ArmSegmenter::Mask(const Image& rgb) const {
   const int side = kArmSegmenterInput / 2;
   const std::vector<float> full = ResizeLogits(logits, side, side, rgb.height, rgb.width);
   Image mask(rgb.width, rgb.height, 1);
-  for (size_t i = 0; i < full.size(); ++i) mask.pixels[i] = full[i] > 0.f ? 255 : 0;
+  const float t = float(threshold_);
+  for (size_t i = 0; i < full.size(); ++i) mask.pixels[i] = full[i] > t ? 255 : 0;
   return mask;
 }
 

@@ -19,7 +19,9 @@
 //   head 1x1, 16 -> 1                                    (112 x 112 logits)
 // (up2: nearest-neighbour upsampling x2; [a, b]: channels of a, then of b.) The logits are
 // resized bilinearly to the frame's own size (torch's interpolate, align_corners = false), and
-// a pixel is robot where its logit is above 0 (probability one half; not tuned).
+// a pixel is robot where its logit is above the segmenter's threshold: 0 (probability one
+// half) unless its calibration.json, chosen on validation videos after training (`vicx
+// calibrate-segmenter`), says otherwise.
 //
 // It is fully convolutional, so the trainer runs it on crops; frames of any size are resized to
 // 224 x 224 first (aspect not kept: the network saw scale jitter, and the mask goes back to the
@@ -42,7 +44,10 @@ namespace vicx {
 inline constexpr char kArmSegmenterFormat[] = "vicx-arm-segmenter";
 inline constexpr char kArmSegmenterWeightsFile[] = "segmenter.safetensors";
 inline constexpr char kArmSegmenterJson[] = "segmenter.json";
+inline constexpr char kArmSegmenterCalibrationFile[] = "calibration.json";
+inline constexpr char kArmSegmenterCalibrationFormat[] = "vicx-arm-segmenter-calibration";
 inline constexpr int kArmSegmenterInput = 224;  // frames are resized to this square
+inline constexpr double kArmSegmenterMaxThreshold = 20;
 
 struct ArmSegmenterConv {
   const char* name;
@@ -69,9 +74,22 @@ std::vector<float> ResizeLogits(const std::vector<float>& logits, int h, int w, 
 // neither has any, -1 when their sizes differ.
 double MaskIoU(const Image& a, const Image& b);
 
+// What is set after training, in DIR/calibration.json: {"format", "weights_sha256" (that of
+// the weights beside it, else refused), "logit_threshold" (-20..20), "chosen_on" (how)}.
+struct ArmSegmenterCalibration {
+  double logit_threshold = 0;
+  std::string chosen_on;
+};
+// The file's calibration; the default (threshold 0) when there is no file.
+absl::StatusOr<ArmSegmenterCalibration> ReadArmSegmenterCalibration(
+    const std::string& dir, const std::string& weights_sha256);
+absl::Status WriteArmSegmenterCalibration(const std::string& dir, const std::string& weights_sha256,
+                                          const ArmSegmenterCalibration& c);
+
 class ArmSegmenter {
  public:
-  // DIR/segmenter.safetensors, every tensor checked (present, shaped, finite, no others).
+  // DIR/segmenter.safetensors, every tensor checked (present, shaped, finite, no others), and
+  // DIR/calibration.json when there is one.
   static absl::StatusOr<std::unique_ptr<ArmSegmenter>> Load(const std::string& dir);
   // The same from the weights' bytes; errors name `source`.
   static absl::StatusOr<std::unique_ptr<ArmSegmenter>> FromBytes(const std::string& bytes,
@@ -86,12 +104,16 @@ class ArmSegmenter {
 
   // The weights file's sha256 (hex).
   const std::string& sha256() const { return sha256_; }
+  double logit_threshold() const { return threshold_; }
+  // For the calibration tool, which tries several.
+  void set_logit_threshold(double t) { threshold_ = t; }
 
  private:
   struct Net;
   ArmSegmenter(std::unique_ptr<Net> net, std::string sha256);
   std::unique_ptr<Net> net_;
   std::string sha256_;
+  double threshold_ = 0;
 };
 
 }  // namespace vicx

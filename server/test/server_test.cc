@@ -336,6 +336,7 @@ TEST_F(ServerTest, FullSceneFramesAreCutOutByTheLearnedSegmenter) {
   auto seg = ArmSegmenter::Load(JoinPath(root_, "segmenter"));
   ASSERT_TRUE(seg.ok()) << seg.status();
   EXPECT_EQ(info->segmenter().segmenter_id(), (*seg)->sha256());
+  EXPECT_EQ(info->segmenter().logit_threshold(), 0.0);  // no calibration.json
   Image background;
   const std::vector<Image> scene = OverScene(bundle_.videos[4], &background);
   std::vector<Image> cut;

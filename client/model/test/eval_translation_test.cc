@@ -15,6 +15,7 @@
 
 #include <nlohmann/json.hpp>
 
+#include "absl/strings/str_format.h"
 #include "client/data/collect.h"
 #include "core/base/file_util.h"
 #include "core/base/safetensors.h"
@@ -25,6 +26,8 @@
 #include "core/data/store_builder.h"
 #include "core/encoders/arm_mask.h"
 #include "core/encoders/encoder.h"
+#include "core/segmenter/arm_segmenter.h"
+#include "core/testing/arm_segmenter_test_util.h"
 #include "core/testing/test_tmp.h"
 #include "core/testing/v2t_test_util.h"
 #include "core/translator/translator.h"
@@ -676,6 +679,60 @@ TEST(EvalTranslation, IndexBuildWithArmMorph) {
     EXPECT_GT(*std::max_element(want.bits.begin(), want.bits.end()), 0u);  // an arm is there
   }
   EXPECT_EQ(differing, 3);
+}
+
+}  // namespace
+}  // namespace vicx
+
+namespace vicx {
+namespace {
+
+// Full-scene queries: eval-translation cuts them out with a learned segmenter, and
+// calibrate-segmenter writes the candidate threshold whose cut translates best.
+TEST(EvalTranslation, CalibrateSegmenterWritesTheBestCandidateThreshold) {
+  const World& w = SharedWorld();
+  ASSERT_FALSE(::testing::Test::HasFailure());
+  const std::string dir = testing::ScratchDir();
+  CollectOptions co;
+  co.out_dir = JoinPath(dir, "full-scene");
+  co.tasks = {{"reach", 1}};
+  co.seed_start = 300;
+  co.width = co.height = 64;
+  co.rgb = true;
+  co.progress = false;
+  ASSERT_TRUE(RunCollect(co).ok());
+  const std::string seg = testing::WriteArmSegmenterRandomWeights(JoinPath(dir, "seg"), 3);
+  std::string out, err;
+  const std::vector<std::string> base = {
+      "calibrate-segmenter", "--segmenter", seg, "--model", w.model, "--store", w.store,
+      "--datasets",          co.out_dir};
+  EXPECT_EQ(RunVicx(Concat(base, {"--thresholds", "0,99"}), dir, &out, &err), 2);
+  EXPECT_TRUE(Has(err, "--thresholds")) << err;
+  EXPECT_EQ(RunVicx({"calibrate-segmenter", "--segmenter", seg}, dir, &out, &err), 2);
+  EXPECT_TRUE(Has(err, "--model")) << err;
+  // A dataset without full-scene frames has nothing to cut.
+  EXPECT_NE(RunVicx({"calibrate-segmenter", "--segmenter", seg, "--model", w.model, "--store",
+                     w.store, "--datasets", w.dataset},
+                    dir, &out, &err),
+            0);
+  EXPECT_TRUE(Has(err, "--rgb")) << err;
+  const std::string cal = JoinPath(seg, kArmSegmenterCalibrationFile);
+  ASSERT_EQ(RunVicx(Concat(base, {"--thresholds", "-20,0,20", "--dry-run"}), dir, &out, &err), 0)
+      << err;
+  EXPECT_FALSE(PathExists(cal));
+  ASSERT_EQ(RunVicx(Concat(base, {"--thresholds", "-20,0,20"}), dir, &out, &err), 0) << err;
+  auto loaded = ArmSegmenter::Load(seg);
+  ASSERT_TRUE(loaded.ok()) << loaded.status();
+  const double t = (*loaded)->logit_threshold();
+  EXPECT_TRUE(t == -20 || t == 0 || t == 20) << t;
+  EXPECT_TRUE(Has(out, absl::StrFormat("chosen: %g", t))) << out;
+  // eval-translation reads the queries through it and says so.
+  EvalTranslationOptions o = Options(w);
+  o.datasets = {co.out_dir};
+  o.segmenter_dir = seg;
+  auto md = RunEvalTranslation(o);
+  ASSERT_TRUE(md.ok()) << md.status();
+  EXPECT_TRUE(Has(*md, "cut out by the learned segmenter")) << *md;
 }
 
 }  // namespace

@@ -6,9 +6,13 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
+
+#include "core/base/file_util.h"
 #include "core/base/rng.h"
 #include "core/base/safetensors.h"
 #include "core/testing/arm_segmenter_test_util.h"
+#include "core/testing/test_tmp.h"
 
 namespace vicx {
 namespace {
@@ -98,6 +102,34 @@ TEST(ArmSegmenter, MalformedWeightsAreRefusedWithTheTensorNamed) {
   auto garbage = ArmSegmenter::FromBytes("not a safetensors file", "g.safetensors");
   EXPECT_FALSE(garbage.ok());
   EXPECT_FALSE(ArmSegmenter::Load("/nonexistent-dir").ok());
+}
+
+TEST(ArmSegmenter, TheCalibratedThresholdIsReadAndCheckedAgainstTheWeights) {
+  const std::string dir =
+      testing::WriteArmSegmenterRandomWeights(JoinPath(testing::ScratchDir(), "seg"), 2);
+  auto seg = ArmSegmenter::Load(dir);
+  ASSERT_TRUE(seg.ok()) << seg.status();
+  EXPECT_EQ((*seg)->logit_threshold(), 0.0);  // no calibration.json
+  const Image frame = RandomRgb(224, 224, 9);
+  // The threshold decides: above every logit nothing is robot, below every one all is.
+  ASSERT_TRUE(WriteArmSegmenterCalibration(dir, (*seg)->sha256(), {20, "test"}).ok());
+  auto high = ArmSegmenter::Load(dir);
+  ASSERT_TRUE(high.ok()) << high.status();
+  EXPECT_EQ((*high)->logit_threshold(), 20.0);
+  (*high)->set_logit_threshold(-20);
+  auto all = (*high)->Mask(frame);
+  ASSERT_TRUE(all.ok());
+  EXPECT_EQ(std::count(all->pixels.begin(), all->pixels.end(), 255), 224 * 224);
+  // A calibration of other weights is refused, naming the field.
+  ASSERT_TRUE(WriteArmSegmenterCalibration(dir, std::string(64, 'a'), {1, "other"}).ok());
+  auto other = ArmSegmenter::Load(dir);
+  ASSERT_FALSE(other.ok());
+  EXPECT_NE(other.status().message().find("weights_sha256"), std::string::npos) << other.status();
+  EXPECT_FALSE(WriteArmSegmenterCalibration(dir, (*seg)->sha256(), {50, "x"}).ok());
+  ASSERT_TRUE(WriteFileAtomic(JoinPath(dir, kArmSegmenterCalibrationFile), "{\"format\": 3}").ok());
+  auto bad = ArmSegmenter::Load(dir);
+  ASSERT_FALSE(bad.ok());
+  EXPECT_NE(bad.status().message().find("format"), std::string::npos) << bad.status();
 }
 
 }  // namespace
