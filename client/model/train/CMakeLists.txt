@@ -8,6 +8,7 @@ add_library(vicx_train
   module_checkpoint.cc
   optim.cc
   trainer.cc
+  trainer_cli.cc
   training_arms.cc
 )
 target_link_libraries(vicx_train
@@ -28,7 +29,8 @@ endif()
 set_source_files_properties(git_revision.cc PROPERTIES
   COMPILE_DEFINITIONS "VICX_GIT_REVISION=\"${VICX_GIT_REVISION}\""
   SKIP_PRECOMPILE_HEADERS ON)
-set_source_files_properties(data.cc training_arms.cc PROPERTIES SKIP_PRECOMPILE_HEADERS ON)
+set_source_files_properties(data.cc trainer_cli.cc training_arms.cc PROPERTIES
+                            SKIP_PRECOMPILE_HEADERS ON)
 
 add_executable(vicx-train train_main.cc)
 target_link_libraries(vicx-train PRIVATE vicx_train spdlog::spdlog)

@@ -18,6 +18,7 @@
 #include "client/model/train/module_checkpoint.h"
 #include "client/model/train/schedule.h"
 #include "client/model/train/trainer.h"
+#include "client/model/train/trainer_cli.h"
 #include "client/model/train_encoder/pair_data.h"
 #include "client/model/train_encoder/pose_cnn_module.h"
 #include "core/base/file_util.h"
@@ -87,20 +88,14 @@ absl::Status Export(const EncoderTrainConfig& c, PoseCnnModule& model, const Pai
 absl::Status ValidateEncoderTrainConfig(const EncoderTrainConfig& c) {
   if (c.data.empty()) return absl::InvalidArgumentError("--data: required (one or more datasets)");
   if (c.out.empty()) return absl::InvalidArgumentError("--out: required");
-  auto range = [](const char* flag, double v, double lo, double hi) -> absl::Status {
-    if (!(v >= lo && v <= hi))
-      return absl::InvalidArgumentError(
-          absl::StrCat("--", flag, ": must be within ", lo, "..", hi));
-    return absl::OkStatus();
-  };
-  VICX_RETURN_IF_ERROR(range("frame-stride", c.frame_stride, 1, 1000));
-  VICX_RETURN_IF_ERROR(range("pairs", c.pairs, 1, 4096));
-  VICX_RETURN_IF_ERROR(range("steps", double(c.steps), 1, 1e9));
-  VICX_RETURN_IF_ERROR(range("lr", c.lr, 1e-7, 1));
-  VICX_RETURN_IF_ERROR(range("weight-decay", c.weight_decay, 0, 1));
-  VICX_RETURN_IF_ERROR(range("threads", c.threads, 1, 256));
-  VICX_RETURN_IF_ERROR(range("log-every", c.log_every, 1, 1e9));
-  VICX_RETURN_IF_ERROR(range("checkpoint-every", c.checkpoint_every, 1, 1e9));
+  VICX_RETURN_IF_ERROR(FlagWithin("frame-stride", c.frame_stride, 1, 1000));
+  VICX_RETURN_IF_ERROR(FlagWithin("pairs", c.pairs, 1, 4096));
+  VICX_RETURN_IF_ERROR(FlagWithin("steps", double(c.steps), 1, 1e9));
+  VICX_RETURN_IF_ERROR(FlagWithin("lr", c.lr, 1e-7, 1));
+  VICX_RETURN_IF_ERROR(FlagWithin("weight-decay", c.weight_decay, 0, 1));
+  VICX_RETURN_IF_ERROR(FlagWithin("threads", c.threads, 1, 256));
+  VICX_RETURN_IF_ERROR(FlagWithin("log-every", c.log_every, 1, 1e9));
+  VICX_RETURN_IF_ERROR(FlagWithin("checkpoint-every", c.checkpoint_every, 1, 1e9));
   return absl::OkStatus();
 }
 

@@ -4,18 +4,14 @@
 #include <string>
 
 #include "absl/strings/str_split.h"
+#include "client/model/train/trainer_cli.h"
 #include "client/model/train_encoder/encoder_trainer.h"
 #include "core/base/flags.h"
 
 namespace vicx::train {
 namespace {
 
-int Fail(const absl::Status& st) {
-  const std::string msg(st.message());
-  std::fprintf(stderr, "%s%s\n",
-               msg.rfind("vicx-train-encoder", 0) == 0 ? "" : "vicx-train-encoder: ", msg.c_str());
-  return st.code() == absl::StatusCode::kInvalidArgument ? 2 : 1;
-}
+int Fail(const absl::Status& st) { return TrainerFail("vicx-train-encoder", st); }
 
 int Main(int argc, char** argv) {
   EncoderTrainConfig c;
@@ -40,11 +36,7 @@ int Main(int argc, char** argv) {
   f.Int("log-every", &c.log_every, "steps between progress lines");
   f.Int("checkpoint-every", &c.checkpoint_every, "steps between checkpoints");
   f.Int("stop-after", &c.stop_after, "stop after this many steps in this invocation (-1: no)");
-  if (absl::Status st = f.Parse(argc, argv); !st.ok()) return Fail(st);
-  if (f.help_requested()) {
-    std::fputs(f.Usage().c_str(), stdout);
-    return 0;
-  }
+  if (int rc = TrainerParse("vicx-train-encoder", f, argc, argv); rc >= 0) return rc;
   if (seed < 0) return Fail(absl::InvalidArgumentError("--seed: must be >= 0"));
   c.seed = uint64_t(seed);
   c.data = absl::StrSplit(data, ',', absl::SkipWhitespace());

@@ -1,11 +1,8 @@
 #include "client/model/train_segmenter/segment_data.h"
 
 #include <algorithm>
-#include <atomic>
 #include <cmath>
-#include <mutex>
 #include <set>
-#include <thread>
 
 #include <spdlog/spdlog.h>
 #include <opencv2/imgcodecs.hpp>
@@ -14,6 +11,7 @@
 #include "absl/strings/str_cat.h"
 #include "client/model/train/training_arms.h"
 #include "core/base/file_util.h"
+#include "core/base/parallel_runs.h"
 #include "core/base/status_macros.h"
 #include "core/data/dataset.h"
 #include "core/segmenter/arm_segmenter.h"
@@ -100,45 +98,30 @@ absl::StatusOr<SegmentData> LoadSegmentData(const std::vector<std::string>& dirs
   data.frames.resize(frames);
   data.tasks.assign(tasks.begin(), tasks.end());
   data.arms.assign(arms.begin(), arms.end());
-  std::atomic<size_t> next{0};
-  std::mutex mu;
-  absl::Status error;
-  auto work = [&] {
-    for (size_t j; (j = next.fetch_add(1)) < jobs.size();) {
-      absl::Status st = [&]() -> absl::Status {
-        VICX_ASSIGN_OR_RETURN(
-            Episode ep, ReadEpisode(JoinPath(JoinPath(jobs[j].dir, "episodes"), jobs[j].meta.id)));
-        if (!ep.meta.has_rgb || !ep.meta.has_mask) {
-          return absl::InvalidArgumentError(
-              absl::StrCat(flag, ": episode '", ep.meta.id,
-                           "' lacks RGB frames or masks (collect with --rgb, masks on)"));
-        }
-        size_t k = jobs[j].first;
-        for (int i = 0; i < ep.meta.num_frames; i += frame_stride, ++k) {
-          SegmentFrame& f = data.frames[k];
-          f.task = ep.meta.task;
-          f.arm = ep.meta.embodiment;
-          VICX_ASSIGN_OR_RETURN(f.rgb, ReadPng(ep.RgbFramePath(i)));
-          VICX_ASSIGN_OR_RETURN(f.mask, ReadPng(ep.MaskFramePath(i)));
-          if (f.rgb.channels != 3 || f.mask.channels != 1 || f.rgb.width != f.mask.width ||
-              f.rgb.height != f.mask.height) {
-            return absl::InvalidArgumentError(
-                absl::StrCat(flag, ": episode '", ep.meta.id, "' frame ", i,
-                             ": the RGB frame and its mask differ in size or channels"));
-          }
-        }
-        return absl::OkStatus();
-      }();
-      if (!st.ok()) {
-        std::lock_guard<std::mutex> lock(mu);
-        if (error.ok()) error = st;
+  VICX_RETURN_IF_ERROR(ParallelRuns(jobs.size(), threads, [&](size_t j) -> absl::Status {
+    VICX_ASSIGN_OR_RETURN(
+        Episode ep, ReadEpisode(JoinPath(JoinPath(jobs[j].dir, "episodes"), jobs[j].meta.id)));
+    if (!ep.meta.has_rgb || !ep.meta.has_mask) {
+      return absl::InvalidArgumentError(
+          absl::StrCat(flag, ": episode '", ep.meta.id,
+                       "' lacks RGB frames or masks (collect with --rgb, masks on)"));
+    }
+    size_t k = jobs[j].first;
+    for (int i = 0; i < ep.meta.num_frames; i += frame_stride, ++k) {
+      SegmentFrame& f = data.frames[k];
+      f.task = ep.meta.task;
+      f.arm = ep.meta.embodiment;
+      VICX_ASSIGN_OR_RETURN(f.rgb, ReadPng(ep.RgbFramePath(i)));
+      VICX_ASSIGN_OR_RETURN(f.mask, ReadPng(ep.MaskFramePath(i)));
+      if (f.rgb.channels != 3 || f.mask.channels != 1 || f.rgb.width != f.mask.width ||
+          f.rgb.height != f.mask.height) {
+        return absl::InvalidArgumentError(
+            absl::StrCat(flag, ": episode '", ep.meta.id, "' frame ", i,
+                         ": the RGB frame and its mask differ in size or channels"));
       }
     }
-  };
-  std::vector<std::thread> pool;
-  for (int t = 0; t < std::max(1, threads); ++t) pool.emplace_back(work);
-  for (auto& th : pool) th.join();
-  VICX_RETURN_IF_ERROR(error);
+    return absl::OkStatus();
+  }));
   if (data.frames.empty()) {
     return absl::InvalidArgumentError(absl::StrCat(flag, ": the datasets hold no frames"));
   }

@@ -16,6 +16,7 @@
 #include "client/model/train/module_checkpoint.h"
 #include "client/model/train/schedule.h"
 #include "client/model/train/trainer.h"
+#include "client/model/train/trainer_cli.h"
 #include "client/model/train_segmenter/segment_data.h"
 #include "client/model/train_segmenter/segmenter_module.h"
 #include "core/base/file_util.h"
@@ -141,24 +142,18 @@ absl::Status Export(const SegmenterTrainConfig& c, ArmSegmenterModule& model,
 absl::Status ValidateSegmenterTrainConfig(const SegmenterTrainConfig& c) {
   if (c.data.empty()) return absl::InvalidArgumentError("--data: required (one or more datasets)");
   if (c.out.empty()) return absl::InvalidArgumentError("--out: required");
-  auto range = [](const char* flag, double v, double lo, double hi) -> absl::Status {
-    if (!(v >= lo && v <= hi))
-      return absl::InvalidArgumentError(
-          absl::StrCat("--", flag, ": must be within ", lo, "..", hi));
-    return absl::OkStatus();
-  };
-  VICX_RETURN_IF_ERROR(range("frame-stride", c.frame_stride, 1, 1000));
-  VICX_RETURN_IF_ERROR(range("batch", c.batch, 1, 1024));
-  VICX_RETURN_IF_ERROR(range("crop", c.crop, 32, 224));
+  VICX_RETURN_IF_ERROR(FlagWithin("frame-stride", c.frame_stride, 1, 1000));
+  VICX_RETURN_IF_ERROR(FlagWithin("batch", c.batch, 1, 1024));
+  VICX_RETURN_IF_ERROR(FlagWithin("crop", c.crop, 32, 224));
   if (c.crop % 8 != 0) return absl::InvalidArgumentError("--crop: must be a multiple of 8");
-  VICX_RETURN_IF_ERROR(range("steps", double(c.steps), 1, 1e9));
-  VICX_RETURN_IF_ERROR(range("lr", c.lr, 1e-7, 1));
-  VICX_RETURN_IF_ERROR(range("weight-decay", c.weight_decay, 0, 1));
-  VICX_RETURN_IF_ERROR(range("dice-weight", c.dice_weight, 0, 100));
-  VICX_RETURN_IF_ERROR(range("val-frames", c.val_frames, 1, 1e6));
-  VICX_RETURN_IF_ERROR(range("threads", c.threads, 1, 256));
-  VICX_RETURN_IF_ERROR(range("log-every", c.log_every, 1, 1e9));
-  VICX_RETURN_IF_ERROR(range("checkpoint-every", c.checkpoint_every, 1, 1e9));
+  VICX_RETURN_IF_ERROR(FlagWithin("steps", double(c.steps), 1, 1e9));
+  VICX_RETURN_IF_ERROR(FlagWithin("lr", c.lr, 1e-7, 1));
+  VICX_RETURN_IF_ERROR(FlagWithin("weight-decay", c.weight_decay, 0, 1));
+  VICX_RETURN_IF_ERROR(FlagWithin("dice-weight", c.dice_weight, 0, 100));
+  VICX_RETURN_IF_ERROR(FlagWithin("val-frames", c.val_frames, 1, 1e6));
+  VICX_RETURN_IF_ERROR(FlagWithin("threads", c.threads, 1, 256));
+  VICX_RETURN_IF_ERROR(FlagWithin("log-every", c.log_every, 1, 1e9));
+  VICX_RETURN_IF_ERROR(FlagWithin("checkpoint-every", c.checkpoint_every, 1, 1e9));
   return absl::OkStatus();
 }
 
