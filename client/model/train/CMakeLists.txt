@@ -6,6 +6,7 @@ add_library(vicx_train
   loss.cc
   model.cc
   module_checkpoint.cc
+  small_run.cc
   optim.cc
   trainer.cc
   trainer_cli.cc

@@ -1,9 +1,6 @@
 #include "client/model/train_encoder/encoder_trainer.h"
 
-#include <chrono>
 #include <cmath>
-#include <cstdio>
-#include <deque>
 #include <map>
 #include <memory>
 #include <sstream>
@@ -17,6 +14,7 @@
 #include "absl/strings/str_join.h"
 #include "client/model/train/module_checkpoint.h"
 #include "client/model/train/schedule.h"
+#include "client/model/train/small_run.h"
 #include "client/model/train/trainer.h"
 #include "client/model/train/trainer_cli.h"
 #include "client/model/train_encoder/pair_data.h"
@@ -32,11 +30,8 @@ namespace {
 
 using json = nlohmann::json;
 
-constexpr char kCheckpoint[] = "checkpoint.pt";
-constexpr char kLoss[] = "loss.csv";
 constexpr char kCsvHeader[] = "step,loss,l1,lr,seconds\n";
 constexpr int64_t kCheckpointVersion = 1;
-constexpr int kFinalLossSteps = 100;  // the final loss is the mean of the last this many steps
 
 // Everything that makes two invocations the same run (--steps may grow; threads and logging
 // do not change what is computed).
@@ -111,33 +106,18 @@ absl::StatusOr<EncoderTrainSummary> RunEncoderTraining(const EncoderTrainConfig&
   PoseCnnModule model;
   torch::optim::AdamW opt(model->parameters(),
                           torch::optim::AdamWOptions(c.lr).weight_decay(c.weight_decay));
-  const std::string ckpt = JoinPath(c.out, kCheckpoint), csv_path = JoinPath(c.out, kLoss);
-  ModuleCheckpoint state{kCheckpointVersion, def, 0, 0};
-  if (PathExists(ckpt)) {
-    VICX_RETURN_IF_ERROR(LoadModuleCheckpoint(ckpt, c.out, &state, *model, opt));
-    if (state.step > c.steps) {
-      return absl::InvalidArgumentError(
-          absl::StrCat("--steps: the checkpoint in '", c.out, "' is already at step ", state.step));
-    }
-    spdlog::info("encoder: resuming from {} at step {}", ckpt, state.step);
-  }
-  int64_t step = state.step;
-  const double seconds_before = state.seconds;
-  VICX_RETURN_IF_ERROR(TrimLossCsv(csv_path, kCsvHeader, step));
-  std::unique_ptr<FILE, int (*)(FILE*)> csv(std::fopen(csv_path.c_str(), "a"), &std::fclose);
-  if (!csv) return absl::InternalError(absl::StrCat("cannot append to '", csv_path, "'"));
-
-  const LrSchedule schedule{c.lr, c.steps, 0.05, 0.1};
-  const int64_t start = step;
-  const int64_t end = c.stop_after >= 0 ? std::min(c.steps, step + c.stop_after) : c.steps;
-  const auto t0 = std::chrono::steady_clock::now();
-  auto elapsed = [&] {
-    return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-  };
+  SmallRunOptions run;
+  run.name = "encoder";
+  run.out = c.out;
+  run.checkpoint = {kCheckpointVersion, def, 0, 0};
+  run.csv_header = kCsvHeader;
+  run.steps = c.steps;
+  run.stop_after = c.stop_after;
+  run.log_every = c.log_every;
+  run.checkpoint_every = c.checkpoint_every;
+  run.schedule = LrSchedule{c.lr, c.steps, 0.05, 0.1};
   PairBatch batch;
-  std::deque<double> recent;  // the last kFinalLossSteps losses: the run's final loss
-  model->train();
-  while (step < end) {
+  auto step_fn = [&](int64_t step) {
     Rng rng(SeedFor(c.seed + uint64_t(step), "pose-cnn-batch"));
     SamplePairs(data, c.pairs, &rng, &batch);
     const int64_t n = 2 * int64_t(batch.pairs);
@@ -146,41 +126,16 @@ absl::StatusOr<EncoderTrainSummary> RunEncoderTraining(const EncoderTrainConfig&
     const torch::Tensor target =
         torch::from_blob(batch.targets.data(), {n, 1, kPoseCnnOutput, kPoseCnnOutput});
     const torch::Tensor logits = model->forward(x);
-    const torch::Tensor loss_t = torch::binary_cross_entropy_with_logits(logits, target);
-    const double lr = schedule.At(step);
-    for (auto& g : opt.param_groups()) static_cast<torch::optim::AdamWOptions&>(g.options()).lr(lr);
-    opt.zero_grad();
-    loss_t.backward();
-    opt.step();
-    ++step;
-    const double loss = loss_t.item<double>();
-    if (!std::isfinite(loss)) {
-      return absl::InternalError(absl::StrCat("step ", step,
-                                              ": the loss diverged; try a lower --lr. The last "
-                                              "checkpoint is kept"));
-    }
     // Mean absolute coverage error: what the silhouette features inherit.
     const double l1 = (torch::sigmoid(logits.detach()) - target).abs().mean().item<double>();
-    recent.push_back(loss);
-    if (recent.size() > size_t(kFinalLossSteps)) recent.pop_front();
-    std::fprintf(csv.get(), "%lld,%.6f,%.6f,%.6g,%.1f\n", (long long)step, loss, l1, lr,
-                 seconds_before + elapsed());
-    if (step % c.log_every == 0 || step == end) {
-      const double rate = double(step - start) / std::max(1e-9, elapsed());
-      spdlog::info("encoder step {}/{} loss {:.4f} coverage error {:.4f} lr {:.2e} {:.2f} steps/s",
-                   step, c.steps, loss, l1, lr, rate);
-    }
-    if (step % c.checkpoint_every == 0 || step == end) {
-      std::fflush(csv.get());
-      state.step = step;
-      state.seconds = seconds_before + elapsed();
-      VICX_RETURN_IF_ERROR(SaveModuleCheckpoint(ckpt, state, *model, opt));
-    }
-  }
+    return SmallStep{torch::binary_cross_entropy_with_logits(logits, target), {l1}};
+  };
+  VICX_ASSIGN_OR_RETURN(const SmallRunResult r, RunSmallNetwork(run, *model, opt, step_fn));
+  const int64_t step = r.step;
   EncoderTrainSummary sum;
   sum.step = step;
-  sum.seconds = seconds_before + elapsed();
-  for (double l : recent) sum.final_loss += l / double(recent.size());
+  sum.seconds = r.seconds;
+  sum.final_loss = r.final_loss;
   if (step == c.steps) {
     VICX_RETURN_IF_ERROR(Export(c, model, data, step, sum.final_loss, sum.seconds));
     sum.complete = true;

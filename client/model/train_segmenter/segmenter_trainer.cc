@@ -1,9 +1,7 @@
 #include "client/model/train_segmenter/segmenter_trainer.h"
 
-#include <chrono>
 #include <cmath>
 #include <cstdio>
-#include <deque>
 #include <memory>
 
 #include <spdlog/spdlog.h>
@@ -15,6 +13,7 @@
 #include "absl/strings/str_join.h"
 #include "client/model/train/module_checkpoint.h"
 #include "client/model/train/schedule.h"
+#include "client/model/train/small_run.h"
 #include "client/model/train/trainer.h"
 #include "client/model/train/trainer_cli.h"
 #include "client/model/train_segmenter/segment_data.h"
@@ -30,12 +29,10 @@ namespace {
 
 using json = nlohmann::json;
 
-constexpr char kCheckpoint[] = "checkpoint.pt";
-constexpr char kLoss[] = "loss.csv";
 constexpr char kVal[] = "val.csv";
+constexpr char kValHeader[] = "step,task,iou\n";
 constexpr char kCsvHeader[] = "step,loss,bce,dice,lr,seconds\n";
 constexpr int64_t kCheckpointVersion = 1;
-constexpr int kFinalLossSteps = 100;
 constexpr int kValBatch = 8;
 
 absl::StatusOr<std::map<std::string, std::string>> RunDefinition(const SegmenterTrainConfig& c) {
@@ -179,37 +176,21 @@ absl::StatusOr<SegmenterTrainSummary> RunSegmenterTraining(const SegmenterTrainC
   ArmSegmenterModule model;
   torch::optim::AdamW opt(model->parameters(),
                           torch::optim::AdamWOptions(c.lr).weight_decay(c.weight_decay));
-  const std::string ckpt = JoinPath(c.out, kCheckpoint), csv_path = JoinPath(c.out, kLoss);
-  ModuleCheckpoint state{kCheckpointVersion, def, 0, 0};
-  if (PathExists(ckpt)) {
-    VICX_RETURN_IF_ERROR(LoadModuleCheckpoint(ckpt, c.out, &state, *model, opt));
-    if (state.step > c.steps) {
-      return absl::InvalidArgumentError(
-          absl::StrCat("--steps: the checkpoint in '", c.out, "' is already at step ", state.step));
-    }
-    spdlog::info("segmenter: resuming from {} at step {}", ckpt, state.step);
-  }
-  int64_t step = state.step;
-  const double seconds_before = state.seconds;
-  VICX_RETURN_IF_ERROR(TrimLossCsv(csv_path, kCsvHeader, step));
   const std::string val_path = JoinPath(c.out, kVal);
-  VICX_RETURN_IF_ERROR(TrimLossCsv(val_path, "step,task,iou\n", step));
-  std::unique_ptr<FILE, int (*)(FILE*)> csv(std::fopen(csv_path.c_str(), "a"), &std::fclose);
-  std::unique_ptr<FILE, int (*)(FILE*)> val_csv(std::fopen(val_path.c_str(), "a"), &std::fclose);
-  if (!csv || !val_csv) return absl::InternalError(absl::StrCat("cannot append to '", c.out, "'"));
-
-  const LrSchedule schedule{c.lr, c.steps, 0.05, 0.05};
-  const int64_t start = step;
-  const int64_t end = c.stop_after >= 0 ? std::min(c.steps, step + c.stop_after) : c.steps;
-  const auto t0 = std::chrono::steady_clock::now();
-  auto elapsed = [&] {
-    return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-  };
   SegmenterTrainSummary sum;
+  SmallRunOptions run;
+  run.name = "segmenter";
+  run.out = c.out;
+  run.checkpoint = {kCheckpointVersion, def, 0, 0};
+  run.csv_header = kCsvHeader;
+  run.logs = {{kVal, kValHeader}};
+  run.steps = c.steps;
+  run.stop_after = c.stop_after;
+  run.log_every = c.log_every;
+  run.checkpoint_every = c.checkpoint_every;
+  run.schedule = LrSchedule{c.lr, c.steps, 0.05, 0.05};
   SegmentBatch batch;
-  std::deque<double> recent;
-  model->train();
-  while (step < end) {
+  auto step_fn = [&](int64_t step) {
     Rng rng(SeedFor(c.seed + uint64_t(step), "segmenter-batch"));
     SampleSegmentBatch(data, c.batch, aug, &rng, &batch);
     const int64_t n = batch.n, s = batch.side;
@@ -220,45 +201,25 @@ absl::StatusOr<SegmenterTrainSummary> RunSegmenterTraining(const SegmenterTrainC
     const torch::Tensor p = torch::sigmoid(logits);
     const torch::Tensor dice =
         1 - (2 * (p * target).sum({1, 2, 3}) + 1) / (p.sum({1, 2, 3}) + target.sum({1, 2, 3}) + 1);
-    const torch::Tensor loss_t = bce + c.dice_weight * dice.mean();
-    const double lr = schedule.At(step);
-    for (auto& g : opt.param_groups()) static_cast<torch::optim::AdamWOptions&>(g.options()).lr(lr);
-    opt.zero_grad();
-    loss_t.backward();
-    opt.step();
-    ++step;
-    const double loss = loss_t.item<double>();
-    if (!std::isfinite(loss)) {
-      return absl::InternalError(absl::StrCat("step ", step,
-                                              ": the loss diverged; try a lower --lr. The last "
-                                              "checkpoint is kept"));
-    }
-    recent.push_back(loss);
-    if (recent.size() > size_t(kFinalLossSteps)) recent.pop_front();
-    std::fprintf(csv.get(), "%lld,%.6f,%.6f,%.6f,%.6g,%.1f\n", (long long)step, loss,
-                 bce.item<double>(), dice.mean().item<double>(), lr, seconds_before + elapsed());
-    if (step % c.log_every == 0 || step == end) {
-      const double rate = double(step - start) / std::max(1e-9, elapsed());
-      spdlog::info("segmenter step {}/{} loss {:.4f} lr {:.2e} {:.2f} steps/s", step, c.steps, loss,
-                   lr, rate);
-    }
-    if (step % c.checkpoint_every == 0 || step == end) {
-      if (!val_frames.empty()) {
-        sum.val_iou = ValidationIoU(model, val_frames);
-        for (const auto& [task, iou] : sum.val_iou)
-          std::fprintf(val_csv.get(), "%lld,%s,%.5f\n", (long long)step, task.c_str(), iou);
-        std::fflush(val_csv.get());
-        spdlog::info("segmenter step {}: validation IoU {:.4f}", step, sum.val_iou["all"]);
-      }
-      std::fflush(csv.get());
-      state.step = step;
-      state.seconds = seconds_before + elapsed();
-      VICX_RETURN_IF_ERROR(SaveModuleCheckpoint(ckpt, state, *model, opt));
-    }
-  }
+    return SmallStep{bce + c.dice_weight * dice.mean(),
+                     {bce.item<double>(), dice.mean().item<double>()}};
+  };
+  auto validate = [&](int64_t step) -> absl::Status {
+    if (val_frames.empty()) return absl::OkStatus();
+    sum.val_iou = ValidationIoU(model, val_frames);
+    std::unique_ptr<FILE, int (*)(FILE*)> csv(std::fopen(val_path.c_str(), "a"), &std::fclose);
+    if (!csv) return absl::InternalError(absl::StrCat("cannot append to '", val_path, "'"));
+    for (const auto& [task, iou] : sum.val_iou)
+      std::fprintf(csv.get(), "%lld,%s,%.5f\n", (long long)step, task.c_str(), iou);
+    spdlog::info("segmenter step {}: validation IoU {:.4f}", step, sum.val_iou["all"]);
+    return absl::OkStatus();
+  };
+  VICX_ASSIGN_OR_RETURN(const SmallRunResult r,
+                        RunSmallNetwork(run, *model, opt, step_fn, validate));
+  const int64_t step = r.step;
   sum.step = step;
-  sum.seconds = seconds_before + elapsed();
-  for (double l : recent) sum.final_loss += l / double(recent.size());
+  sum.seconds = r.seconds;
+  sum.final_loss = r.final_loss;
   if (step == c.steps) {
     if (!val_frames.empty() && sum.val_iou.empty()) sum.val_iou = ValidationIoU(model, val_frames);
     VICX_RETURN_IF_ERROR(Export(c, model, data, sum));
