@@ -21,25 +21,14 @@ namespace {
 
 constexpr float kSigma = 1.0f;  // the silhouette's blur, in cells of the 16 x 16 grid
 
-// Each layer is a convolution of core/linalg on pixel-major maps, with its shape from the
-// architecture table of the header.
-struct Layer {
-  PoseCnnConv spec;
-  linalg::Conv2d conv;
-};
-
-Layer MakeLayer(const PoseCnnConv& c, const float* w, const float* b) {
-  return Layer{c, linalg::PackConv2d({c.in, c.out, c.kernel, c.stride}, w, b)};
-}
-
-void Conv(const Layer& l, bool relu, const std::vector<float>& in, int h, int w,
-          std::vector<float>* out, int* out_h, int* out_w, std::vector<float>* cols) {
-  linalg::ApplyConv2d(l.conv, relu, in, h, w, out, out_h, out_w, cols);
+// Each layer is a convolution of core/linalg on pixel-major maps, shaped as the header's table.
+linalg::Conv2d MakeLayer(const PoseCnnConv& c, const float* w, const float* b) {
+  return linalg::PackConv2d({c.in, c.out, c.kernel, c.stride}, w, b);
 }
 
 class PoseCnn : public ImageEncoder {
  public:
-  PoseCnn(std::vector<Layer> down, Layer up, Layer head, std::string sha)
+  PoseCnn(std::vector<linalg::Conv2d> down, linalg::Conv2d up, linalg::Conv2d head, std::string sha)
       : id_{kPoseCnnName, 1,
             absl::StrFormat("input=%d,output=%d,grid=%d,sigma=%.2f,threshold=%d", kPoseCnnInput,
                             kPoseCnnOutput, kPoseCnnGrid, kSigma, encoders::kMaskThreshold),
@@ -59,15 +48,15 @@ class PoseCnn : public ImageEncoder {
     VICX_RETURN_IF_ERROR(encoders::CheckInput(img));
     std::vector<float> a = PoseCnnInput(img), b, cols;
     int h = kPoseCnnInput, w = kPoseCnnInput;
-    for (const Layer& l : down_) {
-      Conv(l, /*relu=*/true, a, h, w, &b, &h, &w, &cols);
+    for (const linalg::Conv2d& l : down_) {
+      linalg::ApplyConv2d(l, /*relu=*/true, a, h, w, &b, &h, &w, &cols);
       a.swap(b);
     }
-    a = linalg::Upsample2Nearest(a, h, w, up_.spec.in);
+    a = linalg::Upsample2Nearest(a, h, w, up_.shape.in);
     h *= 2;
     w *= 2;
-    Conv(up_, /*relu=*/true, a, h, w, &b, &h, &w, &cols);
-    Conv(head_, /*relu=*/false, b, h, w, &a, &h, &w, &cols);
+    linalg::ApplyConv2d(up_, /*relu=*/true, a, h, w, &b, &h, &w, &cols);
+    linalg::ApplyConv2d(head_, /*relu=*/false, b, h, w, &a, &h, &w, &cols);
     for (float& v : a) v = 1.f / (1.f + std::exp(-v));
     PoseCnnFeatures(a, out);
     return absl::OkStatus();
@@ -75,8 +64,8 @@ class PoseCnn : public ImageEncoder {
 
  private:
   EncoderId id_;
-  std::vector<Layer> down_;
-  Layer up_, head_;
+  std::vector<linalg::Conv2d> down_;
+  linalg::Conv2d up_, head_;
 };
 
 }  // namespace
@@ -117,20 +106,20 @@ absl::StatusOr<std::unique_ptr<ImageEncoder>> PoseCnnEncoderFromBytes(
     const std::string& bytes, const std::string& weights_path) {
   VICX_ASSIGN_OR_RETURN(std::vector<NamedTensor> tensors, DecodeSafetensors(bytes, weights_path));
   TensorTable table(tensors, weights_path, "pose-cnn");
-  auto layer = [&](const PoseCnnConv& c) -> absl::StatusOr<Layer> {
+  auto layer = [&](const PoseCnnConv& c) -> absl::StatusOr<linalg::Conv2d> {
     const std::string n = c.name;
     VICX_ASSIGN_OR_RETURN(const NamedTensor* w,
                           table.Take(n + ".weight", {c.out, c.in, c.kernel, c.kernel}));
     VICX_ASSIGN_OR_RETURN(const NamedTensor* b, table.Take(n + ".bias", {c.out}));
     return MakeLayer(c, w->data.data(), b->data.data());
   };
-  std::vector<Layer> down;
+  std::vector<linalg::Conv2d> down;
   for (const PoseCnnConv& c : kPoseCnnDown) {
-    VICX_ASSIGN_OR_RETURN(Layer l, layer(c));
+    VICX_ASSIGN_OR_RETURN(linalg::Conv2d l, layer(c));
     down.push_back(std::move(l));
   }
-  VICX_ASSIGN_OR_RETURN(Layer up, layer(kPoseCnnUp));
-  VICX_ASSIGN_OR_RETURN(Layer head, layer(kPoseCnnHead));
+  VICX_ASSIGN_OR_RETURN(linalg::Conv2d up, layer(kPoseCnnUp));
+  VICX_ASSIGN_OR_RETURN(linalg::Conv2d head, layer(kPoseCnnHead));
   VICX_RETURN_IF_ERROR(table.CheckAllTaken());
   return std::unique_ptr<ImageEncoder>(
       new PoseCnn(std::move(down), std::move(up), std::move(head), Sha256Hex(bytes)));

@@ -57,16 +57,20 @@ std::vector<float> ResizeLogits(const std::vector<float>& in, int h, int w, int 
     *i1 = std::min(*i0 + 1, n_in - 1);
     *t = s - float(*i0);
   };
+  // The columns' sources are the same on every row: found once.
+  const size_t cols = static_cast<size_t>(ow);
+  std::vector<int> x0(cols), x1(cols);
+  std::vector<float> tx(cols);
+  for (int x = 0; x < ow; ++x) source(x, w, ow, &x0[size_t(x)], &x1[size_t(x)], &tx[size_t(x)]);
   for (int y = 0; y < oh; ++y) {
     int y0, y1;
     float ty;
     source(y, h, oh, &y0, &y1, &ty);
-    for (int x = 0; x < ow; ++x) {
-      int x0, x1;
-      float tx;
-      source(x, w, ow, &x0, &x1, &tx);
-      const float top = in[size_t(y0) * w + x0] * (1 - tx) + in[size_t(y0) * w + x1] * tx;
-      const float bottom = in[size_t(y1) * w + x0] * (1 - tx) + in[size_t(y1) * w + x1] * tx;
+    const float* r0 = &in[size_t(y0) * w];
+    const float* r1 = &in[size_t(y1) * w];
+    for (size_t x = 0; x < cols; ++x) {
+      const float top = r0[x0[x]] * (1 - tx[x]) + r0[x1[x]] * tx[x];
+      const float bottom = r1[x0[x]] * (1 - tx[x]) + r1[x1[x]] * tx[x];
       out[size_t(y) * ow + x] = top * (1 - ty) + bottom * ty;
     }
   }
@@ -196,10 +200,17 @@ absl::StatusOr<std::vector<float>> ArmSegmenter::Logits(const Image& rgb) const 
 
 absl::StatusOr<Image> ArmSegmenter::Mask(const Image& rgb) const {
   VICX_RETURN_IF_ERROR(CheckRgb(rgb, "ArmSegmenter::Mask"));
-  VICX_ASSIGN_OR_RETURN(Image in, ResizeImage(rgb, kArmSegmenterInput, kArmSegmenterInput));
-  VICX_ASSIGN_OR_RETURN(std::vector<float> logits, Logits(in));
+  const bool square = rgb.width == kArmSegmenterInput && rgb.height == kArmSegmenterInput;
+  absl::StatusOr<std::vector<float>> logits;
+  if (square) {
+    logits = Logits(rgb);  // a render's own size: no copy
+  } else {
+    VICX_ASSIGN_OR_RETURN(const Image in, ResizeImage(rgb, kArmSegmenterInput, kArmSegmenterInput));
+    logits = Logits(in);
+  }
+  VICX_RETURN_IF_ERROR(logits.status());
   const int side = kArmSegmenterInput / 2;
-  const std::vector<float> full = ResizeLogits(logits, side, side, rgb.height, rgb.width);
+  const std::vector<float> full = ResizeLogits(*logits, side, side, rgb.height, rgb.width);
   Image mask(rgb.width, rgb.height, 1);
   const float t = float(threshold_);
   for (size_t i = 0; i < full.size(); ++i) mask.pixels[i] = full[i] > t ? 255 : 0;
